@@ -4,13 +4,13 @@
 //! `cargo bench`; `quadtune bench` gives the same rates side by side.
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+use quadtune::anfis::train::{genfis1, train, MfKind, TrainOptions};
 use quadtune::backend::bench::{bench_params, bench_swarm};
 use quadtune::backend::cpu::{CpuBackend, Width};
 use quadtune::backend::gpu::{GpuBackend, GpuOptions};
 use quadtune::backend::{Backend, Batch};
 use quadtune::config::Config;
 use quadtune::controllers::{training_data, Families};
-use quadtune::model::anfis::train::{genfis1, train, MfKind, TrainOptions};
 use std::time::Duration;
 
 const STEPS: u32 = 1000;

@@ -1,8 +1,9 @@
 // The closed-loop flight kernel: one invocation flies one (particle, scenario)
-// pair for up to `steps` steps. CPU twin: src/sim/flight.rs (keep in sync:
-// every expression below is written in the same order as there, because the
-// software adapter must reproduce the CPU bit for bit). The shader-style math
-// is the twin of src/model/fmath.rs.
+// pair for up to `steps` steps. CPU twin: src/kernel/ (keep in sync: every
+// expression below is written in the same order as there, because the
+// software adapter must reproduce the CPU bit for bit): flight.rs for the
+// closed loop, fmath.rs for the shader-style math, params.rs and
+// anfis_layout.rs for the layouts.
 //
 // Rules (SPEC §7): no loops inside a step (llvmpipe stops an invocation after
 // ~65,535 loop iterations in total, so the only loop is the step loop and the
@@ -10,7 +11,7 @@
 // no fma; canonical forms Mesa's optimiser leaves alone; constants written
 // with the `f` suffix so they parse straight to f32 like Rust's.
 
-// Keep in sync with `FlightParams` in src/sim/params.rs (size 1056 bytes).
+// Keep in sync with `FlightParams` in src/kernel/params.rs (size 1056 bytes).
 struct FlightParams {
     g: f32,
     mass_ctrl: f32,
@@ -49,12 +50,14 @@ struct FlightParams {
     pid: array<array<f32, 4>, 6>,
     weights: array<f32, 8>,
     mode: array<u32, 8>,
-    anfis: array<array<f32, 40>, 4>,
+    anfis: array<array<f32, ANFIS_FLOATS>, 4>,
 }
 
-// Keep in sync with `FlightState` in src/sim/flight.rs (size 176 bytes).
+// Keep in sync with `FlightState` in src/kernel/flight.rs (size 176 bytes).
+// rel_state: the plant state in error coordinates (x̃ ỹ z̃ = position minus
+// the raw reference).
 struct FlightState {
-    s: array<f32, 12>,
+    rel_state: array<f32, 12>,
     integ: array<f32, 6>,
     filt: array<f32, 6>,
     pref: array<f32, 4>,
@@ -79,16 +82,29 @@ struct Dispatch {
 @group(0) @binding(2) var<storage, read_write> states: array<FlightState>;
 @group(0) @binding(3) var<uniform> dispatch: Dispatch;
 // What the swarm reads back: cost bits, status, step, diverged_at per flight
-// (keep in sync with `Outcome` in src/backend/mod.rs).
+// (keep in sync with `FlightResult` in src/backend/mod.rs).
 @group(0) @binding(4) var<storage, read_write> results: array<vec4<u32>>;
 
+// `Status` codes (src/kernel/flight.rs).
 const FLYING: u32 = 0u;
 const FINISHED: u32 = 1u;
 const DIVERGED: u32 = 2u;
+// `Mode` codes (src/kernel/params.rs).
+const MODE_PID: u32 = 0u;
+const MODE_ANFIS: u32 = 1u;
+const MODE_ANFIS_I: u32 = 2u;
 const ITAE_BLOCK: u32 = 1000u;
 const PENALTY: f32 = 1.0e30f;
+// The ANFIS block of one family (src/kernel/anfis_layout.rs): centres and
+// 1/(2σ²) of e's and ė's 3 MFs, then (p, q, r) per rule, then one pad.
+const ANFIS_E_CENTRES: u32 = 0u;
+const ANFIS_E_WIDTHS: u32 = 3u;
+const ANFIS_DE_CENTRES: u32 = 6u;
+const ANFIS_DE_WIDTHS: u32 = 9u;
+const ANFIS_CONSEQUENTS: u32 = 12u;
+const ANFIS_FLOATS: u32 = 40u;
 
-// ---- fmath.rs twin -------------------------------------------------------
+// ---- kernel/fmath.rs twin ------------------------------------------------
 
 // Opaque identity. Mesa reassociates inexact add and multiply chains (it
 // turned p*e + q*de + r into p*e + (q*de + r) on llvmpipe 22.3), which the
@@ -148,153 +164,160 @@ struct S12 {
     v: array<f32, 12>,
 }
 
-fn reference(p: ptr<function, FlightParams>, i: u32, t: f32) -> f32 {
-    let r = (*p).reference[i];
-    let h = select(0.0f, 1.0f, t >= r[2]);
-    let ramp = max(t - r[4], 0.0f);
-    let sc = sincos(r[6] * t + r[7]);
-    return o(o(r[0] + r[1] * h) + r[3] * ramp) + r[5] * sc.x;
+fn reference(fp: ptr<function, FlightParams>, i: u32, t: f32) -> f32 {
+    let axis = (*fp).reference[i];
+    let stepped = select(0.0f, 1.0f, t >= axis[2]);
+    let ramp = max(t - axis[4], 0.0f);
+    let sc = sincos(axis[6] * t + axis[7]);
+    return o(o(axis[0] + axis[1] * stepped) + axis[3] * ramp) + axis[5] * sc.x;
 }
 
-// Twin of sim::flight::init_state.
-fn init_state(p: ptr<function, FlightParams>) -> FlightState {
+// Twin of kernel::flight::init_state.
+fn init_state(fp: ptr<function, FlightParams>) -> FlightState {
     var st: FlightState;
-    st.s[0] = (*p).initial[0] - reference(p, 0u, 0.0f);
-    st.s[1] = (*p).initial[1] - reference(p, 1u, 0.0f);
-    st.s[2] = (*p).initial[2] - reference(p, 2u, 0.0f);
-    st.s[5] = (*p).initial[3];
-    st.pref[0] = st.s[0];
-    st.pref[1] = st.s[1];
-    st.pref[2] = st.s[2];
-    st.pref[3] = (*p).initial[3] - reference(p, 3u, 0.0f);
+    st.rel_state[0] = (*fp).initial[0] - reference(fp, 0u, 0.0f);
+    st.rel_state[1] = (*fp).initial[1] - reference(fp, 1u, 0.0f);
+    st.rel_state[2] = (*fp).initial[2] - reference(fp, 2u, 0.0f);
+    st.rel_state[5] = (*fp).initial[3];
+    st.pref[0] = st.rel_state[0];
+    st.pref[1] = st.rel_state[1];
+    st.pref[2] = st.rel_state[2];
+    st.pref[3] = (*fp).initial[3] - reference(fp, 3u, 0.0f);
     return st;
 }
 
-fn reference_increment(p: ptr<function, FlightParams>, i: u32, k: u32) -> f32 {
-    let r = (*p).reference[i];
-    let t0 = o(f32(k) * (*p).dt);
-    let t1 = o(f32(k + 1u) * (*p).dt);
-    let jump = r[1] * (select(0.0f, 1.0f, t1 >= r[2]) - select(0.0f, 1.0f, t0 >= r[2]));
-    let ramp = select(select(0.0f, r[3] * (t1 - r[4]), t1 > r[4]), r[3] * (*p).dt, t0 >= r[4]);
-    let tm = o((f32(k) + 0.5f) * (*p).dt);
-    let sc = sincos(r[6] * tm + r[7]);
-    return o(jump + ramp) + r[8] * sc.y;
+fn reference_increment(fp: ptr<function, FlightParams>, i: u32, k: u32) -> f32 {
+    let axis = (*fp).reference[i];
+    let t0 = o(f32(k) * (*fp).dt);
+    let t1 = o(f32(k + 1u) * (*fp).dt);
+    let jump = axis[1] * (select(0.0f, 1.0f, t1 >= axis[2]) - select(0.0f, 1.0f, t0 >= axis[2]));
+    let ramp = select(select(0.0f, axis[3] * (t1 - axis[4]), t1 > axis[4]), axis[3] * (*fp).dt, t0 >= axis[4]);
+    let t_mid = o((f32(k) + 0.5f) * (*fp).dt);
+    let sc = sincos(axis[6] * t_mid + axis[7]);
+    return o(jump + ramp) + axis[8] * sc.y;
 }
 
-fn deriv(p: ptr<function, FlightParams>, s: array<f32, 12>, u: vec4<f32>, inv_m: f32, inv_j: vec3<f32>) -> array<f32, 12> {
-    let phi = sincos(s[3]);
-    let th = sincos(s[4]);
-    let psi = sincos(s[5]);
+fn deriv(fp: ptr<function, FlightParams>, state: array<f32, 12>, u: vec4<f32>, inv_m: f32, inv_j: vec3<f32>) -> array<f32, 12> {
+    let p = state[9];
+    let q = state[10];
+    let r = state[11];
+    let phi = sincos(state[3]);
+    let th = sincos(state[4]);
+    let psi = sincos(state[5]);
     let sphi = phi.x;
     let cphi = phi.y;
     let sth = th.x;
     let cth = th.y;
     let spsi = psi.x;
     let cpsi = psi.y;
-    let tm = o(u.x * inv_m);
-    let cs = o(cphi * sth);
-    let qr = o(s[10] * s[11]);
-    let pr = o(s[9] * s[11]);
-    let pq = o(s[9] * s[10]);
-    let qs_rc = s[10] * sphi + s[11] * cphi;
-    // Every derivative leaves through o(): the RK4 stages share factors (tm,
-    // 1/J, U), and Mesa would otherwise factor k2 + k3 = (A2 + A3)·tm.
+    let t_over_m = o(u.x * inv_m);
+    let cphi_sth = o(cphi * sth);
+    let qr = o(q * r);
+    let pr = o(p * r);
+    let pq = o(p * q);
+    let q_sphi_r_cphi = q * sphi + r * cphi;
+    // Every derivative leaves through o(): the RK4 stages share factors (T/m,
+    // 1/J, U), and Mesa would otherwise factor k2 + k3 = (A2 + A3)·T/m.
     return array<f32, 12>(
-        s[6],
-        s[7],
-        s[8],
-        o(s[9] + qs_rc * o(sth / cth)),
-        o(s[10] * cphi - s[11] * sphi),
-        o(qs_rc / cth),
-        o(o(cs * cpsi + sphi * spsi) * tm),
-        o(o(cs * spsi - sphi * cpsi) * tm),
-        o(o(o(cphi * cth) * tm) - (*p).g),
-        o(u.y * inv_j.x + (*p).ax * qr),
-        o(u.z * inv_j.y + (*p).ay * pr),
-        o(u.w * inv_j.z + (*p).az * pq),
+        state[6],
+        state[7],
+        state[8],
+        o(p + q_sphi_r_cphi * o(sth / cth)),
+        o(q * cphi - r * sphi),
+        o(q_sphi_r_cphi / cth),
+        o(o(cphi_sth * cpsi + sphi * spsi) * t_over_m),
+        o(o(cphi_sth * spsi - sphi * cpsi) * t_over_m),
+        o(o(o(cphi * cth) * t_over_m) - (*fp).g),
+        o(u.y * inv_j.x + (*fp).ax * qr),
+        o(u.z * inv_j.y + (*fp).ay * pr),
+        o(u.w * inv_j.z + (*fp).az * pq),
     );
 }
 
-fn axpy(s: array<f32, 12>, h: f32, k: array<f32, 12>) -> array<f32, 12> {
+fn axpy(state: array<f32, 12>, h: f32, k: array<f32, 12>) -> array<f32, 12> {
     return array<f32, 12>(
-        s[0] + h * k[0],
-        s[1] + h * k[1],
-        s[2] + h * k[2],
-        s[3] + h * k[3],
-        s[4] + h * k[4],
-        s[5] + h * k[5],
-        s[6] + h * k[6],
-        s[7] + h * k[7],
-        s[8] + h * k[8],
-        s[9] + h * k[9],
-        s[10] + h * k[10],
-        s[11] + h * k[11],
+        state[0] + h * k[0],
+        state[1] + h * k[1],
+        state[2] + h * k[2],
+        state[3] + h * k[3],
+        state[4] + h * k[4],
+        state[5] + h * k[5],
+        state[6] + h * k[6],
+        state[7] + h * k[7],
+        state[8] + h * k[8],
+        state[9] + h * k[9],
+        state[10] + h * k[10],
+        state[11] + h * k[11],
     );
 }
 
-fn comb(s: f32, h6: f32, a: f32, b: f32, c: f32, d: f32) -> f32 {
-    return s + h6 * o(o(a + 2.0f * o(b + c)) + d);
+fn comb(x: f32, h6: f32, a: f32, b: f32, c: f32, d: f32) -> f32 {
+    return x + h6 * o(o(a + 2.0f * o(b + c)) + d);
 }
 
-fn rk4(p: ptr<function, FlightParams>, s: array<f32, 12>, u: vec4<f32>, inv_m: f32, inv_j: vec3<f32>) -> array<f32, 12> {
-    let k1 = deriv(p, s, u, inv_m, inv_j);
-    let k2 = deriv(p, axpy(s, (*p).half_dt, k1), u, inv_m, inv_j);
-    let k3 = deriv(p, axpy(s, (*p).half_dt, k2), u, inv_m, inv_j);
-    let k4 = deriv(p, axpy(s, (*p).dt, k3), u, inv_m, inv_j);
-    let h6 = (*p).sixth_dt;
+fn rk4(fp: ptr<function, FlightParams>, state: array<f32, 12>, u: vec4<f32>, inv_m: f32, inv_j: vec3<f32>) -> array<f32, 12> {
+    let k1 = deriv(fp, state, u, inv_m, inv_j);
+    let k2 = deriv(fp, axpy(state, (*fp).half_dt, k1), u, inv_m, inv_j);
+    let k3 = deriv(fp, axpy(state, (*fp).half_dt, k2), u, inv_m, inv_j);
+    let k4 = deriv(fp, axpy(state, (*fp).dt, k3), u, inv_m, inv_j);
+    let h6 = (*fp).sixth_dt;
     return array<f32, 12>(
-        comb(s[0], h6, k1[0], k2[0], k3[0], k4[0]),
-        comb(s[1], h6, k1[1], k2[1], k3[1], k4[1]),
-        comb(s[2], h6, k1[2], k2[2], k3[2], k4[2]),
-        comb(s[3], h6, k1[3], k2[3], k3[3], k4[3]),
-        comb(s[4], h6, k1[4], k2[4], k3[4], k4[4]),
-        comb(s[5], h6, k1[5], k2[5], k3[5], k4[5]),
-        comb(s[6], h6, k1[6], k2[6], k3[6], k4[6]),
-        comb(s[7], h6, k1[7], k2[7], k3[7], k4[7]),
-        comb(s[8], h6, k1[8], k2[8], k3[8], k4[8]),
-        comb(s[9], h6, k1[9], k2[9], k3[9], k4[9]),
-        comb(s[10], h6, k1[10], k2[10], k3[10], k4[10]),
-        comb(s[11], h6, k1[11], k2[11], k3[11], k4[11]),
+        comb(state[0], h6, k1[0], k2[0], k3[0], k4[0]),
+        comb(state[1], h6, k1[1], k2[1], k3[1], k4[1]),
+        comb(state[2], h6, k1[2], k2[2], k3[2], k4[2]),
+        comb(state[3], h6, k1[3], k2[3], k3[3], k4[3]),
+        comb(state[4], h6, k1[4], k2[4], k3[4], k4[4]),
+        comb(state[5], h6, k1[5], k2[5], k3[5], k4[5]),
+        comb(state[6], h6, k1[6], k2[6], k3[6], k4[6]),
+        comb(state[7], h6, k1[7], k2[7], k3[7], k4[7]),
+        comb(state[8], h6, k1[8], k2[8], k3[8], k4[8]),
+        comb(state[9], h6, k1[9], k2[9], k3[9], k4[9]),
+        comb(state[10], h6, k1[10], k2[10], k3[10], k4[10]),
+        comb(state[11], h6, k1[11], k2[11], k3[11], k4[11]),
     );
 }
 
-fn mix(p: ptr<function, FlightParams>, t: f32, tphi: f32, tth: f32, tpsi: f32) -> vec4<f32> {
-    let a = t * (*p).inv_4k;
-    let b = tphi * (*p).inv_2kl;
-    let c = tth * (*p).inv_2kl;
-    let e = tpsi * (*p).inv_4d;
-    let w1 = min(max(o(a - c) - e, 0.0f), (*p).omega_max_sq);
-    let w2 = min(max(o(a - b) + e, 0.0f), (*p).omega_max_sq);
-    let w3 = min(max(o(a + c) - e, 0.0f), (*p).omega_max_sq);
-    let w4 = min(max(o(a + b) + e, 0.0f), (*p).omega_max_sq);
+fn mix(fp: ptr<function, FlightParams>, thrust: f32, tau_phi: f32, tau_theta: f32, tau_psi: f32) -> vec4<f32> {
+    // Each rotor's share of the demand, in ω² (rad²/s²).
+    let lift = thrust * (*fp).inv_4k;
+    let roll = tau_phi * (*fp).inv_2kl;
+    let pitch = tau_theta * (*fp).inv_2kl;
+    let yaw = tau_psi * (*fp).inv_4d;
+    // ω₁² … ω₄², rotors 1–4 of eq. (13).
+    let w1 = min(max(o(lift - pitch) - yaw, 0.0f), (*fp).omega_max_sq);
+    let w2 = min(max(o(lift - roll) + yaw, 0.0f), (*fp).omega_max_sq);
+    let w3 = min(max(o(lift + pitch) - yaw, 0.0f), (*fp).omega_max_sq);
+    let w4 = min(max(o(lift + roll) + yaw, 0.0f), (*fp).omega_max_sq);
     return vec4<f32>(
-        (*p).k * o(o(o(w1 + w2) + w3) + w4),
-        (*p).kl * (w4 - w2),
-        (*p).kl * (w3 - w1),
-        (*p).d * o(o(o(w2 - w1) + w4) - w3),
+        (*fp).k * o(o(o(w1 + w2) + w3) + w4),
+        (*fp).kl * (w4 - w2),
+        (*fp).kl * (w3 - w1),
+        (*fp).d * o(o(o(w2 - w1) + w4) - w3),
     );
 }
 
-// ---- ANFIS (twin of sim::flight::anfis) ----------------------------------
+// ---- ANFIS (twin of kernel::flight::anfis) -------------------------------
 
-fn memberships(x: f32, c0: f32, c1: f32, c2: f32, h0: f32, h1: f32, h2: f32) -> vec3<f32> {
-    let d0 = x - c0;
-    let d1 = x - c1;
-    let d2 = x - c2;
-    let l0 = -(o(d0 * d0) * h0);
-    let l1 = -(o(d1 * d1) * h1);
-    let l2 = -(o(d2 * d2) * h2);
+fn memberships(x: f32, block: array<f32, ANFIS_FLOATS>, centres: u32, widths: u32) -> vec3<f32> {
+    let d0 = x - block[centres];
+    let d1 = x - block[centres + 1u];
+    let d2 = x - block[centres + 2u];
+    let l0 = -(o(d0 * d0) * block[widths]);
+    let l1 = -(o(d1 * d1) * block[widths + 1u]);
+    let l2 = -(o(d2 * d2) * block[widths + 2u]);
     let m = max(max(l0, l1), l2);
     return vec3<f32>(qexp(l0 - m), qexp(l1 - m), qexp(l2 - m));
 }
 
-fn rule(a: array<f32, 40>, r: u32, e: f32, de: f32) -> f32 {
-    return o(a[12u + 3u * r] * e + a[13u + 3u * r] * de) + a[14u + 3u * r];
+// Rule r's consequent p·e + q·ė + r.
+fn rule(block: array<f32, ANFIS_FLOATS>, r: u32, e: f32, de: f32) -> f32 {
+    let at = ANFIS_CONSEQUENTS + 3u * r;
+    return o(block[at] * e + block[at + 1u] * de) + block[at + 2u];
 }
 
-fn anfis(a: array<f32, 40>, e: f32, de: f32) -> f32 {
-    let mu = memberships(e, a[0], a[1], a[2], a[3], a[4], a[5]);
-    let nu = memberships(de, a[6], a[7], a[8], a[9], a[10], a[11]);
+fn anfis(a: array<f32, ANFIS_FLOATS>, e: f32, de: f32) -> f32 {
+    let mu = memberships(e, a, ANFIS_E_CENTRES, ANFIS_E_WIDTHS);
+    let nu = memberships(de, a, ANFIS_DE_CENTRES, ANFIS_DE_WIDTHS);
     let row0 = o(o(nu.x * rule(a, 0u, e, de) + nu.y * rule(a, 1u, e, de)) + nu.z * rule(a, 2u, e, de));
     let row1 = o(o(nu.x * rule(a, 3u, e, de) + nu.y * rule(a, 4u, e, de)) + nu.z * rule(a, 5u, e, de));
     let row2 = o(o(nu.x * rule(a, 6u, e, de) + nu.y * rule(a, 7u, e, de)) + nu.z * rule(a, 8u, e, de));
@@ -303,61 +326,68 @@ fn anfis(a: array<f32, 40>, e: f32, de: f32) -> f32 {
     return num / den;
 }
 
-// Family and sign of each channel (keep in sync with CHANNEL_FAMILY / CHANNEL_SIGN).
+// Family and sign of each channel (keep in sync with CHANNEL_FAMILY /
+// CHANNEL_SIGN in src/channels.rs).
 fn family(c: u32) -> u32 {
     return select(select(select(3u, 2u, c >= 3u && c <= 4u), 1u, c == 2u), 0u, c <= 1u);
 }
 
-fn control(p: ptr<function, FlightParams>, g0: u32, c: u32, e: f32, de: f32, integ: f32) -> f32 {
-    let k = (*p).pid[c];
-    let mode = (*p).mode[c];
-    if (mode == 0u) {
-        return o(k[0] * e + k[1] * integ) + k[2] * de;
+fn control(fp: ptr<function, FlightParams>, g0: u32, c: u32, e: f32, de: f32, integ: f32) -> f32 {
+    let pid = (*fp).pid[c];
+    let kp = pid[0];
+    let ki = pid[1];
+    let kd = pid[2];
+    let mode = (*fp).mode[c];
+    if (mode == MODE_PID) {
+        return o(kp * e + ki * integ) + kd * de;
     }
-    let f = family(c);
-    let a = anfis((*p).anfis[f], gains[g0 + 3u * f] * e, gains[g0 + 3u * f + 1u] * de);
+    let fam = family(c);
+    let ge = gains[g0 + 3u * fam];
+    let gd = gains[g0 + 3u * fam + 1u];
+    let gu = gains[g0 + 3u * fam + 2u];
+    let out = anfis((*fp).anfis[fam], ge * e, gd * de);
     let sign = select(1.0f, -1.0f, c == 1u);
-    let u = sign * o(gains[g0 + 3u * f + 2u] * a);
-    return select(u, u + k[1] * integ, mode == 2u);
+    let u = sign * o(gu * out);
+    return select(u, u + ki * integ, mode == MODE_ANFIS_I);
 }
 
-fn inside(p: ptr<function, FlightParams>, s: array<f32, 12>, epsi: f32) -> bool {
+fn inside(fp: ptr<function, FlightParams>, state: array<f32, 12>, epsi: f32) -> bool {
     var finite = true;
-    finite = finite && !non_finite(s[0]);
-    finite = finite && !non_finite(s[1]);
-    finite = finite && !non_finite(s[2]);
-    finite = finite && !non_finite(s[3]);
-    finite = finite && !non_finite(s[4]);
-    finite = finite && !non_finite(s[5]);
-    finite = finite && !non_finite(s[6]);
-    finite = finite && !non_finite(s[7]);
-    finite = finite && !non_finite(s[8]);
-    finite = finite && !non_finite(s[9]);
-    finite = finite && !non_finite(s[10]);
-    finite = finite && !non_finite(s[11]);
+    finite = finite && !non_finite(state[0]);
+    finite = finite && !non_finite(state[1]);
+    finite = finite && !non_finite(state[2]);
+    finite = finite && !non_finite(state[3]);
+    finite = finite && !non_finite(state[4]);
+    finite = finite && !non_finite(state[5]);
+    finite = finite && !non_finite(state[6]);
+    finite = finite && !non_finite(state[7]);
+    finite = finite && !non_finite(state[8]);
+    finite = finite && !non_finite(state[9]);
+    finite = finite && !non_finite(state[10]);
+    finite = finite && !non_finite(state[11]);
     return finite
-        && abs(s[3]) < (*p).tilt_bound
-        && abs(s[4]) < (*p).tilt_bound
-        && abs(s[0]) <= (*p).pos_bound
-        && abs(s[1]) <= (*p).pos_bound
-        && abs(s[2]) <= (*p).pos_bound
-        && abs(epsi) <= (*p).yaw_bound;
+        && abs(state[3]) < (*fp).tilt_bound
+        && abs(state[4]) < (*fp).tilt_bound
+        && abs(state[0]) <= (*fp).pos_bound
+        && abs(state[1]) <= (*fp).pos_bound
+        && abs(state[2]) <= (*fp).pos_bound
+        && abs(epsi) <= (*fp).yaw_bound;
 }
 
-fn diverge(p: ptr<function, FlightParams>, st: ptr<function, FlightState>, k: u32) {
+fn diverge(fp: ptr<function, FlightParams>, st: ptr<function, FlightState>, k: u32) {
     (*st).status = DIVERGED;
     (*st).diverged_at = k;
-    (*st).cost = PENALTY * o(2.0f - o(f32(k) / f32((*p).n_steps)));
+    (*st).cost = PENALTY * o(2.0f - o(f32(k) / f32((*fp).n_steps)));
 }
 
-fn finish(p: ptr<function, FlightParams>, st: ptr<function, FlightState>) {
-    let t = o(f32((*p).n_steps) * (*p).dt);
-    let rpsi = reference(p, 3u, t);
-    if (!inside(p, (*st).s, (*st).s[5] - rpsi)) {
-        diverge(p, st, (*p).n_steps);
+fn finish(fp: ptr<function, FlightParams>, st: ptr<function, FlightState>) {
+    let t = o(f32((*fp).n_steps) * (*fp).dt);
+    let rpsi = reference(fp, 3u, t);
+    if (!inside(fp, (*st).rel_state, (*st).rel_state[5] - rpsi)) {
+        diverge(fp, st, (*fp).n_steps);
         return;
     }
-    let w = (*p).weights;
+    let w = (*fp).weights;
     let i0 = (*st).itae[0] + (*st).block[0];
     let i1 = (*st).itae[1] + (*st).block[1];
     let i2 = (*st).itae[2] + (*st).block[2];
@@ -366,69 +396,70 @@ fn finish(p: ptr<function, FlightParams>, st: ptr<function, FlightState>) {
     let i5 = (*st).itae[5] + (*st).block[5];
     let cost = o(o(o(o(o(w[0] * i0 + w[1] * i1) + w[2] * i2) + w[3] * i3) + w[4] * i4) + w[5] * i5);
     if (non_finite(cost) || cost >= PENALTY) {
-        diverge(p, st, (*p).n_steps);
+        diverge(fp, st, (*fp).n_steps);
         return;
     }
     (*st).status = FINISHED;
     (*st).cost = cost;
 }
 
-fn step(p: ptr<function, FlightParams>, g0: u32, st: ptr<function, FlightState>) {
+fn step(fp: ptr<function, FlightParams>, g0: u32, st: ptr<function, FlightState>) {
     let k = (*st).step;
-    let t = o(f32(k) * (*p).dt);
-    let s = (*st).s;
-    let rpsi = reference(p, 3u, t);
-    let wpsi = s[5] - rpsi;
-    if (!inside(p, s, wpsi)) {
-        diverge(p, st, k);
+    let t = o(f32(k) * (*fp).dt);
+    let state = (*st).rel_state;
+    let rpsi = reference(fp, 3u, t);
+    // ψ in error coordinates (ψ is integrated absolutely; the others relative).
+    let psi_rel = state[5] - rpsi;
+    if (!inside(fp, state, psi_rel)) {
+        diverge(fp, st, k);
         return;
     }
-    let keep = (*p).prefilter_keep;
+    let keep = (*fp).prefilter_keep;
     let qx = keep * (*st).pref[0];
     let qy = keep * (*st).pref[1];
     let qz = keep * (*st).pref[2];
     let qpsi = keep * (*st).pref[3];
 
-    let n = (*p).n_filter;
-    let ex = qx - s[0];
-    let dex = n * (ex - (*st).filt[0]);
-    let theta_d = control(p, g0, 0u, ex, dex, (*st).integ[0]);
-    let ey = qy - s[1];
-    let dey = n * (ey - (*st).filt[1]);
-    let phi_d = control(p, g0, 1u, ey, dey, (*st).integ[1]);
-    let ez = qz - s[2];
-    let dez = -s[8];
-    let uz = control(p, g0, 2u, ez, dez, (*st).integ[2]);
-    let ephi = phi_d - s[3];
-    let dephi = n * (ephi - (*st).filt[3]);
-    let tphi = control(p, g0, 3u, ephi, dephi, (*st).integ[3]);
-    let eth = theta_d - s[4];
-    let deth = n * (eth - (*st).filt[4]);
-    let tth = control(p, g0, 4u, eth, deth, (*st).integ[4]);
-    let epsi = qpsi - wpsi;
-    let depsi = n * (epsi - (*st).filt[5]);
-    let tpsi = control(p, g0, 5u, epsi, depsi, (*st).integ[5]);
-    let thrust = o((*p).mass_ctrl * (*p).g) + uz;
+    let n_filt = (*fp).n_filter;
+    let ex = qx - state[0];
+    let dex = n_filt * (ex - (*st).filt[0]);
+    let theta_d = control(fp, g0, 0u, ex, dex, (*st).integ[0]);
+    let ey = qy - state[1];
+    let dey = n_filt * (ey - (*st).filt[1]);
+    let phi_d = control(fp, g0, 1u, ey, dey, (*st).integ[1]);
+    let ez = qz - state[2];
+    let dez = -state[8];
+    let uz = control(fp, g0, 2u, ez, dez, (*st).integ[2]);
+    let ephi = phi_d - state[3];
+    let dephi = n_filt * (ephi - (*st).filt[3]);
+    let tau_phi = control(fp, g0, 3u, ephi, dephi, (*st).integ[3]);
+    let eth = theta_d - state[4];
+    let deth = n_filt * (eth - (*st).filt[4]);
+    let tau_theta = control(fp, g0, 4u, eth, deth, (*st).integ[4]);
+    let epsi = qpsi - psi_rel;
+    let depsi = n_filt * (epsi - (*st).filt[5]);
+    let tau_psi = control(fp, g0, 5u, epsi, depsi, (*st).integ[5]);
+    let thrust = o((*fp).mass_ctrl * (*fp).g) + uz;
 
-    let u = mix(p, thrust, tphi, tth, tpsi);
-    let pay = t >= (*p).t_payload;
-    let inv_m = select((*p).inv_m, (*p).inv_m_pay, pay);
+    let u = mix(fp, thrust, tau_phi, tau_theta, tau_psi);
+    let pay = t >= (*fp).t_payload;
+    let inv_m = select((*fp).inv_m, (*fp).inv_m_pay, pay);
     let inv_j = vec3<f32>(
-        select((*p).inv_jx, (*p).inv_jx_pay, pay),
-        select((*p).inv_jy, (*p).inv_jy_pay, pay),
-        select((*p).inv_jz, (*p).inv_jz_pay, pay),
+        select((*fp).inv_jx, (*fp).inv_jx_pay, pay),
+        select((*fp).inv_jy, (*fp).inv_jy_pay, pay),
+        select((*fp).inv_jz, (*fp).inv_jz_pay, pay),
     );
-    var next = rk4(p, s, u, inv_m, inv_j);
-    let dx = reference_increment(p, 0u, k);
-    let dy = reference_increment(p, 1u, k);
-    let dz = reference_increment(p, 2u, k);
-    let dpsi = reference_increment(p, 3u, k);
+    var next = rk4(fp, state, u, inv_m, inv_j);
+    let dx = reference_increment(fp, 0u, k);
+    let dy = reference_increment(fp, 1u, k);
+    let dz = reference_increment(fp, 2u, k);
+    let dpsi = reference_increment(fp, 3u, k);
     next[0] = next[0] - dx;
     next[1] = next[1] - dy;
     next[2] = next[2] - dz;
-    (*st).s = next;
+    (*st).rel_state = next;
 
-    let dt = (*p).dt;
+    let dt = (*fp).dt;
     (*st).integ[0] = (*st).integ[0] + dt * ex;
     (*st).integ[1] = (*st).integ[1] + dt * ey;
     (*st).integ[2] = (*st).integ[2] + dt * ez;
@@ -446,13 +477,13 @@ fn step(p: ptr<function, FlightParams>, g0: u32, st: ptr<function, FlightState>)
     (*st).pref[2] = qz - dz;
     (*st).pref[3] = qpsi - dpsi;
 
-    let tdt = o(t * dt);
-    (*st).block[0] = (*st).block[0] + tdt * abs(s[0]);
-    (*st).block[1] = (*st).block[1] + tdt * abs(s[1]);
-    (*st).block[2] = (*st).block[2] + tdt * abs(s[2]);
-    (*st).block[3] = (*st).block[3] + tdt * abs(phi_d - s[3]);
-    (*st).block[4] = (*st).block[4] + tdt * abs(theta_d - s[4]);
-    (*st).block[5] = (*st).block[5] + tdt * abs(wpsi);
+    let t_dt = o(t * dt);
+    (*st).block[0] = (*st).block[0] + t_dt * abs(state[0]);
+    (*st).block[1] = (*st).block[1] + t_dt * abs(state[1]);
+    (*st).block[2] = (*st).block[2] + t_dt * abs(state[2]);
+    (*st).block[3] = (*st).block[3] + t_dt * abs(phi_d - state[3]);
+    (*st).block[4] = (*st).block[4] + t_dt * abs(theta_d - state[4]);
+    (*st).block[5] = (*st).block[5] + t_dt * abs(psi_rel);
     if ((k + 1u) % ITAE_BLOCK == 0u) {
         (*st).itae[0] = (*st).itae[0] + (*st).block[0];
         (*st).itae[1] = (*st).itae[1] + (*st).block[1];
@@ -477,21 +508,21 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
         return;
     }
     let pair = dispatch.first_pair + local;
-    var p = params[pair % dispatch.scenarios];
+    var fp = params[pair % dispatch.scenarios];
     let g0 = (pair / dispatch.scenarios) * 12u;
     var st = states[local];
     // The host clears the states; a flight at step 0 starts from rest
     // (idempotent: a flight that diverges at step 0 stays at step 0).
     if (st.step == 0u) {
-        st = init_state(&p);
+        st = init_state(&fp);
     }
-    let end = min(st.step + dispatch.steps, p.n_steps);
+    let end = min(st.step + dispatch.steps, fp.n_steps);
     // The one loop: at most `dispatch.steps` iterations per invocation.
     while (st.status == FLYING && st.step < end) {
-        step(&p, g0, &st);
+        step(&fp, g0, &st);
     }
-    if (st.status == FLYING && st.step == p.n_steps) {
-        finish(&p, &st);
+    if (st.status == FLYING && st.step == fp.n_steps) {
+        finish(&fp, &st);
     }
     states[local] = st;
     results[local] = vec4<u32>(bitcast<u32>(st.cost), st.status, st.step, st.diverged_at);

@@ -2,8 +2,10 @@
 //! ANFIS training and swarm. The defaults are `config/default.toml`, embedded
 //! in the binary; a user's file is merged over them key by key (so a file may
 //! hold only what it changes), then every value is validated. Errors are one
-//! line and name the field.
+//! line and name the field. Every field's doc gives its meaning, unit,
+//! default and source; SI units throughout (m, s, rad, kg, N).
 
+use crate::channels::{CHANNELS, FAMILIES, REFERENCE_AXES};
 use anyhow::{anyhow, bail, Context, Result};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -14,16 +16,27 @@ pub const DEFAULT_TOML: &str = include_str!("../config/default.toml");
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Config {
+    /// The nominal quadrotor (paper Table 3).
     pub plant: PlantConfig,
+    /// Integration step and horizon.
     pub sim: SimConfig,
+    /// The unknown payload of the paper's Fig. 12 (none by default).
     pub payload: PayloadConfig,
+    /// Where a flight counts as diverged.
     pub envelope: EnvelopeConfig,
+    /// The reference trajectory per axis and its prefilter.
     pub reference: ReferenceConfig,
+    /// The PID cascade (paper Table 4).
     pub pid: PidConfig,
+    /// The tuning cost: ITAE weights and scenario aggregation.
     pub cost: CostConfig,
+    /// Training of the four controller ANFIS (paper Table 2).
     pub anfis: AnfisConfig,
+    /// Scaling gains `simulate` flies the ANFIS controllers with.
     pub scaling: ScalingConfig,
+    /// The particle swarm (paper §3.6; SPSO-2011 constants).
     pub pso: crate::swarm::pso::PsoSettings,
+    /// The tuning box and scenarios.
     pub tune: TuneConfig,
 }
 
@@ -31,16 +44,25 @@ pub struct Config {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ScenarioConfig {
+    /// Relative mass added (0.15 = +15 %), dimensionless; > −1.
     pub payload: f64,
+    /// Time it is added, s.
     pub at: f64,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TuneConfig {
+    /// Lower bound of every scaling gain Ge, Gd, Gu, dimensionless (default
+    /// 0.1, the paper's).
     pub lower: f64,
+    /// Upper bound (default 5, the paper's).
     pub upper: f64,
+    /// Scenarios every particle flies; its cost is their `cost.aggregate`
+    /// (default: the nominal flight only, as the paper).
     pub scenarios: Vec<ScenarioConfig>,
+    /// Relative payloads of the test after tuning, added at `payload.at`
+    /// (default 0.10 and 0.15, paper Fig. 12).
     pub payload_test: Vec<f64>,
 }
 
@@ -48,13 +70,21 @@ pub struct TuneConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct AnfisConfig {
+    /// Gaussian MFs per input (default 3; the flight kernel runs exactly 3).
     pub mfs: u32,
+    /// Hybrid-learning epochs (default 20).
     pub epochs: u32,
+    /// Stop once the training RMSE reaches this, in u's unit (default 0).
     pub error_goal: f64,
+    /// Initial premise step size (default 0.01, MATLAB's; ×1.1 / ×0.9 rule).
     pub initial_step: f64,
+    /// Fraction of the samples that train; the rest check (default 0.7).
     pub split: f64,
+    /// Seeds the split (default 2020).
     pub seed: u64,
+    /// Record (e, ė, u) every N-th step of the PID flight (default 10).
     pub sample_every: u32,
+    /// What u is (default `pd`).
     pub target: TrainTarget,
 }
 
@@ -72,14 +102,18 @@ pub enum TrainTarget {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FamilyGains {
+    /// Input gain on e, dimensionless (1 = unscaled).
     pub ge: f64,
+    /// Input gain on ė, dimensionless.
     pub gd: f64,
+    /// Output gain, dimensionless.
     pub gu: f64,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ScalingConfig {
+    /// Per family (default 1 everywhere: the unscaled ANFIS).
     pub xy: FamilyGains,
     pub z: FamilyGains,
     pub att: FamilyGains,
@@ -90,12 +124,17 @@ impl ScalingConfig {
     /// The 12 gains in kernel order (Ge, Gd, Gu per family xy, z, att, yaw).
     pub fn gains(&self) -> [f32; 12] {
         let mut g = [0.0f32; 12];
-        for (f, fg) in [self.xy, self.z, self.att, self.yaw].iter().enumerate() {
+        for (f, fg) in self.families().iter().enumerate() {
             g[3 * f] = fg.ge as f32;
             g[3 * f + 1] = fg.gd as f32;
             g[3 * f + 2] = fg.gu as f32;
         }
         g
+    }
+
+    /// Per family, in `channels::FAMILIES` order.
+    pub fn families(&self) -> [FamilyGains; 4] {
+        [self.xy, self.z, self.att, self.yaw]
     }
 }
 
@@ -103,70 +142,113 @@ impl ScalingConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PlantConfig {
+    /// Gravitational acceleration, m/s² (default 9.81).
     pub g: f64,
+    /// Mass m, kg (default 0.65, Table 3).
     pub mass: f64,
+    /// Arm length l, m (default 0.23, Table 3).
     pub arm_length: f64,
+    /// Inertia about the body x axis, kg·m² (default 7.5e-3, Table 3).
     pub jx: f64,
+    /// Inertia about y, kg·m² (default 7.5e-3, Table 3).
     pub jy: f64,
+    /// Inertia about z, kg·m² (default 1.3e-2, Table 3).
     pub jz: f64,
+    /// Thrust coefficient k, N·s² (rotor thrust k·ω²; default 3.13e-5, Table 3).
     pub thrust_coeff: f64,
+    /// Drag-torque coefficient d, N·m·s² (rotor torque d·ω²; default 7.5e-7, Table 3).
     pub drag_coeff: f64,
+    /// Rotor speed limit, rad/s (default 400: thrust/weight ≈ 3.1; ours, the
+    /// paper gives none).
     pub omega_max: f64,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SimConfig {
+    /// RK4 step, s, with the control held over it (default 0.001).
     pub dt: f64,
+    /// Flight length, s (default 30; horizon/dt ≤ 2²⁴ steps).
     pub horizon: f64,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PayloadConfig {
+    /// Relative mass added, dimensionless (default 0; the paper's test: 0.10, 0.15).
     pub delta: f64,
+    /// Time it is added, s (default 15).
     pub at: f64,
+    /// The inertia grows by the same factor (default true).
     pub scale_inertia: bool,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct EnvelopeConfig {
+    /// |φ|, |θ| must stay below π/2 − this, rad (default 0.05).
     pub tilt_margin: f64,
+    /// |x − x_r|, |y − y_r|, |z − z_r| bound, m (default 10).
     pub max_position_error: f64,
+    /// |ψ − ψ_r| bound, rad (default 3.14).
     pub max_yaw_error: f64,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ReferenceConfig {
+    /// Time constant τ of the prefilter 1/(τs+1) on every reference, s
+    /// (default 1; 0 = none). Ours: SPEC §2's reconstruction.
     pub prefilter_tau: f64,
+    /// Start x, y, z (m) and ψ (rad), hovering at rest (default 0).
     pub initial: [f64; 4],
+    /// x, m (default a 0.1 m step at 0 s).
     pub x: AxisReference,
+    /// y, m (default a 0.15 m step).
     pub y: AxisReference,
+    /// z, m (default a 0.1 m step).
     pub z: AxisReference,
+    /// ψ, rad (default 0).
     pub psi: AxisReference,
+}
+
+impl ReferenceConfig {
+    /// The four axes in `channels::REFERENCE_AXES` order (x, y, z, ψ).
+    pub fn axes(&self) -> [&AxisReference; 4] {
+        [&self.x, &self.y, &self.z, &self.psi]
+    }
 }
 
 /// r(t) = offset + step·H(t−step_at) + ramp·max(t−ramp_at, 0) + amplitude·sin(omega·t + phase).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 #[serde(deny_unknown_fields, default)]
 pub struct AxisReference {
+    /// Constant part, m (rad for ψ).
     pub offset: f64,
+    /// Step height, m (rad).
     pub step: f64,
+    /// Step time, s.
     pub step_at: f64,
+    /// Ramp slope, m/s (rad/s).
     pub ramp: f64,
+    /// Ramp start, s.
     pub ramp_at: f64,
+    /// Sine amplitude, m (rad).
     pub amplitude: f64,
+    /// Sine angular frequency, rad/s.
     pub omega: f64,
+    /// Sine phase, rad.
     pub phase: f64,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PidGains {
+    /// Proportional gain (command unit per error unit).
     pub kp: f64,
+    /// Integral gain (per error unit·s).
     pub ki: f64,
+    /// Derivative gain (per error unit/s).
     pub kd: f64,
 }
 
@@ -174,7 +256,10 @@ pub struct PidGains {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PidConfig {
+    /// N of the derivative filter kd·N·s/(s+N), rad/s (default 100; N·dt < 1).
     pub derivative_filter: f64,
+    /// Per channel (Table 4): x, y → θ_d, φ_d (rad per m), z → thrust (N per
+    /// m), φ, θ, ψ → torque (N·m per rad).
     pub x: PidGains,
     pub y: PidGains,
     pub z: PidGains,
@@ -193,6 +278,8 @@ impl PidConfig {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ChannelWeights {
+    /// Weight of each channel's ITAE in the cost (eq. 23), dimensionless
+    /// (default 1 for x, y, z, ψ; 0 for φ, θ).
     pub x: f64,
     pub y: f64,
     pub z: f64,
@@ -207,17 +294,22 @@ impl ChannelWeights {
     }
 }
 
+/// How a particle's scenario costs become its cost.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Aggregate {
+    /// The mean over the scenarios (default).
     Mean,
+    /// The worst scenario.
     Max,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CostConfig {
+    /// ITAE weights per channel.
     pub weights: ChannelWeights,
+    /// Aggregation over `tune.scenarios`.
     pub aggregate: Aggregate,
 }
 
@@ -309,12 +401,7 @@ impl Config {
         for (i, v) in self.reference.initial.iter().enumerate() {
             finite(&format!("reference.initial[{i}]"), *v)?;
         }
-        for (axis, r) in [
-            ("x", &self.reference.x),
-            ("y", &self.reference.y),
-            ("z", &self.reference.z),
-            ("psi", &self.reference.psi),
-        ] {
+        for (axis, r) in REFERENCE_AXES.iter().zip(self.reference.axes()) {
             for (f, v) in [
                 ("offset", r.offset),
                 ("step", r.step),
@@ -335,19 +422,13 @@ impl Config {
                 self.pid.derivative_filter * self.sim.dt
             );
         }
-        for (name, g) in ["x", "y", "z", "phi", "theta", "psi"]
-            .iter()
-            .zip(self.pid.channels())
-        {
+        for (name, g) in CHANNELS.iter().zip(self.pid.channels()) {
             finite(&format!("pid.{name}.kp"), g.kp)?;
             finite(&format!("pid.{name}.ki"), g.ki)?;
             finite(&format!("pid.{name}.kd"), g.kd)?;
         }
         let w = self.cost.weights;
-        for (name, v) in ["x", "y", "z", "phi", "theta", "psi"]
-            .iter()
-            .zip(w.as_array())
-        {
+        for (name, v) in CHANNELS.iter().zip(w.as_array()) {
             non_negative(&format!("cost.weights.{name}"), v)?;
         }
         if w.as_array().iter().all(|v| *v == 0.0) {
@@ -401,12 +482,7 @@ impl Config {
                 bail!("tune.payload_test[{i}] must be greater than -1, got {d}");
             }
         }
-        for (name, fg) in [
-            ("xy", self.scaling.xy),
-            ("z", self.scaling.z),
-            ("att", self.scaling.att),
-            ("yaw", self.scaling.yaw),
-        ] {
+        for (name, fg) in FAMILIES.iter().zip(self.scaling.families()) {
             finite(&format!("scaling.{name}.ge"), fg.ge)?;
             finite(&format!("scaling.{name}.gd"), fg.gd)?;
             finite(&format!("scaling.{name}.gu"), fg.gu)?;

@@ -1,17 +1,32 @@
 //! quadtune: tune ANFIS+I quadrotor controllers with a particle swarm whose
 //! particles are all flown at once (Housny, Chater & El Fadil, ASTESJ 5(5), 2020).
 //!
-//! Layout:
-//! - [`config`]: the one validated configuration, embedded defaults.
-//! - [`model`]: plant physics, shader-style math, the f64 ground truth.
-//! - [`sim`]: the flight kernel (CPU twin of the WGSL shader), recorded flights, metrics.
-//! - [`report`]: tables, JSON, CSV and figures, written atomically.
-//! - [`cli`]: the `quadtune` command line.
+//! Layers, bottom to top; a module imports only from its own layer or the
+//! layers below it (never upwards, no circles):
+//!
+//! 1. [`error`], [`fsutil`], [`rng`], [`channels`]: bad-input errors, atomic
+//!    file writes, the counter-based generator, the channel vocabulary.
+//! 2. [`anfis`], [`swarm`]: general libraries that know nothing of
+//!    quadrotors — a Sugeno ANFIS with Jang's hybrid learning and MATLAB
+//!    `.fis` files; PSO as solver + state + executor + observers + checkpoints.
+//! 3. [`config`]: the one validated configuration (embeds the swarm's settings).
+//! 4. [`kernel`] (the CPU twin of `shaders/flight.wgsl`) and [`model`] (the
+//!    independent f64 ground truth); neither imports the other.
+//! 5. [`sim`] (recorded flights, step metrics) and [`backend`] (CPU and GPU
+//!    batch flight, comparison, throughput measurement).
+//! 6. [`controllers`] (the paper's four controllers and their training) and
+//!    [`report`] (tables, CSV, figures).
+//! 7. [`tune`]: the whole paper as a pipeline, and `verify`'s pipeline.
+//! 8. [`cli`]: the `quadtune` command line.
+pub mod anfis;
 pub mod backend;
+pub mod channels;
 pub mod cli;
 pub mod config;
 pub mod controllers;
 pub mod error;
+pub mod fsutil;
+pub mod kernel;
 pub mod model;
 pub mod report;
 pub mod rng;

@@ -9,8 +9,8 @@
 //! the paper's figures; the paper itself is not in this repository to
 //! re-check). We run far fewer epochs in the tests.
 
-use quadtune::model::anfis::data::DataSet;
-use quadtune::model::anfis::train::{genfis1, train, MfKind, TrainOptions};
+use quadtune::anfis::data::DataSet;
+use quadtune::anfis::train::{genfis1, train, MfKind, TrainOptions};
 
 fn sinc(v: f64) -> f64 {
     if v == 0.0 {

@@ -4,14 +4,14 @@
 mod common;
 use common::quadtune;
 
+use quadtune::anfis::data::DataSet;
+use quadtune::anfis::fis_file;
+use quadtune::anfis::train::{genfis1, train, MfKind, TrainOptions};
+use quadtune::anfis::Fis;
 use quadtune::config::Config;
 use quadtune::controllers::{flight_params, Controller, Families};
-use quadtune::model::anfis::data::DataSet;
-use quadtune::model::anfis::fis_file;
-use quadtune::model::anfis::kernel::pack;
-use quadtune::model::anfis::train::{genfis1, train, MfKind, TrainOptions};
-use quadtune::model::anfis::Fis;
-use quadtune::sim::params::UNIT_GAINS;
+use quadtune::kernel::anfis_layout::pack;
+use quadtune::kernel::params::UNIT_GAINS;
 use quadtune::sim::record::fly_recorded;
 
 fn trained(kind: MfKind, mfs: &[usize]) -> Fis {
@@ -115,7 +115,7 @@ fn packed_kernel_anfis_matches_the_f64_fis() {
         let e = ((i as f64) * 0.37).sin() * if i % 4 == 0 { 50.0 } else { 1.2 };
         let de = ((i as f64) * 0.73).cos() * if i % 5 == 0 { 80.0 } else { 1.2 };
         let want = fis.eval(&[e as f32 as f64, de as f32 as f64]);
-        let got = quadtune::sim::flight::anfis(&a, e as f32, de as f32) as f64;
+        let got = quadtune::kernel::flight::anfis(&a, e as f32, de as f32) as f64;
         assert!(got.is_finite());
         worst = worst.max((got - want).abs() / (1.0 + want.abs()));
     }

@@ -2,8 +2,8 @@
 //! random swarm (diverging ones included) bit-identical, whatever the group
 //! padding and the thread count.
 
+use quadtune::backend::compare::{compare, random_swarm};
 use quadtune::backend::cpu::{CpuBackend, Width};
-use quadtune::backend::verify::{compare, random_swarm};
 use quadtune::backend::{Backend, Batch};
 use quadtune::config::{Config, ScenarioConfig};
 use quadtune::controllers::Families;
@@ -53,7 +53,7 @@ fn eight_lanes_equal_the_scalar_reference_bit_for_bit() {
     }
     let diverged = scalar
         .iter()
-        .filter(|s| s.status == quadtune::sim::flight::DIVERGED)
+        .filter(|s| s.status == quadtune::kernel::flight::Status::Diverged)
         .count();
     assert!(
         diverged > 10 && diverged < 396,

@@ -3,14 +3,14 @@
 //! adapter: CI installs lavapipe (llvmpipe's Vulkan driver); where none is
 //! found these tests fail under CI=… and print a skip note elsewhere.
 
+use quadtune::backend::compare::{compare, random_swarm};
 use quadtune::backend::cpu::CpuBackend;
 use quadtune::backend::gpu::{GpuBackend, GpuOptions, FLIGHT_WGSL};
-use quadtune::backend::verify::{compare, random_swarm};
 use quadtune::backend::{Backend, Batch};
 use quadtune::config::Config;
 use quadtune::controllers::Families;
-use quadtune::sim::flight::FlightState;
-use quadtune::sim::params::FlightParams;
+use quadtune::kernel::flight::FlightState;
+use quadtune::kernel::params::FlightParams;
 use quadtune::tune::{self, problem::tuning_scenarios, results, RunOptions};
 
 fn module() -> naga::Module {
@@ -69,11 +69,55 @@ fn shader_structs_match_the_rust_structs() {
         n_steps, t_payload, prefilter_keep, n_filter, _pad1, tilt_bound, pos_bound, yaw_bound, _pad0, reference,
         initial, pid, weights, mode, anfis);
     assert_eq!(wgsl_layout(&m, "FlightParams"), params);
-    let state = rust_layout!(FlightState; s, integ, filt, pref, itae, block, step, status, diverged_at, cost);
+    let state = rust_layout!(FlightState; rel_state, integ, filt, pref, itae, block, step, status, diverged_at, cost);
     assert_eq!(wgsl_layout(&m, "FlightState"), state);
     let dispatch =
         rust_layout!(quadtune::backend::gpu::Dispatch; first_pair, pairs, scenarios, steps);
     assert_eq!(wgsl_layout(&m, "Dispatch"), dispatch);
+}
+
+/// The value of a WGSL `const NAME: u32 = …u;` or `f32` constant.
+fn wgsl_const(m: &naga::Module, name: &str) -> naga::Literal {
+    for (_, c) in m.constants.iter() {
+        if c.name.as_deref() == Some(name) {
+            if let naga::Expression::Literal(l) = m.global_expressions[c.init] {
+                return l;
+            }
+            panic!("shader constant {name} is not a literal");
+        }
+    }
+    panic!("constant {name} not in the shader");
+}
+
+/// Every code and offset the shader spells as a constant equals the Rust
+/// one it mirrors: status and mode codes, the ANFIS layout, ITAE blocks,
+/// the penalty.
+#[test]
+fn shader_constants_match_the_rust_constants() {
+    use naga::Literal::{F32, U32};
+    use quadtune::kernel::anfis_layout as layout;
+    use quadtune::kernel::flight::Status;
+    use quadtune::kernel::params::{Mode, ITAE_BLOCK, PENALTY};
+    let m = module();
+    let u = |v: usize| U32(v as u32);
+    for (name, want) in [
+        ("FLYING", U32(Status::Flying as u32)),
+        ("FINISHED", U32(Status::Finished as u32)),
+        ("DIVERGED", U32(Status::Diverged as u32)),
+        ("MODE_PID", U32(Mode::Pid as u32)),
+        ("MODE_ANFIS", U32(Mode::Anfis as u32)),
+        ("MODE_ANFIS_I", U32(Mode::AnfisI as u32)),
+        ("ITAE_BLOCK", U32(ITAE_BLOCK)),
+        ("PENALTY", F32(PENALTY)),
+        ("ANFIS_E_CENTRES", u(layout::E_CENTRES)),
+        ("ANFIS_E_WIDTHS", u(layout::E_WIDTHS)),
+        ("ANFIS_DE_CENTRES", u(layout::DE_CENTRES)),
+        ("ANFIS_DE_WIDTHS", u(layout::DE_WIDTHS)),
+        ("ANFIS_CONSEQUENTS", u(layout::CONSEQUENTS)),
+        ("ANFIS_FLOATS", u(layout::ANFIS_FLOATS)),
+    ] {
+        assert_eq!(wgsl_const(&m, name), want, "shader constant {name}");
+    }
 }
 
 /// The software adapter, or None (then the caller skips, except under CI).
@@ -128,12 +172,12 @@ fn five_hundred_particles_are_bit_identical_over_the_full_flight() {
     };
     let cpu = fly_both(&mut g, &batch, "500 particles × 30,000 steps");
     // The compact read-back the swarm uses carries the same cost, status and steps.
-    let outcomes = g.run_outcomes(&batch).unwrap();
-    let want: Vec<quadtune::backend::Outcome> = cpu.iter().map(Into::into).collect();
+    let outcomes = g.run_results(&batch).unwrap();
+    let want: Vec<quadtune::backend::FlightResult> = cpu.iter().map(Into::into).collect();
     assert!(outcomes == want, "outcomes differ from the full states");
     let diverged = cpu
         .iter()
-        .filter(|s| s.status == quadtune::sim::flight::DIVERGED)
+        .filter(|s| s.status == quadtune::kernel::flight::Status::Diverged)
         .count();
     assert!(
         diverged > 20 && diverged < 480,
@@ -220,7 +264,8 @@ fn a_seeded_pso_run_is_identical_on_both_backends() {
     );
     assert_eq!(a.state.best_cost.to_bits(), b.state.best_cost.to_bits());
     assert!(
-        results::results_json(&cfg, &a) == results::results_json(&cfg, &b),
+        results::Results::new(&cfg, &a).to_json().unwrap()
+            == results::Results::new(&cfg, &b).to_json().unwrap(),
         "results.json differs"
     );
 }

@@ -2,9 +2,9 @@
 
 use nalgebra::Vector4;
 use quadtune::config::Config;
+use quadtune::kernel::params::{FlightParams, UNIT_GAINS};
 use quadtune::model::cascade_f64::fly_pid64;
 use quadtune::model::plant_f64::{Plant64, State64};
-use quadtune::sim::params::{FlightParams, UNIT_GAINS};
 use quadtune::sim::record::fly_recorded;
 
 /// Open loop, tumbling: large body rates and unequal torques excite every
@@ -23,7 +23,7 @@ fn open_loop_tumble_agrees_with_f64_model() {
     let u64 = Vector4::new(6.5, 0.01f32 as f64, -0.02f32 as f64, 0.003f32 as f64);
     let mut worst = 0.0f64;
     for _ in 0..200 {
-        s32 = quadtune::sim::flight::rk4(&p, &s32, &u, p.inv_m, &[p.inv_jx, p.inv_jy, p.inv_jz]);
+        s32 = quadtune::kernel::flight::rk4(&p, &s32, &u, p.inv_m, &[p.inv_jx, p.inv_jy, p.inv_jz]);
         s64 = plant.rk4(&s64, &u64, cfg.sim.dt);
         let a = s64.to_array();
         for i in 0..12 {
@@ -51,8 +51,8 @@ fn pid_flight_agrees_with_f64_model() {
     let mut worst_ang = 0.0f64;
     for (s, a) in f32_flight.samples.iter().zip(&f64_flight.states) {
         for i in 0..3 {
-            worst_pos = worst_pos.max((s.s[i] as f64 - a[i]).abs());
-            worst_ang = worst_ang.max((s.s[3 + i] as f64 - a[3 + i]).abs());
+            worst_pos = worst_pos.max((s.state[i] as f64 - a[i]).abs());
+            worst_ang = worst_ang.max((s.state[3 + i] as f64 - a[3 + i]).abs());
         }
     }
     // Bound: 1e-5 m on a 0.1–0.15 m step (measured ~1e-7), 1e-5 rad on attitude.
@@ -81,7 +81,7 @@ fn payload_flight_agrees_with_f64_model() {
     let f64_flight = fly_pid64(&cfg);
     let mut worst = 0.0f64;
     for (s, a) in f32_flight.samples.iter().zip(&f64_flight.states) {
-        worst = worst.max((s.s[2] as f64 - a[2]).abs());
+        worst = worst.max((s.state[2] as f64 - a[2]).abs());
     }
     assert!(worst < 1e-5, "z differs by {worst:e} m");
     // The payload visibly pulls z down right after it is added (the z loop then recovers).

@@ -1,9 +1,13 @@
 //! The swarm on standard test functions, its bounds, determinism, checkpoints
 //! and bad settings.
 
-use quadtune::swarm::checkpoint;
+use quadtune::swarm::checkpoint::{self, Checkpointer};
+use quadtune::swarm::executor::Executor;
+use quadtune::swarm::observer::Observer;
 use quadtune::swarm::problem::{BatchProblem, FnProblem};
-use quadtune::swarm::pso::{Boundary, Pso, PsoSettings, PsoState, Topology};
+use quadtune::swarm::pso::{Boundary, Pso, PsoSettings, Topology};
+use quadtune::swarm::solver::Solver;
+use quadtune::swarm::state::PsoState;
 
 fn settings(particles: usize, iterations: usize, seed: u64) -> PsoSettings {
     PsoSettings {
@@ -14,14 +18,15 @@ fn settings(particles: usize, iterations: usize, seed: u64) -> PsoSettings {
     }
 }
 
-fn never(_: f64) -> bool {
-    false
+/// Runs `pso` on `problem` from scratch with no observers.
+fn run_fresh(pso: &Pso, problem: &mut dyn BatchProblem) -> anyhow::Result<PsoState> {
+    Executor::new(pso, problem).run(None)
 }
 
 fn minimise(s: PsoSettings, lo: f64, hi: f64, dim: usize, f: fn(&[f64]) -> f64) -> PsoState {
-    let pso = Pso::new(s, vec![lo; dim], vec![hi; dim]).unwrap();
+    let pso = Pso::new(s).unwrap();
     let mut p = FnProblem::new(vec![lo; dim], vec![hi; dim], f);
-    pso.run(&mut p, pso.init(), &mut [], None, &never).unwrap()
+    run_fresh(&pso, &mut p).unwrap()
 }
 
 fn sphere(x: &[f64]) -> f64 {
@@ -82,7 +87,7 @@ fn bounded_problems_never_leave_their_bounds() {
         s.c1 = 2.5;
         s.c2 = 2.5;
         let (lo, hi) = (vec![0.1, -3.0, 2.0], vec![5.0, -1.0, 2.5]);
-        let pso = Pso::new(s, lo.clone(), hi.clone()).unwrap();
+        let pso = Pso::new(s).unwrap();
         // Minimum outside the box: particles press against the bounds.
         let mut outside = 0usize;
         let mut p = FnProblem::new(lo.clone(), hi.clone(), |x: &[f64]| {
@@ -94,7 +99,7 @@ fn bounded_problems_never_leave_their_bounds() {
             }
             (x[0] + 10.0).powi(2) + (x[1] - 10.0).powi(2) + x[2]
         });
-        let st = pso.run(&mut p, pso.init(), &mut [], None, &never).unwrap();
+        let st = run_fresh(&pso, &mut p).unwrap();
         assert_eq!(outside, 0, "{boundary:?}: a particle left the box");
         // Clamping lands exactly on the corner; reflection bounces near it.
         let tol = if boundary == Boundary::Clamp {
@@ -145,40 +150,33 @@ fn killed_during_iteration_3_and_resumed_gives_identical_result() {
     let ck = dir.path().join("ck.json");
     let s = settings(25, 8, 11);
     let (lo, hi) = (vec![-5.0; 6], vec![5.0; 6]);
-    let pso = Pso::new(s.clone(), lo.clone(), hi.clone()).unwrap();
-    let whole = pso
-        .run(
-            &mut FnProblem::new(lo.clone(), hi.clone(), rastrigin),
-            pso.init(),
-            &mut [],
-            None,
-            &never,
-        )
-        .unwrap();
+    let pso = Pso::new(s.clone()).unwrap();
+    let whole = run_fresh(&pso, &mut FnProblem::new(lo.clone(), hi.clone(), rastrigin)).unwrap();
 
-    let save = |st: &PsoState| checkpoint::save(&ck, "fp", &s, st);
+    let mut saver = Checkpointer {
+        path: ck.clone(),
+        fingerprint: "fp".into(),
+        settings: s.clone(),
+    };
     let mut dying = Killed {
         inner: FnProblem::new(lo.clone(), hi.clone(), rastrigin),
         calls: 0,
         die_at: 3,
     };
-    let err = pso
-        .run(&mut dying, pso.init(), &mut [], Some(&save), &never)
+    let err = Executor::new(&pso, &mut dying)
+        .observe(&mut saver)
+        .run(None)
         .unwrap_err();
     assert_eq!(err.to_string(), "killed");
-    let st = checkpoint::load(&ck, "fp", &s, 6).unwrap();
+    let st: PsoState = checkpoint::load(&ck, "fp", &s).unwrap();
     assert_eq!(
         st.iteration, 2,
         "the checkpoint holds the last completed iteration"
     );
-    let resumed = pso
-        .run(
-            &mut FnProblem::new(lo, hi, rastrigin),
-            st,
-            &mut [],
-            Some(&save),
-            &never,
-        )
+    let mut problem = FnProblem::new(lo, hi, rastrigin);
+    let resumed = Executor::new(&pso, &mut problem)
+        .observe(&mut saver)
+        .run(Some(st))
         .unwrap();
     assert_eq!(
         resumed.best.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
@@ -187,78 +185,164 @@ fn killed_during_iteration_3_and_resumed_gives_identical_result() {
     assert_eq!(resumed, whole);
 }
 
+/// Records what it is shown; fails at a given iteration.
+struct Recorder {
+    seen: Vec<usize>,
+    finished: bool,
+    fail_at: Option<usize>,
+}
+
+impl Observer<PsoState> for Recorder {
+    fn observe(&mut self, s: &PsoState) -> anyhow::Result<()> {
+        self.seen.push(s.iteration);
+        match self.fail_at {
+            Some(k) if k == s.iteration => anyhow::bail!("disk full at {k}"),
+            _ => Ok(()),
+        }
+    }
+    fn finish(&mut self, _: &PsoState) -> anyhow::Result<()> {
+        self.finished = true;
+        Ok(())
+    }
+}
+
+#[test]
+fn observers_see_every_iteration_and_their_errors_stop_the_run() {
+    let pso = Pso::new(settings(6, 4, 1)).unwrap();
+    let mut rec = Recorder {
+        seen: vec![],
+        finished: false,
+        fail_at: None,
+    };
+    let mut p = FnProblem::new(vec![-1.0; 2], vec![1.0; 2], sphere);
+    Executor::new(&pso, &mut p)
+        .observe(&mut rec)
+        .run(None)
+        .unwrap();
+    assert_eq!(rec.seen, [1, 2, 3, 4]);
+    assert!(rec.finished);
+
+    let mut failing = Recorder {
+        seen: vec![],
+        finished: false,
+        fail_at: Some(2),
+    };
+    let mut p = FnProblem::new(vec![-1.0; 2], vec![1.0; 2], sphere);
+    let err = Executor::new(&pso, &mut p)
+        .observe(&mut failing)
+        .run(None)
+        .unwrap_err();
+    assert_eq!(err.to_string(), "disk full at 2");
+    assert_eq!(failing.seen, [1, 2]);
+    assert!(!failing.finished);
+    assert_eq!(
+        p.evaluations,
+        2 * 6,
+        "the run stopped at the failing observer"
+    );
+}
+
+/// Costs above 10 are failures: they are counted and left out of the mean.
+struct Failing;
+
+impl BatchProblem for Failing {
+    fn bounds(&self) -> (Vec<f64>, Vec<f64>) {
+        (vec![0.0], vec![20.0])
+    }
+    fn evaluate(&mut self, x: &[Vec<f64>]) -> anyhow::Result<Vec<f64>> {
+        Ok(x.iter().map(|v| v[0]).collect())
+    }
+    fn is_failure(&self, cost: f64) -> bool {
+        cost > 10.0
+    }
+}
+
+#[test]
+fn the_problem_says_which_costs_are_failures() {
+    let pso = Pso::new(settings(50, 1, 5)).unwrap();
+    let st = run_fresh(&pso, &mut Failing).unwrap();
+    let xs: Vec<f64> = st.positions.iter().map(|x| x[0]).collect();
+    let ok: Vec<f64> = xs.iter().cloned().filter(|&x| x <= 10.0).collect();
+    let h = &st.history[0];
+    assert_eq!(h.diverged, 50 - ok.len());
+    assert!(h.diverged > 0 && !ok.is_empty(), "{xs:?}");
+    let mean = ok.iter().sum::<f64>() / ok.len() as f64;
+    assert_eq!(h.mean_cost, mean);
+}
+
+#[test]
+fn a_resumed_state_of_the_wrong_shape_is_refused() {
+    let pso = Pso::new(settings(5, 5, 1)).unwrap();
+    let p = FnProblem::new(vec![0.0; 2], vec![1.0; 2], sphere);
+    let mut st = pso.init(&p).unwrap();
+    pso.check_state(&p, &st).unwrap();
+    st.positions.pop();
+    let err = pso.check_state(&p, &st).unwrap_err().to_string();
+    assert!(err.contains("inconsistent"), "{err}");
+    let mut st = pso.init(&p).unwrap();
+    st.iteration = 3;
+    let mut p2 = FnProblem::new(vec![0.0; 2], vec![1.0; 2], sphere);
+    let err = Executor::new(&pso, &mut p2).run(Some(st)).unwrap_err();
+    assert!(err.to_string().contains("inconsistent"), "{err}");
+    assert_eq!(p2.evaluations, 0);
+}
+
 #[test]
 fn bad_settings_and_checkpoints_are_clear_errors() {
-    let e = |s: PsoSettings, lo: Vec<f64>, hi: Vec<f64>| {
-        Pso::new(s, lo, hi)
-            .err()
-            .map(|e| e.to_string())
-            .unwrap_or_default()
+    let e = |s: PsoSettings| Pso::new(s).err().map(|e| e.to_string()).unwrap_or_default();
+    assert_eq!(e(settings(0, 5, 1)), "pso.particles must be at least 1");
+    assert_eq!(e(settings(5, 0, 1)), "pso.iterations must be at least 1");
+    let bounds_error = |lo: f64, hi: f64| {
+        let pso = Pso::new(settings(5, 5, 1)).unwrap();
+        let p = FnProblem::new(vec![lo], vec![hi], sphere);
+        pso.init(&p).unwrap_err().to_string()
     };
-    let ok = || (vec![0.0], vec![1.0]);
-    let (lo, hi) = ok();
     assert_eq!(
-        e(settings(0, 5, 1), lo, hi),
-        "pso.particles must be at least 1"
-    );
-    let (lo, hi) = ok();
-    assert_eq!(
-        e(settings(5, 0, 1), lo, hi),
-        "pso.iterations must be at least 1"
-    );
-    assert_eq!(
-        e(settings(5, 5, 1), vec![1.0], vec![1.0]),
+        bounds_error(1.0, 1.0),
         "bound 0: lo (1) must be below hi (1), both finite"
     );
     assert_eq!(
-        e(settings(5, 5, 1), vec![2.0], vec![1.0]),
+        bounds_error(2.0, 1.0),
         "bound 0: lo (2) must be below hi (1), both finite"
     );
     let mut s = settings(5, 5, 1);
     s.c1 = f64::NAN;
-    let (lo, hi) = ok();
-    assert_eq!(e(s, lo, hi), "pso.c1 must be a finite number ≥ 0, got NaN");
+    assert_eq!(e(s), "pso.c1 must be a finite number ≥ 0, got NaN");
     let mut s = settings(5, 5, 1);
     s.inertia_start = -0.5;
-    let (lo, hi) = ok();
     assert_eq!(
-        e(s, lo, hi),
+        e(s),
         "pso.inertia_start must be a finite number ≥ 0, got -0.5"
     );
 
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("ck.json");
     std::fs::write(&p, "{ not json").unwrap();
-    let err = checkpoint::load(&p, "fp", &settings(5, 5, 1), 1)
-        .unwrap_err()
-        .to_string();
+    let load = |path: &std::path::Path, fp: &str, s: PsoSettings| {
+        checkpoint::load::<PsoSettings, PsoState>(path, fp, &s)
+            .unwrap_err()
+            .to_string()
+    };
+    let err = load(&p, "fp", settings(5, 5, 1));
     assert!(
         err.starts_with(&format!("checkpoint {} is not readable", p.display())),
         "{err}"
     );
-    let err = checkpoint::load(&dir.path().join("none.json"), "fp", &settings(5, 5, 1), 1)
-        .unwrap_err()
-        .to_string();
+    let err = load(&dir.path().join("none.json"), "fp", settings(5, 5, 1));
     assert!(err.starts_with("cannot read checkpoint"), "{err}");
-    let pso = Pso::new(settings(5, 5, 1), vec![0.0], vec![1.0]).unwrap();
-    checkpoint::save(&p, "fp", &settings(5, 5, 1), &pso.init()).unwrap();
-    let err = checkpoint::load(&p, "other", &settings(5, 5, 1), 1)
-        .unwrap_err()
-        .to_string();
+    let pso = Pso::new(settings(5, 5, 1)).unwrap();
+    let problem = FnProblem::new(vec![0.0], vec![1.0], sphere);
+    checkpoint::save(&p, "fp", &settings(5, 5, 1), &pso.init(&problem).unwrap()).unwrap();
+    let err = load(&p, "other", settings(5, 5, 1));
     assert!(err.contains("belongs to another run"), "{err}");
-    let err = checkpoint::load(&p, "fp", &settings(5, 6, 1), 1)
-        .unwrap_err()
-        .to_string();
+    let err = load(&p, "fp", settings(5, 6, 1));
     assert!(err.contains("other swarm settings"), "{err}");
 }
 
 #[test]
 fn nan_costs_are_rejected() {
-    let pso = Pso::new(settings(4, 2, 1), vec![0.0], vec![1.0]).unwrap();
+    let pso = Pso::new(settings(4, 2, 1)).unwrap();
     let mut p = FnProblem::new(vec![0.0], vec![1.0], |_: &[f64]| f64::NAN);
-    let err = pso
-        .run(&mut p, pso.init(), &mut [], None, &never)
-        .unwrap_err()
-        .to_string();
+    let err = run_fresh(&pso, &mut p).unwrap_err().to_string();
     assert!(err.contains("costs must be numbers or +∞"), "{err}");
 }

@@ -1,9 +1,9 @@
 //! The paper's scenario (SPEC §2) and other trajectories, on the f32 kernel.
 
 use quadtune::config::{AxisReference, Config};
+use quadtune::kernel::flight::{reference, reference_increment, Status};
+use quadtune::kernel::params::{FlightParams, UNIT_GAINS};
 use quadtune::model::cascade_f64::{fly_pid64, reference64, reference_rate64};
-use quadtune::sim::flight::{reference, reference_increment, FINISHED};
-use quadtune::sim::params::{FlightParams, UNIT_GAINS};
 use quadtune::sim::record::fly_recorded;
 
 /// Issue 2's acceptance bounds around Table 6's PID row (paper: 5.17 %, 2.9 s, 1.003, 1.49).
@@ -11,7 +11,7 @@ use quadtune::sim::record::fly_recorded;
 fn pid_flight_reproduces_table6_x_and_y() {
     let cfg = Config::default();
     let f = fly_recorded(&FlightParams::pid(&cfg), &UNIT_GAINS);
-    assert_eq!(f.last.status, FINISHED);
+    assert_eq!(f.last.status(), Some(Status::Finished));
     let m = f.metrics(&cfg);
     let x = m[0].1;
     let y = m[1].1;
@@ -40,7 +40,7 @@ fn two_flights_are_bit_identical() {
         .samples
         .iter()
         .zip(&b.samples)
-        .all(|(x, y)| x.s.map(f32::to_bits) == y.s.map(f32::to_bits)));
+        .all(|(x, y)| x.state.map(f32::to_bits) == y.state.map(f32::to_bits)));
 }
 
 fn helix() -> Config {
@@ -110,11 +110,11 @@ fn helix_flight_agrees_with_f64_model() {
     let cfg = helix();
     let f32_flight = fly_recorded(&FlightParams::pid(&cfg), &UNIT_GAINS);
     let f64_flight = fly_pid64(&cfg);
-    assert_eq!(f32_flight.last.status, FINISHED);
+    assert_eq!(f32_flight.last.status(), Some(Status::Finished));
     let mut worst = 0.0f64;
     for (s, a) in f32_flight.samples.iter().zip(&f64_flight.states) {
         for i in 0..6 {
-            worst = worst.max((s.s[i] as f64 - a[i]).abs());
+            worst = worst.max((s.state[i] as f64 - a[i]).abs());
         }
     }
     assert!(worst < 2e-5, "helix state differs by {worst:e}");
@@ -141,8 +141,11 @@ fn diverging_flight_is_penalised_and_ranked() {
     cfg.pid.phi.kp = -0.5;
     let b = fly_recorded(&FlightParams::pid(&cfg), &UNIT_GAINS);
     for f in [&a, &b] {
-        assert_eq!(f.last.status, quadtune::sim::flight::DIVERGED);
-        assert!(f.last.cost.is_finite() && f.last.cost >= quadtune::sim::params::PENALTY);
+        assert_eq!(
+            f.last.status(),
+            Some(quadtune::kernel::flight::Status::Diverged)
+        );
+        assert!(f.last.cost.is_finite() && f.last.cost >= quadtune::kernel::params::PENALTY);
     }
     assert!(a.last.diverged_at < b.last.diverged_at);
     assert!(

@@ -7,7 +7,7 @@ use common::quadtune;
 use quadtune::backend::cpu::CpuBackend;
 use quadtune::backend::{Backend, Batch};
 use quadtune::config::Config;
-use quadtune::sim::flight::FlightState;
+use quadtune::kernel::flight::FlightState;
 use quadtune::tune::{self, results, RunOptions};
 use std::process::Command;
 
@@ -28,7 +28,7 @@ fn no_checkpoint() -> RunOptions {
 }
 
 /// A whole run on the CPU backend with `threads` threads, no checkpoint.
-fn tune_on_cpu(cfg: &Config, threads: usize) -> tune::TuneOutcome {
+fn tune_on_cpu(cfg: &Config, threads: usize) -> tune::TuneRun {
     tune::run(
         cfg,
         &mut CpuBackend::new(threads).unwrap(),
@@ -40,7 +40,7 @@ fn tune_on_cpu(cfg: &Config, threads: usize) -> tune::TuneOutcome {
 
 fn results_text(cfg: &Config, backend: &mut dyn Backend, opts: &RunOptions) -> String {
     let o = tune::run(cfg, backend, opts, &mut []).unwrap();
-    serde_json::to_string_pretty(&results::results_json(cfg, &o)).unwrap()
+    results::Results::new(cfg, &o).to_json().unwrap()
 }
 
 #[test]
@@ -70,7 +70,7 @@ fn pso_anfis_i_has_the_lowest_itae() {
     let cfg = small(30.0, 24, 3);
     let o = tune_on_cpu(&cfg, 0);
     for ch in 0..3 {
-        let itae: Vec<f64> = o.flights.iter().map(|(_, f)| f.itae()[ch]).collect();
+        let itae: Vec<f64> = o.flights.iter().map(|f| f.flight.itae()[ch]).collect();
         let pso = itae[3];
         assert!(itae[..3].iter().all(|&v| pso < v), "channel {ch}: {itae:?}");
     }
@@ -124,8 +124,8 @@ fn killed_during_iteration_3_then_resumed_gives_the_same_gains() {
     );
     assert_eq!(resumed.state, whole.state);
     let (r, w) = (
-        results::results_json(&cfg, &resumed),
-        results::results_json(&cfg, &whole),
+        results::Results::new(&cfg, &resumed).to_json().unwrap(),
+        results::Results::new(&cfg, &whole).to_json().unwrap(),
     );
     assert!(r == w, "results differ after resume");
 }
@@ -173,7 +173,7 @@ fn tune_command_writes_the_whole_report() {
     ] {
         assert!(out.join(f).exists(), "{f} missing");
     }
-    let tuned = quadtune::model::anfis::fis_file::load(&out.join("tuned_z.fis")).unwrap();
+    let tuned = quadtune::anfis::fis_file::load(&out.join("tuned_z.fis")).unwrap();
     assert_eq!(tuned.n_rules(), 9);
     // Resuming a finished run reproduces its results.
     let first = std::fs::read(out.join("results.json")).unwrap();

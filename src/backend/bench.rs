@@ -3,9 +3,9 @@
 //! ANFIS+I flights with gains spread around the trained controller.
 
 use super::{Backend, Batch};
-use crate::config::Config;
-use crate::controllers::{flight_params, Controller, Families};
-use crate::sim::params::Gains;
+use crate::kernel::flight::{advance_lanes, init_state, FlightLanes};
+use crate::kernel::lane::{op_counts, reset_counts, Counted};
+use crate::kernel::params::{FlightParams, Gains};
 use anyhow::Result;
 use serde::Serialize;
 use std::time::Instant;
@@ -25,7 +25,7 @@ pub struct Record {
 
 /// Gains in [0.5, 1.5]: almost every flight survives the whole horizon.
 pub fn bench_swarm(n: usize, seed: u64) -> Vec<Gains> {
-    crate::backend::verify::random_swarm(n, seed, 0.5, 1.5)
+    super::compare::random_swarm(n, seed, 0.5, 1.5)
         .into_iter()
         .enumerate()
         .map(|(i, g)| {
@@ -38,22 +38,11 @@ pub fn bench_swarm(n: usize, seed: u64) -> Vec<Gains> {
         .collect()
 }
 
-/// The constants a bench flight uses: the default scenario, `steps` long.
-pub fn bench_params(
-    cfg: &Config,
-    fam: &Families,
-    steps: u32,
-) -> Result<crate::sim::params::FlightParams> {
-    let mut c = cfg.clone();
-    c.sim.horizon = steps as f64 * c.sim.dt;
-    flight_params(&c, Controller::AnfisI, Some(fam))
-}
-
 /// Times one batch (after one small warm-up batch).
 pub fn measure(
     backend: &mut dyn Backend,
     threads: usize,
-    params: &crate::sim::params::FlightParams,
+    params: &FlightParams,
     particles: usize,
 ) -> Result<Record> {
     let gains = bench_swarm(particles, 7);
@@ -63,21 +52,12 @@ pub fn measure(
         gains: &gains[..particles.min(64)],
     })?;
     let t = Instant::now();
-    let states = backend.run_outcomes(&Batch {
+    let results = backend.run_results(&Batch {
         scenarios: &scenarios,
         gains: &gains,
     })?;
     let seconds = t.elapsed().as_secs_f64();
-    let flown: u64 = states
-        .iter()
-        .map(|s| {
-            if s.status == crate::sim::flight::DIVERGED {
-                s.diverged_at as u64
-            } else {
-                s.step as u64
-            }
-        })
-        .sum();
+    let flown: u64 = results.iter().map(|r| r.steps_flown() as u64).sum();
     Ok(Record {
         device: backend.describe(),
         threads,
@@ -93,11 +73,9 @@ pub fn measure(
 /// other), counted over `steps` steps of one flight with unit gains. The
 /// per-step scalar work shared by every flight of a scenario (time,
 /// references) is not included.
-pub fn ops_per_step(params: &crate::sim::params::FlightParams, steps: u32) -> [f64; 4] {
-    use crate::sim::flight::{advance_lanes, init_state, Lanes};
-    use crate::sim::lane::{op_counts, reset_counts, Counted};
+pub fn ops_per_step(params: &FlightParams, steps: u32) -> [f64; 4] {
     let g = [Counted(1.0); 12];
-    let mut l = Lanes::<Counted>::pack(&[init_state(params)]);
+    let mut l = FlightLanes::<Counted>::pack(&[init_state(params)]);
     reset_counts();
     let steps = steps.min(params.n_steps).max(1);
     advance_lanes(params, &g, &mut l, steps, &mut ());

@@ -1,4 +1,4 @@
-//! The CPU backend: the f32 kernel (`sim::flight`) over all pairs in
+//! The CPU backend: the f32 kernel (`kernel::flight`) over all pairs in
 //! parallel with rayon, eight flights of a scenario per [`F32x8`] group so
 //! the vector units fly them in lockstep (AVX2 when the CPU has it, chosen at
 //! run time). Lane i of a group computes exactly what the scalar reference
@@ -6,10 +6,11 @@
 //! nor on the thread count (tested).
 
 use super::{Backend, Batch};
-use crate::sim::flight::{advance, advance_lanes, init_state, FlightState, Lanes};
-use crate::sim::lane::{F32x8, Lane};
-use crate::sim::params::{FlightParams, Gains};
+use crate::kernel::flight::{advance, advance_lanes, init_state, FlightLanes, FlightState};
+use crate::kernel::lane::{F32x8, Lane};
+use crate::kernel::params::{FlightParams, Gains};
 use anyhow::{Context, Result};
+use bytemuck::Zeroable;
 use rayon::prelude::*;
 
 /// How the CPU backend flies.
@@ -47,11 +48,11 @@ impl CpuBackend {
 
 /// Flies eight pairs of one scenario; `gains` and `out` have 8 entries.
 #[inline(always)]
-fn fly8(p: &FlightParams, gains: &[Gains; 8], out: &mut [FlightState; 8]) {
+fn fly8(fp: &FlightParams, gains: &[Gains; 8], out: &mut [FlightState; 8]) {
     let g: [F32x8; 12] = std::array::from_fn(|d| F32x8::from_fn(|i| gains[i][d]));
-    let init = init_state(p);
-    let mut l = Lanes::<F32x8>::pack(&[init; 8]);
-    advance_lanes(p, &g, &mut l, p.n_steps, &mut ());
+    let init = init_state(fp);
+    let mut l = FlightLanes::<F32x8>::pack(&[init; 8]);
+    advance_lanes(fp, &g, &mut l, fp.n_steps, &mut ());
     for (i, o) in out.iter_mut().enumerate() {
         *o = l.unpack(i);
     }
@@ -88,16 +89,17 @@ impl Backend for CpuBackend {
     }
 
     fn run(&mut self, batch: &Batch) -> Result<Vec<FlightState>> {
-        let s = batch.scenarios.len();
-        let n = batch.gains.len();
+        let n_scenarios = batch.scenarios.len();
+        let n_particles = batch.gains.len();
         if self.width == Width::Scalar {
             return Ok(self.pool.install(|| {
                 (0..batch.pairs())
                     .into_par_iter()
                     .map(|pair| {
-                        let p = &batch.scenarios[pair % s];
-                        let mut st = init_state(p);
-                        advance(p, &batch.gains[pair / s], &mut st, p.n_steps, &mut ());
+                        let fp = &batch.scenarios[pair % n_scenarios];
+                        let mut st = init_state(fp);
+                        let gains = &batch.gains[pair / n_scenarios];
+                        advance(fp, gains, &mut st, fp.n_steps, &mut ());
                         st
                     })
                     .collect()
@@ -105,39 +107,29 @@ impl Backend for CpuBackend {
         }
         // Groups of eight particles of one scenario; the last group of each
         // scenario is padded by repeating its last particle (results dropped).
-        let groups_per = n.div_ceil(8);
+        let groups_per = n_particles.div_ceil(8);
         let results: Vec<(usize, usize, [FlightState; 8])> = self.pool.install(|| {
-            (0..s * groups_per)
+            (0..n_scenarios * groups_per)
                 .into_par_iter()
                 .map(|gi| {
                     let (sc, grp) = (gi / groups_per, gi % groups_per);
                     let first = grp * 8;
                     let gains: [Gains; 8] =
-                        std::array::from_fn(|i| batch.gains[(first + i).min(n - 1)]);
-                    let mut out = [FlightState::default_zeroed(); 8];
+                        std::array::from_fn(|i| batch.gains[(first + i).min(n_particles - 1)]);
+                    let mut out = [FlightState::zeroed(); 8];
                     fly8_dispatch(&batch.scenarios[sc], &gains, &mut out);
                     (sc, first, out)
                 })
                 .collect()
         });
-        let mut states = vec![FlightState::default_zeroed(); batch.pairs()];
+        let mut states = vec![FlightState::zeroed(); batch.pairs()];
         for (sc, first, out) in results {
             for (i, st) in out.iter().enumerate() {
-                if first + i < n {
-                    states[(first + i) * s + sc] = *st;
+                if first + i < n_particles {
+                    states[(first + i) * n_scenarios + sc] = *st;
                 }
             }
         }
         Ok(states)
-    }
-}
-
-trait Zeroed {
-    fn default_zeroed() -> Self;
-}
-
-impl Zeroed for FlightState {
-    fn default_zeroed() -> Self {
-        bytemuck::Zeroable::zeroed()
     }
 }

@@ -8,9 +8,9 @@
 //! After the last dispatch every flight must have finished or diverged: a
 //! flight still flying means a dispatch was cut short, which is an error.
 
-use super::{Backend, Batch, Outcome};
-use crate::sim::flight::{FlightState, FLYING};
-use crate::sim::params::FlightParams;
+use super::{Backend, Batch, FlightResult};
+use crate::kernel::flight::{FlightState, Status};
+use crate::kernel::params::FlightParams;
 use anyhow::{anyhow, bail, Context, Result};
 use bytemuck::{Pod, Zeroable};
 use std::borrow::Cow;
@@ -207,7 +207,7 @@ pub struct GpuBackend {
 
 const STATE: u64 = std::mem::size_of::<FlightState>() as u64;
 const PARAMS: u64 = std::mem::size_of::<FlightParams>() as u64;
-const OUTCOME: u64 = std::mem::size_of::<Outcome>() as u64;
+const RESULT: u64 = std::mem::size_of::<FlightResult>() as u64;
 
 fn storage_entry(binding: u32, read_only: bool) -> wgpu::BindGroupLayoutEntry {
     wgpu::BindGroupLayoutEntry {
@@ -343,7 +343,7 @@ impl GpuBackend {
             qc as u64 * STATE,
             U::STORAGE | U::COPY_DST | U::COPY_SRC,
         );
-        let results = buf("results", qc as u64 * OUTCOME, U::STORAGE | U::COPY_SRC);
+        let results = buf("results", qc as u64 * RESULT, U::STORAGE | U::COPY_SRC);
         let readback = buf("readback", qc as u64 * STATE, U::MAP_READ | U::COPY_DST);
         let uniform = buf("dispatch", 16, U::UNIFORM | U::COPY_DST);
         let bind_group = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
@@ -387,7 +387,7 @@ impl GpuBackend {
     }
 
     /// Flies pairs [first, first + n) and reads back their final states
-    /// (`full`) or only their outcomes, as raw bytes.
+    /// (`full`) or only their results, as raw bytes.
     fn run_chunk(
         &mut self,
         batch: &Batch,
@@ -396,7 +396,7 @@ impl GpuBackend {
         n_steps: u32,
         full: bool,
     ) -> Result<Vec<u8>> {
-        let s = batch.scenarios.len();
+        let n_scenarios = batch.scenarios.len();
         let b = self
             .buffers
             .as_ref()
@@ -404,7 +404,7 @@ impl GpuBackend {
         let d = Dispatch {
             first_pair: first as u32,
             pairs: n as u32,
-            scenarios: s as u32,
+            scenarios: n_scenarios as u32,
             steps: self.chunk_steps,
         };
         self.queue
@@ -431,7 +431,7 @@ impl GpuBackend {
             pass.set_bind_group(0, &b.bind_group, &[]);
             pass.dispatch_workgroups(gx, gy, 1);
         }
-        let bytes = n as u64 * if full { STATE } else { OUTCOME };
+        let bytes = n as u64 * if full { STATE } else { RESULT };
         let src = if full { &b.states } else { &b.results };
         enc.copy_buffer_to_buffer(src, 0, &b.readback, 0, bytes);
         self.queue.submit([enc.finish()]);
@@ -467,7 +467,7 @@ impl GpuBackend {
 /// the driver cut a dispatch short.
 fn check_complete(batch: &Batch, flights: impl Iterator<Item = (u32, u32)>) -> Result<()> {
     for (i, (status, step)) in flights.enumerate() {
-        if status == FLYING {
+        if status == Status::Flying {
             let p = &batch.scenarios[i % batch.scenarios.len()];
             bail!(
                 "GPU dispatch was cut short: flight {i} stopped at step {step} of {} (the driver limits loop iterations; lower the dispatch chunk)",
@@ -513,7 +513,7 @@ impl GpuBackend {
                 * if full {
                     STATE as usize
                 } else {
-                    OUTCOME as usize
+                    RESULT as usize
                 },
         );
         let mut first = 0;
@@ -541,9 +541,9 @@ impl Backend for GpuBackend {
         Ok(states)
     }
 
-    fn run_outcomes(&mut self, batch: &Batch) -> Result<Vec<Outcome>> {
+    fn run_results(&mut self, batch: &Batch) -> Result<Vec<FlightResult>> {
         let bytes = self.fly(batch, false)?;
-        let out: Vec<Outcome> = bytemuck::pod_collect_to_vec(&bytes);
+        let out: Vec<FlightResult> = bytemuck::pod_collect_to_vec(&bytes);
         check_complete(batch, out.iter().map(|o| (o.status, o.step)))?;
         Ok(out)
     }

@@ -1,15 +1,17 @@
 //! Where flights are flown. One interface, [`Backend`]: a batch of
 //! (particle × scenario) pairs in, each pair's final [`FlightState`] (cost,
 //! status, state) out. The CPU backend is the reference; the GPU backend
-//! (`gpu`) must give the same bits on the software adapter (SPEC §8).
+//! (`gpu`) must give the same bits on the software adapter (SPEC §8);
+//! [`compare`] says how far two backends' results are apart, [`bench`] how
+//! fast a backend flies. This layer knows the kernel, not the controllers.
 
 pub mod bench;
+pub mod compare;
 pub mod cpu;
 pub mod gpu;
-pub mod verify;
 
-use crate::sim::flight::FlightState;
-use crate::sim::params::{FlightParams, Gains};
+use crate::kernel::flight::FlightState;
+use crate::kernel::params::{FlightParams, Gains};
 use anyhow::Result;
 
 /// A batch: every particle's gains flown in every scenario. Pair index =
@@ -29,18 +31,29 @@ impl Batch<'_> {
 /// in shaders/flight.wgsl (vec4<u32>: cost bits, status, step, diverged_at).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
-pub struct Outcome {
+pub struct FlightResult {
     pub cost: f32,
     pub status: u32,
     pub step: u32,
     pub diverged_at: u32,
 }
 
-const _: () = assert!(std::mem::size_of::<Outcome>() == 16);
+const _: () = assert!(std::mem::size_of::<FlightResult>() == 16);
 
-impl From<&FlightState> for Outcome {
-    fn from(s: &FlightState) -> Outcome {
-        Outcome {
+impl FlightResult {
+    /// Steps actually flown: up to the divergence, else up to `step`.
+    pub fn steps_flown(&self) -> u32 {
+        if self.status == crate::kernel::flight::Status::Diverged {
+            self.diverged_at
+        } else {
+            self.step
+        }
+    }
+}
+
+impl From<&FlightState> for FlightResult {
+    fn from(s: &FlightState) -> FlightResult {
+        FlightResult {
             cost: s.cost,
             status: s.status,
             step: s.step,
@@ -56,8 +69,8 @@ pub trait Backend {
     fn run(&mut self, batch: &Batch) -> Result<Vec<FlightState>>;
     /// Flies every pair and returns only what the swarm needs; the GPU reads
     /// back 16 bytes per flight instead of the 176-byte state.
-    fn run_outcomes(&mut self, batch: &Batch) -> Result<Vec<Outcome>> {
-        Ok(self.run(batch)?.iter().map(Outcome::from).collect())
+    fn run_results(&mut self, batch: &Batch) -> Result<Vec<FlightResult>> {
+        Ok(self.run(batch)?.iter().map(FlightResult::from).collect())
     }
 }
 

@@ -2,11 +2,12 @@
 //! threads) and the GPU, side by side in one run, with the GPU/CPU ratio.
 
 use super::{bad, out, ConfigOpt};
-use crate::backend::bench::{bench_params, measure, Record};
+use crate::backend::bench::{measure, Record};
 use crate::backend::cpu::CpuBackend;
 use crate::backend::gpu::GpuBackend;
 use crate::backend::Device;
 use crate::controllers::Families;
+use crate::tune::bench::bench_params;
 use anyhow::Result;
 
 #[derive(Debug, clap::Args)]

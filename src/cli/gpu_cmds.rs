@@ -1,10 +1,14 @@
 //! `quadtune adapters` and `quadtune verify`.
 
 use super::{bad, out, ConfigOpt};
+use crate::backend::compare::Comparison;
 use crate::backend::cpu::CpuBackend;
+use crate::backend::gpu::AdapterSummary;
 use crate::backend::gpu::{self, GpuApi, GpuBackend};
-use crate::backend::verify;
+use crate::fsutil::canonical_json;
+use crate::tune::verify;
 use anyhow::Result;
+use serde::Serialize;
 
 #[derive(Debug, clap::Args)]
 pub struct AdaptersArgs {
@@ -56,6 +60,14 @@ pub struct VerifyArgs {
     pub gpu: super::GpuOpt,
 }
 
+/// `verify --json`: the comparison and the adapter it ran on.
+#[derive(Serialize)]
+struct VerifyReport<'a> {
+    #[serde(flatten)]
+    comparison: &'a Comparison,
+    adapter: &'a AdapterSummary,
+}
+
 pub fn verify_cmd(a: VerifyArgs) -> Result<()> {
     let cfg = a.config.load()?;
     if a.particles == 0 {
@@ -67,12 +79,11 @@ pub fn verify_cmd(a: VerifyArgs) -> Result<()> {
     let mut cpu = CpuBackend::new(0)?;
     let c = verify::verify(&cfg, a.particles, a.seed, &mut cpu, &mut g)?;
     if a.json {
-        let v = serde_json::json!({
-            "particles": c.particles, "scenarios": c.scenarios, "pairs": c.pairs, "bit_identical": c.bit_identical,
-            "max_ulp": c.max_ulp, "max_rel_diff": c.max_rel_diff, "divergence_agree": c.divergence_agree,
-            "diverged": c.diverged, "adapter": g.info,
-        });
-        out(&(serde_json::to_string_pretty(&v)? + "\n"));
+        let report = VerifyReport {
+            comparison: &c,
+            adapter: &g.info,
+        };
+        out(&(canonical_json(&report)? + "\n"));
     } else {
         out(&format!(
             "adapter: {}\n{}/{} flights bit-identical ({} particles × {} scenarios, {} diverged)\nmax ULP {}  max relative difference {:e}  divergence flags agree: {}\n",

@@ -55,11 +55,21 @@ pub struct ConfigOpt {
 }
 
 impl ConfigOpt {
+    /// The embedded defaults, or the user's file merged over them (validated).
     pub fn load(&self) -> Result<Config> {
         match &self.config {
             Some(p) => Config::load(p).map_err(bad_input),
             None => Ok(Config::default()),
         }
+    }
+
+    /// Loads the config, applies a command's option overrides, and validates
+    /// the result (an override can make a valid file invalid).
+    pub fn load_with(&self, overrides: impl FnOnce(&mut Config)) -> Result<Config> {
+        let mut cfg = self.load()?;
+        overrides(&mut cfg);
+        cfg.validate().map_err(bad_input)?;
+        Ok(cfg)
     }
 }
 

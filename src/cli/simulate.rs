@@ -2,7 +2,9 @@
 
 use super::{bad, bad_input, ConfigOpt};
 use crate::controllers::{config_gains, flight_params, Controller, Families};
-use crate::report::{atomic, table, trajectory};
+use crate::fsutil::{ensure_dir, write_atomic};
+use crate::kernel::flight::Status;
+use crate::report::{figures, table, trajectory};
 use crate::sim::metrics::StepMetrics;
 use crate::sim::record::fly_recorded;
 use anyhow::Result;
@@ -64,14 +66,14 @@ struct MetricsJson<'a> {
 }
 
 pub fn run(a: SimulateArgs) -> Result<()> {
-    let mut cfg = a.config.load()?;
-    if let Some(d) = a.payload {
-        cfg.payload.delta = d;
-    }
-    if let Some(t) = a.payload_at {
-        cfg.payload.at = t;
-    }
-    cfg.validate().map_err(|e| bad(format!("{e:#}")))?;
+    let cfg = a.config.load_with(|cfg| {
+        if let Some(d) = a.payload {
+            cfg.payload.delta = d;
+        }
+        if let Some(t) = a.payload_at {
+            cfg.payload.at = t;
+        }
+    })?;
     if a.csv_every == 0 {
         return Err(bad("--csv-every must be at least 1"));
     }
@@ -85,33 +87,25 @@ pub fn run(a: SimulateArgs) -> Result<()> {
     let name = controller.key();
     let flight = fly_recorded(&params, &config_gains(&cfg, controller));
     let metrics = flight.metrics(&cfg);
-    let status = status_name(flight.last.status);
+    let status = flight.last.status().map_or("unknown", Status::name);
     super::out(&format!(
         "controller {name}: {status}, cost (weighted ITAE) {:.6}\n",
         flight.last.cost
     ));
     super::out(&table::channel_table(&metrics));
-    atomic::ensure_dir(&a.out)?;
+    ensure_dir(&a.out)?;
     let json = MetricsJson {
         controller: name,
         cost: flight.last.cost,
         status,
         channels: metrics.iter().cloned().collect(),
     };
-    atomic::write_atomic(
+    write_atomic(
         &a.out.join("metrics.json"),
         serde_json::to_string_pretty(&json)?.as_bytes(),
     )?;
     trajectory::write_csv(&a.out.join("trajectory.csv"), &flight.samples, a.csv_every)?;
-    crate::report::figures::response_figures(&a.out, &[(name, &flight)])?;
+    figures::response_figures(&a.out, &[(name, &flight)])?;
     super::out(&format!("wrote {}\n", a.out.display()));
     Ok(())
-}
-
-pub fn status_name(s: u32) -> &'static str {
-    match s {
-        crate::sim::flight::FINISHED => "finished",
-        crate::sim::flight::DIVERGED => "diverged",
-        _ => "flying",
-    }
 }

@@ -2,11 +2,11 @@
 //! `quadtune train-controllers`: the paper's four families from the PID flight.
 
 use super::{bad, bad_input, out, ConfigOpt};
+use crate::anfis::data::DataSet;
+use crate::anfis::fis_file;
+use crate::anfis::train::{genfis1, train, MfKind, TrainOptions};
 use crate::controllers::Families;
-use crate::model::anfis::data::DataSet;
-use crate::model::anfis::fis_file;
-use crate::model::anfis::train::{genfis1, train, MfKind, TrainOptions};
-use crate::report::atomic::{ensure_dir, write_atomic};
+use crate::fsutil::{ensure_dir, write_atomic};
 use anyhow::Result;
 use serde_json::json;
 use std::path::PathBuf;
@@ -148,7 +148,7 @@ pub fn run_train_controllers(a: TrainControllersArgs) -> Result<()> {
     let cfg = a.config.load()?;
     let fam = Families::train(&cfg)?;
     ensure_dir(&a.out)?;
-    fam.write_dir(&a.out, &cfg)?;
+    fam.write_dir(&a.out)?;
     out(&format!(
         "{:<6}{:>9}{:>14}{:>14}{:>7}\n",
         "family", "samples", "train RMSE", "check RMSE", "epoch"

@@ -1,10 +1,12 @@
 //! `quadtune tune`: the whole paper on embedded defaults.
 
 use super::{bad, out, ConfigOpt};
-use crate::report::atomic::{ensure_dir, write_atomic};
+use crate::fsutil::{canonical_json, ensure_dir, write_atomic};
 use crate::swarm::observer::{LogObserver, Observer, ProgressObserver};
+use crate::swarm::state::PsoState;
 use crate::tune::{self, results, RunOptions};
 use anyhow::Result;
+use serde::Serialize;
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::time::Instant;
@@ -38,18 +40,32 @@ pub struct TuneArgs {
     pub quiet: bool,
 }
 
+/// run.json: how the run went on this machine (never part of results.json).
+#[derive(Debug, Serialize)]
+struct RunInfo {
+    device: String,
+    total_s: f64,
+    training_s: f64,
+    swarm_s: f64,
+    comparison_s: f64,
+    /// Flights the swarm flew.
+    flights: usize,
+    steps_per_flight: u32,
+    particle_steps_per_s: f64,
+}
+
 pub fn run(a: TuneArgs) -> Result<()> {
-    let mut cfg = a.config.load()?;
-    if let Some(p) = a.particles {
-        cfg.pso.particles = p;
-    }
-    if let Some(i) = a.iterations {
-        cfg.pso.iterations = i;
-    }
-    if let Some(s) = a.seed {
-        cfg.pso.seed = s;
-    }
-    cfg.validate().map_err(|e| bad(format!("{e:#}")))?;
+    let cfg = a.config.load_with(|cfg| {
+        if let Some(p) = a.particles {
+            cfg.pso.particles = p;
+        }
+        if let Some(i) = a.iterations {
+            cfg.pso.iterations = i;
+        }
+        if let Some(s) = a.seed {
+            cfg.pso.seed = s;
+        }
+    })?;
     let mut backend = a.device.backend()?;
     out(&format!("device: {}\n", backend.describe()));
     ensure_dir(&a.out)?;
@@ -68,7 +84,7 @@ pub fn run(a: TuneArgs) -> Result<()> {
         out: std::io::stdout(),
     };
     let mut progress = ProgressObserver::new(cfg.pso.iterations, 0);
-    let mut observers: Vec<&mut dyn Observer> = Vec::new();
+    let mut observers: Vec<&mut dyn Observer<PsoState>> = Vec::new();
     if !a.quiet {
         observers.push(&mut log);
     }
@@ -79,33 +95,34 @@ pub fn run(a: TuneArgs) -> Result<()> {
         checkpoint: Some(checkpoint),
         resume: a.resume,
     };
-    let outcome = tune::run(&cfg, backend.as_mut(), &opts, &mut observers).map_err(|e| {
+    let run = tune::run(&cfg, backend.as_mut(), &opts, &mut observers).map_err(|e| {
         if e.is::<super::BadInput>() {
             e
         } else {
             e.context("tuning failed")
         }
     })?;
-    results::write_all(&a.out, &cfg, &outcome)?;
+    let results = results::write_all(&a.out, &cfg, &run)?;
     let total = start.elapsed().as_secs_f64();
-    let t = &outcome.timings;
-    let run = serde_json::json!({
-        "device": backend.describe(), "total_s": total, "training_s": t.training_s,
-        "swarm_s": t.swarm_s, "comparison_s": t.comparison_s, "flights": outcome.evaluations,
-        "steps_per_flight": cfg.steps(),
-        "particle_steps_per_s": outcome.evaluations as f64 * cfg.steps() as f64 / t.swarm_s.max(1e-9),
-    });
-    write_atomic(
-        &a.out.join("run.json"),
-        serde_json::to_string_pretty(&run)?.as_bytes(),
-    )?;
-    out(&results::table_markdown(&cfg, &outcome));
+    let t = &run.timings;
+    let info = RunInfo {
+        device: backend.describe(),
+        total_s: total,
+        training_s: t.training_s,
+        swarm_s: t.swarm_s,
+        comparison_s: t.comparison_s,
+        flights: run.evaluations,
+        steps_per_flight: cfg.steps(),
+        particle_steps_per_s: run.evaluations as f64 * cfg.steps() as f64 / t.swarm_s.max(1e-9),
+    };
+    write_atomic(&a.out.join("run.json"), canonical_json(&info)?.as_bytes())?;
+    out(&results::table_markdown(&cfg, &run, &results));
     out(&format!(
         "\nswarm: {} flights of {} steps in {:.2} s ({:.2} M particle-steps/s); training {:.2} s; total {:.2} s\nwrote {}\n",
-        outcome.evaluations,
+        run.evaluations,
         cfg.steps(),
         t.swarm_s,
-        run["particle_steps_per_s"].as_f64().unwrap() / 1e6,
+        info.particle_steps_per_s / 1e6,
         t.training_s,
         total,
         a.out.display()

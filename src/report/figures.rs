@@ -46,7 +46,7 @@ pub fn response_figures(dir: &Path, flights: &[(&str, &Recorded)]) -> Result<()>
             let pts: Vec<(f64, f64)> = f
                 .samples
                 .iter()
-                .map(|s| (s.t as f64, s.s[c] as f64))
+                .map(|s| (s.t as f64, s.state[c] as f64))
                 .collect();
             series.push(plots::Series {
                 name,

@@ -79,7 +79,7 @@ pub fn line_chart(
     }
     let pad = 0.06 * (y1 - y0);
     let (y0, y1) = (y0 - pad, y1 + pad);
-    super::atomic::write_atomic_with(path, |tmp| {
+    crate::fsutil::write_atomic_with(path, |tmp| {
         let root = BitMapBackend::new(tmp, (900, 520)).into_drawing_area();
         let err = |e: &dyn std::fmt::Display| anyhow!("drawing {}: {e}", path.display());
         root.fill(&WHITE).map_err(|e| err(&e))?;

@@ -1,11 +1,15 @@
 //! Trajectory CSV: one row every `every` steps.
 
-use crate::sim::flight::Sample;
+use crate::fsutil::write_atomic;
+use crate::kernel::flight::Sample;
 use anyhow::Result;
 use std::fmt::Write;
 use std::path::Path;
 
-pub const HEADER: &str = "t,x,y,z,phi,theta,psi,vx,vy,vz,p,q,r,x_ref,y_ref,z_ref,psi_ref,x_filt,y_filt,z_filt,psi_filt,phi_d,theta_d,T,tau_phi,tau_theta,tau_psi";
+/// Column names with their units in brackets: time, the absolute state,
+/// the raw and prefiltered references, the attitude commands, and the
+/// applied thrust and torques.
+pub const HEADER: &str = "t[s],x[m],y[m],z[m],phi[rad],theta[rad],psi[rad],vx[m/s],vy[m/s],vz[m/s],p[rad/s],q[rad/s],r[rad/s],x_ref[m],y_ref[m],z_ref[m],psi_ref[rad],x_filt[m],y_filt[m],z_filt[m],psi_filt[rad],phi_d[rad],theta_d[rad],T[N],tau_phi[N*m],tau_theta[N*m],tau_psi[N*m]";
 
 /// Writes the samples (every `every`-th) as CSV, atomically.
 pub fn write_csv(path: &Path, samples: &[Sample], every: usize) -> Result<()> {
@@ -14,16 +18,17 @@ pub fn write_csv(path: &Path, samples: &[Sample], every: usize) -> Result<()> {
     out.push('\n');
     for s in samples.iter().step_by(every.max(1)) {
         write!(out, "{}", s.t).unwrap();
-        for v in
-            s.s.iter()
-                .chain(&s.raw)
-                .chain(&s.pref)
-                .chain(&[s.phi_d, s.theta_d])
-                .chain(&s.applied)
+        for v in s
+            .state
+            .iter()
+            .chain(&s.raw)
+            .chain(&s.pref)
+            .chain(&[s.phi_d, s.theta_d])
+            .chain(&s.applied)
         {
             write!(out, ",{v}").unwrap();
         }
         out.push('\n');
     }
-    super::atomic::write_atomic(path, out.as_bytes())
+    write_atomic(path, out.as_bytes())
 }

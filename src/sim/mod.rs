@@ -1,7 +1,4 @@
-//! Flights: the f32 kernel (`flight`, twin of `shaders/flight.wgsl`), its
-//! constants (`params`), recorded flights and their step metrics.
-pub mod flight;
-pub mod lane;
+//! Flights flown one at a time on the CPU kernel with every step recorded
+//! (`simulate`, training data, figures), and their step metrics (Table 6).
 pub mod metrics;
-pub mod params;
 pub mod record;

@@ -1,10 +1,11 @@
 //! One flight flown on the CPU with every step recorded, for `simulate`,
 //! training data and figures.
 
-use super::flight::{advance, init_state, FlightState, Sample};
 use super::metrics::{step_metrics, StepMetrics};
-use super::params::{FlightParams, Gains, CHANNELS};
+use crate::channels::CHANNELS;
 use crate::config::{AxisReference, Config};
+use crate::kernel::flight::{advance, init_state, FlightState, Sample};
+use crate::kernel::params::{FlightParams, Gains};
 
 /// A recorded flight: one sample per step and the final kernel state.
 #[derive(Debug, Clone)]
@@ -40,24 +41,15 @@ impl Recorded {
     pub fn metrics(&self, cfg: &Config) -> Vec<(&'static str, StepMetrics)> {
         let t: Vec<f64> = self.samples.iter().map(|s| s.t as f64).collect();
         let itae = self.itae();
-        let refs = [
-            Some(&cfg.reference.x),
-            Some(&cfg.reference.y),
-            Some(&cfg.reference.z),
-            None,
-            None,
-            Some(&cfg.reference.psi),
-        ];
+        let [rx, ry, rz, rpsi] = cfg.reference.axes();
+        // φ and θ have no reference of their own.
+        let refs = [Some(rx), Some(ry), Some(rz), None, None, Some(rpsi)];
         let init = cfg.reference.initial;
         let y0 = [init[0], init[1], init[2], 0.0, 0.0, init[3]];
-        let state_index = [0usize, 1, 2, 3, 4, 5];
         (0..6)
             .map(|c| {
-                let y: Vec<f64> = self
-                    .samples
-                    .iter()
-                    .map(|s| s.s[state_index[c]] as f64)
-                    .collect();
+                // Channel c's response is state component c (x y z φ θ ψ).
+                let y: Vec<f64> = self.samples.iter().map(|s| s.state[c] as f64).collect();
                 let m = match refs[c] {
                     Some(r) if is_step(r) => {
                         step_metrics(&t, &y, y0[c], r.offset + r.step, r.step_at, itae[c])

@@ -1,52 +1,57 @@
-//! Checkpoints: the whole swarm state after an iteration, as JSON, written
+//! Checkpoints: the whole solver state after an iteration, as JSON, written
 //! atomically; floats round-trip exactly, so a resumed run is bit-identical.
+//! [`Checkpointer`] is the observer that writes one after every iteration.
 
-use super::pso::{PsoSettings, PsoState};
+use super::observer::Observer;
+use crate::fsutil::write_atomic;
 use anyhow::{anyhow, bail, Context, Result};
+use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 const FORMAT: &str = "quadtune-pso-checkpoint";
 const VERSION: u32 = 1;
 
 #[derive(Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct Checkpoint {
+pub struct Checkpoint<Settings, State> {
     pub format: String,
     pub version: u32,
     /// Identifies the problem (config, training, scenarios): a checkpoint
     /// resumes only the run it came from.
     pub fingerprint: String,
-    pub settings: PsoSettings,
-    pub state: PsoState,
+    pub settings: Settings,
+    pub state: State,
 }
 
-pub fn save(
+/// Writes a checkpoint atomically.
+pub fn save<Se: Serialize, St: Serialize>(
     path: &Path,
     fingerprint: &str,
-    settings: &PsoSettings,
-    state: &PsoState,
+    settings: &Se,
+    state: &St,
 ) -> Result<()> {
     let c = Checkpoint {
-        format: FORMAT.into(),
+        format: FORMAT.to_string(),
         version: VERSION,
-        fingerprint: fingerprint.into(),
-        settings: settings.clone(),
-        state: state.clone(),
+        fingerprint: fingerprint.to_string(),
+        settings,
+        state,
     };
-    crate::report::atomic::write_atomic(path, serde_json::to_string(&c)?.as_bytes())
+    write_atomic(path, serde_json::to_string(&c)?.as_bytes())
 }
 
-/// Loads a checkpoint and checks it belongs to this run.
-pub fn load(
+/// Loads a checkpoint and checks it belongs to this run (format, fingerprint,
+/// settings). The state's shape is the solver's to check
+/// (`Solver::check_state`, which the executor calls on resume).
+pub fn load<Se: DeserializeOwned + PartialEq, St: DeserializeOwned>(
     path: &Path,
     fingerprint: &str,
-    settings: &PsoSettings,
-    dim: usize,
-) -> Result<PsoState> {
+    settings: &Se,
+) -> Result<St> {
     let text = std::fs::read_to_string(path)
         .with_context(|| format!("cannot read checkpoint {}", path.display()))?;
-    let c: Checkpoint = serde_json::from_str(&text)
+    let c: Checkpoint<Se, St> = serde_json::from_str(&text)
         .map_err(|e| anyhow!("checkpoint {} is not readable: {e}", path.display()))?;
     let what = path.display();
     if c.format != FORMAT || c.version != VERSION {
@@ -62,22 +67,18 @@ pub fn load(
     if &c.settings != settings {
         bail!("checkpoint {what} was written with other swarm settings");
     }
-    let s = &c.state;
-    let n = settings.particles;
-    let shape_ok = s.positions.len() == n
-        && s.velocities.len() == n
-        && s.pbest.len() == n
-        && s.pbest_cost.len() == n
-        && s.best.len() == dim
-        && s.positions
-            .iter()
-            .chain(&s.velocities)
-            .chain(&s.pbest)
-            .all(|v| v.len() == dim)
-        && s.iteration <= settings.iterations
-        && s.history.len() == s.iteration;
-    if !shape_ok {
-        bail!("checkpoint {what} is inconsistent (wrong sizes or iteration count)");
-    }
     Ok(c.state)
+}
+
+/// Writes the state to `path` after every iteration.
+pub struct Checkpointer<Se> {
+    pub path: PathBuf,
+    pub fingerprint: String,
+    pub settings: Se,
+}
+
+impl<Se: Serialize, St: Serialize> Observer<St> for Checkpointer<Se> {
+    fn observe(&mut self, state: &St) -> Result<()> {
+        save(&self.path, &self.fingerprint, &self.settings, state)
+    }
 }

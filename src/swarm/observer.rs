@@ -1,11 +1,15 @@
-//! Observers see the state after every iteration (progress, logs).
+//! Observers see the state after every iteration (progress, logs,
+//! checkpoints). An observer's error stops the run.
 
-use super::pso::PsoState;
+use super::state::SolverState;
+use anyhow::Result;
 
-pub trait Observer {
-    fn observe(&mut self, state: &PsoState);
+pub trait Observer<S> {
+    fn observe(&mut self, state: &S) -> Result<()>;
     /// Called once when the run ends.
-    fn finish(&mut self) {}
+    fn finish(&mut self, _state: &S) -> Result<()> {
+        Ok(())
+    }
 }
 
 /// A progress bar on stderr (hidden when stderr is not a terminal).
@@ -27,29 +31,33 @@ impl ProgressObserver {
     }
 }
 
-impl Observer for ProgressObserver {
-    fn observe(&mut self, s: &PsoState) {
-        self.bar.set_position(s.iteration as u64);
-        self.bar.set_message(format!("{:.6}", s.best_cost));
+impl<S: SolverState> Observer<S> for ProgressObserver {
+    fn observe(&mut self, s: &S) -> Result<()> {
+        self.bar.set_position(s.iteration() as u64);
+        self.bar.set_message(format!("{:.6}", s.best_cost()));
+        Ok(())
     }
-    fn finish(&mut self) {
+    fn finish(&mut self, _: &S) -> Result<()> {
         self.bar.finish_and_clear();
+        Ok(())
     }
 }
 
-/// One line per iteration to a writer (stdout for the CLI).
+/// One line per iteration to a writer (stdout for the CLI). A closed pipe
+/// is not an error: the run must still finish writing its files.
 pub struct LogObserver<W: std::io::Write> {
     pub out: W,
 }
 
-impl<W: std::io::Write> Observer for LogObserver<W> {
-    fn observe(&mut self, s: &PsoState) {
-        if let Some(h) = s.history.last() {
+impl<W: std::io::Write, S: SolverState> Observer<S> for LogObserver<W> {
+    fn observe(&mut self, s: &S) -> Result<()> {
+        if let Some(h) = s.history().last() {
             let _ = writeln!(
                 self.out,
                 "iteration {:>3}: best {:.6}  mean {:.6}  diverged {}",
                 h.iteration, h.best_cost, h.mean_cost, h.diverged
             );
         }
+        Ok(())
     }
 }

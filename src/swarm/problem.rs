@@ -1,15 +1,20 @@
-//! What the swarm minimises.
+//! What a solver minimises.
 
 use anyhow::Result;
 
-/// A box-bounded problem whose whole swarm is evaluated in one call — the
-/// seam where the CPU and GPU backends plug in.
+/// A box-bounded problem whose whole population is evaluated in one call —
+/// the seam where the CPU and GPU backends plug in.
 pub trait BatchProblem {
     /// Lower and upper bound of every dimension.
     fn bounds(&self) -> (Vec<f64>, Vec<f64>);
     /// Costs of all `positions` (one per particle). Must be finite or +∞
     /// (never NaN); lower is better.
     fn evaluate(&mut self, positions: &[Vec<f64>]) -> Result<Vec<f64>>;
+    /// Whether a cost means the candidate failed (a diverged flight): failed
+    /// candidates are counted apart and left out of the mean cost.
+    fn is_failure(&self, _cost: f64) -> bool {
+        false
+    }
 }
 
 /// A plain function evaluated particle by particle (tests, benchmarks).
@@ -39,4 +44,18 @@ impl<F: FnMut(&[f64]) -> f64> BatchProblem for FnProblem<F> {
         self.evaluations += positions.len();
         Ok(positions.iter().map(|x| (self.f)(x)).collect())
     }
+}
+
+/// Checks a problem's box: same non-zero dimension, finite, lo < hi.
+pub fn checked_bounds(problem: &dyn BatchProblem) -> Result<(Vec<f64>, Vec<f64>)> {
+    let (lo, hi) = problem.bounds();
+    if lo.is_empty() || lo.len() != hi.len() {
+        anyhow::bail!("bounds must have the same, non-zero number of dimensions");
+    }
+    for (d, (l, h)) in lo.iter().zip(&hi).enumerate() {
+        if !(l.is_finite() && h.is_finite() && l < h) {
+            anyhow::bail!("bound {d}: lo ({l}) must be below hi ({h}), both finite");
+        }
+    }
+    Ok((lo, hi))
 }

@@ -8,8 +8,9 @@
 //! U(lo − x, hi − x), global-best topology, positions clamped to the box
 //! (velocity zeroed there), velocities clamped to half the range.
 
-use super::observer::Observer;
-use super::problem::BatchProblem;
+use super::problem::{checked_bounds, BatchProblem};
+use super::solver::Solver;
+use super::state::{HistoryEntry, PsoState};
 use crate::rng::uniform;
 use anyhow::{bail, Result};
 use serde::{Deserialize, Serialize};
@@ -107,82 +108,115 @@ impl PsoSettings {
     }
 }
 
-/// One iteration's summary.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct HistoryEntry {
-    pub iteration: usize,
-    /// Best cost found so far.
-    pub best_cost: f64,
-    /// Mean cost of this iteration's particles that did not fail (NaN-free; 0 if all failed).
-    pub mean_cost: f64,
-    /// Particles whose cost counted as a failure (diverged flights).
-    pub diverged: usize,
-}
-
-/// Everything needed to continue a run.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct PsoState {
-    /// Completed iterations (evaluations of the swarm).
-    pub iteration: usize,
-    pub positions: Vec<Vec<f64>>,
-    pub velocities: Vec<Vec<f64>>,
-    pub pbest: Vec<Vec<f64>>,
-    #[serde(with = "costs_serde")]
-    pub pbest_cost: Vec<f64>,
-    pub best: Vec<f64>,
-    #[serde(with = "cost_serde")]
-    pub best_cost: f64,
-    pub history: Vec<HistoryEntry>,
-}
-
 /// Random-stream tags.
 const INIT_X: u64 = 1;
 const INIT_V: u64 = 2;
 const R1: u64 = 3;
 const R2: u64 = 4;
 
-/// The solver: settings plus the problem's box.
+/// The particle swarm solver; the box comes from the problem's bounds.
 pub struct Pso {
-    pub settings: PsoSettings,
-    pub lo: Vec<f64>,
-    pub hi: Vec<f64>,
+    settings: PsoSettings,
 }
 
 impl Pso {
-    pub fn new(settings: PsoSettings, lo: Vec<f64>, hi: Vec<f64>) -> Result<Pso> {
+    /// A solver with validated settings.
+    pub fn new(settings: PsoSettings) -> Result<Pso> {
         settings.validate()?;
-        if lo.is_empty() || lo.len() != hi.len() {
-            bail!("bounds must have the same, non-zero number of dimensions");
+        Ok(Pso { settings })
+    }
+
+    fn clamp_v(&self, lo: f64, hi: f64, v: f64) -> f64 {
+        if self.settings.velocity_clamp > 0.0 {
+            let m = self.settings.velocity_clamp * (hi - lo);
+            v.clamp(-m, m)
+        } else {
+            v
         }
-        for (d, (l, h)) in lo.iter().zip(&hi).enumerate() {
-            if !(l.is_finite() && h.is_finite() && l < h) {
-                bail!("bound {d}: lo ({l}) must be below hi ({h}), both finite");
+    }
+
+    fn social(&self, st: &PsoState, i: usize) -> Vec<f64> {
+        match self.settings.topology {
+            Topology::Global => st.best.clone(),
+            Topology::Ring => {
+                let n = st.pbest.len();
+                let cand = [(i + n - 1) % n, i, (i + 1) % n];
+                let b = cand.iter().cloned().fold(i, |b, j| {
+                    if st.pbest_cost[j] < st.pbest_cost[b] {
+                        j
+                    } else {
+                        b
+                    }
+                });
+                st.pbest[b].clone()
             }
         }
-        Ok(Pso { settings, lo, hi })
     }
 
-    pub fn dim(&self) -> usize {
-        self.lo.len()
+    fn move_swarm(&self, st: &mut PsoState, k: usize, lo: &[f64], hi: &[f64]) {
+        let s = &self.settings;
+        let w = s.inertia(k);
+        for i in 0..st.positions.len() {
+            let g = self.social(st, i);
+            for d in 0..lo.len() {
+                let r1 = uniform(s.seed, R1, k as u64, i as u64, d as u64);
+                let r2 = uniform(s.seed, R2, k as u64, i as u64, d as u64);
+                let x = st.positions[i][d];
+                let v = w * st.velocities[i][d]
+                    + s.c1 * r1 * (st.pbest[i][d] - x)
+                    + s.c2 * r2 * (g[d] - x);
+                let mut v = self.clamp_v(lo[d], hi[d], v);
+                let mut x = x + v;
+                let (lo, hi) = (lo[d], hi[d]);
+                match s.boundary {
+                    Boundary::Clamp => {
+                        if x < lo || x > hi {
+                            x = x.clamp(lo, hi);
+                            v = 0.0;
+                        }
+                    }
+                    Boundary::Reflect => {
+                        if x < lo {
+                            x = (2.0 * lo - x).min(hi);
+                            v = -v;
+                        } else if x > hi {
+                            x = (2.0 * hi - x).max(lo);
+                            v = -v;
+                        }
+                    }
+                }
+                st.positions[i][d] = x;
+                st.velocities[i][d] = v;
+            }
+        }
+    }
+}
+
+impl Solver for Pso {
+    type State = PsoState;
+    type Settings = PsoSettings;
+
+    fn settings(&self) -> &PsoSettings {
+        &self.settings
     }
 
-    /// The random initial swarm.
-    pub fn init(&self) -> PsoState {
+    /// The random initial swarm: positions uniform in the box, velocities
+    /// U(lo − x, hi − x), clamped.
+    fn init(&self, problem: &dyn BatchProblem) -> Result<PsoState> {
+        let (lo, hi) = checked_bounds(problem)?;
         let s = &self.settings;
         let mut positions = Vec::with_capacity(s.particles);
         let mut velocities = Vec::with_capacity(s.particles);
         for i in 0..s.particles {
-            let x: Vec<f64> = (0..self.dim())
-                .map(|d| {
-                    self.lo[d]
-                        + uniform(s.seed, INIT_X, 0, i as u64, d as u64) * (self.hi[d] - self.lo[d])
-                })
+            let x: Vec<f64> = (0..lo.len())
+                .map(|d| lo[d] + uniform(s.seed, INIT_X, 0, i as u64, d as u64) * (hi[d] - lo[d]))
                 .collect();
-            let v: Vec<f64> = (0..self.dim())
+            let v: Vec<f64> = (0..lo.len())
                 .map(|d| {
-                    let (a, b) = (self.lo[d] - x[d], self.hi[d] - x[d]);
+                    let (a, b) = (lo[d] - x[d], hi[d] - x[d]);
                     self.clamp_v(
-                        d,
+                        lo[d],
+                        hi[d],
                         a + uniform(s.seed, INIT_V, 0, i as u64, d as u64) * (b - a),
                     )
                 })
@@ -190,7 +224,7 @@ impl Pso {
             positions.push(x);
             velocities.push(v);
         }
-        PsoState {
+        Ok(PsoState {
             iteration: 0,
             pbest: positions.clone(),
             pbest_cost: vec![f64::INFINITY; s.particles],
@@ -199,25 +233,12 @@ impl Pso {
             positions,
             velocities,
             history: Vec::new(),
-        }
-    }
-
-    fn clamp_v(&self, d: usize, v: f64) -> f64 {
-        if self.settings.velocity_clamp > 0.0 {
-            let m = self.settings.velocity_clamp * (self.hi[d] - self.lo[d]);
-            v.clamp(-m, m)
-        } else {
-            v
-        }
+        })
     }
 
     /// One iteration: evaluate the swarm in one batch, update the bests, move.
-    pub fn step(
-        &self,
-        problem: &mut dyn BatchProblem,
-        st: &mut PsoState,
-        is_failure: &dyn Fn(f64) -> bool,
-    ) -> Result<()> {
+    fn step(&self, problem: &mut dyn BatchProblem, st: &mut PsoState) -> Result<()> {
+        let (lo, hi) = checked_bounds(problem)?;
         let costs = problem.evaluate(&st.positions)?;
         if costs.len() != st.positions.len() {
             bail!(
@@ -245,7 +266,11 @@ impl Pso {
                 st.best = st.positions[i].clone();
             }
         }
-        let ok: Vec<f64> = costs.iter().cloned().filter(|c| !is_failure(*c)).collect();
+        let ok: Vec<f64> = costs
+            .iter()
+            .cloned()
+            .filter(|c| !problem.is_failure(*c))
+            .collect();
         let mean = if ok.is_empty() {
             0.0
         } else {
@@ -260,120 +285,33 @@ impl Pso {
         let k = st.iteration;
         st.iteration += 1;
         if st.iteration < self.settings.iterations {
-            self.move_swarm(st, k);
+            self.move_swarm(st, k, &lo, &hi);
         }
         Ok(())
     }
 
-    fn social(&self, st: &PsoState, i: usize) -> Vec<f64> {
-        match self.settings.topology {
-            Topology::Global => st.best.clone(),
-            Topology::Ring => {
-                let n = st.pbest.len();
-                let cand = [(i + n - 1) % n, i, (i + 1) % n];
-                let b = cand.iter().cloned().fold(i, |b, j| {
-                    if st.pbest_cost[j] < st.pbest_cost[b] {
-                        j
-                    } else {
-                        b
-                    }
-                });
-                st.pbest[b].clone()
-            }
-        }
+    fn done(&self, st: &PsoState) -> bool {
+        st.iteration >= self.settings.iterations
     }
 
-    fn move_swarm(&self, st: &mut PsoState, k: usize) {
-        let s = &self.settings;
-        let w = s.inertia(k);
-        for i in 0..st.positions.len() {
-            let g = self.social(st, i);
-            for d in 0..self.dim() {
-                let r1 = uniform(s.seed, R1, k as u64, i as u64, d as u64);
-                let r2 = uniform(s.seed, R2, k as u64, i as u64, d as u64);
-                let x = st.positions[i][d];
-                let v = w * st.velocities[i][d]
-                    + s.c1 * r1 * (st.pbest[i][d] - x)
-                    + s.c2 * r2 * (g[d] - x);
-                let mut v = self.clamp_v(d, v);
-                let mut x = x + v;
-                let (lo, hi) = (self.lo[d], self.hi[d]);
-                match s.boundary {
-                    Boundary::Clamp => {
-                        if x < lo || x > hi {
-                            x = x.clamp(lo, hi);
-                            v = 0.0;
-                        }
-                    }
-                    Boundary::Reflect => {
-                        if x < lo {
-                            x = (2.0 * lo - x).min(hi);
-                            v = -v;
-                        } else if x > hi {
-                            x = (2.0 * hi - x).max(lo);
-                            v = -v;
-                        }
-                    }
-                }
-                st.positions[i][d] = x;
-                st.velocities[i][d] = v;
-            }
+    fn check_state(&self, problem: &dyn BatchProblem, s: &PsoState) -> Result<()> {
+        let dim = checked_bounds(problem)?.0.len();
+        let n = self.settings.particles;
+        let shape_ok = s.positions.len() == n
+            && s.velocities.len() == n
+            && s.pbest.len() == n
+            && s.pbest_cost.len() == n
+            && s.best.len() == dim
+            && s.positions
+                .iter()
+                .chain(&s.velocities)
+                .chain(&s.pbest)
+                .all(|v| v.len() == dim)
+            && s.iteration <= self.settings.iterations
+            && s.history.len() == s.iteration;
+        if !shape_ok {
+            bail!("the swarm state is inconsistent (wrong sizes or iteration count)");
         }
-    }
-
-    /// The executor: iterates until done, telling the observers and writing
-    /// the checkpoint (if any) after every iteration.
-    pub fn run(
-        &self,
-        problem: &mut dyn BatchProblem,
-        mut st: PsoState,
-        observers: &mut [&mut dyn Observer],
-        checkpoint: Option<&dyn Fn(&PsoState) -> Result<()>>,
-        is_failure: &dyn Fn(f64) -> bool,
-    ) -> Result<PsoState> {
-        while st.iteration < self.settings.iterations {
-            self.step(problem, &mut st, is_failure)?;
-            for o in observers.iter_mut() {
-                o.observe(&st);
-            }
-            if let Some(save) = checkpoint {
-                save(&st)?;
-            }
-        }
-        for o in observers.iter_mut() {
-            o.finish();
-        }
-        Ok(st)
-    }
-}
-
-/// +∞ costs as JSON null (JSON has no infinity).
-mod cost_serde {
-    use serde::{Deserialize, Deserializer, Serializer};
-    pub fn serialize<S: Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
-        if v.is_finite() {
-            s.serialize_some(v)
-        } else {
-            s.serialize_none()
-        }
-    }
-    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
-        Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::INFINITY))
-    }
-}
-
-mod costs_serde {
-    use serde::{Deserialize, Deserializer, Serializer};
-    pub fn serialize<S: Serializer>(v: &[f64], s: S) -> Result<S::Ok, S::Error> {
-        s.collect_seq(
-            v.iter()
-                .map(|c| if c.is_finite() { Some(*c) } else { None }),
-        )
-    }
-    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<f64>, D::Error> {
-        Ok(Vec::<Option<f64>>::deserialize(d)?
-            .into_iter()
-            .map(|c| c.unwrap_or(f64::INFINITY))
-            .collect())
+        Ok(())
     }
 }

@@ -2,18 +2,30 @@
 //! ANFIS → PSO over the 12 scaling gains (every particle × scenario flown in
 //! one batch per iteration on the chosen backend) → the Table 6 comparison of
 //! PID, ANFIS, ANFIS+I and PSO-ANFIS+I → the payload test (Fig. 12).
+//!
+//! - [`problem`]: the tuning problem the swarm minimises.
+//! - [`results`]: what a run writes (typed, computed once).
+//! - [`verify`], [`bench`]: the workloads `quadtune verify` and `bench` fly.
 
+pub mod bench;
 pub mod problem;
 pub mod results;
+pub mod verify;
 
 use crate::backend::Backend;
+use crate::channels::FAMILIES;
 use crate::config::Config;
 use crate::controllers::{flight_params, Controller, Families};
-use crate::sim::params::{Gains, FAMILIES, PENALTY, UNIT_GAINS};
+use crate::error::{bad, bad_input};
+use crate::kernel::params::{Gains, UNIT_GAINS};
+use crate::sim::metrics::StepMetrics;
 use crate::sim::record::{fly_recorded, Recorded};
-use crate::swarm::checkpoint;
+use crate::swarm::checkpoint::{self, Checkpointer};
+use crate::swarm::executor::Executor;
 use crate::swarm::observer::Observer;
-use crate::swarm::pso::{Pso, PsoState};
+use crate::swarm::pso::Pso;
+use crate::swarm::solver::Solver;
+use crate::swarm::state::PsoState;
 use anyhow::Result;
 use problem::TuneProblem;
 use std::path::PathBuf;
@@ -34,15 +46,25 @@ pub struct Timings {
     pub comparison_s: f64,
 }
 
+/// One controller's recorded flight and its Table 6 metrics, computed once.
+#[derive(Debug, Clone)]
+pub struct ControllerFlight {
+    pub controller: Controller,
+    pub flight: Recorded,
+    /// Per channel x, y, z, φ, θ, ψ.
+    pub metrics: Vec<(&'static str, StepMetrics)>,
+}
+
 /// Everything a tuning run produces.
-pub struct TuneOutcome {
+pub struct TuneRun {
     pub families: Families,
     pub state: PsoState,
     pub best_gains: Gains,
     /// The four controllers' nominal flights, in `Controller::ALL` order.
-    pub flights: Vec<(Controller, Recorded)>,
+    pub flights: Vec<ControllerFlight>,
     /// Payload test: (δ, the four controllers' flights).
-    pub payload: Vec<(f64, Vec<(Controller, Recorded)>)>,
+    pub payload: Vec<(f64, Vec<ControllerFlight>)>,
+    /// Flights the swarm flew.
     pub evaluations: usize,
     pub timings: Timings,
 }
@@ -69,55 +91,62 @@ pub fn gains_for(c: Controller, best: &Gains) -> Gains {
 }
 
 /// Flies the four controllers on `cfg`'s scenario, recording every step.
-pub fn fly_all(cfg: &Config, fam: &Families, best: &Gains) -> Result<Vec<(Controller, Recorded)>> {
+pub fn fly_all(cfg: &Config, fam: &Families, best: &Gains) -> Result<Vec<ControllerFlight>> {
     Controller::ALL
         .iter()
-        .map(|&c| {
-            Ok((
-                c,
-                fly_recorded(&flight_params(cfg, c, Some(fam))?, &gains_for(c, best)),
-            ))
+        .map(|&controller| {
+            let params = flight_params(cfg, controller, Some(fam))?;
+            let flight = fly_recorded(&params, &gains_for(controller, best));
+            let metrics = flight.metrics(cfg);
+            Ok(ControllerFlight {
+                controller,
+                flight,
+                metrics,
+            })
         })
         .collect()
 }
 
+/// Runs the whole paper on `backend`. `observers` see the swarm after every
+/// iteration; the checkpoint (if any) is written after them.
 pub fn run(
     cfg: &Config,
     backend: &mut dyn Backend,
     opts: &RunOptions,
-    observers: &mut [&mut dyn Observer],
-) -> Result<TuneOutcome> {
+    observers: &mut [&mut dyn Observer<PsoState>],
+) -> Result<TuneRun> {
     let t0 = Instant::now();
     let families = Families::train(cfg)?;
     let training_s = t0.elapsed().as_secs_f64();
 
     let t1 = Instant::now();
     let mut problem = TuneProblem::new(cfg, &families, backend)?;
-    let pso = Pso::new(
-        cfg.pso.clone(),
-        vec![cfg.tune.lower; 12],
-        vec![cfg.tune.upper; 12],
-    )?;
+    let solver = Pso::new(cfg.pso.clone())?;
     let fp = fingerprint(cfg);
-    let state = match (&opts.checkpoint, opts.resume) {
+    let resume = match (&opts.checkpoint, opts.resume) {
         (Some(path), true) if path.exists() => {
-            checkpoint::load(path, &fp, &cfg.pso, 12).map_err(crate::error::bad_input)?
+            let st: PsoState = checkpoint::load(path, &fp, &cfg.pso).map_err(bad_input)?;
+            solver
+                .check_state(&problem, &st)
+                .map_err(|e| bad(format!("checkpoint {}: {e:#}", path.display())))?;
+            Some(st)
         }
-        (None, true) => {
-            return Err(crate::error::bad(
-                "--resume needs a checkpoint file (--checkpoint)",
-            ))
-        }
-        _ => pso.init(),
+        (None, true) => return Err(bad("--resume needs a checkpoint file (--checkpoint)")),
+        _ => None,
     };
-    let save = |st: &PsoState| -> Result<()> {
-        match &opts.checkpoint {
-            Some(p) => checkpoint::save(p, &fp, &cfg.pso, st),
-            None => Ok(()),
-        }
-    };
-    let failure = |c: f64| c >= PENALTY as f64;
-    let state = pso.run(&mut problem, state, observers, Some(&save), &failure)?;
+    let mut checkpointer = opts.checkpoint.as_ref().map(|path| Checkpointer {
+        path: path.clone(),
+        fingerprint: fp.clone(),
+        settings: cfg.pso.clone(),
+    });
+    let mut exec = Executor::new(&solver, &mut problem);
+    for o in observers.iter_mut() {
+        exec = exec.observe(&mut **o);
+    }
+    if let Some(c) = checkpointer.as_mut() {
+        exec = exec.observe(c);
+    }
+    let state = exec.run(resume)?;
     let evaluations = problem.evaluations;
     let swarm_s = t1.elapsed().as_secs_f64();
 
@@ -131,7 +160,7 @@ pub fn run(
         payload.push((delta, fly_all(&c, &families, &best_gains)?));
     }
     let comparison_s = t2.elapsed().as_secs_f64();
-    Ok(TuneOutcome {
+    Ok(TuneRun {
         families,
         state,
         best_gains,

@@ -5,9 +5,12 @@
 use crate::backend::{Backend, Batch};
 use crate::config::{Aggregate, Config};
 use crate::controllers::{flight_params, Controller, Families};
-use crate::sim::params::{FlightParams, Gains};
+use crate::kernel::params::{FlightParams, Gains, PENALTY};
 use crate::swarm::problem::BatchProblem;
 use anyhow::{bail, Result};
+
+/// Dimensions of the search: (Ge, Gd, Gu) × 4 families.
+pub const DIMENSIONS: usize = 12;
 
 pub struct TuneProblem<'a> {
     pub scenarios: Vec<FlightParams>,
@@ -52,7 +55,7 @@ impl<'a> TuneProblem<'a> {
 
 impl BatchProblem for TuneProblem<'_> {
     fn bounds(&self) -> (Vec<f64>, Vec<f64>) {
-        (vec![self.lower; 12], vec![self.upper; 12])
+        (vec![self.lower; DIMENSIONS], vec![self.upper; DIMENSIONS])
     }
 
     fn evaluate(&mut self, positions: &[Vec<f64>]) -> Result<Vec<f64>> {
@@ -64,25 +67,30 @@ impl BatchProblem for TuneProblem<'_> {
             scenarios: &self.scenarios,
             gains: &gains,
         };
-        let states = self.backend.run_outcomes(&batch)?;
-        if states.len() != batch.pairs() {
+        let results = self.backend.run_results(&batch)?;
+        if results.len() != batch.pairs() {
             bail!(
                 "backend returned {} results for {} flights",
-                states.len(),
+                results.len(),
                 batch.pairs()
             );
         }
-        self.evaluations += states.len();
-        let s = self.scenarios.len();
-        Ok(states
-            .chunks(s)
-            .map(|ch| match self.aggregate {
-                Aggregate::Mean => ch.iter().map(|st| st.cost as f64).sum::<f64>() / s as f64,
-                Aggregate::Max => ch
-                    .iter()
-                    .map(|st| st.cost as f64)
-                    .fold(f64::NEG_INFINITY, f64::max),
+        self.evaluations += results.len();
+        let n_scenarios = self.scenarios.len();
+        Ok(results
+            .chunks(n_scenarios)
+            .map(|per_particle| {
+                let costs = per_particle.iter().map(|r| r.cost as f64);
+                match self.aggregate {
+                    Aggregate::Mean => costs.sum::<f64>() / n_scenarios as f64,
+                    Aggregate::Max => costs.fold(f64::NEG_INFINITY, f64::max),
+                }
             })
             .collect())
+    }
+
+    /// A diverged flight's penalty (≥ 1e30) makes the particle a failure.
+    fn is_failure(&self, cost: f64) -> bool {
+        cost >= PENALTY as f64
     }
 }

@@ -1,18 +1,23 @@
 //! What `tune` writes into its output directory (every file atomically):
-//! results.json, table.md, the figures, and the tuned controllers.
+//! results.json, table.md, the figures, and the tuned controllers. Each
+//! number is computed once, into [`Results`], which both results.json and
+//! table.md are made from.
 
-use super::{gains_by_family, TuneOutcome};
+use super::{gains_by_family, ControllerFlight, TuneRun};
+use crate::anfis::fis_file;
+use crate::channels::FAMILIES;
 use crate::config::Config;
-use crate::controllers::Controller;
-use crate::model::anfis::fis_file;
-use crate::report::atomic::write_atomic;
+use crate::controllers::{Controller, FamilyReport};
+use crate::fsutil::{canonical_json, write_atomic};
 use crate::report::figures::response_figures;
 use crate::report::plots::{decimate, line_chart, Series};
 use crate::report::table::comparison_markdown;
 use crate::sim::metrics::StepMetrics;
-use crate::sim::params::FAMILIES;
+use crate::sim::record::Recorded;
+use crate::swarm::state::HistoryEntry;
 use anyhow::Result;
-use serde_json::{json, Map, Value};
+use serde::Serialize;
+use std::collections::BTreeMap;
 use std::path::Path;
 
 /// Paper Table 6, for the README-style comparison (x, y, z; Mp, Tr, Ts, ITAE).
@@ -51,68 +56,171 @@ pub const PAPER_TABLE6: [(&str, [[f64; 4]; 3]); 4] = [
     ),
 ];
 
-/// Payload-rejection summary of one z response: ITAE, and the largest |z − z_ref| after the payload.
-fn payload_summary(f: &crate::sim::record::Recorded, at: f64) -> Value {
-    let after = f.samples.iter().filter(|s| s.t as f64 >= at);
-    let dev = after
-        .map(|s| (s.s[2] - s.raw[2]).abs() as f64)
-        .fold(0.0, f64::max);
-    let last = f
-        .samples
-        .last()
-        .map(|s| (s.s[2] - s.raw[2]) as f64)
-        .unwrap_or(0.0);
-    json!({ "itae_z": f.itae()[2], "max_dev_after_payload_m": dev, "final_error_m": last, "cost": f.last.cost })
+/// Payload rejection of one z response.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct PayloadSummary {
+    /// ITAE of z over the whole flight, s²·m.
+    pub itae_z: f64,
+    /// Largest |z − z_ref| from the payload on, m.
+    pub max_dev_after_payload_m: f64,
+    /// z − z_ref at the last step, m.
+    pub final_error_m: f64,
+    /// The flight's weighted ITAE (or penalty).
+    pub cost: f32,
 }
 
-/// results.json: deterministic (no timings, no device), so runs can be compared bit for bit.
-pub fn results_json(cfg: &Config, o: &TuneOutcome) -> Value {
-    let mut table = Map::new();
-    for (c, f) in &o.flights {
-        let mut ch = Map::new();
-        for (name, m) in f.metrics(cfg) {
-            ch.insert(name.to_string(), serde_json::to_value(m).unwrap());
+impl PayloadSummary {
+    pub fn of(f: &Recorded, at: f64) -> PayloadSummary {
+        let z_error = |s: &crate::kernel::flight::Sample| s.state[2] - s.raw[2];
+        let max_dev = f
+            .samples
+            .iter()
+            .filter(|s| s.t as f64 >= at)
+            .map(|s| z_error(s).abs() as f64)
+            .fold(0.0, f64::max);
+        PayloadSummary {
+            itae_z: f.itae()[2],
+            max_dev_after_payload_m: max_dev,
+            final_error_m: f.samples.last().map(|s| z_error(s) as f64).unwrap_or(0.0),
+            cost: f.last.cost,
         }
-        table.insert(c.name().to_string(), Value::Object(ch));
     }
-    let mut gains = Map::new();
-    for (fam, g) in gains_by_family(&o.best_gains) {
-        gains.insert(fam.into(), json!({ "ge": g[0], "gd": g[1], "gu": g[2] }));
-    }
-    let mut payload = Map::new();
-    for (delta, flights) in &o.payload {
-        let mut per = Map::new();
-        for (c, f) in flights {
-            per.insert(c.name().into(), payload_summary(f, cfg.payload.at));
-        }
-        payload.insert(format!("{delta}"), Value::Object(per));
-    }
-    json!({
-        "paper": "Housny, Chater & El Fadil, ASTESJ 5(5):526-535, 2020",
-        "table": table,
-        "gains": gains,
-        "best_cost": o.state.best_cost,
-        "history": o.state.history,
-        "payload": payload,
-        "payload_at_s": cfg.payload.at,
-        "training": o.families.reports.iter().map(|r| json!({
-            "family": r.family, "samples": r.samples, "train_rmse": r.train_rmse,
-            "check_rmse": r.check_rmse, "best_epoch": r.best_epoch })).collect::<Vec<_>>(),
-        "swarm": { "particles": cfg.pso.particles, "iterations": cfg.pso.iterations,
-                   "scenarios": cfg.tune.scenarios.len(),
-                   "flights": o.state.iteration * cfg.pso.particles * cfg.tune.scenarios.len() },
-    })
 }
 
-fn metrics_of(o: &TuneOutcome, cfg: &Config, k: usize, ch: usize) -> StepMetrics {
-    o.flights[k].1.metrics(cfg)[ch].1
+/// Tuned (Ge, Gd, Gu) of one family.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct TunedGains {
+    pub ge: f32,
+    pub gd: f32,
+    pub gu: f32,
+}
+
+/// One family's training, as results.json reports it.
+#[derive(Debug, Clone, Serialize)]
+pub struct TrainingSummary {
+    pub family: &'static str,
+    pub samples: usize,
+    pub train_rmse: f64,
+    pub check_rmse: f64,
+    pub best_epoch: usize,
+}
+
+impl From<&FamilyReport> for TrainingSummary {
+    fn from(r: &FamilyReport) -> Self {
+        TrainingSummary {
+            family: r.family,
+            samples: r.samples,
+            train_rmse: r.train_rmse,
+            check_rmse: r.check_rmse,
+            best_epoch: r.best_epoch,
+        }
+    }
+}
+
+/// The swarm's size and work.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct SwarmSummary {
+    pub particles: usize,
+    pub iterations: usize,
+    pub scenarios: usize,
+    /// Flights evaluated: completed iterations × particles × scenarios.
+    pub flights: usize,
+}
+
+/// results.json: deterministic (no timings, no device), so runs can be
+/// compared bit for bit. Written through `canonical_json` (sorted keys).
+#[derive(Debug, Clone, Serialize)]
+pub struct Results {
+    pub paper: &'static str,
+    /// Controller name → channel → Table 6 metrics.
+    pub table: BTreeMap<&'static str, BTreeMap<&'static str, StepMetrics>>,
+    /// Family → tuned gains.
+    pub gains: BTreeMap<&'static str, TunedGains>,
+    pub best_cost: f64,
+    pub history: Vec<HistoryEntry>,
+    /// δ (as written in the config) → controller name → payload summary.
+    pub payload: BTreeMap<String, BTreeMap<&'static str, PayloadSummary>>,
+    /// When the payload is added, s.
+    pub payload_at_s: f64,
+    pub training: Vec<TrainingSummary>,
+    pub swarm: SwarmSummary,
+}
+
+fn metrics_table(
+    flights: &[ControllerFlight],
+) -> BTreeMap<&'static str, BTreeMap<&'static str, StepMetrics>> {
+    flights
+        .iter()
+        .map(|f| (f.controller.name(), f.metrics.iter().cloned().collect()))
+        .collect()
+}
+
+impl Results {
+    /// Computes every reported number of a run once.
+    pub fn new(cfg: &Config, run: &TuneRun) -> Results {
+        let payload = run
+            .payload
+            .iter()
+            .map(|(delta, flights)| {
+                let per = flights
+                    .iter()
+                    .map(|f| {
+                        (
+                            f.controller.name(),
+                            PayloadSummary::of(&f.flight, cfg.payload.at),
+                        )
+                    })
+                    .collect();
+                (format!("{delta}"), per)
+            })
+            .collect();
+        Results {
+            paper: "Housny, Chater & El Fadil, ASTESJ 5(5):526-535, 2020",
+            table: metrics_table(&run.flights),
+            gains: gains_by_family(&run.best_gains)
+                .into_iter()
+                .map(|(fam, g)| {
+                    (
+                        fam,
+                        TunedGains {
+                            ge: g[0],
+                            gd: g[1],
+                            gu: g[2],
+                        },
+                    )
+                })
+                .collect(),
+            best_cost: run.state.best_cost,
+            history: run.state.history.clone(),
+            payload,
+            payload_at_s: cfg.payload.at,
+            training: run.families.reports.iter().map(Into::into).collect(),
+            swarm: SwarmSummary {
+                particles: cfg.pso.particles,
+                iterations: cfg.pso.iterations,
+                scenarios: cfg.tune.scenarios.len(),
+                flights: run.state.iteration * cfg.pso.particles * cfg.tune.scenarios.len(),
+            },
+        }
+    }
+
+    /// The results.json text.
+    pub fn to_json(&self) -> Result<String> {
+        canonical_json(self)
+    }
+
+    fn payload_summary(&self, delta: f64, c: Controller) -> Option<&PayloadSummary> {
+        self.payload.get(&format!("{delta}"))?.get(c.name())
+    }
 }
 
 /// table.md: Table 6 (ours, and the paper's), Table 5's analogue, the payload test.
-pub fn table_markdown(cfg: &Config, o: &TuneOutcome) -> String {
+pub fn table_markdown(cfg: &Config, run: &TuneRun, results: &Results) -> String {
     let names: Vec<&str> = Controller::ALL.iter().map(|c| c.name()).collect();
     let mut s = String::from("# quadtune: the paper's Table 6, reproduced\n\n## Ours\n\n");
-    s += &comparison_markdown(&names, &["x", "y", "z"], |k, ch| metrics_of(o, cfg, k, ch));
+    s += &comparison_markdown(&names, &["x", "y", "z"], |k, ch| {
+        run.flights[k].metrics[ch].1
+    });
     s += "\n## Paper (Table 6)\n\n";
     s += &comparison_markdown(&names, &["x", "y", "z"], |k, ch| {
         let v = PAPER_TABLE6[k].1[ch];
@@ -124,44 +232,50 @@ pub fn table_markdown(cfg: &Config, o: &TuneOutcome) -> String {
         }
     });
     s += "\n## Tuned scaling gains (Table 5's analogue)\n\n| family | Ge | Gd | Gu |\n|---|---|---|---|\n";
-    for (fam, g) in gains_by_family(&o.best_gains) {
+    for (fam, g) in gains_by_family(&run.best_gains) {
         s += &format!("| {fam} | {:.4} | {:.4} | {:.4} |\n", g[0], g[1], g[2]);
     }
-    s += &format!("\nBest cost (weighted ITAE): {:.6}\n", o.state.best_cost);
-    if !o.payload.is_empty() {
+    s += &format!("\nBest cost (weighted ITAE): {:.6}\n", results.best_cost);
+    if !run.payload.is_empty() {
         s += &format!("\n## Payload test (z, mass added at {} s)\n\n| δ | controller | ITAE z | max z deviation after (m) |\n|---|---|---|---|\n", cfg.payload.at);
-        for (delta, flights) in &o.payload {
-            for (c, f) in flights {
-                let v = payload_summary(f, cfg.payload.at);
-                s += &format!(
-                    "| {:.0} % | {} | {:.4} | {:.4} |\n",
-                    delta * 100.0,
-                    c.name(),
-                    v["itae_z"].as_f64().unwrap(),
-                    v["max_dev_after_payload_m"].as_f64().unwrap()
-                );
+        for (delta, flights) in &run.payload {
+            for f in flights {
+                let c = f.controller;
+                if let Some(v) = results.payload_summary(*delta, c) {
+                    s += &format!(
+                        "| {:.0} % | {} | {:.4} | {:.4} |\n",
+                        delta * 100.0,
+                        c.name(),
+                        v.itae_z,
+                        v.max_dev_after_payload_m
+                    );
+                }
             }
         }
     }
     s
 }
 
-/// Writes everything into `dir`.
-pub fn write_all(dir: &Path, cfg: &Config, o: &TuneOutcome) -> Result<()> {
+/// Writes everything into `dir`; returns the results it wrote.
+pub fn write_all(dir: &Path, cfg: &Config, o: &TuneRun) -> Result<Results> {
+    let results = Results::new(cfg, o);
+    write_atomic(&dir.join("results.json"), results.to_json()?.as_bytes())?;
     write_atomic(
-        &dir.join("results.json"),
-        serde_json::to_string_pretty(&results_json(cfg, o))?.as_bytes(),
+        &dir.join("table.md"),
+        table_markdown(cfg, o, &results).as_bytes(),
     )?;
-    write_atomic(&dir.join("table.md"), table_markdown(cfg, o).as_bytes())?;
-    let named: Vec<(&str, &crate::sim::record::Recorded)> =
-        o.flights.iter().map(|(c, f)| (c.name(), f)).collect();
+    let named: Vec<(&str, &Recorded)> = o
+        .flights
+        .iter()
+        .map(|f| (f.controller.name(), &f.flight))
+        .collect();
     response_figures(dir, &named)?;
     for (delta, flights) in &o.payload {
         let mut series = vec![Series {
             name: "reference",
             points: decimate(
                 flights[0]
-                    .1
+                    .flight
                     .samples
                     .iter()
                     .map(|s| (s.t as f64, s.raw[2] as f64))
@@ -170,13 +284,14 @@ pub fn write_all(dir: &Path, cfg: &Config, o: &TuneOutcome) -> Result<()> {
             ),
             thin: true,
         }];
-        for (c, f) in flights {
+        for f in flights {
             series.push(Series {
-                name: c.name(),
+                name: f.controller.name(),
                 points: decimate(
-                    f.samples
+                    f.flight
+                        .samples
                         .iter()
-                        .map(|s| (s.t as f64, s.s[2] as f64))
+                        .map(|s| (s.t as f64, s.state[2] as f64))
                         .collect(),
                     3000,
                 ),
@@ -218,7 +333,7 @@ pub fn write_all(dir: &Path, cfg: &Config, o: &TuneOutcome) -> Result<()> {
         "cost (weighted ITAE)",
         &conv,
     )?;
-    o.families.write_dir(dir, cfg)?;
+    o.families.write_dir(dir)?;
     for (f, fis) in o.families.fis.iter().enumerate() {
         let g = &o.best_gains[3 * f..3 * f + 3];
         let tuned = fis.scaled(&[g[0] as f64, g[1] as f64], g[2] as f64)?;
@@ -229,5 +344,5 @@ pub fn write_all(dir: &Path, cfg: &Config, o: &TuneOutcome) -> Result<()> {
             serde_json::to_string_pretty(&tuned)?.as_bytes(),
         )?;
     }
-    Ok(())
+    Ok(results)
 }

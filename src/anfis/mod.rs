@@ -11,11 +11,12 @@
 //! - [`train`]: genfis1-style initialisation and Jang's hybrid learning.
 //! - [`fis_file`]: MATLAB `.fis` export and import.
 //! - [`data`]: numeric CSV data sets.
-//! - [`kernel`]: the 2-input, 3-MF form the flight kernel evaluates.
+//!
+//! A general library: it knows nothing of quadrotors (the flight kernel's
+//! packed form is `kernel::anfis_layout`).
 
 pub mod data;
 pub mod fis_file;
-pub mod kernel;
 pub mod train;
 
 use serde::{Deserialize, Serialize};

@@ -73,7 +73,7 @@ pub fn to_fis_text(fis: &Fis) -> String {
 }
 
 pub fn save(fis: &Fis, path: &Path) -> Result<()> {
-    crate::report::atomic::write_atomic(path, to_fis_text(fis).as_bytes())
+    crate::fsutil::write_atomic(path, to_fis_text(fis).as_bytes())
 }
 
 pub fn load(path: &Path) -> Result<Fis> {

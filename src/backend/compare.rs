@@ -1,13 +1,9 @@
-//! `quadtune verify`: the same random swarm — extreme and diverging gains
-//! included — flown on the CPU reference and on the GPU, compared bit for bit.
+//! How far two backends' results are apart: bit-identical flights, ULP and
+//! relative distances, divergence flags — and the random swarm `verify`
+//! flies (extreme and diverging gains included).
 
-use super::{Backend, Batch};
-use crate::config::Config;
-use crate::controllers::Families;
-use crate::sim::flight::{FlightState, DIVERGED};
-use crate::sim::params::Gains;
-use crate::tune::problem::tuning_scenarios;
-use anyhow::Result;
+use crate::kernel::flight::{FlightState, Status};
+use crate::kernel::params::Gains;
 use serde::Serialize;
 
 /// How two backends' results compare.
@@ -51,6 +47,14 @@ pub fn random_swarm(n: usize, seed: u64, lo: f64, hi: f64) -> Vec<Gains> {
         .collect()
 }
 
+/// Words of a [`FlightState`] that hold integers (step, status,
+/// diverged_at), skipped by the float distances.
+const INTEGER_WORDS: std::ops::Range<usize> = {
+    let first = std::mem::offset_of!(FlightState, step) / 4;
+    first..first + 3
+};
+const _: () = assert!(std::mem::offset_of!(FlightState, diverged_at) / 4 == INTEGER_WORDS.end - 1);
+
 fn ordered(x: f32) -> i64 {
     let b = x.to_bits() as i32 as i64;
     if b < 0 {
@@ -92,17 +96,17 @@ pub fn compare(
         if bytemuck::bytes_of(x) == bytemuck::bytes_of(y) {
             c.bit_identical += 1;
         }
-        if x.status == DIVERGED {
+        if x.status == Status::Diverged {
             c.diverged += 1;
         }
-        if x.status != y.status || (x.status == DIVERGED && x.diverged_at != y.diverged_at) {
+        if x.status != y.status || (x.status == Status::Diverged && x.diverged_at != y.diverged_at)
+        {
             c.divergence_agree = false;
         }
         let fx: &[f32] = bytemuck::cast_slice(bytemuck::bytes_of(x));
         let fy: &[f32] = bytemuck::cast_slice(bytemuck::bytes_of(y));
-        // Words 40..43 are step/status/diverged_at (integers); 43 is the cost.
         for (i, (&u, &v)) in fx.iter().zip(fy).enumerate() {
-            if (40..43).contains(&i) {
+            if INTEGER_WORDS.contains(&i) {
                 continue;
             }
             c.max_ulp = c.max_ulp.max(ulp_distance(u, v));
@@ -113,24 +117,4 @@ pub fn compare(
         }
     }
     c
-}
-
-/// Flies `n` random particles on the config's tuning scenarios on both backends.
-pub fn verify(
-    cfg: &Config,
-    n: usize,
-    seed: u64,
-    reference: &mut dyn Backend,
-    other: &mut dyn Backend,
-) -> Result<Comparison> {
-    let fam = Families::train(cfg)?;
-    let scenarios = tuning_scenarios(cfg, &fam)?;
-    let gains = random_swarm(n, seed, cfg.tune.lower, cfg.tune.upper);
-    let batch = Batch {
-        scenarios: &scenarios,
-        gains: &gains,
-    };
-    let a = reference.run(&batch)?;
-    let b = other.run(&batch)?;
-    Ok(compare(&a, &b, n, scenarios.len()))
 }

@@ -24,13 +24,7 @@ pub const TWO_OVER_PI: f32 = 0.636_619_8;
 pub const PIO2_HI: f32 = 1.570_785_5;
 pub const PIO2_LO: f32 = 1.080_433_4e-5;
 
-use crate::sim::lane::Lane;
-
-/// True when `x` is NaN or ±∞, tested on the bits so no optimiser can fold it.
-#[inline(always)]
-pub fn non_finite(x: f32) -> bool {
-    (x.to_bits() & 0x7f80_0000) == 0x7f80_0000
-}
+use super::lane::Lane;
 
 /// The twin of the shader's opaque identity `o()`: Mesa reassociates inexact
 /// add/multiply chains, so the shader passes every partial result of a chain
@@ -128,11 +122,5 @@ mod tests {
         }
         assert!(worst < 5e-7, "sincos worst absolute error {worst}");
         assert_eq!(sincos(0.0f32), (0.0, 1.0));
-    }
-
-    #[test]
-    fn non_finite_detects_nan_and_inf_only() {
-        assert!(non_finite(f32::NAN) && non_finite(f32::INFINITY) && non_finite(-f32::INFINITY));
-        assert!(!non_finite(f32::MAX) && !non_finite(0.0) && !non_finite(-1e-40));
     }
 }

@@ -1,4 +1,5 @@
-//! Atomic file writes: temporary sibling, fsync, rename.
+//! File utilities every layer may use: atomic writes (temporary sibling,
+//! fsync, rename) and output directories.
 
 use anyhow::{Context, Result};
 use std::io::Write;
@@ -43,4 +44,12 @@ pub fn write_atomic_with(path: &Path, write: impl FnOnce(&Path) -> Result<()>) -
 pub fn ensure_dir(dir: &Path) -> Result<()> {
     std::fs::create_dir_all(dir)
         .with_context(|| format!("cannot create output directory {}", dir.display()))
+}
+
+/// A value as pretty JSON with every object's keys in sorted order (through
+/// `serde_json::Value`, whose maps are sorted): the one form quadtune writes
+/// JSON in, so files compare byte for byte whatever the field order of the
+/// Rust types. Non-finite floats become `null`.
+pub fn canonical_json<T: serde::Serialize>(value: &T) -> Result<String> {
+    Ok(serde_json::to_string_pretty(&serde_json::to_value(value)?)?)
 }

@@ -10,7 +10,6 @@ use std::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
 pub trait Mask: Copy + BitAnd<Output = Self> + BitOr<Output = Self> + Not<Output = Self> {
     fn splat(b: bool) -> Self;
     fn any(self) -> bool;
-    fn all(self) -> bool;
     fn lane(self, i: usize) -> bool;
 }
 
@@ -52,10 +51,6 @@ impl Mask for bool {
     }
     #[inline(always)]
     fn any(self) -> bool {
-        self
-    }
-    #[inline(always)]
-    fn all(self) -> bool {
         self
     }
     #[inline(always)]
@@ -132,7 +127,7 @@ impl Lane for f32 {
 
 /// Eight lanes' mask: all-ones or all-zeros words, so selects are bit blends.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct M8(pub [u32; 8]);
+pub struct Mask8(pub [u32; 8]);
 
 #[inline(always)]
 fn word(b: bool) -> u32 {
@@ -143,42 +138,38 @@ fn word(b: bool) -> u32 {
     }
 }
 
-impl BitAnd for M8 {
-    type Output = M8;
+impl BitAnd for Mask8 {
+    type Output = Mask8;
     #[inline(always)]
-    fn bitand(self, o: M8) -> M8 {
-        M8(std::array::from_fn(|i| self.0[i] & o.0[i]))
+    fn bitand(self, o: Mask8) -> Mask8 {
+        Mask8(std::array::from_fn(|i| self.0[i] & o.0[i]))
     }
 }
 
-impl BitOr for M8 {
-    type Output = M8;
+impl BitOr for Mask8 {
+    type Output = Mask8;
     #[inline(always)]
-    fn bitor(self, o: M8) -> M8 {
-        M8(std::array::from_fn(|i| self.0[i] | o.0[i]))
+    fn bitor(self, o: Mask8) -> Mask8 {
+        Mask8(std::array::from_fn(|i| self.0[i] | o.0[i]))
     }
 }
 
-impl Not for M8 {
-    type Output = M8;
+impl Not for Mask8 {
+    type Output = Mask8;
     #[inline(always)]
-    fn not(self) -> M8 {
-        M8(self.0.map(|b| !b))
+    fn not(self) -> Mask8 {
+        Mask8(self.0.map(|b| !b))
     }
 }
 
-impl Mask for M8 {
+impl Mask for Mask8 {
     #[inline(always)]
     fn splat(b: bool) -> Self {
-        M8([word(b); 8])
+        Mask8([word(b); 8])
     }
     #[inline(always)]
     fn any(self) -> bool {
         self.0.iter().fold(0, |a, b| a | b) != 0
-    }
-    #[inline(always)]
-    fn all(self) -> bool {
-        self.0.iter().fold(!0, |a, b| a & b) != 0
     }
     #[inline(always)]
     fn lane(self, i: usize) -> bool {
@@ -216,7 +207,7 @@ impl Neg for F32x8 {
 }
 
 impl Lane for F32x8 {
-    type M = M8;
+    type M = Mask8;
     const WIDTH: usize = 8;
     #[inline(always)]
     fn splat(v: f32) -> Self {
@@ -247,40 +238,41 @@ impl Lane for F32x8 {
         F32x8(self.0.map(f32::floor))
     }
     #[inline(always)]
-    fn lt(self, o: Self) -> M8 {
-        M8(std::array::from_fn(|i| word(self.0[i] < o.0[i])))
+    fn lt(self, o: Self) -> Mask8 {
+        Mask8(std::array::from_fn(|i| word(self.0[i] < o.0[i])))
     }
     #[inline(always)]
-    fn le(self, o: Self) -> M8 {
-        M8(std::array::from_fn(|i| word(self.0[i] <= o.0[i])))
+    fn le(self, o: Self) -> Mask8 {
+        Mask8(std::array::from_fn(|i| word(self.0[i] <= o.0[i])))
     }
     #[inline(always)]
-    fn ge(self, o: Self) -> M8 {
-        M8(std::array::from_fn(|i| word(self.0[i] >= o.0[i])))
+    fn ge(self, o: Self) -> Mask8 {
+        Mask8(std::array::from_fn(|i| word(self.0[i] >= o.0[i])))
     }
     #[inline(always)]
-    fn select(f: Self, t: Self, cond: M8) -> Self {
+    fn select(f: Self, t: Self, cond: Mask8) -> Self {
         F32x8(std::array::from_fn(|i| {
             f32::from_bits((t.0[i].to_bits() & cond.0[i]) | (f.0[i].to_bits() & !cond.0[i]))
         }))
     }
     #[inline(always)]
-    fn non_finite(self) -> M8 {
-        M8(self
-            .0
-            .map(|v| word((v.to_bits() & 0x7f80_0000) == 0x7f80_0000)))
+    fn non_finite(self) -> Mask8 {
+        Mask8(
+            self.0
+                .map(|v| word((v.to_bits() & 0x7f80_0000) == 0x7f80_0000)),
+        )
     }
     #[inline(always)]
     fn pow2i(n: Self) -> Self {
         F32x8(n.0.map(|v| f32::from_bits(((v as i32 + 127) as u32) << 23)))
     }
     #[inline(always)]
-    fn quadrant(n: Self) -> (M8, M8, M8) {
+    fn quadrant(n: Self) -> (Mask8, Mask8, Mask8) {
         let q: [i32; 8] = n.0.map(|v| (v as i32) & 3);
         (
-            M8(q.map(|v| word(v == 0))),
-            M8(q.map(|v| word(v == 1))),
-            M8(q.map(|v| word(v == 2))),
+            Mask8(q.map(|v| word(v == 0))),
+            Mask8(q.map(|v| word(v == 1))),
+            Mask8(q.map(|v| word(v == 2))),
         )
     }
 }

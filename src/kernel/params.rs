@@ -1,24 +1,16 @@
 //! The constants one flight reads, laid out for the GPU.
 //!
 //! `FlightParams` is mirrored by hand in `shaders/flight.wgsl` (keep in sync:
-//! field order, types and the size assert below). Everything a step needs that
-//! can be computed once is computed here in f64 and rounded to f32 once, so
-//! the CPU and GPU kernels start from the same bits.
+//! field order, types and the size assert below; `tests/gpu.rs` checks every
+//! offset against naga's). Everything a step needs that can be computed once
+//! is computed here in f64 and rounded to f32 once, so the CPU and GPU
+//! kernels start from the same bits. Units are SI (m, s, rad, kg, N); the
+//! defaults are `config/default.toml`'s (paper Tables 3 and 4).
 
-use crate::config::Config;
+use super::anfis_layout::{AnfisBlock, NO_ANFIS};
+use crate::config::{AxisReference, Config};
 use bytemuck::{Pod, Zeroable};
 
-/// Channels in kernel order.
-pub const CHANNELS: [&str; 6] = ["x", "y", "z", "phi", "theta", "psi"];
-/// Controller families (paper §3.6): xy, z, att (φ and θ), yaw.
-pub const FAMILIES: [&str; 4] = ["xy", "z", "att", "yaw"];
-/// Family of each channel, and the sign s_c that mirrors y into the xy family.
-pub const CHANNEL_FAMILY: [usize; 6] = [0, 0, 1, 2, 2, 3];
-pub const CHANNEL_SIGN: [f32; 6] = [1.0, -1.0, 1.0, 1.0, 1.0, 1.0];
-
-/// Floats per family ANFIS in the kernel: centres and 1/(2σ²) for e (3+3) and
-/// ė (3+3), then 9 rules × (p, q, r), then one pad.
-pub const ANFIS_FLOATS: usize = 40;
 /// Steps per ITAE block: the running integral is summed per block and blocks
 /// are summed, which keeps the f32 sum of 30,000 terms accurate to ~1e-6.
 pub const ITAE_BLOCK: u32 = 1000;
@@ -27,7 +19,8 @@ pub const ITAE_BLOCK: u32 = 1000;
 /// survives (a survivor whose cost reaches PENALTY counts as diverged at N).
 pub const PENALTY: f32 = 1.0e30;
 
-/// How a channel turns (e, ė, ∫e) into its command (SPEC §3).
+/// How a channel turns (e, ė, ∫e) into its command (SPEC §3). Stored in
+/// [`FlightParams::mode`] as its `u32` code (the shader compares the codes).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[repr(u32)]
 pub enum Mode {
@@ -39,96 +32,130 @@ pub enum Mode {
     AnfisI = 2,
 }
 
-/// Per-scenario flight constants. Keep in sync with `FlightParams` in shaders/flight.wgsl.
+impl PartialEq<Mode> for u32 {
+    fn eq(&self, m: &Mode) -> bool {
+        *self == *m as u32
+    }
+}
+
+/// Per-scenario flight constants. Keep in sync with `FlightParams` in
+/// shaders/flight.wgsl. "Nominal" is what the controller believes (the
+/// config's `[plant]`); the payload changes only the simulated plant.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
 pub struct FlightParams {
+    /// Gravitational acceleration, m/s² (default 9.81).
     pub g: f32,
-    /// Nominal mass: the controller's z feed-forward m·g (it never knows the payload).
+    /// Nominal mass, kg: the controller's z feed-forward m·g (it never knows
+    /// the payload). Default 0.65 (Table 3).
     pub mass_ctrl: f32,
+    /// 1/m of the plant before the payload, 1/kg.
     pub inv_m: f32,
+    /// 1/m after the payload is added, 1/kg.
     pub inv_m_pay: f32,
+    /// 1/Jx, 1/Jy, 1/Jz before the payload, 1/(kg·m²) (Table 3: 7.5e-3,
+    /// 7.5e-3, 1.3e-2 kg·m²).
     pub inv_jx: f32,
     pub inv_jy: f32,
     pub inv_jz: f32,
+    /// 1/J after the payload (scaled with the mass when
+    /// `payload.scale_inertia`), 1/(kg·m²).
     pub inv_jx_pay: f32,
     pub inv_jy_pay: f32,
     pub inv_jz_pay: f32,
-    /// (jy−jz)/jx, (jz−jx)/jy, (jx−jy)/jz: unchanged by a uniform inertia scale.
+    /// Gyroscopic coefficients (Jy−Jz)/Jx, (Jz−Jx)/Jy, (Jx−Jy)/Jz,
+    /// dimensionless: unchanged by a uniform inertia scale.
     pub ax: f32,
     pub ay: f32,
     pub az: f32,
+    /// Thrust coefficient k, N·s² (rotor thrust k·ω²; default 3.13e-5).
     pub k: f32,
+    /// k·l, N·m·s² (l = arm length, default 0.23 m).
     pub kl: f32,
+    /// Drag-torque coefficient d, N·m·s² (default 7.5e-7).
     pub d: f32,
+    /// 1/(4k), 1/(2kl), 1/(4d): the mixing inverse Ma⁻¹ (eq. 13–14).
     pub inv_4k: f32,
     pub inv_2kl: f32,
     pub inv_4d: f32,
+    /// ω_max², rad²/s² (default 400² : thrust/weight ≈ 3.1).
     pub omega_max_sq: f32,
+    /// RK4 step, s (default 0.001), and dt/2, dt/6.
     pub dt: f32,
     pub half_dt: f32,
     pub sixth_dt: f32,
+    /// Steps in the flight: horizon/dt (default 30,000; at most 2²⁴).
     pub n_steps: u32,
+    /// Time the payload is added, s; f32::MAX when there is none.
     pub t_payload: f32,
-    /// 1 − dt/τ of the reference prefilter (0 when there is none).
+    /// 1 − dt/τ of the reference prefilter 1/(τs+1) (0 when there is none;
+    /// default τ = 1 s).
     pub prefilter_keep: f32,
-    /// N of the derivative filter (the filter state is updated as f + dt·ė).
+    /// N of the derivative filter kd·N·s/(s+N), rad/s (default 100; the
+    /// filter state is updated as f + dt·ė).
     pub n_filter: f32,
     pub _pad1: f32,
+    /// |φ|, |θ| must stay below this, rad (π/2 − envelope.tilt_margin).
     pub tilt_bound: f32,
+    /// |x − x_r|, |y − y_r|, |z − z_r| bound, m (default 10).
     pub pos_bound: f32,
+    /// |ψ − ψ_r| bound, rad (default 3.14).
     pub yaw_bound: f32,
     pub _pad0: f32,
-    /// Per reference channel x, y, z, ψ: offset, step, step_at, ramp, ramp_at,
-    /// amplitude, omega, phase, then 2·amplitude·sin(omega·dt/2) (the sine's
-    /// exact increment over one step is that times cos(omega·t_mid + phase)), 3 pads.
+    /// Per reference axis x, y, z, ψ (m or rad): offset, step, step_at (s),
+    /// ramp (per s), ramp_at (s), amplitude, omega (rad/s), phase (rad), then
+    /// 2·amplitude·sin(omega·dt/2) (the sine's exact increment over one step
+    /// is that times cos(omega·t_mid + phase)), 3 pads.
     pub reference: [[f32; 12]; 4],
-    /// Start x, y, z, ψ.
+    /// Start x, y, z (m) and ψ (rad), hovering at rest.
     pub initial: [f32; 4],
-    /// Per channel: kp, ki, kd, pad.
+    /// Per channel x, y, z, φ, θ, ψ: kp, ki, kd (Table 4), pad.
     pub pid: [[f32; 4]; 6],
-    /// ITAE weight per channel, then 2 pads.
+    /// ITAE weight per channel (eq. 23; default 1, 1, 1, 0, 0, 1), then 2 pads.
     pub weights: [f32; 8],
-    /// `Mode` per channel, then 2 pads.
+    /// [`Mode`] code per channel, then 2 pads.
     pub mode: [u32; 8],
-    /// Per family: see `ANFIS_FLOATS`.
-    pub anfis: [[f32; ANFIS_FLOATS]; 4],
+    /// Per family xy, z, att, yaw: see `anfis_layout`.
+    pub anfis: [AnfisBlock; 4],
 }
 
 const _: () = assert!(std::mem::size_of::<FlightParams>() == 4 * (32 + 48 + 4 + 24 + 8 + 8 + 160));
 
-/// Per-particle scaling gains: (Ge, Gd, Gu) for families xy, z, att, yaw.
+/// Per-particle scaling gains: (Ge, Gd, Gu) for families xy, z, att, yaw
+/// (dimensionless; the paper tunes them in [0.1, 5]).
 pub type Gains = [f32; 12];
 /// Unit scaling: the unscaled ANFIS and ANFIS+I.
 pub const UNIT_GAINS: Gains = [1.0; 12];
 
+/// One reference axis in kernel layout (see [`FlightParams::reference`]).
+fn axis_block(a: &AxisReference, dt: f64) -> [f32; 12] {
+    let inc = 2.0 * a.amplitude * (a.omega * dt / 2.0).sin();
+    [
+        a.offset,
+        a.step,
+        a.step_at,
+        a.ramp,
+        a.ramp_at,
+        a.amplitude,
+        a.omega,
+        a.phase,
+        inc,
+        0.0,
+        0.0,
+        0.0,
+    ]
+    .map(|v| v as f32)
+}
+
 impl FlightParams {
     /// Builds the constants of a flight from the config, with every channel in `mode`
     /// and the four family ANFIS in kernel layout (zeros when none is used).
-    pub fn new(cfg: &Config, modes: [Mode; 6], anfis: [[f32; ANFIS_FLOATS]; 4]) -> FlightParams {
+    pub fn new(cfg: &Config, modes: [Mode; 6], anfis: [AnfisBlock; 4]) -> FlightParams {
         let p = &cfg.plant;
         let pay = 1.0 + cfg.payload.delta;
         let jpay = if cfg.payload.scale_inertia { pay } else { 1.0 };
         let dt = cfg.sim.dt;
         let r = &cfg.reference;
-        let axis = |a: &crate::config::AxisReference| {
-            let inc = 2.0 * a.amplitude * (a.omega * dt / 2.0).sin();
-            [
-                a.offset,
-                a.step,
-                a.step_at,
-                a.ramp,
-                a.ramp_at,
-                a.amplitude,
-                a.omega,
-                a.phase,
-                inc,
-                0.0,
-                0.0,
-                0.0,
-            ]
-            .map(|v| v as f32)
-        };
         let pid = cfg
             .pid
             .channels()
@@ -181,7 +208,7 @@ impl FlightParams {
             pos_bound: cfg.envelope.max_position_error as f32,
             yaw_bound: cfg.envelope.max_yaw_error as f32,
             _pad0: 0.0,
-            reference: [axis(&r.x), axis(&r.y), axis(&r.z), axis(&r.psi)],
+            reference: r.axes().map(|a| axis_block(a, dt)),
             initial: r.initial.map(|v| v as f32),
             pid,
             weights,
@@ -192,6 +219,6 @@ impl FlightParams {
 
     /// The paper's PID cascade on every channel.
     pub fn pid(cfg: &Config) -> FlightParams {
-        FlightParams::new(cfg, [Mode::Pid; 6], [[0.0; ANFIS_FLOATS]; 4])
+        FlightParams::new(cfg, [Mode::Pid; 6], [NO_ANFIS; 4])
     }
 }

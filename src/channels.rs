@@ -1,0 +1,24 @@
+//! The vocabulary every layer shares: the six controlled channels, the four
+//! controller families (paper §3.6) and the four reference axes, each list
+//! spelled once, in the order the kernel, the config and the reports use.
+
+/// Controlled channels in kernel order: x, y (outer loops → θ_d, φ_d), z
+/// (→ thrust), φ, θ, ψ (→ torques).
+pub const CHANNELS: [&str; 6] = ["x", "y", "z", "phi", "theta", "psi"];
+
+/// Controller families (paper §3.6): one ANFIS each. y is mirrored into xy,
+/// φ and θ are pooled into att.
+pub const FAMILIES: [&str; 4] = ["xy", "z", "att", "yaw"];
+
+/// Family of each channel (index into [`FAMILIES`]). Twin of `family()` in
+/// shaders/flight.wgsl (keep in sync).
+pub const CHANNEL_FAMILY: [usize; 6] = [0, 0, 1, 2, 2, 3];
+
+/// Sign s_c that mirrors y into the xy family: φ_d = −Gu·A(·) for a positive
+/// y error (paper eq. 14's sign convention). Twin of `sign` in `control()` of
+/// shaders/flight.wgsl.
+pub const CHANNEL_SIGN: [f32; 6] = [1.0, -1.0, 1.0, 1.0, 1.0, 1.0];
+
+/// Axes with a reference trajectory: x, y, z, ψ (φ and θ follow the outer
+/// loops' commands).
+pub const REFERENCE_AXES: [&str; 4] = ["x", "y", "z", "psi"];

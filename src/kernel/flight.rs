@@ -1,0 +1,653 @@
+//! The closed-loop flight kernel: the CPU twin of `shaders/flight.wgsl`.
+//!
+//! One call of [`advance`] flies one (particle, scenario) pair — or, through
+//! [`advance_lanes`], eight pairs of one scenario in lockstep — for up to a
+//! chunk of steps: references and prefilter, the cascade (x, y → θ_d, φ_d;
+//! z → T; φ, θ, ψ → torques) with PID or scaled ANFIS(+I) per channel,
+//! actuator mixing with ω² clamped, one RK4 step with the input held, the
+//! filters and integrators, ITAE, and the flight envelope. It is written the
+//! way the shader is written — f32 lanes (`kernel::lane`: scalar for the
+//! reference, 8 wide for speed), no loops inside a step, the same operations
+//! in the same order, `select` for branches, the hand-written `fmath`
+//! functions — because the GPU must reproduce it bit for bit. Values that are
+//! the same for every flight of a scenario (time, references, payload switch)
+//! are computed once in scalar f32, exactly as the shader computes them per
+//! invocation. Change one, change the other (keep in sync).
+//!
+//! Discretisation (documented choices, SPEC §3): the prefilter, the
+//! derivative filters and the integrators are forward Euler, updated once per
+//! step after the control is computed from the values at the step's start;
+//! the prefilter takes the step's new raw reference before it is used.
+//!
+//! Error coordinates. Positions never appear on the right-hand side of
+//! eq. (15), so the kernel integrates x̃ = x − r(t) instead of x (and keeps
+//! the prefilter as its distance to the reference), subtracting each step's
+//! exact reference increment. Late in a flight the tracking error is ~1e-4 m
+//! while x is ~0.1 m: in absolute f32 coordinates its ulp (7e-9 m) would
+//! swamp the error and its filtered derivative, and the f32 ITAE would drift
+//! 1e-3 from the f64 model; in error coordinates it keeps full precision.
+
+use super::anfis_layout::{AnfisBlock, CONSEQUENTS, DE_CENTRES, DE_WIDTHS, E_CENTRES, E_WIDTHS};
+use super::fmath::{exp, o, select, sincos};
+use super::lane::{Lane, Mask};
+use super::params::{FlightParams, Gains, Mode, ITAE_BLOCK, PENALTY};
+use crate::channels::{CHANNEL_FAMILY, CHANNEL_SIGN};
+use bytemuck::{Pod, Zeroable};
+
+/// Where a flight is. Stored in [`FlightState::status`] as its `u32` code
+/// (keep in sync with `FLYING`, `FINISHED`, `DIVERGED` in shaders/flight.wgsl).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(u32)]
+pub enum Status {
+    /// Steps remain to fly.
+    Flying = 0,
+    /// Reached the horizon inside the envelope; `cost` is its weighted ITAE.
+    Finished = 1,
+    /// Left the envelope (or its cost is not finite) at `diverged_at`;
+    /// `cost` is the ranked penalty.
+    Diverged = 2,
+}
+
+impl Status {
+    /// The status with this code; `None` for a code no kernel writes.
+    pub fn from_code(code: u32) -> Option<Status> {
+        [Status::Flying, Status::Finished, Status::Diverged]
+            .into_iter()
+            .find(|s| *s as u32 == code)
+    }
+
+    /// Lower-case name, as reports write it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Status::Flying => "flying",
+            Status::Finished => "finished",
+            Status::Diverged => "diverged",
+        }
+    }
+}
+
+impl PartialEq<Status> for u32 {
+    fn eq(&self, s: &Status) -> bool {
+        *self == *s as u32
+    }
+}
+
+/// State of one flight between chunks. Keep in sync with `FlightState` in shaders/flight.wgsl.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct FlightState {
+    /// The plant state in error coordinates: x̃ ỹ z̃ (m; position *relative
+    /// to the raw reference*, x̃ = x − r_x(t), see the module docs), φ θ ψ
+    /// (rad, ZYX Euler angles), vx vy vz (m/s, earth frame), p q r (rad/s,
+    /// body rates).
+    pub rel_state: [f32; 12],
+    /// ∫e per channel x y z φ θ ψ (m·s or rad·s).
+    pub integ: [f32; 6],
+    /// Derivative-filter state per channel, in the channel's unit (z unused:
+    /// its ė is −ż).
+    pub filt: [f32; 6],
+    /// Prefiltered reference minus the *next* step's raw reference, x y z ψ
+    /// (m, rad).
+    pub pref: [f32; 4],
+    /// ITAE (s²·unit) of completed blocks, and of the current block, per channel.
+    pub itae: [f32; 6],
+    pub block: [f32; 6],
+    /// Next step to fly.
+    pub step: u32,
+    /// A [`Status`] code.
+    pub status: u32,
+    /// Step at which the envelope was left (valid when Diverged).
+    pub diverged_at: u32,
+    /// Weighted ITAE, s²·m (Finished), or the ranked penalty (Diverged).
+    pub cost: f32,
+}
+
+const _: () = assert!(std::mem::size_of::<FlightState>() == 176);
+
+impl FlightState {
+    /// Its status; `None` for a code no kernel writes (a corrupted read-back).
+    pub fn status(&self) -> Option<Status> {
+        Status::from_code(self.status)
+    }
+
+    /// Steps actually flown: up to the divergence, else up to `step`.
+    pub fn steps_flown(&self) -> u32 {
+        if self.status == Status::Diverged {
+            self.diverged_at
+        } else {
+            self.step
+        }
+    }
+}
+
+/// `L::WIDTH` flights of one scenario flown in lockstep (one shared step).
+/// A flight that leaves the envelope is frozen lane-wise by selects.
+#[derive(Debug, Clone, Copy)]
+pub struct FlightLanes<L: Lane> {
+    pub rel_state: [L; 12],
+    pub integ: [L; 6],
+    pub filt: [L; 6],
+    pub pref: [L; 4],
+    pub itae: [L; 6],
+    pub block: [L; 6],
+    pub step: u32,
+    pub flying: L::M,
+    pub diverged: L::M,
+    /// As f32: exact, since a flight has at most 2²⁴ steps.
+    pub diverged_at: L,
+    pub cost: L,
+}
+
+impl<L: Lane> FlightLanes<L> {
+    /// Packs flights that are at the same step (one per lane).
+    pub fn pack(states: &[FlightState]) -> FlightLanes<L> {
+        assert!(states.len() == L::WIDTH, "one state per lane");
+        let step = states[0].step;
+        assert!(
+            states
+                .iter()
+                .all(|s| s.step == step || s.status != Status::Flying),
+            "lanes fly in lockstep"
+        );
+        let f = |get: &dyn Fn(&FlightState) -> f32| L::from_fn(|i| get(&states[i]));
+        let arr =
+            |get: &dyn Fn(&FlightState, usize) -> f32, j: usize| L::from_fn(|i| get(&states[i], j));
+        // Masks come from comparisons, the only way the lane type makes them.
+        let one_if =
+            |status: Status| L::from_fn(|i| if states[i].status == status { 1.0 } else { 0.0 });
+        let flying = one_if(Status::Flying).ge(L::splat(0.5));
+        let diverged = one_if(Status::Diverged).ge(L::splat(0.5));
+        FlightLanes {
+            rel_state: std::array::from_fn(|j| arr(&|s, j| s.rel_state[j], j)),
+            integ: std::array::from_fn(|j| arr(&|s, j| s.integ[j], j)),
+            filt: std::array::from_fn(|j| arr(&|s, j| s.filt[j], j)),
+            pref: std::array::from_fn(|j| arr(&|s, j| s.pref[j], j)),
+            itae: std::array::from_fn(|j| arr(&|s, j| s.itae[j], j)),
+            block: std::array::from_fn(|j| arr(&|s, j| s.block[j], j)),
+            step,
+            flying,
+            diverged,
+            diverged_at: f(&|s| s.diverged_at as f32),
+            cost: f(&|s| s.cost),
+        }
+    }
+
+    /// Lane i as a [`FlightState`], exactly as the scalar kernel leaves it.
+    pub fn unpack(&self, i: usize) -> FlightState {
+        let status = if self.flying.lane(i) {
+            Status::Flying
+        } else if self.diverged.lane(i) {
+            Status::Diverged
+        } else {
+            Status::Finished
+        };
+        let diverged_at = self.diverged_at.lane(i) as u32;
+        FlightState {
+            rel_state: self.rel_state.map(|v| v.lane(i)),
+            integ: self.integ.map(|v| v.lane(i)),
+            filt: self.filt.map(|v| v.lane(i)),
+            pref: self.pref.map(|v| v.lane(i)),
+            itae: self.itae.map(|v| v.lane(i)),
+            block: self.block.map(|v| v.lane(i)),
+            step: if status == Status::Diverged {
+                diverged_at
+            } else {
+                self.step
+            },
+            status: status as u32,
+            diverged_at,
+            cost: self.cost.lane(i),
+        }
+    }
+}
+
+/// What one step computed, for recording trajectories and training data.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Sample {
+    /// Time at the step's start, s.
+    pub t: f32,
+    /// Plant state at the step's start in *absolute* coordinates: x y z (m),
+    /// φ θ ψ (rad), vx vy vz (m/s), p q r (rad/s).
+    pub state: [f32; 12],
+    /// Raw references x y z (m), ψ (rad), and their prefiltered values.
+    pub raw: [f32; 4],
+    pub pref: [f32; 4],
+    /// φ_d and θ_d from the outer loops, rad.
+    pub phi_d: f32,
+    pub theta_d: f32,
+    /// Error, the signal of the D term (unit/s), and ∫e per channel.
+    pub e: [f32; 6],
+    pub de: [f32; 6],
+    pub integ: [f32; 6],
+    /// Channel commands: θ_d, φ_d (rad), z thrust without its m·g
+    /// feed-forward (N), τφ, τθ, τψ (N·m).
+    pub u: [f32; 6],
+    /// T (N), τφ, τθ, τψ (N·m) after the actuator limits.
+    pub applied: [f32; 4],
+}
+
+/// Receives every step's [`Sample`] of lane 0; `()` discards them (the batch path).
+pub trait StepObserver {
+    const ACTIVE: bool;
+    fn sample(&mut self, s: &Sample);
+}
+
+impl StepObserver for () {
+    const ACTIVE: bool = false;
+    #[inline(always)]
+    fn sample(&mut self, _: &Sample) {}
+}
+
+impl<F: FnMut(&Sample)> StepObserver for F {
+    const ACTIVE: bool = true;
+    fn sample(&mut self, s: &Sample) {
+        self(s)
+    }
+}
+
+/// A kernel constant as a lane (every lane the same value).
+#[inline(always)]
+fn c<L: Lane>(v: f32) -> L {
+    L::splat(v)
+}
+
+/// A flight at rest, hovering at the configured start.
+pub fn init_state(fp: &FlightParams) -> FlightState {
+    let mut st = FlightState::zeroed();
+    st.rel_state[0] = fp.initial[0] - reference(fp, 0, 0.0);
+    st.rel_state[1] = fp.initial[1] - reference(fp, 1, 0.0);
+    st.rel_state[2] = fp.initial[2] - reference(fp, 2, 0.0);
+    st.rel_state[5] = fp.initial[3];
+    st.pref = [
+        st.rel_state[0],
+        st.rel_state[1],
+        st.rel_state[2],
+        fp.initial[3] - reference(fp, 3, 0.0),
+    ];
+    st
+}
+
+/// Raw reference of axis `i` (x, y, z, ψ) at time t (s).
+#[inline(always)]
+pub fn reference(fp: &FlightParams, i: usize, t: f32) -> f32 {
+    let axis = &fp.reference[i];
+    let stepped = select(0.0, 1.0, t >= axis[2]);
+    let ramp = (t - axis[4]).max(0.0);
+    let (sine, _) = sincos(axis[6] * t + axis[7]);
+    o(o(axis[0] + axis[1] * stepped) + axis[3] * ramp) + axis[5] * sine
+}
+
+/// Exact increment r(t₁) − r(t₀) of axis `i` over step k (t₀ = k·dt,
+/// t₁ = (k+1)·dt), computed without cancellation: the step's jump, the ramp's
+/// slope·dt (or its part after ramp_at), and the sine's 2a·sin(ωdt/2)·cos(ω·t_mid + φ).
+#[inline(always)]
+pub fn reference_increment(fp: &FlightParams, i: usize, k: u32) -> f32 {
+    let axis = &fp.reference[i];
+    let t0 = o((k as f32) * fp.dt);
+    let t1 = o(((k + 1) as f32) * fp.dt);
+    let jump = axis[1] * (select(0.0, 1.0, t1 >= axis[2]) - select(0.0, 1.0, t0 >= axis[2]));
+    let ramp = select(
+        select(0.0, axis[3] * (t1 - axis[4]), t1 > axis[4]),
+        axis[3] * fp.dt,
+        t0 >= axis[4],
+    );
+    let t_mid = o(((k as f32) + 0.5) * fp.dt);
+    let (_, cosine) = sincos(axis[6] * t_mid + axis[7]);
+    o(jump + ramp) + axis[8] * cosine
+}
+
+/// Right-hand side of eq. (15) with the input u = (T, τφ, τθ, τψ) held.
+#[inline(always)]
+fn deriv<L: Lane>(
+    fp: &FlightParams,
+    state: &[L; 12],
+    u: &[L; 4],
+    inv_m: L,
+    inv_j: &[L; 3],
+) -> [L; 12] {
+    let [_, _, _, phi, theta, psi, vx, vy, vz, p, q, r] = *state;
+    let (sphi, cphi) = sincos(phi);
+    let (sth, cth) = sincos(theta);
+    let (spsi, cpsi) = sincos(psi);
+    let t_over_m = o(u[0] * inv_m);
+    let cphi_sth = o(cphi * sth);
+    let qr = o(q * r);
+    let pr = o(p * r);
+    let pq = o(p * q);
+    let q_sphi_r_cphi = q * sphi + r * cphi;
+    // d/dt of (x y z φ θ ψ vx vy vz p q r), eq. (15) without small-angle terms.
+    // Every derivative leaves through o() (the shader's stages share factors).
+    [
+        vx,
+        vy,
+        vz,
+        o(p + q_sphi_r_cphi * o(sth / cth)),
+        o(q * cphi - r * sphi),
+        o(q_sphi_r_cphi / cth),
+        o(o(cphi_sth * cpsi + sphi * spsi) * t_over_m),
+        o(o(cphi_sth * spsi - sphi * cpsi) * t_over_m),
+        o(o(o(cphi * cth) * t_over_m) - c(fp.g)),
+        o(u[1] * inv_j[0] + c::<L>(fp.ax) * qr),
+        o(u[2] * inv_j[1] + c::<L>(fp.ay) * pr),
+        o(u[3] * inv_j[2] + c::<L>(fp.az) * pq),
+    ]
+}
+
+/// state + h·k, component by component.
+#[inline(always)]
+fn axpy<L: Lane>(state: &[L; 12], h: L, k: &[L; 12]) -> [L; 12] {
+    std::array::from_fn(|i| state[i] + h * k[i])
+}
+
+/// One classical RK4 step of the plant (eq. 15) with U held; `inv_m`, `inv_j`
+/// are the current 1/m and 1/J (payload applied).
+#[inline(always)]
+pub fn rk4<L: Lane>(
+    fp: &FlightParams,
+    state: &[L; 12],
+    u: &[L; 4],
+    inv_m: L,
+    inv_j: &[L; 3],
+) -> [L; 12] {
+    let k1 = deriv(fp, state, u, inv_m, inv_j);
+    let k2 = deriv(fp, &axpy(state, c(fp.half_dt), &k1), u, inv_m, inv_j);
+    let k3 = deriv(fp, &axpy(state, c(fp.half_dt), &k2), u, inv_m, inv_j);
+    let k4 = deriv(fp, &axpy(state, c(fp.dt), &k3), u, inv_m, inv_j);
+    let h6 = c::<L>(fp.sixth_dt);
+    // x + dt/6·(k1 + 2(k2 + k3) + k4); the shader spells the 12 lines out.
+    std::array::from_fn(|i| state[i] + h6 * o(o(k1[i] + c::<L>(2.0) * o(k2[i] + k3[i])) + k4[i]))
+}
+
+/// Actuators (eq. 13–14): Ωs = Ma⁻¹U, each ωᵢ² clamped to [0, ω_max²], U = Ma·Ωs.
+#[inline(always)]
+fn mix<L: Lane>(fp: &FlightParams, thrust: L, tau_phi: L, tau_theta: L, tau_psi: L) -> [L; 4] {
+    // Each rotor's share of the demand, in ω² (rad²/s²).
+    let lift = thrust * c(fp.inv_4k);
+    let roll = tau_phi * c(fp.inv_2kl);
+    let pitch = tau_theta * c(fp.inv_2kl);
+    let yaw = tau_psi * c(fp.inv_4d);
+    let (zero, top) = (c::<L>(0.0), c::<L>(fp.omega_max_sq));
+    // ω₁² … ω₄², rotors 1–4 of eq. (13).
+    let w1 = (o(lift - pitch) - yaw).max(zero).min(top);
+    let w2 = (o(lift - roll) + yaw).max(zero).min(top);
+    let w3 = (o(lift + pitch) - yaw).max(zero).min(top);
+    let w4 = (o(lift + roll) + yaw).max(zero).min(top);
+    [
+        c::<L>(fp.k) * o(o(o(w1 + w2) + w3) + w4),
+        c::<L>(fp.kl) * (w4 - w2),
+        c::<L>(fp.kl) * (w3 - w1),
+        c::<L>(fp.d) * o(o(o(w2 - w1) + w4) - w3),
+    ]
+}
+
+/// Normalised membership values of one input's 3 Gaussian MFs, in the log
+/// domain: exp(lᵢ − max l), so the largest is exactly 1 and far-out inputs
+/// stay finite. `centres` and `widths` (1/(2σ²)) start at those offsets of `block`.
+#[inline(always)]
+fn memberships<L: Lane>(x: L, block: &AnfisBlock, centres: usize, widths: usize) -> [L; 3] {
+    let d0 = x - c(block[centres]);
+    let d1 = x - c(block[centres + 1]);
+    let d2 = x - c(block[centres + 2]);
+    let l0 = -(o(d0 * d0) * c(block[widths]));
+    let l1 = -(o(d1 * d1) * c(block[widths + 1]));
+    let l2 = -(o(d2 * d2) * c(block[widths + 2]));
+    let m = l0.max(l1).max(l2);
+    [exp(l0 - m), exp(l1 - m), exp(l2 - m)]
+}
+
+/// A 2-input, 3×3-rule first-order Sugeno ANFIS (kernel layout, see `anfis_layout`).
+/// Weighted average Σ wᵢⱼ fᵢⱼ / Σ wᵢⱼ with wᵢⱼ = μᵢ(e)·νⱼ(ė), factored by rows.
+#[inline(always)]
+pub fn anfis<L: Lane>(block: &AnfisBlock, e: L, de: L) -> L {
+    let mu = memberships(e, block, E_CENTRES, E_WIDTHS);
+    let nu = memberships(de, block, DE_CENTRES, DE_WIDTHS);
+    // Rule r's consequent p·e + q·ė + r.
+    let rule = |r: usize| {
+        let at = CONSEQUENTS + 3 * r;
+        o(c::<L>(block[at]) * e + c::<L>(block[at + 1]) * de) + c(block[at + 2])
+    };
+    let row0 = o(o(nu[0] * rule(0) + nu[1] * rule(1)) + nu[2] * rule(2));
+    let row1 = o(o(nu[0] * rule(3) + nu[1] * rule(4)) + nu[2] * rule(5));
+    let row2 = o(o(nu[0] * rule(6) + nu[1] * rule(7)) + nu[2] * rule(8));
+    let num = o(o(mu[0] * row0 + mu[1] * row1) + mu[2] * row2);
+    let den = o(o(mu[0] + mu[1]) + mu[2]) * o(o(nu[0] + nu[1]) + nu[2]);
+    num / den
+}
+
+/// Command of channel `ch` from its error, D signal and integral (SPEC §3 table).
+#[inline(always)]
+fn control<L: Lane>(fp: &FlightParams, g: &[L; 12], ch: usize, e: L, de: L, integ: L) -> L {
+    let [kp, ki, kd, _] = fp.pid[ch];
+    let mode = fp.mode[ch];
+    if mode == Mode::Pid {
+        return o(c::<L>(kp) * e + c::<L>(ki) * integ) + c::<L>(kd) * de;
+    }
+    let fam = CHANNEL_FAMILY[ch];
+    let (ge, gd, gu) = (g[3 * fam], g[3 * fam + 1], g[3 * fam + 2]);
+    let out = anfis(&fp.anfis[fam], ge * e, gd * de);
+    let u = c::<L>(CHANNEL_SIGN[ch]) * o(gu * out);
+    // `mode` is the same for every lane: the shader's select(u, u + ki·∫e, mode == ANFIS_I).
+    if mode == Mode::AnfisI {
+        u + c::<L>(ki) * integ
+    } else {
+        u
+    }
+}
+
+/// Lanes inside the flight envelope (SPEC §1); `epsi` is ψ − r_ψ.
+#[inline(always)]
+fn inside<L: Lane>(fp: &FlightParams, state: &[L; 12], epsi: L) -> L::M {
+    let mut bad = L::M::splat(false);
+    for v in state {
+        bad = bad | v.non_finite();
+    }
+    let tilt = c::<L>(fp.tilt_bound);
+    let pos = c::<L>(fp.pos_bound);
+    !bad & state[3].abs().lt(tilt)
+        & state[4].abs().lt(tilt)
+        & state[0].abs().le(pos)
+        & state[1].abs().le(pos)
+        & state[2].abs().le(pos)
+        & epsi.abs().le(c(fp.yaw_bound))
+}
+
+/// Marks the lanes in `m` as diverged at step k with the ranked penalty.
+#[inline(always)]
+fn diverge<L: Lane>(fp: &FlightParams, st: &mut FlightLanes<L>, m: L::M, k: u32) {
+    let cost = PENALTY * o(2.0 - o((k as f32) / (fp.n_steps as f32)));
+    st.diverged = st.diverged | m;
+    st.flying = st.flying & !m;
+    st.diverged_at = select(st.diverged_at, c(k as f32), m);
+    st.cost = select(st.cost, c(cost), m);
+}
+
+/// Flies up to `steps` steps of one flight; finishes it (cost) when the
+/// horizon is reached. A flight that is not flying is left as it is.
+pub fn advance<O: StepObserver>(
+    fp: &FlightParams,
+    g: &Gains,
+    st: &mut FlightState,
+    steps: u32,
+    obs: &mut O,
+) {
+    if st.status != Status::Flying {
+        return;
+    }
+    let mut l = FlightLanes::<f32>::pack(std::slice::from_ref(st));
+    advance_lanes(fp, g, &mut l, steps, obs);
+    *st = l.unpack(0);
+}
+
+/// [`advance`] for `L::WIDTH` flights of one scenario in lockstep, with one
+/// gain set per lane.
+#[inline(always)]
+pub fn advance_lanes<L: Lane, O: StepObserver>(
+    fp: &FlightParams,
+    g: &[L; 12],
+    st: &mut FlightLanes<L>,
+    steps: u32,
+    obs: &mut O,
+) {
+    let end = st.step.saturating_add(steps).min(fp.n_steps);
+    while st.flying.any() && st.step < end {
+        step(fp, g, st, obs);
+    }
+    if st.flying.any() && st.step == fp.n_steps {
+        finish(fp, st);
+    }
+}
+
+#[inline(always)]
+fn finish<L: Lane>(fp: &FlightParams, st: &mut FlightLanes<L>) {
+    let t = o((fp.n_steps as f32) * fp.dt);
+    let rpsi = reference(fp, 3, t);
+    let out = st.flying & !inside(fp, &st.rel_state, st.rel_state[5] - c(rpsi));
+    diverge(fp, st, out, fp.n_steps);
+    let w = &fp.weights;
+    let itae = |ch: usize| st.itae[ch] + st.block[ch];
+    let wc = |ch: usize| c::<L>(w[ch]);
+    let cost = o(o(
+        o(o(o(wc(0) * itae(0) + wc(1) * itae(1)) + wc(2) * itae(2)) + wc(3) * itae(3))
+            + wc(4) * itae(4),
+    ) + wc(5) * itae(5));
+    let bad = st.flying & (cost.non_finite() | cost.ge(c(PENALTY)));
+    diverge(fp, st, bad, fp.n_steps);
+    st.cost = select(st.cost, cost, st.flying);
+    st.flying = L::M::splat(false);
+}
+
+#[inline(always)]
+fn step<L: Lane, O: StepObserver>(
+    fp: &FlightParams,
+    g: &[L; 12],
+    st: &mut FlightLanes<L>,
+    obs: &mut O,
+) {
+    let k = st.step;
+    let t = o((k as f32) * fp.dt);
+    let state = st.rel_state;
+    let rpsi = reference(fp, 3, t);
+    // ψ in error coordinates (ψ is integrated absolutely; the others relative).
+    let psi_rel = state[5] - c(rpsi);
+    let out = st.flying & !inside(fp, &state, psi_rel);
+    if out.any() {
+        diverge(fp, st, out, k);
+    }
+    if !st.flying.any() {
+        return;
+    }
+    let live = st.flying;
+    // Prefilter (update, then use), as its distance to the raw reference.
+    let keep = c::<L>(fp.prefilter_keep);
+    let qx = keep * st.pref[0];
+    let qy = keep * st.pref[1];
+    let qz = keep * st.pref[2];
+    let qpsi = keep * st.pref[3];
+
+    let n_filt = c::<L>(fp.n_filter);
+    let ex = qx - state[0];
+    let dex = n_filt * (ex - st.filt[0]);
+    let theta_d = control(fp, g, 0, ex, dex, st.integ[0]);
+    let ey = qy - state[1];
+    let dey = n_filt * (ey - st.filt[1]);
+    let phi_d = control(fp, g, 1, ey, dey, st.integ[1]);
+    let ez = qz - state[2];
+    let dez = -state[8];
+    let uz = control(fp, g, 2, ez, dez, st.integ[2]);
+    let ephi = phi_d - state[3];
+    let dephi = n_filt * (ephi - st.filt[3]);
+    let tau_phi = control(fp, g, 3, ephi, dephi, st.integ[3]);
+    let eth = theta_d - state[4];
+    let deth = n_filt * (eth - st.filt[4]);
+    let tau_theta = control(fp, g, 4, eth, deth, st.integ[4]);
+    let epsi = qpsi - psi_rel;
+    let depsi = n_filt * (epsi - st.filt[5]);
+    let tau_psi = control(fp, g, 5, epsi, depsi, st.integ[5]);
+    let thrust = c::<L>(o(fp.mass_ctrl * fp.g)) + uz;
+
+    let u = mix(fp, thrust, tau_phi, tau_theta, tau_psi);
+    let pay = t >= fp.t_payload;
+    let inv_m = c(select(fp.inv_m, fp.inv_m_pay, pay));
+    let inv_j = [
+        c(select(fp.inv_jx, fp.inv_jx_pay, pay)),
+        c(select(fp.inv_jy, fp.inv_jy_pay, pay)),
+        c(select(fp.inv_jz, fp.inv_jz_pay, pay)),
+    ];
+    if O::ACTIVE {
+        let raw = [
+            reference(fp, 0, t),
+            reference(fp, 1, t),
+            reference(fp, 2, t),
+            rpsi,
+        ];
+        let l0 = |v: L| v.lane(0);
+        let mut abs = state.map(l0);
+        abs[0] = raw[0] + abs[0];
+        abs[1] = raw[1] + abs[1];
+        abs[2] = raw[2] + abs[2];
+        obs.sample(&Sample {
+            t,
+            state: abs,
+            raw,
+            pref: [
+                raw[0] + l0(qx),
+                raw[1] + l0(qy),
+                raw[2] + l0(qz),
+                rpsi + l0(qpsi),
+            ],
+            phi_d: l0(phi_d),
+            theta_d: l0(theta_d),
+            e: [ex, ey, ez, ephi, eth, epsi].map(l0),
+            de: [dex, dey, dez, dephi, deth, depsi].map(l0),
+            integ: st.integ.map(l0),
+            u: [theta_d, phi_d, uz, tau_phi, tau_theta, tau_psi].map(l0),
+            applied: u.map(l0),
+        });
+    }
+    let mut next = rk4(fp, &state, &u, inv_m, &inv_j);
+    let dx = reference_increment(fp, 0, k);
+    let dy = reference_increment(fp, 1, k);
+    let dz = reference_increment(fp, 2, k);
+    let dpsi = reference_increment(fp, 3, k);
+    next[0] = next[0] - c(dx);
+    next[1] = next[1] - c(dy);
+    next[2] = next[2] - c(dz);
+    let keep_if = |new: L, old: L| select(old, new, live);
+    st.rel_state = std::array::from_fn(|i| keep_if(next[i], state[i]));
+
+    let dt = c::<L>(fp.dt);
+    let es = [ex, ey, ez, ephi, eth, epsi];
+    st.integ = std::array::from_fn(|i| keep_if(st.integ[i] + dt * es[i], st.integ[i]));
+    // f ← f + dt·ė with ė = N·(e − f) from above: forward Euler of f' = N(e − f),
+    // exact at DC. o(ė) keeps Mesa from seeing f + dt·N·(e − f), a lerp shape it
+    // turns into flrp (rounded differently on llvmpipe). z has no filter.
+    let des = [dex, dey, dez, dephi, deth, depsi];
+    for i in [0, 1, 3, 4, 5] {
+        st.filt[i] = keep_if(st.filt[i] + dt * o(des[i]), st.filt[i]);
+    }
+    let prefs = [qx - c(dx), qy - c(dy), qz - c(dz), qpsi - c(dpsi)];
+    st.pref = std::array::from_fn(|i| keep_if(prefs[i], st.pref[i]));
+
+    // ITAE against the raw reference (φ, θ against their commands), left rule.
+    let t_dt = c::<L>(o(t * fp.dt));
+    let errs = [
+        state[0],
+        state[1],
+        state[2],
+        phi_d - state[3],
+        theta_d - state[4],
+        psi_rel,
+    ];
+    let block: [L; 6] = std::array::from_fn(|i| st.block[i] + t_dt * errs[i].abs());
+    if (k + 1) % ITAE_BLOCK == 0 {
+        for i in 0..6 {
+            st.itae[i] = keep_if(st.itae[i] + block[i], st.itae[i]);
+            st.block[i] = keep_if(c(0.0), st.block[i]);
+        }
+    } else {
+        for i in 0..6 {
+            st.block[i] = keep_if(block[i], st.block[i]);
+        }
+    }
+    st.step = k + 1;
+}

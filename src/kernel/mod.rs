@@ -1,0 +1,21 @@
+//! The flight kernel: the CPU twin of `shaders/flight.wgsl`, in one folder,
+//! so that a kernel change touches this folder and `shaders/` only.
+//!
+//! | file | shader section | holds |
+//! |---|---|---|
+//! | [`params`] | `struct FlightParams` | per-scenario constants, [`params::Mode`], gains |
+//! | [`anfis_layout`] | `ANFIS_*` constants, `anfis()` | the 40-float ANFIS block and its packing |
+//! | [`flight`] | `struct FlightState`, `step()` … `main()` | the closed loop, RK4, envelope, ITAE |
+//! | [`fmath`] | `o()`, `qexp()`, `sincos()` | shader-style elementary functions |
+//! | [`lane`] | — | the number type the kernel is written over (1 or 8 lanes) |
+//!
+//! Every struct here that the GPU reads is `#[repr(C)]`, mirrored by hand in
+//! the shader, with a size assert here and naga's offsets checked against
+//! `offset_of!` in `tests/gpu.rs`. The kernel reads the config (to build
+//! [`params::FlightParams`]) and the ANFIS library (to pack a trained FIS);
+//! nothing above it.
+pub mod anfis_layout;
+pub mod flight;
+pub mod fmath;
+pub mod lane;
+pub mod params;

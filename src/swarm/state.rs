@@ -1,0 +1,90 @@
+//! The state a solver carries from one iteration to the next, and what
+//! observers read of it.
+
+use serde::{Deserialize, Serialize};
+
+/// What observers and reports read of any solver's state.
+pub trait SolverState {
+    /// Completed iterations (bulk evaluations).
+    fn iteration(&self) -> usize;
+    /// Best cost found so far (+∞ before the first evaluation).
+    fn best_cost(&self) -> f64;
+    /// Position of the best cost.
+    fn best(&self) -> &[f64];
+    /// One entry per completed iteration.
+    fn history(&self) -> &[HistoryEntry];
+}
+
+/// One iteration's summary.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct HistoryEntry {
+    pub iteration: usize,
+    /// Best cost found so far.
+    pub best_cost: f64,
+    /// Mean cost of this iteration's particles that did not fail (NaN-free; 0 if all failed).
+    pub mean_cost: f64,
+    /// Particles whose cost counted as a failure (diverged flights).
+    pub diverged: usize,
+}
+
+/// Everything needed to continue a run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PsoState {
+    /// Completed iterations (evaluations of the swarm).
+    pub iteration: usize,
+    pub positions: Vec<Vec<f64>>,
+    pub velocities: Vec<Vec<f64>>,
+    pub pbest: Vec<Vec<f64>>,
+    #[serde(with = "costs_serde")]
+    pub pbest_cost: Vec<f64>,
+    pub best: Vec<f64>,
+    #[serde(with = "cost_serde")]
+    pub best_cost: f64,
+    pub history: Vec<HistoryEntry>,
+}
+
+impl SolverState for PsoState {
+    fn iteration(&self) -> usize {
+        self.iteration
+    }
+    fn best_cost(&self) -> f64 {
+        self.best_cost
+    }
+    fn best(&self) -> &[f64] {
+        &self.best
+    }
+    fn history(&self) -> &[HistoryEntry] {
+        &self.history
+    }
+}
+
+/// +∞ costs as JSON null (JSON has no infinity).
+mod cost_serde {
+    use serde::{Deserialize, Deserializer, Serializer};
+    pub fn serialize<S: Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
+        if v.is_finite() {
+            s.serialize_some(v)
+        } else {
+            s.serialize_none()
+        }
+    }
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::INFINITY))
+    }
+}
+
+mod costs_serde {
+    use serde::{Deserialize, Deserializer, Serializer};
+    pub fn serialize<S: Serializer>(v: &[f64], s: S) -> Result<S::Ok, S::Error> {
+        s.collect_seq(
+            v.iter()
+                .map(|c| if c.is_finite() { Some(*c) } else { None }),
+        )
+    }
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<f64>, D::Error> {
+        Ok(Vec::<Option<f64>>::deserialize(d)?
+            .into_iter()
+            .map(|c| c.unwrap_or(f64::INFINITY))
+            .collect())
+    }
+}
