@@ -38,42 +38,6 @@ pub fn permutation(seed: u64, stream: u64, n: usize) -> Vec<usize> {
     p
 }
 
-/// A sequential stream over the counter generator, for code that wants an
-/// `RngCore` (rand's traits); stream k of a seed is always the same sequence.
-#[derive(Debug, Clone)]
-pub struct CounterRng {
-    seed: u64,
-    stream: u64,
-    next: u64,
-}
-
-impl CounterRng {
-    pub fn new(seed: u64, stream: u64) -> Self {
-        CounterRng {
-            seed,
-            stream,
-            next: 0,
-        }
-    }
-}
-
-impl rand_core::RngCore for CounterRng {
-    fn next_u32(&mut self) -> u32 {
-        (self.next_u64() >> 32) as u32
-    }
-    fn next_u64(&mut self) -> u64 {
-        let w = word(self.seed, self.stream, self.next, 0, 0);
-        self.next += 1;
-        w
-    }
-    fn fill_bytes(&mut self, dst: &mut [u8]) {
-        for chunk in dst.chunks_mut(8) {
-            let w = self.next_u64().to_le_bytes();
-            chunk.copy_from_slice(&w[..chunk.len()]);
-        }
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

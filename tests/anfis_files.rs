@@ -2,7 +2,7 @@
 //! and `quadtune train`'s handling of bad input.
 
 mod common;
-use common::quadtune;
+use common::{assert_bad_input, assert_ok, quadtune};
 
 use quadtune::anfis::data::DataSet;
 use quadtune::anfis::fis_file;
@@ -204,10 +204,8 @@ fn train_cli_rejects_bad_csv_and_writes_a_loadable_fis() {
             "--out",
             &p("m.fis"),
         ]);
-        let err = String::from_utf8_lossy(&o.stderr);
-        assert_eq!(o.status.code(), Some(2), "{name}: {err}");
-        assert!(err.contains(needle), "{name}: {err}");
-        assert!(!dir.path().join("m.fis").exists());
+        assert_bad_input(&o, needle);
+        assert!(!dir.path().join("m.fis").exists(), "{name}");
     }
     let mut csv = String::from("a,b,y\n");
     for i in 0..200 {
@@ -226,7 +224,7 @@ fn train_cli_rejects_bad_csv_and_writes_a_loadable_fis() {
         "--report",
         &p("r.json"),
     ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_ok(&o);
     let fis = fis_file::load(std::path::Path::new(&p("m.fis"))).unwrap();
     assert_eq!(fis.n_rules(), 9);
     let rep: serde_json::Value =
@@ -244,6 +242,5 @@ fn train_cli_rejects_bad_csv_and_writes_a_loadable_fis() {
         "--fis-dir",
         &p("nowhere"),
     ]);
-    assert_eq!(o.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("cannot read FIS file"));
+    assert_bad_input(&o, "cannot read FIS file");
 }

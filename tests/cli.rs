@@ -1,20 +1,12 @@
 //! The command line: outputs, determinism, and every bad input's message and exit status.
 
 mod common;
-use common::quadtune;
-
-use std::path::Path;
-use std::process::Output;
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
+use common::{assert_bad_input, assert_ok, quadtune, read, stderr, stdout, write_config};
 
 /// Runs `simulate` with `body` as the config file; expects exit 2 and `needle` in one stderr line.
 fn rejects(body: &str, needle: &str) {
     let dir = tempfile::tempdir().unwrap();
-    let cfg = dir.path().join("bad.toml");
-    std::fs::write(&cfg, body).unwrap();
+    let cfg = write_config(dir.path(), "bad.toml", body);
     let out = dir.path().join("out");
     let o = quadtune(&[
         "simulate",
@@ -23,14 +15,7 @@ fn rejects(body: &str, needle: &str) {
         "--out",
         out.to_str().unwrap(),
     ]);
-    let err = stderr(&o);
-    assert_eq!(o.status.code(), Some(2), "{body:?} gave {err}");
-    assert!(
-        err.contains(needle),
-        "{body:?}: expected {needle:?} in {err:?}"
-    );
-    assert_eq!(err.trim_end().lines().count(), 1, "one line: {err:?}");
-    assert!(!err.contains("panicked"));
+    assert_bad_input(&o, needle);
     assert!(!out.exists(), "nothing may be written for bad input");
 }
 
@@ -91,8 +76,7 @@ fn malformed_configs_are_rejected_with_the_field_named() {
 #[test]
 fn missing_config_file_is_a_clear_error() {
     let o = quadtune(&["simulate", "--config", "/nonexistent/quadtune.toml"]);
-    assert_eq!(o.status.code(), Some(2));
-    assert!(stderr(&o).contains("cannot read config file /nonexistent/quadtune.toml"));
+    assert_bad_input(&o, "cannot read config file /nonexistent/quadtune.toml");
 }
 
 #[test]
@@ -104,8 +88,7 @@ fn bad_flags_are_rejected() {
         "--out",
         "/tmp/quadtune-never",
     ]);
-    assert_eq!(o.status.code(), Some(2));
-    assert!(stderr(&o).contains("payload.delta must be greater than -1"));
+    assert_bad_input(&o, "payload.delta must be greater than -1");
     let o = quadtune(&["simulate", "--controller", "lqr"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("invalid value 'lqr'"));
@@ -115,18 +98,17 @@ fn bad_flags_are_rejected() {
 fn config_prints_the_defaults_and_reads_them_back() {
     let o = quadtune(&["config"]);
     assert!(o.status.success());
-    let text = String::from_utf8(o.stdout).unwrap();
+    let text = stdout(&o);
     assert_eq!(text, quadtune::config::DEFAULT_TOML);
     let dir = tempfile::tempdir().unwrap();
-    let p = dir.path().join("c.toml");
-    std::fs::write(&p, text.replace("mass = 0.65", "mass = 0.70")).unwrap();
+    let p = write_config(
+        dir.path(),
+        "c.toml",
+        &text.replace("mass = 0.65", "mass = 0.70"),
+    );
     let o = quadtune(&["config", "--config", p.to_str().unwrap()]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    assert!(String::from_utf8(o.stdout).unwrap().contains("mass = 0.7"));
-}
-
-fn read(p: &Path) -> Vec<u8> {
-    std::fs::read(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+    assert_ok(&o);
+    assert!(stdout(&o).contains("mass = 0.7"));
 }
 
 #[test]
@@ -143,7 +125,7 @@ fn simulate_writes_metrics_trajectory_and_figures_identically_twice() {
             "--out",
             d.to_str().unwrap(),
         ]);
-        assert!(o.status.success(), "{}", stderr(&o));
+        assert_ok(&o);
     }
     for f in [
         "metrics.json",

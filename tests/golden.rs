@@ -6,7 +6,7 @@
 //! reason in its message.
 
 mod common;
-use common::quadtune;
+use common::{assert_ok, quadtune, read};
 
 #[test]
 fn default_tune_writes_the_golden_results_json() {
@@ -19,17 +19,12 @@ fn default_tune_writes_the_golden_results_json() {
         "--out",
         dir.path().to_str().unwrap(),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let got = std::fs::read(dir.path().join("results.json")).unwrap();
-    let want = std::fs::read(concat!(
+    assert_ok(&out);
+    let got = read(&dir.path().join("results.json"));
+    let want = read(std::path::Path::new(concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/tests/golden/default_results.json"
-    ))
-    .unwrap();
+    )));
     if got != want {
         let (g, w) = (
             String::from_utf8_lossy(&got),

@@ -2,7 +2,7 @@
 //! resume after a kill, the paper's claim, and the command line.
 
 mod common;
-use common::quadtune;
+use common::{assert_bad_input, assert_ok, quadtune, stderr, stdout, write_config};
 
 use quadtune::backend::cpu::CpuBackend;
 use quadtune::backend::{Backend, Batch};
@@ -133,12 +133,11 @@ fn killed_during_iteration_3_then_resumed_gives_the_same_gains() {
 #[test]
 fn tune_command_writes_the_whole_report() {
     let dir = tempfile::tempdir().unwrap();
-    let cfg = dir.path().join("small.toml");
-    std::fs::write(
-        &cfg,
+    let cfg = write_config(
+        dir.path(),
+        "small.toml",
         "[sim]\nhorizon = 4.0\n[payload]\nat = 2.0\n[pso]\nparticles = 6\niterations = 2\n",
-    )
-    .unwrap();
+    );
     let out = dir.path().join("out");
     let o = quadtune(&[
         "tune",
@@ -150,11 +149,11 @@ fn tune_command_writes_the_whole_report() {
         "cpu",
         "--quiet",
     ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert_ok(&o);
+    let text = stdout(&o);
     assert!(
-        stdout.contains("| x | ITAE |") && stdout.contains("PSO-ANFIS+I"),
-        "{stdout}"
+        text.contains("| x | ITAE |") && text.contains("PSO-ANFIS+I"),
+        "{text}"
     );
     for f in [
         "results.json",
@@ -188,7 +187,7 @@ fn tune_command_writes_the_whole_report() {
         "--quiet",
         "--resume",
     ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_ok(&o);
     assert!(
         std::fs::read(out.join("results.json")).unwrap() == first,
         "resumed results.json differs"
@@ -227,18 +226,11 @@ fn tune_rejects_bad_input() {
         ),
     ];
     for (args, needle) in cases {
-        let o = quadtune(args);
-        let err = String::from_utf8_lossy(&o.stderr);
-        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
-        assert!(err.contains(needle), "{args:?}: {err}");
+        assert_bad_input(&quadtune(args), needle);
     }
-    let bad = dir.path().join("bad.toml");
-    std::fs::write(&bad, "[tune]\nlower = 5.0\nupper = 1.0\n").unwrap();
+    let bad = write_config(dir.path(), "bad.toml", "[tune]\nlower = 5.0\nupper = 1.0\n");
     let o = quadtune(&["tune", "--config", bad.to_str().unwrap(), "--out", o_str]);
-    assert_eq!(o.status.code(), Some(2));
-    assert!(
-        String::from_utf8_lossy(&o.stderr).contains("tune.lower (5) must be below tune.upper (1)")
-    );
+    assert_bad_input(&o, "tune.lower (5) must be below tune.upper (1)");
     std::fs::create_dir_all(&out).unwrap();
     std::fs::write(out.join("checkpoint.json"), "garbage").unwrap();
     let o = quadtune(&[
@@ -251,13 +243,7 @@ fn tune_rejects_bad_input() {
         "--iterations",
         "2",
     ]);
-    assert_eq!(
-        o.status.code(),
-        Some(2),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    assert!(String::from_utf8_lossy(&o.stderr).contains("is not readable"));
+    assert_bad_input(&o, "is not readable");
 }
 
 /// `--device auto` without a usable adapter says so in one line and runs on
@@ -266,12 +252,11 @@ fn tune_rejects_bad_input() {
 #[test]
 fn auto_falls_back_to_the_cpu_in_one_line_and_gpu_refuses() {
     let dir = tempfile::tempdir().unwrap();
-    let cfg = dir.path().join("small.toml");
-    std::fs::write(
-        &cfg,
+    let cfg = write_config(
+        dir.path(),
+        "small.toml",
         "[sim]\nhorizon = 2.0\n[payload]\nat = 1.0\n[pso]\nparticles = 4\niterations = 1\n",
-    )
-    .unwrap();
+    );
     let out = dir.path().join("out");
     let args = |device: &str| {
         vec![
@@ -294,21 +279,20 @@ fn auto_falls_back_to_the_cpu_in_one_line_and_gpu_refuses() {
         .args(args("auto"))
         .output()
         .unwrap();
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert!(o.status.success(), "{err}");
+    let err = stderr(&o);
+    assert_ok(&o);
     let lines: Vec<&str> = err
         .lines()
         .filter(|l| l.contains("no usable GPU"))
         .collect();
     assert_eq!(lines.len(), 1, "{err}");
     assert!(lines[0].ends_with("running on the CPU"), "{err}");
-    assert!(String::from_utf8_lossy(&o.stdout).contains("device: cpu"));
+    assert!(stdout(&o).contains("device: cpu"));
     let o = Command::new(env!("CARGO_BIN_EXE_quadtune"))
         .args(args("gpu"))
         .output()
         .unwrap();
-    assert_eq!(o.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("--device gpu: no GPU adapter found"));
+    assert_bad_input(&o, "--device gpu: no GPU adapter found");
 }
 
 /// Robust tuning: each particle's cost is the mean or the max of its

@@ -8,6 +8,7 @@
 pub mod bench;
 pub mod compare;
 pub mod cpu;
+pub mod device;
 pub mod gpu;
 
 use crate::kernel::flight::FlightState;
@@ -71,34 +72,5 @@ pub trait Backend {
     /// back 16 bytes per flight instead of the 176-byte state.
     fn run_results(&mut self, batch: &Batch) -> Result<Vec<FlightResult>> {
         Ok(self.run(batch)?.iter().map(FlightResult::from).collect())
-    }
-}
-
-/// `--device`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum Device {
-    Cpu,
-    Gpu,
-    /// The GPU when an adapter exists, otherwise the CPU (said in one line).
-    Auto,
-}
-
-/// Builds the backend for `device`. `threads` = 0 uses every core. With
-/// `Auto`, a GPU that cannot be opened is reported in one line on stderr and
-/// the CPU is used; with `Gpu` it is an error (exit status 2).
-pub fn select(device: Device, threads: usize, gpu: &gpu::GpuOptions) -> Result<Box<dyn Backend>> {
-    match device {
-        Device::Cpu => Ok(Box::new(cpu::CpuBackend::new(threads)?)),
-        Device::Gpu => match gpu::GpuBackend::new(gpu) {
-            Ok(g) => Ok(Box::new(g)),
-            Err(e) => Err(crate::error::bad(format!("--device gpu: {e:#}"))),
-        },
-        Device::Auto => match gpu::GpuBackend::new(gpu) {
-            Ok(g) => Ok(Box::new(g)),
-            Err(e) => {
-                eprintln!("quadtune: no usable GPU ({e:#}); running on the CPU");
-                Ok(Box::new(cpu::CpuBackend::new(threads)?))
-            }
-        },
     }
 }

@@ -1,12 +1,14 @@
 //! `quadtune bench`: particle-steps per second on the CPU (1 thread and all
 //! threads) and the GPU, side by side in one run, with the GPU/CPU ratio.
 
-use super::{bad, out, ConfigOpt};
+use super::options::ConfigOpt;
+use super::output::out;
 use crate::backend::bench::{measure, Record};
 use crate::backend::cpu::CpuBackend;
+use crate::backend::device::Device;
 use crate::backend::gpu::GpuBackend;
-use crate::backend::Device;
 use crate::controllers::Families;
+use crate::error::bad;
 use crate::tune::bench::bench_params;
 use anyhow::Result;
 
@@ -32,7 +34,7 @@ pub struct BenchArgs {
     #[arg(long, value_name = "FILE.png")]
     pub plot: Option<std::path::PathBuf>,
     #[command(flatten)]
-    pub gpu: super::GpuOpt,
+    pub gpu: super::options::GpuOpt,
 }
 
 pub fn run(a: BenchArgs) -> Result<()> {

@@ -1,6 +1,6 @@
 //! `quadtune config`: print the embedded defaults, or a checked, merged file.
 
-use super::ConfigOpt;
+use super::options::ConfigOpt;
 use anyhow::Result;
 
 #[derive(Debug, clap::Args)]
@@ -12,8 +12,8 @@ pub struct ConfigArgs {
 pub fn run(a: ConfigArgs) -> Result<()> {
     match &a.config.config {
         // The commented file itself: the documentation of every value.
-        None => super::out(crate::config::DEFAULT_TOML),
-        Some(_) => super::out(&a.config.load()?.to_toml()),
+        None => super::output::out(crate::config::DEFAULT_TOML),
+        Some(_) => super::output::out(&a.config.load()?.to_toml()),
     }
     Ok(())
 }

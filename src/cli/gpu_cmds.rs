@@ -1,10 +1,12 @@
 //! `quadtune adapters` and `quadtune verify`.
 
-use super::{bad, out, ConfigOpt};
+use super::options::ConfigOpt;
+use super::output::out;
 use crate::backend::compare::Comparison;
 use crate::backend::cpu::CpuBackend;
 use crate::backend::gpu::AdapterSummary;
 use crate::backend::gpu::{self, GpuApi, GpuBackend};
+use crate::error::bad;
 use crate::fsutil::canonical_json;
 use crate::tune::verify;
 use anyhow::Result;
@@ -57,7 +59,7 @@ pub struct VerifyArgs {
     #[arg(long)]
     pub json: bool,
     #[command(flatten)]
-    pub gpu: super::GpuOpt,
+    pub gpu: super::options::GpuOpt,
 }
 
 /// `verify --json`: the comparison and the adapter it ran on.

@@ -1,7 +1,8 @@
 //! `quadtune simulate`: one flight, its metrics, trajectory and figures.
 
-use super::{bad, bad_input, ConfigOpt};
+use super::options::ConfigOpt;
 use crate::controllers::{config_gains, flight_params, Controller, Families};
+use crate::error::{bad, bad_input};
 use crate::fsutil::{ensure_dir, write_atomic};
 use crate::kernel::flight::Status;
 use crate::report::{figures, table, trajectory};
@@ -88,11 +89,11 @@ pub fn run(a: SimulateArgs) -> Result<()> {
     let flight = fly_recorded(&params, &config_gains(&cfg, controller));
     let metrics = flight.metrics(&cfg);
     let status = flight.last.status().map_or("unknown", Status::name);
-    super::out(&format!(
+    super::output::out(&format!(
         "controller {name}: {status}, cost (weighted ITAE) {:.6}\n",
         flight.last.cost
     ));
-    super::out(&table::channel_table(&metrics));
+    super::output::out(&table::channel_table(&metrics));
     ensure_dir(&a.out)?;
     let json = MetricsJson {
         controller: name,
@@ -106,6 +107,6 @@ pub fn run(a: SimulateArgs) -> Result<()> {
     )?;
     trajectory::write_csv(&a.out.join("trajectory.csv"), &flight.samples, a.csv_every)?;
     figures::response_figures(&a.out, &[(name, &flight)])?;
-    super::out(&format!("wrote {}\n", a.out.display()));
+    super::output::out(&format!("wrote {}\n", a.out.display()));
     Ok(())
 }

@@ -1,11 +1,13 @@
 //! `quadtune train`: a general ANFIS from any CSV (last column = output), and
 //! `quadtune train-controllers`: the paper's four families from the PID flight.
 
-use super::{bad, bad_input, out, ConfigOpt};
+use super::options::ConfigOpt;
+use super::output::out;
 use crate::anfis::data::DataSet;
 use crate::anfis::fis_file;
 use crate::anfis::train::{genfis1, train, MfKind, TrainOptions};
 use crate::controllers::Families;
+use crate::error::{bad, bad_input};
 use crate::fsutil::{ensure_dir, write_atomic};
 use anyhow::Result;
 use serde_json::json;

@@ -1,6 +1,8 @@
 //! `quadtune tune`: the whole paper on embedded defaults.
 
-use super::{bad, out, ConfigOpt};
+use super::options::ConfigOpt;
+use super::output::out;
+use crate::error::bad;
 use crate::fsutil::{canonical_json, ensure_dir, write_atomic};
 use crate::swarm::observer::{LogObserver, Observer, ProgressObserver};
 use crate::swarm::state::PsoState;
@@ -19,7 +21,7 @@ pub struct TuneArgs {
     #[arg(long, default_value = "out")]
     pub out: PathBuf,
     #[command(flatten)]
-    pub device: super::DeviceOpt,
+    pub device: super::options::DeviceOpt,
     /// Overrides pso.particles.
     #[arg(long)]
     pub particles: Option<usize>,
@@ -96,7 +98,7 @@ pub fn run(a: TuneArgs) -> Result<()> {
         resume: a.resume,
     };
     let run = tune::run(&cfg, backend.as_mut(), &opts, &mut observers).map_err(|e| {
-        if e.is::<super::BadInput>() {
+        if e.is::<crate::error::BadInput>() {
             e
         } else {
             e.context("tuning failed")

@@ -1,5 +1,8 @@
-//! Helpers shared by the integration tests.
+//! Helpers shared by the integration tests: run the binary, write a scratch
+//! config, read its output, check a bad-input answer.
+#![allow(dead_code)] // each test binary uses a subset
 
+use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 /// Runs the built `quadtune` binary with `args`.
@@ -8,4 +11,40 @@ pub fn quadtune(args: &[&str]) -> Output {
         .args(args)
         .output()
         .expect("the quadtune binary runs")
+}
+
+/// What the command printed on stderr.
+pub fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// What the command printed on stdout.
+pub fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+/// Writes `body` as `dir/name` (a config merged over the defaults) and returns its path.
+pub fn write_config(dir: &Path, name: &str, body: &str) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, body).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+    p
+}
+
+/// The file's bytes, naming the file when it is missing.
+pub fn read(p: &Path) -> Vec<u8> {
+    std::fs::read(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
+/// The command succeeded (else: its stderr).
+pub fn assert_ok(o: &Output) {
+    assert!(o.status.success(), "{}", stderr(o));
+}
+
+/// Bad input: exit status 2, one stderr line containing `needle`, no panic.
+pub fn assert_bad_input(o: &Output, needle: &str) {
+    let err = stderr(o);
+    assert_eq!(o.status.code(), Some(2), "expected exit 2, got: {err}");
+    assert!(err.contains(needle), "expected {needle:?} in {err:?}");
+    assert_eq!(err.trim_end().lines().count(), 1, "one line: {err:?}");
+    assert!(!err.contains("panicked"), "{err}");
 }

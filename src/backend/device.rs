@@ -1,0 +1,34 @@
+//! `--device`: which backend a command flies on, and the fallback from the
+//! GPU to the CPU.
+
+use super::{cpu, gpu, Backend};
+use anyhow::Result;
+
+/// `--device`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Device {
+    Cpu,
+    Gpu,
+    /// The GPU when an adapter exists, otherwise the CPU (said in one line).
+    Auto,
+}
+
+/// Builds the backend for `device`. `threads` = 0 uses every core. With
+/// `Auto`, a GPU that cannot be opened is reported in one line on stderr and
+/// the CPU is used; with `Gpu` it is an error (exit status 2).
+pub fn select(device: Device, threads: usize, gpu: &gpu::GpuOptions) -> Result<Box<dyn Backend>> {
+    match device {
+        Device::Cpu => Ok(Box::new(cpu::CpuBackend::new(threads)?)),
+        Device::Gpu => match gpu::GpuBackend::new(gpu) {
+            Ok(g) => Ok(Box::new(g)),
+            Err(e) => Err(crate::error::bad(format!("--device gpu: {e:#}"))),
+        },
+        Device::Auto => match gpu::GpuBackend::new(gpu) {
+            Ok(g) => Ok(Box::new(g)),
+            Err(e) => {
+                eprintln!("quadtune: no usable GPU ({e:#}); running on the CPU");
+                Ok(Box::new(cpu::CpuBackend::new(threads)?))
+            }
+        },
+    }
+}

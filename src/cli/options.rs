@@ -1,0 +1,86 @@
+//! Options several commands share: the config file, the GPU adapter, the
+//! device — each a clap `Args` group turned into a validated plain value.
+
+use crate::config::Config;
+use crate::error::{bad, bad_input};
+use anyhow::Result;
+use std::path::PathBuf;
+
+/// Options every command that flies shares.
+#[derive(Debug, Clone, clap::Args)]
+pub struct ConfigOpt {
+    /// A TOML file merged over the embedded defaults (see `quadtune config`).
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+}
+
+impl ConfigOpt {
+    /// The embedded defaults, or the user's file merged over them (validated).
+    pub fn load(&self) -> Result<Config> {
+        match &self.config {
+            Some(p) => Config::load(p).map_err(bad_input),
+            None => Ok(Config::default()),
+        }
+    }
+
+    /// Loads the config, applies a command's option overrides, and validates
+    /// the result (an override can make a valid file invalid).
+    pub fn load_with(&self, overrides: impl FnOnce(&mut Config)) -> Result<Config> {
+        let mut cfg = self.load()?;
+        overrides(&mut cfg);
+        cfg.validate().map_err(bad_input)?;
+        Ok(cfg)
+    }
+}
+
+/// How the GPU adapter is picked and driven: shared by `tune`, `verify` and `bench`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct GpuOpt {
+    /// Pick the adapter whose name contains this (see `quadtune adapters`).
+    #[arg(long, value_name = "NAME")]
+    pub adapter: Option<String>,
+    /// Restrict the GPU API.
+    #[arg(long, value_enum)]
+    pub backend: Option<crate::backend::gpu::GpuApi>,
+    /// Use the software (fallback) adapter: llvmpipe / lavapipe.
+    #[arg(long)]
+    pub fallback_adapter: bool,
+    /// Steps per GPU dispatch.
+    #[arg(long, default_value_t = 2000)]
+    pub chunk_steps: u32,
+}
+
+impl GpuOpt {
+    pub fn options(&self) -> Result<crate::backend::gpu::GpuOptions> {
+        if self.chunk_steps == 0 {
+            return Err(bad("--chunk-steps must be at least 1"));
+        }
+        Ok(crate::backend::gpu::GpuOptions {
+            adapter: self.adapter.clone(),
+            api: self.backend,
+            fallback: self.fallback_adapter,
+            chunk_steps: self.chunk_steps,
+            max_pairs_per_dispatch: None,
+            max_workgroups_per_dimension: None,
+        })
+    }
+}
+
+/// Where flights run (`tune`).
+#[derive(Debug, Clone, clap::Args)]
+pub struct DeviceOpt {
+    /// cpu, gpu, or auto (the GPU when an adapter exists, else the CPU).
+    #[arg(long, value_enum, default_value = "auto")]
+    pub device: crate::backend::device::Device,
+    /// CPU threads (0 = every core).
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
+    #[command(flatten)]
+    pub gpu: GpuOpt,
+}
+
+impl DeviceOpt {
+    pub fn backend(&self) -> Result<Box<dyn crate::backend::Backend>> {
+        crate::backend::device::select(self.device, self.threads, &self.gpu.options()?)
+    }
+}

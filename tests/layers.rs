@@ -1,0 +1,275 @@
+//! The architecture as a test: every `crate::…` path in a module points to
+//! its own top-level module or to a layer below it (the table in src/lib.rs
+//! and the README), and no two files import each other in a circle.
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::{Path, PathBuf};
+
+/// Top-level modules, bottom layer first (keep in sync with src/lib.rs).
+const LAYERS: &[&[&str]] = &[
+    &["error", "fsutil", "rng", "channels"],
+    &["anfis", "swarm"],
+    &["config"],
+    &["kernel", "model"],
+    &["sim", "backend"],
+    &["controllers", "report"],
+    &["tune"],
+    &["cli"],
+];
+
+fn layer_of(module: &str) -> usize {
+    LAYERS
+        .iter()
+        .position(|l| l.contains(&module))
+        .unwrap_or_else(|| panic!("module `{module}` is in no layer of tests/layers.rs"))
+}
+
+fn src() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("src")
+}
+
+fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
+    for e in std::fs::read_dir(dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.is_dir() {
+            rust_files(&p, out);
+        } else if p.extension().is_some_and(|x| x == "rs") {
+            out.push(p);
+        }
+    }
+}
+
+/// The file's code without comments (so docs may name any module) and
+/// without its `#[cfg(test)]` tail.
+fn code(path: &Path) -> String {
+    let text = std::fs::read_to_string(path).unwrap();
+    let text = match text.find("#[cfg(test)]") {
+        Some(i) => &text[..i],
+        None => &text[..],
+    };
+    text.lines()
+        .map(|l| match l.find("//") {
+            Some(i) if !l[..i].contains('"') => &l[..i],
+            _ => l,
+        })
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+/// Module path of a file: src/kernel/flight.rs → ["kernel", "flight"];
+/// src/kernel/mod.rs → ["kernel"].
+fn module_path(file: &Path) -> Vec<String> {
+    let rel = file.strip_prefix(src()).unwrap();
+    let mut parts: Vec<String> = rel
+        .iter()
+        .map(|c| c.to_string_lossy().trim_end_matches(".rs").to_string())
+        .collect();
+    if parts.last().is_some_and(|p| p == "mod") {
+        parts.pop();
+    }
+    parts
+}
+
+/// The file that defines module `path` (the longest prefix that is a file).
+fn file_of(path: &[String], files: &BTreeMap<Vec<String>, PathBuf>) -> Option<PathBuf> {
+    (1..=path.len())
+        .rev()
+        .find_map(|n| files.get(&path[..n]).cloned())
+}
+
+/// Paths that follow `prefix` (`crate::`, `super::`, or a child module's
+/// name), with `{a, b}` groups expanded one level.
+fn paths_after(code: &str, prefix: &str) -> Vec<Vec<String>> {
+    let mut out = Vec::new();
+    let bytes = code.as_bytes();
+    let mut from = 0;
+    while let Some(i) = code[from..].find(prefix) {
+        let start = from + i;
+        from = start + prefix.len();
+        let boundary = start == 0 || {
+            let c = bytes[start - 1] as char;
+            !(c.is_alphanumeric() || c == '_' || c == ':')
+        };
+        if !boundary {
+            continue;
+        }
+        let mut rest = &code[from..];
+        let mut path = Vec::new();
+        loop {
+            let n = rest
+                .find(|c: char| !(c.is_alphanumeric() || c == '_'))
+                .unwrap_or(rest.len());
+            if n == 0 {
+                break;
+            }
+            path.push(rest[..n].to_string());
+            rest = &rest[n..];
+            if !rest.starts_with("::") {
+                break;
+            }
+            rest = &rest[2..];
+            if rest.starts_with('{') {
+                let end = rest.find('}').unwrap_or(rest.len());
+                for item in rest[1..end].split(',') {
+                    let name: String = item
+                        .trim()
+                        .chars()
+                        .take_while(|c| c.is_alphanumeric() || *c == '_')
+                        .collect();
+                    if !name.is_empty() {
+                        let mut p = path.clone();
+                        p.push(name);
+                        out.push(p);
+                    }
+                }
+                path.clear();
+                break;
+            }
+        }
+        if !path.is_empty() {
+            out.push(path);
+        }
+    }
+    out
+}
+
+struct Tree {
+    files: BTreeMap<Vec<String>, PathBuf>,
+    /// file → files it uses.
+    edges: BTreeMap<PathBuf, BTreeSet<PathBuf>>,
+    /// (file, the `crate::` path it names).
+    crate_paths: Vec<(PathBuf, Vec<String>)>,
+}
+
+fn tree() -> Tree {
+    let mut list = Vec::new();
+    rust_files(&src(), &mut list);
+    let files: BTreeMap<Vec<String>, PathBuf> =
+        list.iter().map(|f| (module_path(f), f.clone())).collect();
+    let mut edges: BTreeMap<PathBuf, BTreeSet<PathBuf>> = BTreeMap::new();
+    let mut crate_paths = Vec::new();
+    for file in &list {
+        let here = module_path(file);
+        if here.is_empty() || here == ["main"] || here == ["lib"] {
+            continue;
+        }
+        let code = code(file);
+        let mut targets: Vec<Vec<String>> = Vec::new();
+        for p in paths_after(&code, "crate::") {
+            crate_paths.push((file.clone(), p.clone()));
+            targets.push(p);
+        }
+        // `super::` is the enclosing module: for src/a/mod.rs the crate root,
+        // for src/a/b.rs module a.
+        let sup = here[..here.len() - 1].to_vec();
+        for p in paths_after(&code, "super::") {
+            targets.push([sup.clone(), p].concat());
+        }
+        // Children named by `mod x;` and used as `x::…`.
+        for line in code.lines() {
+            let l = line.trim();
+            if let Some(name) = l
+                .strip_prefix("pub mod ")
+                .or_else(|| l.strip_prefix("mod "))
+                .and_then(|r| r.strip_suffix(';'))
+            {
+                for p in paths_after(&code, &format!("{name}::")) {
+                    targets.push([here.clone(), vec![name.to_string()], p].concat());
+                }
+            }
+        }
+        for t in targets {
+            if let Some(f) = file_of(&t, &files) {
+                if &f != file {
+                    edges.entry(file.clone()).or_default().insert(f);
+                }
+            }
+        }
+    }
+    Tree {
+        files,
+        edges,
+        crate_paths,
+    }
+}
+
+#[test]
+fn imports_point_down_the_layers() {
+    let t = tree();
+    let mut wrong = Vec::new();
+    for (file, path) in &t.crate_paths {
+        let own = &module_path(file)[0];
+        let target = &path[0];
+        if target != own && layer_of(target) >= layer_of(own) {
+            wrong.push(format!(
+                "{}: crate::{} (layer {} → {})",
+                file.strip_prefix(src()).unwrap().display(),
+                path.join("::"),
+                layer_of(own) + 1,
+                layer_of(target) + 1
+            ));
+        }
+    }
+    assert!(
+        wrong.is_empty(),
+        "imports that do not point down:\n{}",
+        wrong.join("\n")
+    );
+    // Every top-level module of src/ is placed in a layer.
+    for (path, _) in &t.files {
+        if path.len() >= 1 && path[0] != "main" && path[0] != "lib" {
+            layer_of(&path[0]);
+        }
+    }
+}
+
+#[test]
+fn no_two_files_import_each_other_in_a_circle() {
+    let t = tree();
+    // Depth-first search for a back edge.
+    fn visit(
+        f: &PathBuf,
+        edges: &BTreeMap<PathBuf, BTreeSet<PathBuf>>,
+        state: &mut BTreeMap<PathBuf, u8>,
+        stack: &mut Vec<PathBuf>,
+    ) -> Option<Vec<PathBuf>> {
+        state.insert(f.clone(), 1);
+        stack.push(f.clone());
+        for g in edges.get(f).into_iter().flatten() {
+            match state.get(g).copied().unwrap_or(0) {
+                1 => {
+                    let i = stack.iter().position(|x| x == g).unwrap();
+                    let mut cycle = stack[i..].to_vec();
+                    cycle.push(g.clone());
+                    return Some(cycle);
+                }
+                0 => {
+                    if let Some(c) = visit(g, edges, state, stack) {
+                        return Some(c);
+                    }
+                }
+                _ => {}
+            }
+        }
+        stack.pop();
+        state.insert(f.clone(), 2);
+        None
+    }
+    let mut state = BTreeMap::new();
+    for f in t.files.values() {
+        if state.get(f).copied().unwrap_or(0) == 0 {
+            if let Some(c) = visit(f, &t.edges, &mut state, &mut Vec::new()) {
+                let names: Vec<String> = c
+                    .iter()
+                    .map(|p| p.strip_prefix(src()).unwrap().display().to_string())
+                    .collect();
+                panic!("files import each other: {}", names.join(" → "));
+            }
+        }
+    }
+    // The scan sees the imports it should (guards against a scanner that
+    // finds nothing and so passes vacuously).
+    let flight = src().join("kernel/flight.rs");
+    assert!(t.edges[&flight].contains(&src().join("kernel/params.rs")));
+    assert!(t.edges[&src().join("tune/mod.rs")].contains(&src().join("swarm/executor.rs")));
+}
