@@ -74,12 +74,7 @@ fn helix() -> Config {
 fn reference_increments_match_values_and_rates() {
     let cfg = helix();
     let p = FlightParams::pid(&cfg);
-    let refs = [
-        &cfg.reference.x,
-        &cfg.reference.y,
-        &cfg.reference.z,
-        &cfg.reference.psi,
-    ];
+    let refs = cfg.reference.axes();
     let dt = cfg.sim.dt;
     for (i, r) in refs.iter().enumerate() {
         let mut sum = reference(&p, i, 0.0) as f64;

@@ -9,7 +9,6 @@ use quadtune::backend::{Backend, Batch};
 use quadtune::config::Config;
 use quadtune::kernel::flight::FlightState;
 use quadtune::tune::{self, results, RunOptions};
-use std::process::Command;
 
 fn small(horizon: f64, particles: usize, iterations: usize) -> Config {
     let mut cfg = Config::default();
@@ -130,25 +129,43 @@ fn killed_during_iteration_3_then_resumed_gives_the_same_gains() {
     assert!(r == w, "results differ after resume");
 }
 
-#[test]
-fn tune_command_writes_the_whole_report() {
-    let dir = tempfile::tempdir().unwrap();
-    let cfg = write_config(
-        dir.path(),
+/// A small tuning config in `dir`: `horizon` s flights, `particles` × `iterations`.
+fn small_config(
+    dir: &std::path::Path,
+    horizon: f64,
+    particles: usize,
+    iterations: usize,
+) -> std::path::PathBuf {
+    write_config(
+        dir,
         "small.toml",
-        "[sim]\nhorizon = 4.0\n[payload]\nat = 2.0\n[pso]\nparticles = 6\niterations = 2\n",
-    );
-    let out = dir.path().join("out");
-    let o = quadtune(&[
+        &format!(
+            "[sim]\nhorizon = {horizon:?}\n[payload]\nat = {:?}\n[pso]\nparticles = {particles}\niterations = {iterations}\n",
+            horizon / 2.0
+        ),
+    )
+}
+
+/// `quadtune tune --config CFG --out OUT -q` followed by `extra`.
+fn tune_cmd(cfg: &std::path::Path, out: &std::path::Path, extra: &[&str]) -> std::process::Output {
+    let mut args = vec![
         "tune",
         "--config",
         cfg.to_str().unwrap(),
         "--out",
         out.to_str().unwrap(),
-        "--device",
-        "cpu",
         "--quiet",
-    ]);
+    ];
+    args.extend_from_slice(extra);
+    quadtune(&args)
+}
+
+#[test]
+fn tune_command_writes_the_whole_report() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = small_config(dir.path(), 4.0, 6, 2);
+    let out = dir.path().join("out");
+    let o = tune_cmd(&cfg, &out, &["--device", "cpu"]);
     assert_ok(&o);
     let text = stdout(&o);
     assert!(
@@ -176,17 +193,7 @@ fn tune_command_writes_the_whole_report() {
     assert_eq!(tuned.n_rules(), 9);
     // Resuming a finished run reproduces its results.
     let first = std::fs::read(out.join("results.json")).unwrap();
-    let o = quadtune(&[
-        "tune",
-        "--config",
-        cfg.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--device",
-        "cpu",
-        "--quiet",
-        "--resume",
-    ]);
+    let o = tune_cmd(&cfg, &out, &["--device", "cpu", "--resume"]);
     assert_ok(&o);
     assert!(
         std::fs::read(out.join("results.json")).unwrap() == first,
@@ -252,33 +259,9 @@ fn tune_rejects_bad_input() {
 #[test]
 fn auto_falls_back_to_the_cpu_in_one_line_and_gpu_refuses() {
     let dir = tempfile::tempdir().unwrap();
-    let cfg = write_config(
-        dir.path(),
-        "small.toml",
-        "[sim]\nhorizon = 2.0\n[payload]\nat = 1.0\n[pso]\nparticles = 4\niterations = 1\n",
-    );
+    let cfg = small_config(dir.path(), 2.0, 4, 1);
     let out = dir.path().join("out");
-    let args = |device: &str| {
-        vec![
-            "tune",
-            "--config",
-            cfg.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "-q",
-            "--device",
-            device,
-            "--backend",
-            "metal",
-        ]
-        .into_iter()
-        .map(String::from)
-        .collect::<Vec<_>>()
-    };
-    let o = Command::new(env!("CARGO_BIN_EXE_quadtune"))
-        .args(args("auto"))
-        .output()
-        .unwrap();
+    let o = tune_cmd(&cfg, &out, &["--device", "auto", "--backend", "metal"]);
     let err = stderr(&o);
     assert_ok(&o);
     let lines: Vec<&str> = err
@@ -288,10 +271,7 @@ fn auto_falls_back_to_the_cpu_in_one_line_and_gpu_refuses() {
     assert_eq!(lines.len(), 1, "{err}");
     assert!(lines[0].ends_with("running on the CPU"), "{err}");
     assert!(stdout(&o).contains("device: cpu"));
-    let o = Command::new(env!("CARGO_BIN_EXE_quadtune"))
-        .args(args("gpu"))
-        .output()
-        .unwrap();
+    let o = tune_cmd(&cfg, &out, &["--device", "gpu", "--backend", "metal"]);
     assert_bad_input(&o, "--device gpu: no GPU adapter found");
 }
 

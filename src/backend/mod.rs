@@ -44,11 +44,7 @@ const _: () = assert!(std::mem::size_of::<FlightResult>() == 16);
 impl FlightResult {
     /// Steps actually flown: up to the divergence, else up to `step`.
     pub fn steps_flown(&self) -> u32 {
-        if self.status == crate::kernel::flight::Status::Diverged {
-            self.diverged_at
-        } else {
-            self.step
-        }
+        crate::kernel::flight::steps_flown(self.status, self.step, self.diverged_at)
     }
 }
 

@@ -112,11 +112,17 @@ impl FlightState {
 
     /// Steps actually flown: up to the divergence, else up to `step`.
     pub fn steps_flown(&self) -> u32 {
-        if self.status == Status::Diverged {
-            self.diverged_at
-        } else {
-            self.step
-        }
+        steps_flown(self.status, self.step, self.diverged_at)
+    }
+}
+
+/// Steps a flight actually flew, from its status code, next step and
+/// divergence step: a diverged flight stopped at `diverged_at`.
+pub fn steps_flown(status: u32, step: u32, diverged_at: u32) -> u32 {
+    if status == Status::Diverged {
+        diverged_at
+    } else {
+        step
     }
 }
 

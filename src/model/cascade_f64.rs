@@ -43,12 +43,7 @@ pub fn fly_pid64(cfg: &Config) -> Flight64 {
         1.0
     };
     let g = cfg.pid.channels();
-    let refs = [
-        &cfg.reference.x,
-        &cfg.reference.y,
-        &cfg.reference.z,
-        &cfg.reference.psi,
-    ];
+    let refs = cfg.reference.axes();
     let init = cfg.reference.initial;
     let mut s = State64::from_array(&[
         init[0], init[1], init[2], 0.0, 0.0, init[3], 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,

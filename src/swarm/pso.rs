@@ -37,18 +37,26 @@ pub enum Boundary {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PsoSettings {
+    /// Swarm size (default 500, the paper's).
     pub particles: usize,
-    /// Evaluations of the swarm (the paper's n_iter).
+    /// Evaluations of the swarm (the paper's n_iter; default 5).
     pub iterations: usize,
-    /// Inertia at the first and the last move (linear schedule; equal = constant).
+    /// Inertia w at the first and the last move, dimensionless (linear
+    /// schedule; equal = constant; default 1/(2 ln 2) ≈ 0.7213, SPSO-2011).
     pub inertia_start: f64,
     pub inertia_end: f64,
+    /// Cognitive and social acceleration c₁, c₂, dimensionless (default
+    /// ½ + ln 2 ≈ 1.1931, SPSO-2011).
     pub c1: f64,
     pub c2: f64,
+    /// Whom a particle follows (default global best).
     pub topology: Topology,
-    /// |v_d| ≤ this × (hi_d − lo_d); 0 disables the clamp.
+    /// |v_d| ≤ this × (hi_d − lo_d), dimensionless; 0 disables the clamp
+    /// (default 0.5).
     pub velocity_clamp: f64,
+    /// What a particle does at the box (default clamp).
     pub boundary: Boundary,
+    /// Seeds every random number of the run (default 2020).
     pub seed: u64,
 }
 
