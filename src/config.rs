@@ -115,8 +115,11 @@ pub struct FamilyGains {
 pub struct ScalingConfig {
     /// Per family (default 1 everywhere: the unscaled ANFIS).
     pub xy: FamilyGains,
+    /// The z family.
     pub z: FamilyGains,
+    /// The attitude family (φ and θ).
     pub att: FamilyGains,
+    /// The ψ family.
     pub yaw: FamilyGains,
 }
 
@@ -261,10 +264,15 @@ pub struct PidConfig {
     /// Per channel (Table 4): x, y → θ_d, φ_d (rad per m), z → thrust (N per
     /// m), φ, θ, ψ → torque (N·m per rad).
     pub x: PidGains,
+    /// y → φ_d, rad per m (Table 4: the signs mirror x's).
     pub y: PidGains,
+    /// z → thrust about m·g, N per m.
     pub z: PidGains,
+    /// φ → τφ, N·m per rad.
     pub phi: PidGains,
+    /// θ → τθ, N·m per rad.
     pub theta: PidGains,
+    /// ψ → τψ, N·m per rad.
     pub psi: PidGains,
 }
 
@@ -281,10 +289,15 @@ pub struct ChannelWeights {
     /// Weight of each channel's ITAE in the cost (eq. 23), dimensionless
     /// (default 1 for x, y, z, ψ; 0 for φ, θ).
     pub x: f64,
+    /// y's weight.
     pub y: f64,
+    /// z's weight.
     pub z: f64,
+    /// φ's weight (against φ_d).
     pub phi: f64,
+    /// θ's weight (against θ_d).
     pub theta: f64,
+    /// ψ's weight.
     pub psi: f64,
 }
 

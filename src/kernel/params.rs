@@ -56,17 +56,23 @@ pub struct FlightParams {
     /// 1/Jx, 1/Jy, 1/Jz before the payload, 1/(kg·m²) (Table 3: 7.5e-3,
     /// 7.5e-3, 1.3e-2 kg·m²).
     pub inv_jx: f32,
+    /// 1/Jy before the payload, 1/(kg·m²).
     pub inv_jy: f32,
+    /// 1/Jz before the payload, 1/(kg·m²).
     pub inv_jz: f32,
     /// 1/J after the payload (scaled with the mass when
     /// `payload.scale_inertia`), 1/(kg·m²).
     pub inv_jx_pay: f32,
+    /// 1/Jy after the payload, 1/(kg·m²).
     pub inv_jy_pay: f32,
+    /// 1/Jz after the payload, 1/(kg·m²).
     pub inv_jz_pay: f32,
     /// Gyroscopic coefficients (Jy−Jz)/Jx, (Jz−Jx)/Jy, (Jx−Jy)/Jz,
     /// dimensionless: unchanged by a uniform inertia scale.
     pub ax: f32,
+    /// (Jz−Jx)/Jy, dimensionless.
     pub ay: f32,
+    /// (Jx−Jy)/Jz, dimensionless.
     pub az: f32,
     /// Thrust coefficient k, N·s² (rotor thrust k·ω²; default 3.13e-5).
     pub k: f32,
@@ -76,13 +82,17 @@ pub struct FlightParams {
     pub d: f32,
     /// 1/(4k), 1/(2kl), 1/(4d): the mixing inverse Ma⁻¹ (eq. 13–14).
     pub inv_4k: f32,
+    /// 1/(2kl), 1/(N·m·s²).
     pub inv_2kl: f32,
+    /// 1/(4d), 1/(N·m·s²).
     pub inv_4d: f32,
     /// ω_max², rad²/s² (default 400² : thrust/weight ≈ 3.1).
     pub omega_max_sq: f32,
     /// RK4 step, s (default 0.001), and dt/2, dt/6.
     pub dt: f32,
+    /// dt/2, s (RK4's half step).
     pub half_dt: f32,
+    /// dt/6, s (RK4's final weights).
     pub sixth_dt: f32,
     /// Steps in the flight: horizon/dt (default 30,000; at most 2²⁴).
     pub n_steps: u32,
@@ -94,6 +104,7 @@ pub struct FlightParams {
     /// N of the derivative filter kd·N·s/(s+N), rad/s (default 100; the
     /// filter state is updated as f + dt·ė).
     pub n_filter: f32,
+    /// Padding (keeps the shader's offsets; always 0).
     pub _pad1: f32,
     /// |φ|, |θ| must stay below this, rad (π/2 − envelope.tilt_margin).
     pub tilt_bound: f32,
@@ -101,6 +112,7 @@ pub struct FlightParams {
     pub pos_bound: f32,
     /// |ψ − ψ_r| bound, rad (default 3.14).
     pub yaw_bound: f32,
+    /// Padding (the arrays start on a 16-byte boundary; always 0).
     pub _pad0: f32,
     /// Per reference axis x, y, z, ψ (m or rad): offset, step, step_at (s),
     /// ramp (per s), ramp_at (s), amplitude, omega (rad/s), phase (rad), then

@@ -1,6 +1,7 @@
 //! The paper's figures: responses against references (Figs 6–11).
 
 use super::plots;
+use crate::channels::CHANNELS;
 use crate::sim::record::Recorded;
 use anyhow::Result;
 use std::path::Path;
@@ -8,15 +9,9 @@ use std::path::Path;
 /// Figures like the paper's Figs 6–11: one PNG per channel, each flight's
 /// response against the (raw) reference of the first flight.
 pub fn response_figures(dir: &Path, flights: &[(&str, &Recorded)]) -> Result<()> {
-    let labels = [
-        ("x", "x (m)"),
-        ("y", "y (m)"),
-        ("z", "z (m)"),
-        ("phi", "φ (rad)"),
-        ("theta", "θ (rad)"),
-        ("psi", "ψ (rad)"),
-    ];
-    for (c, (ch, unit)) in labels.iter().enumerate() {
+    // Axis label of each channel, in `CHANNELS` order.
+    let units = ["x (m)", "y (m)", "z (m)", "φ (rad)", "θ (rad)", "ψ (rad)"];
+    for (c, (ch, unit)) in CHANNELS.iter().zip(units).enumerate() {
         let mut series = Vec::new();
         let (_, first) = flights[0];
         let reference: Vec<(f64, f64)> = first

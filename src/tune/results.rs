@@ -5,7 +5,7 @@
 
 use super::{gains_by_family, ControllerFlight, TuneRun};
 use crate::anfis::fis_file;
-use crate::channels::FAMILIES;
+use crate::channels::{CHANNELS, FAMILIES};
 use crate::config::Config;
 use crate::controllers::{Controller, FamilyReport};
 use crate::fsutil::{canonical_json, write_atomic};
@@ -217,12 +217,12 @@ impl Results {
 /// table.md: Table 6 (ours, and the paper's), Table 5's analogue, the payload test.
 pub fn table_markdown(cfg: &Config, run: &TuneRun, results: &Results) -> String {
     let names: Vec<&str> = Controller::ALL.iter().map(|c| c.name()).collect();
+    // Table 6 compares the position channels.
+    let xyz = &CHANNELS[..3];
     let mut s = String::from("# quadtune: the paper's Table 6, reproduced\n\n## Ours\n\n");
-    s += &comparison_markdown(&names, &["x", "y", "z"], |k, ch| {
-        run.flights[k].metrics[ch].1
-    });
+    s += &comparison_markdown(&names, xyz, |k, ch| run.flights[k].metrics[ch].1);
     s += "\n## Paper (Table 6)\n\n";
-    s += &comparison_markdown(&names, &["x", "y", "z"], |k, ch| {
+    s += &comparison_markdown(&names, xyz, |k, ch| {
         let v = PAPER_TABLE6[k].1[ch];
         StepMetrics {
             overshoot_pct: Some(v[0]),
