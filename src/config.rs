@@ -86,6 +86,10 @@ pub struct AnfisConfig {
     pub sample_every: u32,
     /// What u is (default `pd`).
     pub target: TrainTarget,
+    /// The premise step-size rule: `matlab` (MathWorks' exactly) or
+    /// `legacy` (quadtune 0.1's; the default, so the paper's default run
+    /// keeps its results byte for byte).
+    pub step_rule: crate::anfis::train::StepRule,
 }
 
 /// What the ANFIS learns from the PID flight.

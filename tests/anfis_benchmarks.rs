@@ -47,13 +47,15 @@ fn two_input_sinc_on_jangs_grid() {
         t.best_epoch
     );
     // Measured: least squares alone on genfis1's start (epoch 1) gives 0.1050;
-    // 250 hybrid epochs (initial step 0.1) reach 0.0322. A broken LS step moves
-    // the first number, a broken premise gradient leaves the second near the first.
+    // 250 hybrid epochs (initial step 0.1) reach 0.0422 with MATLAB's step
+    // rule (0.0322 with quadtune 0.1's looser rule, which grew the step every
+    // epoch). A broken LS step moves the first number, a broken premise
+    // gradient leaves the second near the first.
     assert!(
         (0.09..0.12).contains(&first),
         "epoch-1 (least squares only) RMSE {first}"
     );
-    assert!(best < 0.04, "sinc RMSE after premise learning {best}");
+    assert!(best < 0.045, "sinc RMSE after premise learning {best}");
     assert_eq!(t.fis.rmse(&d), best);
 }
 
@@ -110,7 +112,7 @@ fn mackey_glass_prediction_like_jang() {
         h[0].check_rmse.unwrap(),
         t.best_epoch
     );
-    // Measured: epoch 1 train 0.00281 / check 0.00362, best check 0.00326 after
+    // Measured: epoch 1 train 0.00281 / check 0.00362, best check 0.00327 after
     // 10 epochs (Jang: 0.0015 after 500 epochs). Both are tight enough that a
     // broken LS (error ≫ 0.01) or a gradient that raises the error fails.
     assert!(

@@ -130,9 +130,12 @@ fn anfis_controllers_fly_like_the_pid() {
     let cfg = Config::default();
     let fam = Families::train(&cfg).unwrap();
     for r in &fam.reports {
-        // The PD map is linear, which a first-order Sugeno ANFIS represents exactly.
+        // The PD map is linear, which a first-order Sugeno ANFIS represents
+        // exactly: measured ≤ 2.7e-16 for xy, z, att and 5.2e-11 for yaw (whose
+        // ψ error is ~1e-6 rad, so its least squares is the worst conditioned).
+        let bound = if r.family == "yaw" { 1e-10 } else { 1e-15 };
         assert!(
-            r.check_rmse < 1e-9,
+            r.check_rmse < bound,
             "{} checking RMSE {}",
             r.family,
             r.check_rmse
@@ -145,18 +148,20 @@ fn anfis_controllers_fly_like_the_pid() {
     let anfis = itae(Controller::Anfis);
     let anfis_i = itae(Controller::AnfisI);
     for c in 0..3 {
+        // Measured ≤ 7.3e-6 (x), 4.9e-7 (y), 1.6e-7 (z).
         let rel = (anfis_i[c] - pid[c]).abs() / pid[c];
         assert!(
-            rel < 1e-3,
+            rel < 2e-5,
             "ANFIS+I channel {c}: {} vs PID {}",
             anfis_i[c],
             pid[c]
         );
     }
     for c in 0..2 {
+        // Measured 0.32 % (x) and 0.29 % (y): the ANFIS has no integral.
         let rel = (anfis[c] - pid[c]).abs() / pid[c];
         assert!(
-            rel < 0.01,
+            rel < 0.004,
             "ANFIS channel {c}: {} vs PID {}",
             anfis[c],
             pid[c]

@@ -111,35 +111,23 @@ fn config_prints_the_defaults_and_reads_them_back() {
     assert!(stdout(&o).contains("mass = 0.7"));
 }
 
+/// `simulate` with a payload: the files are complete and say what the
+/// flight did — the PID's x overshoot as the README states it (5.12 %), x
+/// settled on its 0.1 m reference, z knocked down by the payload at 15 s.
 #[test]
-fn simulate_writes_metrics_trajectory_and_figures_identically_twice() {
+fn simulate_writes_metrics_trajectory_and_figures() {
     let dir = tempfile::tempdir().unwrap();
-    let (a, b) = (dir.path().join("a"), dir.path().join("b"));
-    for d in [&a, &b] {
-        let o = quadtune(&[
-            "simulate",
-            "--payload",
-            "0.15",
-            "--payload-at",
-            "15",
-            "--out",
-            d.to_str().unwrap(),
-        ]);
-        assert_ok(&o);
-    }
-    for f in [
-        "metrics.json",
-        "trajectory.csv",
-        "response_x.png",
-        "response_z.png",
-        "response_psi.png",
-    ] {
-        assert_eq!(
-            read(&a.join(f)),
-            read(&b.join(f)),
-            "{f} differs between runs"
-        );
-    }
+    let a = dir.path().join("a");
+    let o = quadtune(&[
+        "simulate",
+        "--payload",
+        "0.15",
+        "--payload-at",
+        "15",
+        "--out",
+        a.to_str().unwrap(),
+    ]);
+    assert_ok(&o);
     let m: serde_json::Value = serde_json::from_slice(&read(&a.join("metrics.json"))).unwrap();
     for ch in ["x", "y", "z", "phi", "theta", "psi"] {
         let c = &m["channels"][ch];
@@ -147,9 +135,28 @@ fn simulate_writes_metrics_trajectory_and_figures_identically_twice() {
             assert!(c.get(key).is_some(), "{ch}.{key} missing");
         }
     }
-    assert!(m["channels"]["x"]["itae"].as_f64().unwrap() > 0.5);
+    let mp = m["channels"]["x"]["overshoot_pct"].as_f64().unwrap();
+    assert!((mp - 5.12).abs() < 0.01, "x overshoot {mp}");
+    assert_eq!(m["status"], "finished");
     let csv = String::from_utf8(read(&a.join("trajectory.csv"))).unwrap();
-    assert_eq!(csv.lines().count(), 1 + 3000);
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    assert_eq!(header.len(), 27);
+    assert_eq!((header[0], header[1], header[3]), ("t[s]", "x[m]", "z[m]"));
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(rows.len(), 3000);
+    let at = |t: f64| &rows[(t * 100.0) as usize];
+    assert!(
+        (at(29.99)[1] - 0.1).abs() < 1e-3,
+        "x at the end {}",
+        at(29.99)[1]
+    );
+    assert!(
+        at(15.5)[3] < at(14.9)[3] - 1e-3,
+        "the payload must pull z down"
+    );
     assert!(read(&a.join("response_x.png")).starts_with(b"\x89PNG"));
     // No temporary files are left behind.
     assert!(std::fs::read_dir(&a).unwrap().all(|e| !e

@@ -115,12 +115,33 @@ fn bounded_problems_never_leave_their_bounds() {
     }
 }
 
+/// Evaluates the swarm back to front, as a GPU may: the run must not depend
+/// on the order in which particles are evaluated.
+struct Reversed(FnProblem<fn(&[f64]) -> f64>);
+
+impl BatchProblem for Reversed {
+    fn bounds(&self) -> (Vec<f64>, Vec<f64>) {
+        self.0.bounds()
+    }
+    fn evaluate(&mut self, x: &[Vec<f64>]) -> anyhow::Result<Vec<f64>> {
+        let mut out: Vec<f64> = x.iter().rev().map(|p| (self.0.f)(p)).collect();
+        out.reverse();
+        Ok(out)
+    }
+}
+
 #[test]
-fn same_seed_same_run_other_seed_other_run() {
+fn the_run_depends_on_the_seed_not_on_the_evaluation_order() {
     let a = minimise(settings(20, 30, 7), -5.0, 5.0, 4, rastrigin);
-    let b = minimise(settings(20, 30, 7), -5.0, 5.0, 4, rastrigin);
-    let c = minimise(settings(20, 30, 8), -5.0, 5.0, 4, rastrigin);
+    let pso = Pso::new(settings(20, 30, 7)).unwrap();
+    let f: fn(&[f64]) -> f64 = rastrigin;
+    let b = run_fresh(
+        &pso,
+        &mut Reversed(FnProblem::new(vec![-5.0; 4], vec![5.0; 4], f)),
+    )
+    .unwrap();
     assert_eq!(a, b);
+    let c = minimise(settings(20, 30, 8), -5.0, 5.0, 4, rastrigin);
     assert_ne!(a.best, c.best);
 }
 

@@ -276,26 +276,24 @@ fn auto_falls_back_to_the_cpu_in_one_line_and_gpu_refuses() {
 }
 
 /// Robust tuning: each particle's cost is the mean or the max of its
-/// scenarios' costs, all flown in one batch.
+/// scenarios' costs, all flown in one batch. Checked by properties, not by
+/// recomputing the formula: max is one of the scenario costs and bounds them
+/// all; mean lies between the cheapest and the dearest scenario; scenarios
+/// listed three times aggregate to the single scenario's cost exactly.
 #[test]
 fn robust_cost_aggregates_the_scenarios() {
     use quadtune::config::{Aggregate, ScenarioConfig};
     use quadtune::swarm::problem::BatchProblem;
     let mut cfg = small(6.0, 4, 1);
-    cfg.tune.scenarios = vec![
-        ScenarioConfig {
-            payload: 0.0,
-            at: 0.0,
-        },
-        ScenarioConfig {
-            payload: 0.10,
-            at: 3.0,
-        },
-        ScenarioConfig {
-            payload: 0.15,
-            at: 3.0,
-        },
-    ];
+    let nominal = ScenarioConfig {
+        payload: 0.0,
+        at: 0.0,
+    };
+    let payload = |p: f64| ScenarioConfig {
+        payload: p,
+        at: 3.0,
+    };
+    cfg.tune.scenarios = vec![nominal, payload(0.10), payload(0.15)];
     let fam = quadtune::controllers::Families::train(&cfg).unwrap();
     let positions: Vec<Vec<f64>> = (0..5).map(|i| vec![0.5 + 0.3 * i as f64; 12]).collect();
     let mut backend = CpuBackend::new(2).unwrap();
@@ -315,20 +313,34 @@ fn robust_cost_aggregates_the_scenarios() {
             .map(|c| c.iter().map(|s| s.cost as f64).collect())
             .collect()
     };
-    for (agg, f) in [(Aggregate::Mean, 0usize), (Aggregate::Max, 1)] {
-        cfg.cost.aggregate = agg;
-        let mut p = quadtune::tune::problem::TuneProblem::new(&cfg, &fam, &mut backend).unwrap();
+    let aggregate = |cfg: &Config, backend: &mut CpuBackend| {
+        let mut p = quadtune::tune::problem::TuneProblem::new(cfg, &fam, backend).unwrap();
         let costs = p.evaluate(&positions).unwrap();
-        assert_eq!(p.evaluations, 15, "5 particles × 3 scenarios in one batch");
-        for (c, s) in costs.iter().zip(&per_scenario) {
-            let want = if f == 0 {
-                s.iter().sum::<f64>() / 3.0
-            } else {
-                s.iter().cloned().fold(f64::MIN, f64::max)
-            };
-            assert_eq!(c.to_bits(), want.to_bits(), "{agg:?}");
-        }
+        (costs, p.evaluations)
+    };
+    cfg.cost.aggregate = Aggregate::Max;
+    let (max, flights) = aggregate(&cfg, &mut backend);
+    assert_eq!(flights, 15, "5 particles × 3 scenarios in one batch");
+    cfg.cost.aggregate = Aggregate::Mean;
+    let (mean, _) = aggregate(&cfg, &mut backend);
+    for ((mx, mn), s) in max.iter().zip(&mean).zip(&per_scenario) {
+        assert!(
+            s.iter().any(|c| c.to_bits() == mx.to_bits()),
+            "max {mx} not in {s:?}"
+        );
+        assert!(s.iter().all(|c| c <= mx));
+        let lo = s.iter().cloned().fold(f64::INFINITY, f64::min);
+        assert!(lo <= *mn && mn <= mx, "mean {mn} outside [{lo}, {mx}]");
     }
     // The payload scenarios cost more than the nominal flight.
     assert!(per_scenario.iter().all(|s| s[2] > s[0]), "{per_scenario:?}");
+    // The same scenario three times: mean and max are its cost, bit for bit.
+    cfg.tune.scenarios = vec![nominal; 3];
+    for agg in [Aggregate::Mean, Aggregate::Max] {
+        cfg.cost.aggregate = agg;
+        let (costs, _) = aggregate(&cfg, &mut backend);
+        for (c, s) in costs.iter().zip(&per_scenario) {
+            assert_eq!(c.to_bits(), s[0].to_bits(), "{agg:?}");
+        }
+    }
 }

@@ -30,6 +30,8 @@ pub struct TrainOptions {
     pub step_increase: f64,
     /// ×0.9 after two consecutive up–down alternations.
     pub step_decrease: f64,
+    /// Which step-size rule (default MATLAB's).
+    pub step_rule: StepRule,
 }
 
 impl Default for TrainOptions {
@@ -40,8 +42,22 @@ impl Default for TrainOptions {
             initial_step: 0.01,
             step_increase: 1.1,
             step_decrease: 0.9,
+            step_rule: StepRule::Matlab,
         }
     }
+}
+
+/// How the premise step size changes with the training error.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum StepRule {
+    /// MathWorks' rule exactly (see [`StepSchedule`]).
+    Matlab,
+    /// quadtune 0.1's looser reading: looks at the last five errors every
+    /// epoch, shrinks on an alternation in either order, and never waits
+    /// after a change. Kept so that the paper's default run gives the
+    /// results it gave before MATLAB's rule was implemented.
+    Legacy,
 }
 
 /// One epoch of training.
@@ -276,6 +292,8 @@ pub fn train(
     let mut step = opts.initial_step;
     let mut history: Vec<EpochRecord> = Vec::new();
     let mut best: Option<(f64, usize, Fis)> = None;
+    let mut schedule = StepSchedule::default();
+    let mut errors: Vec<f64> = Vec::new();
     for epoch in 1..=opts.epochs {
         solve_consequents(&mut fis, train)?;
         let tr = fis.rmse(train);
@@ -286,6 +304,7 @@ pub fn train(
             check_rmse: ck,
             step_size: step,
         });
+        errors.push(tr);
         let score = ck.unwrap_or(tr);
         if !score.is_finite() {
             bail!("training diverged at epoch {epoch} (non-finite error)");
@@ -305,7 +324,7 @@ pub fn train(
             }
             set_premise_params(&mut fis, &p);
         }
-        step = next_step(step, &history, opts);
+        step = schedule.next(step, &errors, opts);
     }
     let (_, best_epoch, fis) = best.expect("at least one epoch ran");
     Ok(Trained {
@@ -315,15 +334,61 @@ pub fn train(
     })
 }
 
-/// MATLAB's rule on the training-error history: four consecutive decreases
-/// grow the step by `step_increase`; two consecutive up–down alternations
-/// shrink it by `step_decrease`.
-fn next_step(step: f64, h: &[EpochRecord], opts: &TrainOptions) -> f64 {
-    let n = h.len();
-    if n < 5 {
-        return step;
+/// MATLAB's step-size rule (Fuzzy Logic Toolbox, `anfis`, "step-size
+/// increase/decrease rate"; as its C engine applies it): after the error of
+/// epoch c is known,
+///
+/// - if the last four changes of the training error went up, down, up, down
+///   (e[c−3] > e[c−4], e[c−2] < e[c−3], e[c−1] > e[c−2], e[c] < e[c−1]) and
+///   no decrease of the step happened in the last four epochs, the step is
+///   multiplied by `step_decrease`;
+/// - otherwise, if the error fell four times in a row and no increase
+///   happened in the last four epochs, it is multiplied by `step_increase`.
+///
+/// The schedule keeps the epochs of the last decrease and increase (0 at
+/// the start, as MATLAB's engine starts them). Source: MathWorks, Fuzzy
+/// Logic Toolbox documentation of `anfis` (options `StepSizeDecreaseRate`,
+/// `StepSizeIncreaseRate`: "four consecutive reductions", "two consecutive
+/// combinations of one increase and one reduction"), and the toolbox's C
+/// engine (`anfisCheckIncreaseSs`, `anfisCheckDecreaseSs`,
+/// `anfisUpdateStepSize`) for the order of the checks and the four-epoch
+/// wait.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct StepSchedule {
+    last_decrease: usize,
+    last_increase: usize,
+}
+
+impl StepSchedule {
+    /// The step for the next epoch, given the training errors so far
+    /// (`errors[c]` is epoch c's, counted from 0) and the current step.
+    pub fn next(&mut self, step: f64, errors: &[f64], opts: &TrainOptions) -> f64 {
+        let Some(c) = errors.len().checked_sub(1) else {
+            return step;
+        };
+        if c < 4 {
+            return step;
+        }
+        if opts.step_rule == StepRule::Legacy {
+            return legacy_next_step(step, &errors[c - 4..=c], opts);
+        }
+        let e = &errors[c - 4..=c];
+        let up_down_up_down = e[1] > e[0] && e[2] < e[1] && e[3] > e[2] && e[4] < e[3];
+        if c - self.last_decrease >= 4 && up_down_up_down && opts.step_decrease != 1.0 {
+            self.last_decrease = c;
+            return step * opts.step_decrease;
+        }
+        let four_down = e[1] < e[0] && e[2] < e[1] && e[3] < e[2] && e[4] < e[3];
+        if c - self.last_increase >= 4 && four_down && opts.step_increase != 1.0 {
+            self.last_increase = c;
+            return step * opts.step_increase;
+        }
+        step
     }
-    let e: Vec<f64> = h[n - 5..].iter().map(|r| r.train_rmse).collect();
+}
+
+/// [`StepRule::Legacy`] on the last five training errors.
+fn legacy_next_step(step: f64, e: &[f64], opts: &TrainOptions) -> f64 {
     let down = |a: usize| e[a + 1] < e[a];
     if (0..4).all(down) {
         step * opts.step_increase
@@ -339,6 +404,58 @@ fn next_step(step: f64, h: &[EpochRecord], opts: &TrainOptions) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The step after each epoch for a constructed training-error history.
+    fn steps(rule: StepRule, errors: &[f64]) -> Vec<f64> {
+        let opts = TrainOptions {
+            step_rule: rule,
+            ..Default::default()
+        };
+        let mut schedule = StepSchedule::default();
+        let mut step = 1.0;
+        (1..=errors.len())
+            .map(|n| {
+                step = schedule.next(step, &errors[..n], &opts);
+                step
+            })
+            .collect()
+    }
+
+    fn close(a: &[f64], b: &[f64]) -> bool {
+        a.len() == b.len() && a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-12)
+    }
+
+    #[test]
+    fn matlab_step_rule_grows_after_four_decreases_then_waits_four_epochs() {
+        let falling: Vec<f64> = (0..10).map(|i| 10.0 - i as f64).collect();
+        let got = steps(StepRule::Matlab, &falling);
+        let want = [1.0, 1.0, 1.0, 1.0, 1.1, 1.1, 1.1, 1.1, 1.21, 1.21];
+        assert!(close(&got, &want), "{got:?}");
+        // quadtune 0.1's rule grew it every epoch from the fifth on.
+        let legacy = steps(StepRule::Legacy, &falling);
+        assert!((legacy[9] - 1.1f64.powi(6)).abs() < 1e-12, "{legacy:?}");
+    }
+
+    #[test]
+    fn matlab_step_rule_shrinks_after_up_down_up_down_only_then_waits() {
+        // Up, down, up, down ending at epoch 4; then the opposite phase at 5
+        // (which MATLAB ignores), the same phase again at 6 (too soon) and 8.
+        let zigzag = [5.0, 6.0, 4.0, 5.0, 3.0, 4.0, 2.0, 3.0, 1.0, 2.0, 0.5];
+        let got = steps(StepRule::Matlab, &zigzag);
+        let want = [1.0, 1.0, 1.0, 1.0, 0.9, 0.9, 0.9, 0.9, 0.81, 0.81, 0.81];
+        assert!(close(&got, &want), "{got:?}");
+        let legacy = steps(StepRule::Legacy, &zigzag);
+        assert!((legacy[10] - 0.9f64.powi(7)).abs() < 1e-12, "{legacy:?}");
+    }
+
+    #[test]
+    fn a_flat_or_short_history_keeps_the_step() {
+        assert!(close(&steps(StepRule::Matlab, &[1.0; 8]), &[1.0; 8]));
+        assert!(close(
+            &steps(StepRule::Matlab, &[4.0, 3.0, 2.0, 1.0]),
+            &[1.0; 4]
+        ));
+    }
 
     #[test]
     fn genfis1_gauss_neighbours_cross_at_half() {

@@ -5,7 +5,7 @@ use super::options::ConfigOpt;
 use super::output::out;
 use crate::anfis::data::DataSet;
 use crate::anfis::fis_file;
-use crate::anfis::train::{genfis1, train, MfKind, TrainOptions};
+use crate::anfis::train::{genfis1, train, MfKind, StepRule, TrainOptions};
 use crate::controllers::Families;
 use crate::error::{bad, bad_input};
 use crate::fsutil::{ensure_dir, write_atomic};
@@ -38,6 +38,9 @@ pub struct TrainArgs {
     /// Stop once the training RMSE reaches this.
     #[arg(long, default_value_t = 0.0)]
     pub goal: f64,
+    /// Step-size rule: MathWorks' exactly, or quadtune 0.1's.
+    #[arg(long, value_enum, default_value = "matlab")]
+    pub step_rule: StepRule,
     /// Seeds the training/checking split.
     #[arg(long, default_value_t = 2020)]
     pub seed: u64,
@@ -104,6 +107,7 @@ pub fn run_train(a: TrainArgs) -> Result<()> {
         epochs: a.epochs,
         error_goal: a.goal,
         initial_step: a.step,
+        step_rule: a.step_rule,
         ..Default::default()
     };
     let t = train(init, &trn, chk.as_ref(), &opts).map_err(bad_input)?;

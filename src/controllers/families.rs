@@ -70,6 +70,7 @@ impl Families {
             epochs: cfg.anfis.epochs as usize,
             error_goal: cfg.anfis.error_goal,
             initial_step: cfg.anfis.initial_step,
+            step_rule: cfg.anfis.step_rule,
             ..Default::default()
         };
         let mut fis = Vec::new();
