@@ -395,11 +395,7 @@ impl Config {
             );
         }
         let steps = (self.sim.horizon / self.sim.dt).round();
-        if steps > 16_777_216.0 {
-            bail!(
-                "sim.horizon / sim.dt gives {steps} steps; at most 2^24 = 16,777,216 are allowed"
-            );
-        }
+        crate::limits::admit_steps("sim.horizon / sim.dt", steps.min(u64::MAX as f64) as u64)?;
         if self.envelope.tilt_margin >= std::f64::consts::FRAC_PI_2 {
             bail!(
                 "envelope.tilt_margin must be below π/2, got {}",
@@ -470,6 +466,21 @@ impl Config {
             bail!("anfis.sample_every must be at least 1");
         }
         self.pso.validate()?;
+        crate::limits::admit_epochs("anfis.epochs", a.epochs as usize)?;
+        if self.pso.iterations > crate::limits::MAX_EPOCHS {
+            bail!(
+                "pso.iterations (--iterations) is {}; at most {} are allowed",
+                self.pso.iterations,
+                crate::limits::MAX_EPOCHS
+            );
+        }
+        crate::limits::admit_swarm(
+            "pso.particles (--particles)",
+            self.pso.particles,
+            self.tune.scenarios.len(),
+            // (Ge, Gd, Gu) per family: the scaling search space.
+            3 * FAMILIES.len(),
+        )?;
         let t = &self.tune;
         finite("tune.lower", t.lower)?;
         finite("tune.upper", t.upper)?;

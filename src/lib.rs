@@ -4,8 +4,9 @@
 //! Layers, bottom to top; a module imports only from its own layer or the
 //! layers below it (never upwards, no circles):
 //!
-//! 1. [`error`], [`fsutil`], [`rng`], [`channels`]: bad-input errors, atomic
-//!    file writes, the counter-based generator, the channel vocabulary.
+//! 1. [`error`], [`fsutil`], [`rng`], [`channels`], [`limits`]: bad-input
+//!    errors, atomic file writes, the counter-based generator, the channel
+//!    vocabulary, the size limits checked before allocating.
 //! 2. [`anfis`], [`swarm`]: general libraries that know nothing of
 //!    quadrotors — a Sugeno ANFIS with Jang's hybrid learning and MATLAB
 //!    `.fis` files; PSO as solver + state + executor + observers + checkpoints.
@@ -27,6 +28,7 @@ pub mod controllers;
 pub mod error;
 pub mod fsutil;
 pub mod kernel;
+pub mod limits;
 pub mod model;
 pub mod report;
 pub mod rng;

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 /// Top-level modules, bottom layer first (keep in sync with src/lib.rs).
 const LAYERS: &[&[&str]] = &[
-    &["error", "fsutil", "rng", "channels"],
+    &["error", "fsutil", "rng", "channels", "limits"],
     &["anfis", "swarm"],
     &["config"],
     &["kernel", "model"],

@@ -78,6 +78,16 @@ impl DataSet {
     }
 
     pub fn load_csv(path: &Path) -> Result<DataSet> {
+        let size = std::fs::metadata(path)
+            .with_context(|| format!("cannot read data file {}", path.display()))?
+            .len();
+        if size > crate::limits::MAX_CSV_BYTES {
+            bail!(
+                "data file {} is {size} bytes; at most {} are read",
+                path.display(),
+                crate::limits::MAX_CSV_BYTES
+            );
+        }
         let text = std::fs::read_to_string(path)
             .with_context(|| format!("cannot read data file {}", path.display()))?;
         DataSet::parse_csv(&text).with_context(|| format!("data file {}", path.display()))
@@ -99,10 +109,22 @@ impl DataSet {
                 if parsed.iter().any(|p| p.is_none()) && parsed.iter().all(|p| p.is_none()) {
                     // A header row: names only.
                     width = cells.len();
+                    if width > crate::limits::MAX_INPUTS + 1 {
+                        bail!(
+                            "line {line_no}: {width} columns; at most {} inputs and one output are allowed",
+                            crate::limits::MAX_INPUTS
+                        );
+                    }
                     set = Some(DataSet::new(width.saturating_sub(1)));
                     continue;
                 }
                 width = cells.len();
+                if width > crate::limits::MAX_INPUTS + 1 {
+                    bail!(
+                        "line {line_no}: {width} columns; at most {} inputs and one output are allowed",
+                        crate::limits::MAX_INPUTS
+                    );
+                }
                 set = Some(DataSet::new(width.saturating_sub(1)));
             }
             if cells.len() != width {

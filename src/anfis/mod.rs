@@ -120,8 +120,10 @@ impl Fis {
         self.inputs.len()
     }
 
+    /// Π mᵢ, saturating at `usize::MAX` (a file claiming more rules than
+    /// memory can hold fails validation instead of overflowing).
     pub fn n_rules(&self) -> usize {
-        self.inputs.iter().map(|i| i.mfs.len()).product()
+        crate::limits::rule_count(self.inputs.iter().map(|i| i.mfs.len())).unwrap_or(usize::MAX)
     }
 
     /// MF index of each input for rule `r` (first input slowest).

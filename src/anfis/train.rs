@@ -90,6 +90,7 @@ pub fn genfis1(
     if mfs.len() != data.n_inputs {
         bail!("{} MF counts given for {} inputs", mfs.len(), data.n_inputs);
     }
+    crate::limits::admit_anfis("MFs per input", mfs, data.len())?;
     let mut inputs = Vec::new();
     for (i, &m) in mfs.iter().enumerate() {
         if m < 1 {

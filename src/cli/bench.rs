@@ -8,7 +8,7 @@ use crate::backend::cpu::CpuBackend;
 use crate::backend::device::Device;
 use crate::backend::gpu::GpuBackend;
 use crate::controllers::Families;
-use crate::error::bad;
+use crate::error::{bad, bad_input};
 use crate::tune::bench::bench_params;
 use anyhow::Result;
 
@@ -39,12 +39,13 @@ pub struct BenchArgs {
 
 pub fn run(a: BenchArgs) -> Result<()> {
     let cfg = a.config.load()?;
-    if a.particles.is_empty() || a.particles.contains(&0) {
-        return Err(bad("--particles: every count must be at least 1"));
+    if a.particles.is_empty() {
+        return Err(bad("--particles: give at least one count"));
     }
-    if a.steps == 0 {
-        return Err(bad("--steps must be at least 1"));
+    for &n in &a.particles {
+        crate::limits::admit_swarm("--particles", n, 1, 12).map_err(bad_input)?;
     }
+    crate::limits::admit_steps("--steps", a.steps as u64).map_err(bad_input)?;
     let fam = Families::train(&cfg)?;
     let params = bench_params(&cfg, &fam, a.steps)?;
     let mut gpu = match a.device {

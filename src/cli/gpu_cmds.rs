@@ -6,7 +6,7 @@ use crate::backend::compare::Comparison;
 use crate::backend::cpu::CpuBackend;
 use crate::backend::gpu::AdapterSummary;
 use crate::backend::gpu::{self, GpuApi, GpuBackend};
-use crate::error::bad;
+use crate::error::{bad, bad_input};
 use crate::fsutil::canonical_json;
 use crate::tune::verify;
 use anyhow::Result;
@@ -72,9 +72,8 @@ struct VerifyReport<'a> {
 
 pub fn verify_cmd(a: VerifyArgs) -> Result<()> {
     let cfg = a.config.load()?;
-    if a.particles == 0 {
-        return Err(bad("--particles must be at least 1"));
-    }
+    crate::limits::admit_swarm("--particles", a.particles, cfg.tune.scenarios.len(), 12)
+        .map_err(bad_input)?;
     let opts = a.gpu.options()?;
     let mut g =
         GpuBackend::new(&opts).map_err(|e| bad(format!("verify needs a GPU adapter: {e:#}")))?;

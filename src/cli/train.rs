@@ -96,6 +96,8 @@ pub fn run_train(a: TrainArgs) -> Result<()> {
         None => (data, None),
     };
     let mfs = parse_mfs(&a.mfs, trn.n_inputs)?;
+    crate::limits::admit_anfis("--mfs", &mfs, trn.len()).map_err(bad_input)?;
+    crate::limits::admit_epochs("--epochs", a.epochs).map_err(bad_input)?;
     let name = a
         .out
         .file_stem()
