@@ -53,3 +53,71 @@ pub fn ensure_dir(dir: &Path) -> Result<()> {
 pub fn canonical_json<T: serde::Serialize>(value: &T) -> Result<String> {
     Ok(serde_json::to_string_pretty(&serde_json::to_value(value)?)?)
 }
+
+/// Serde `with` helpers that write a non-finite float as an explicit
+/// string — `"NaN"`, `"inf"` or `"-inf"` — where JSON would silently write
+/// `null`: a reader sees what happened instead of a missing number.
+pub mod nonfinite {
+    use serde::Serializer;
+
+    fn name(v: f64) -> &'static str {
+        if v.is_nan() {
+            "NaN"
+        } else if v > 0.0 {
+            "inf"
+        } else {
+            "-inf"
+        }
+    }
+
+    pub fn serialize<S: Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
+        if v.is_finite() {
+            s.serialize_f64(*v)
+        } else {
+            s.serialize_str(name(*v))
+        }
+    }
+
+    /// Reads what [`serialize`] writes (and `null`, as NaN).
+    pub fn deserialize<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        #[derive(serde::Deserialize)]
+        #[serde(untagged)]
+        enum Repr {
+            Number(f64),
+            Name(String),
+            Null(()),
+        }
+        match <Repr as serde::Deserialize>::deserialize(d)? {
+            Repr::Number(v) => Ok(v),
+            Repr::Null(()) => Ok(f64::NAN),
+            Repr::Name(n) => match n.as_str() {
+                "NaN" => Ok(f64::NAN),
+                "inf" => Ok(f64::INFINITY),
+                "-inf" => Ok(f64::NEG_INFINITY),
+                other => Err(serde::de::Error::custom(format!(
+                    "expected a number, \"NaN\", \"inf\" or \"-inf\", found {other:?}"
+                ))),
+            },
+        }
+    }
+
+    /// For `f32` fields (written as the f64 they convert to, as serde_json does).
+    pub mod f32 {
+        use serde::Serializer;
+        pub fn serialize<S: Serializer>(v: &f32, s: S) -> Result<S::Ok, S::Error> {
+            super::serialize(&(*v as f64), s)
+        }
+    }
+
+    /// For `Option<f64>` fields: `None` stays `null` (no value), a
+    /// non-finite value becomes its name.
+    pub mod option {
+        use serde::Serializer;
+        pub fn serialize<S: Serializer>(v: &Option<f64>, s: S) -> Result<S::Ok, S::Error> {
+            match v {
+                Some(x) => super::serialize(x, s),
+                None => s.serialize_none(),
+            }
+        }
+    }
+}

@@ -76,10 +76,23 @@ pub fn save(fis: &Fis, path: &Path) -> Result<()> {
     crate::fsutil::write_atomic(path, to_fis_text(fis).as_bytes())
 }
 
+/// Reads a MATLAB `.fis` file, or the JSON form (`*.json`, as `train --out
+/// model.json` writes it); either is validated like an import.
 pub fn load(path: &Path) -> Result<Fis> {
     let text = std::fs::read_to_string(path)
         .with_context(|| format!("cannot read FIS file {}", path.display()))?;
+    if path.extension().is_some_and(|e| e == "json") {
+        return parse_json(&text).with_context(|| format!("FIS file {}", path.display()));
+    }
     parse(&text).with_context(|| format!("FIS file {}", path.display()))
+}
+
+/// A FIS from its JSON form, validated (structure, finite and sane parameters).
+pub fn parse_json(text: &str) -> Result<Fis> {
+    let fis: Fis = serde_json::from_str(text)
+        .map_err(|e| anyhow!("not a FIS in quadtune's JSON form: {e}"))?;
+    fis.validate()?;
+    Ok(fis)
 }
 
 struct Section {

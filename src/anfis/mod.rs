@@ -21,6 +21,14 @@ pub mod train;
 
 use serde::{Deserialize, Serialize};
 
+/// Smallest MF width (σ, or a bell's a) a FIS may have: 1/(2σ²) stays
+/// below f32's maximum (3.4e38) with room.
+pub const MIN_WIDTH: f64 = 1e-15;
+/// Largest magnitude of any parameter (f32 products stay finite).
+pub const MAX_PARAMETER: f64 = 1e15;
+/// Largest bell slope b (|x|^(2b) stays meaningful in f64).
+pub const MAX_BELL_SLOPE: f64 = 1e3;
+
 /// One membership function.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "type", rename_all = "lowercase")]
@@ -270,6 +278,44 @@ impl Fis {
             .chain(self.consequents.iter().flatten().cloned());
         if all.into_iter().any(|v| !v.is_finite()) {
             anyhow::bail!("FIS {} has a non-finite parameter", self.name);
+        }
+        // Parameters the f32 flight kernel can use without overflow: it
+        // stores 1/(2σ²) in f32 and multiplies centres and coefficients
+        // with signals of order one.
+        for inp in &self.inputs {
+            for mf in &inp.mfs {
+                let (width, what) = match *mf {
+                    Mf::Gauss { sigma, .. } => (sigma, "sigma"),
+                    Mf::Bell { a, .. } => (a, "a"),
+                };
+                if width < MIN_WIDTH {
+                    anyhow::bail!(
+                        "FIS {} input {}: MF width {what} = {width:e} is below {MIN_WIDTH:e} (1/(2σ²) would overflow)",
+                        self.name,
+                        inp.name
+                    );
+                }
+                if let Mf::Bell { b, .. } = *mf {
+                    if b > MAX_BELL_SLOPE {
+                        anyhow::bail!(
+                            "FIS {} input {}: gbellmf b = {b:e} is above {MAX_BELL_SLOPE:e}",
+                            self.name,
+                            inp.name
+                        );
+                    }
+                }
+            }
+        }
+        let params = self
+            .inputs
+            .iter()
+            .flat_map(|i| i.mfs.iter().flat_map(|m| m.params()))
+            .chain(self.consequents.iter().flatten().cloned());
+        if let Some(v) = params.into_iter().find(|v| v.abs() > MAX_PARAMETER) {
+            anyhow::bail!(
+                "FIS {} has a parameter {v:e} beyond ±{MAX_PARAMETER:e}",
+                self.name
+            );
         }
         Ok(())
     }

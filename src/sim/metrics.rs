@@ -1,17 +1,26 @@
 //! Step-response metrics of the paper's Table 6 (SPEC §5): overshoot Mp (%),
 //! rise time Tr (10 → 90 %), settling time Ts (2 % band), ITAE.
 
+use crate::fsutil::nonfinite;
 use serde::{Deserialize, Serialize};
 
 /// Metrics of one channel. The step metrics are `None` where the channel has no
 /// step to respond to (a zero or non-step reference) or never reached the level
 /// (rise) or the band (settling).
+/// Written with non-finite values as `"NaN"`/`"inf"` (`fsutil::nonfinite`).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct StepMetrics {
+    /// Peak overshoot, % of the step.
+    #[serde(serialize_with = "nonfinite::option::serialize")]
     pub overshoot_pct: Option<f64>,
+    /// 10 → 90 % rise time, s.
+    #[serde(serialize_with = "nonfinite::option::serialize")]
     pub rise_time_s: Option<f64>,
+    /// 2 % settling time from the step, s.
+    #[serde(serialize_with = "nonfinite::option::serialize")]
     pub settling_time_s: Option<f64>,
     /// ∫ t·|e| dt, s²·(unit of the channel), against the raw reference.
+    #[serde(serialize_with = "nonfinite::serialize")]
     pub itae: f64,
 }
 

@@ -19,9 +19,11 @@ pub trait SolverState {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct HistoryEntry {
     pub iteration: usize,
-    /// Best cost found so far.
+    /// Best cost found so far (+∞ is written as "inf").
+    #[serde(with = "crate::fsutil::nonfinite")]
     pub best_cost: f64,
     /// Mean cost of this iteration's particles that did not fail (NaN-free; 0 if all failed).
+    #[serde(with = "crate::fsutil::nonfinite")]
     pub mean_cost: f64,
     /// Particles whose cost counted as a failure (diverged flights).
     pub diverged: usize,

@@ -8,7 +8,7 @@ use crate::anfis::fis_file;
 use crate::channels::{CHANNELS, FAMILIES};
 use crate::config::Config;
 use crate::controllers::{Controller, FamilyReport};
-use crate::fsutil::{canonical_json, write_atomic};
+use crate::fsutil::{canonical_json, nonfinite, write_atomic};
 use crate::report::figures::response_figures;
 use crate::report::plots::{decimate, line_chart, Series};
 use crate::report::table::comparison_markdown;
@@ -60,12 +60,16 @@ pub const PAPER_TABLE6: [(&str, [[f64; 4]; 3]); 4] = [
 #[derive(Debug, Clone, Copy, Serialize)]
 pub struct PayloadSummary {
     /// ITAE of z over the whole flight, s²·m.
+    #[serde(serialize_with = "nonfinite::serialize")]
     pub itae_z: f64,
     /// Largest |z − z_ref| from the payload on, m.
+    #[serde(serialize_with = "nonfinite::serialize")]
     pub max_dev_after_payload_m: f64,
     /// z − z_ref at the last step, m.
+    #[serde(serialize_with = "nonfinite::serialize")]
     pub final_error_m: f64,
     /// The flight's weighted ITAE (or penalty).
+    #[serde(serialize_with = "nonfinite::f32::serialize")]
     pub cost: f32,
 }
 
@@ -100,7 +104,9 @@ pub struct TunedGains {
 pub struct TrainingSummary {
     pub family: &'static str,
     pub samples: usize,
+    #[serde(serialize_with = "nonfinite::serialize")]
     pub train_rmse: f64,
+    #[serde(serialize_with = "nonfinite::serialize")]
     pub check_rmse: f64,
     pub best_epoch: usize,
 }
@@ -136,6 +142,7 @@ pub struct Results {
     pub table: BTreeMap<&'static str, BTreeMap<&'static str, StepMetrics>>,
     /// Family → tuned gains.
     pub gains: BTreeMap<&'static str, TunedGains>,
+    #[serde(serialize_with = "nonfinite::serialize")]
     pub best_cost: f64,
     pub history: Vec<HistoryEntry>,
     /// δ (as written in the config) → controller name → payload summary.
