@@ -121,3 +121,52 @@ pub mod nonfinite {
         }
     }
 }
+
+/// An exclusive lock on an output directory, held while a run writes into
+/// it (an OS file lock on `DIR/.quadtune.lock`, released when dropped or
+/// when the process dies). The lock file names its holder.
+#[derive(Debug)]
+pub struct DirLock {
+    _file: std::fs::File,
+}
+
+/// Takes the lock of `dir` for `what` (e.g. "tune"), or says who holds it.
+pub fn lock_dir(dir: &Path, what: &str) -> Result<DirLock> {
+    use std::io::{Read, Seek};
+    let path = dir.join(".quadtune.lock");
+    let mut file = std::fs::OpenOptions::new()
+        .read(true)
+        .write(true)
+        .create(true)
+        .truncate(false)
+        .open(&path)
+        .with_context(|| format!("cannot open the lock file {}", path.display()))?;
+    match file.try_lock() {
+        Ok(()) => {}
+        Err(std::fs::TryLockError::WouldBlock) => {
+            let mut holder = String::new();
+            let _ = file.read_to_string(&mut holder);
+            let holder = holder.trim();
+            let holder = if holder.is_empty() {
+                "another quadtune run"
+            } else {
+                holder
+            };
+            return Err(crate::error::bad(format!(
+                "output directory {} is in use by {holder}; wait for it, or choose another --out",
+                dir.display()
+            )));
+        }
+        Err(std::fs::TryLockError::Error(e)) => {
+            return Err(anyhow::Error::new(e).context(format!(
+                "cannot lock the output directory {}",
+                dir.display()
+            )))
+        }
+    }
+    file.set_len(0)?;
+    file.rewind()?;
+    write!(file, "quadtune {what} (pid {})", std::process::id())?;
+    file.sync_all()?;
+    Ok(DirLock { _file: file })
+}

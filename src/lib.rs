@@ -4,8 +4,9 @@
 //! Layers, bottom to top; a module imports only from its own layer or the
 //! layers below it (never upwards, no circles):
 //!
-//! 1. [`error`], [`fsutil`], [`rng`], [`channels`], [`limits`]: bad-input
-//!    errors, atomic file writes, the counter-based generator, the channel
+//! 0. [`error`]: bad input (exit 2), interrupted runs (128 + signal).
+//! 1. [`fsutil`], [`rng`], [`channels`], [`limits`]: atomic file writes,
+//!    locks and canonical JSON, the counter-based generator, the channel
 //!    vocabulary, the size limits checked before allocating.
 //! 2. [`anfis`], [`swarm`]: general libraries that know nothing of
 //!    quadrotors — a Sugeno ANFIS with Jang's hybrid learning and MATLAB

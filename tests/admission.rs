@@ -112,3 +112,47 @@ fn config_sizes_are_refused_with_the_field_named() {
         "anfis.epochs is 99999999; at most 1000000",
     );
 }
+
+/// A controller directory whose FIS has a width 1/(2σ²) would overflow in
+/// the f32 kernel: refused at import, naming the file.
+#[test]
+fn a_fis_with_a_tiny_width_is_refused_at_import() {
+    let dir = tempfile::tempdir().unwrap();
+    let fis_dir = dir.path().join("fis");
+    common::assert_ok(&quadtune(&[
+        "train-controllers",
+        "--out",
+        fis_dir.to_str().unwrap(),
+    ]));
+    let xy = fis_dir.join("xy.fis");
+    let text = std::fs::read_to_string(&xy).unwrap();
+    let at = text.find("'gaussmf',[").unwrap() + "'gaussmf',[".len();
+    let end = at + text[at..].find(' ').unwrap();
+    std::fs::write(&xy, format!("{}1e-30{}", &text[..at], &text[end..])).unwrap();
+    assert_bad_input(
+        &quadtune(&[
+            "simulate",
+            "--controller",
+            "anfis",
+            "--fis-dir",
+            fis_dir.to_str().unwrap(),
+            "--out",
+            dir.path().join("o").to_str().unwrap(),
+        ]),
+        "xy.fis",
+    );
+    let o = quadtune(&[
+        "simulate",
+        "--controller",
+        "anfis",
+        "--fis-dir",
+        fis_dir.to_str().unwrap(),
+        "--out",
+        dir.path().join("o").to_str().unwrap(),
+    ]);
+    assert!(
+        common::stderr(&o).contains("is below 1e-15 (1/(2σ²) would overflow)"),
+        "{}",
+        common::stderr(&o)
+    );
+}

@@ -18,6 +18,15 @@ use quadtune::swarm::pso::{Pso, PsoSettings};
 use quadtune::swarm::solver::Solver;
 use quadtune::swarm::state::PsoState;
 
+/// The checkpoint identity these tests write and expect.
+fn id(fingerprint: &str) -> checkpoint::CheckpointId {
+    checkpoint::CheckpointId {
+        producer: "test".into(),
+        space: "box".into(),
+        fingerprint: fingerprint.into(),
+    }
+}
+
 /// A runner with a fixed seed and `cases` cases, no persistence files.
 fn runner(cases: u32, seed: u8) -> TestRunner {
     let config = Config {
@@ -264,21 +273,21 @@ fn checkpoints_round_trip_and_any_mutation_is_ok_or_a_clean_error() {
     r.run(&(1usize..6, 1usize..5, any::<u64>()), |(n, dim, seed)| {
         let (settings, mut state) = pso_state(n, dim, seed);
         state.best_cost = f64::INFINITY;
-        checkpoint::save(&path, "fp", &settings, &state).unwrap();
-        let back: PsoState = checkpoint::load(&path, "fp", &settings).unwrap();
+        checkpoint::save(&path, &id("fp"), &settings, &state).unwrap();
+        let back: PsoState = checkpoint::load(&path, &id("fp"), &settings).unwrap();
         prop_assert_eq!(back, state);
         Ok(())
     })
     .unwrap();
     let (settings, state) = pso_state(3, 2, 9);
-    checkpoint::save(&path, "fp", &settings, &state).unwrap();
+    checkpoint::save(&path, &id("fp"), &settings, &state).unwrap();
     let text = std::fs::read_to_string(&path).unwrap();
     let pso = Pso::new(settings.clone()).unwrap();
     let problem = FnProblem::new(vec![-1.0; 2], vec![2.0; 2], |x: &[f64]| x[0]);
     let mut r = runner(300, 6);
     r.run(&mutated(text), |t| {
         std::fs::write(&path, t).unwrap();
-        if let Ok(st) = checkpoint::load::<PsoSettings, PsoState>(&path, "fp", &settings) {
+        if let Ok(st) = checkpoint::load::<PsoSettings, PsoState>(&path, &id("fp"), &settings) {
             // Whatever loads is either refused by the solver or runs cleanly.
             if pso.check_state(&problem, &st).is_ok() {
                 let mut p = FnProblem::new(vec![-1.0; 2], vec![2.0; 2], |x: &[f64]| x[0]);

@@ -1,7 +1,8 @@
 //! The GPU backend against the CPU reference (SPEC §8). The shader checks
 //! (naga parse + validate, struct layouts) need no GPU. The flights need an
 //! adapter: CI installs lavapipe (llvmpipe's Vulkan driver); where none is
-//! found these tests fail under CI=… and print a skip note elsewhere.
+//! found these tests fail when QUADTUNE_REQUIRE_GPU=1 (.ci/run sets it) and
+//! print a one-line skip note elsewhere.
 
 use quadtune::backend::compare::{compare, random_swarm};
 use quadtune::backend::cpu::CpuBackend;
@@ -128,10 +129,10 @@ fn gpu(opts: GpuOptions) -> Option<GpuBackend> {
     }) {
         Ok(g) => Some(g),
         Err(e) => {
-            if std::env::var_os("CI").is_some() {
-                panic!("CI must provide the software adapter (lavapipe): {e:#}");
+            if std::env::var_os("QUADTUNE_REQUIRE_GPU").is_some_and(|v| v == "1") {
+                panic!("QUADTUNE_REQUIRE_GPU=1 but no GPU adapter: {e:#}");
             }
-            eprintln!("skipping GPU test: {e:#}");
+            eprintln!("skipping GPU test (no adapter; QUADTUNE_REQUIRE_GPU=1 makes this a failure): {e:#}");
             None
         }
     }
@@ -255,6 +256,7 @@ fn a_seeded_pso_run_is_identical_on_both_backends() {
     let none = RunOptions {
         checkpoint: None,
         resume: false,
+        stop: None,
     };
     let a = tune::run(&cfg, &mut CpuBackend::new(2).unwrap(), &none, &mut []).unwrap();
     let b = tune::run(&cfg, &mut g, &none, &mut []).unwrap();

@@ -7,7 +7,8 @@ use std::path::{Path, PathBuf};
 
 /// Top-level modules, bottom layer first (keep in sync with src/lib.rs).
 const LAYERS: &[&[&str]] = &[
-    &["error", "fsutil", "rng", "channels", "limits"],
+    &["error"],
+    &["fsutil", "rng", "channels", "limits"],
     &["anfis", "swarm"],
     &["config"],
     &["kernel", "model"],
@@ -205,8 +206,8 @@ fn imports_point_down_the_layers() {
                 "{}: crate::{} (layer {} → {})",
                 file.strip_prefix(src()).unwrap().display(),
                 path.join("::"),
-                layer_of(own) + 1,
-                layer_of(target) + 1
+                layer_of(own),
+                layer_of(target)
             ));
         }
     }

@@ -9,6 +9,15 @@ use quadtune::swarm::pso::{Boundary, Pso, PsoSettings, Topology};
 use quadtune::swarm::solver::Solver;
 use quadtune::swarm::state::PsoState;
 
+/// The checkpoint identity these tests write and expect.
+fn id(fingerprint: &str) -> checkpoint::CheckpointId {
+    checkpoint::CheckpointId {
+        producer: "test".into(),
+        space: "box".into(),
+        fingerprint: fingerprint.into(),
+    }
+}
+
 fn settings(particles: usize, iterations: usize, seed: u64) -> PsoSettings {
     PsoSettings {
         particles,
@@ -176,7 +185,7 @@ fn killed_during_iteration_3_and_resumed_gives_identical_result() {
 
     let mut saver = Checkpointer {
         path: ck.clone(),
-        fingerprint: "fp".into(),
+        id: id("fp"),
         settings: s.clone(),
     };
     let mut dying = Killed {
@@ -189,7 +198,7 @@ fn killed_during_iteration_3_and_resumed_gives_identical_result() {
         .run(None)
         .unwrap_err();
     assert_eq!(err.to_string(), "killed");
-    let st: PsoState = checkpoint::load(&ck, "fp", &s).unwrap();
+    let st: PsoState = checkpoint::load(&ck, &id("fp"), &s).unwrap();
     assert_eq!(
         st.iteration, 2,
         "the checkpoint holds the last completed iteration"
@@ -340,7 +349,7 @@ fn bad_settings_and_checkpoints_are_clear_errors() {
     let p = dir.path().join("ck.json");
     std::fs::write(&p, "{ not json").unwrap();
     let load = |path: &std::path::Path, fp: &str, s: PsoSettings| {
-        checkpoint::load::<PsoSettings, PsoState>(path, fp, &s)
+        checkpoint::load::<PsoSettings, PsoState>(path, &id(fp), &s)
             .unwrap_err()
             .to_string()
     };
@@ -353,7 +362,13 @@ fn bad_settings_and_checkpoints_are_clear_errors() {
     assert!(err.starts_with("cannot read checkpoint"), "{err}");
     let pso = Pso::new(settings(5, 5, 1)).unwrap();
     let problem = FnProblem::new(vec![0.0], vec![1.0], sphere);
-    checkpoint::save(&p, "fp", &settings(5, 5, 1), &pso.init(&problem).unwrap()).unwrap();
+    checkpoint::save(
+        &p,
+        &id("fp"),
+        &settings(5, 5, 1),
+        &pso.init(&problem).unwrap(),
+    )
+    .unwrap();
     let err = load(&p, "other", settings(5, 5, 1));
     assert!(err.contains("belongs to another run"), "{err}");
     let err = load(&p, "fp", settings(5, 6, 1));

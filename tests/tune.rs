@@ -23,6 +23,7 @@ fn no_checkpoint() -> RunOptions {
     RunOptions {
         checkpoint: None,
         resume: false,
+        stop: None,
     }
 }
 
@@ -109,12 +110,14 @@ fn killed_during_iteration_3_then_resumed_gives_the_same_gains() {
     let first = RunOptions {
         checkpoint: Some(ck.clone()),
         resume: false,
+        stop: None,
     };
     let err = tune::run(&cfg, &mut dying, &first, &mut []).err().unwrap();
     assert!(format!("{err:#}").contains("killed during iteration 3"));
     let again = RunOptions {
         checkpoint: Some(ck),
         resume: true,
+        stop: None,
     };
     let resumed = tune::run(&cfg, &mut CpuBackend::new(1).unwrap(), &again, &mut []).unwrap();
     assert_eq!(

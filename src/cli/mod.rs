@@ -46,8 +46,6 @@ pub enum Command {
     TrainControllers(train::TrainControllersArgs),
 }
 
-use crate::error::BadInput;
-
 pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Config(a) => config_cmd::run(a),
@@ -108,12 +106,12 @@ fn run_main() -> i32 {
         Ok(()) => 0,
         Err(e) => {
             let msg = format!("{e:#}").replace('\n', " ");
-            eprintln!("quadtune: error: {msg}");
-            if e.is::<BadInput>() {
-                2
+            if e.is::<crate::error::Interrupted>() {
+                eprintln!("quadtune: {msg}");
             } else {
-                1
+                eprintln!("quadtune: error: {msg}");
             }
+            crate::error::exit_status(&e)
         }
     }
 }

@@ -3,7 +3,7 @@
 use super::options::ConfigOpt;
 use super::output::out;
 use crate::error::bad;
-use crate::fsutil::{canonical_json, ensure_dir, write_atomic};
+use crate::fsutil::{canonical_json, ensure_dir, lock_dir, write_atomic};
 use crate::swarm::observer::{LogObserver, Observer, ProgressObserver};
 use crate::swarm::state::PsoState;
 use crate::tune::{self, results, RunOptions};
@@ -11,6 +11,8 @@ use anyhow::Result;
 use serde::Serialize;
 use std::io::IsTerminal;
 use std::path::PathBuf;
+use std::sync::atomic::AtomicUsize;
+use std::sync::Arc;
 use std::time::Instant;
 
 #[derive(Debug, clap::Args)]
@@ -52,8 +54,28 @@ struct RunInfo {
     comparison_s: f64,
     /// Flights the swarm flew.
     flights: usize,
+    /// Steps of a flight that reaches the horizon.
     steps_per_flight: u32,
+    /// Particle-steps actually flown by the swarm: a diverged flight counts
+    /// only the steps up to its divergence.
+    particle_steps: u64,
+    /// `particle_steps` / `swarm_s`.
     particle_steps_per_s: f64,
+}
+
+/// SIGINT and SIGTERM set `flag` to their number (the swarm then stops
+/// after the iteration in flight, its checkpoint written); a second one
+/// ends the process at once with 128 + the signal.
+fn stop_on_signals() -> Result<Arc<AtomicUsize>> {
+    use signal_hook::consts::{SIGINT, SIGTERM};
+    let flag = Arc::new(AtomicUsize::new(0));
+    let noted = Arc::new(std::sync::atomic::AtomicBool::new(false));
+    for sig in [SIGINT, SIGTERM] {
+        signal_hook::flag::register_conditional_shutdown(sig, 128 + sig, noted.clone())?;
+        signal_hook::flag::register(sig, noted.clone())?;
+        signal_hook::flag::register_usize(sig, flag.clone(), sig as usize)?;
+    }
+    Ok(flag)
 }
 
 pub fn run(a: TuneArgs) -> Result<()> {
@@ -68,9 +90,11 @@ pub fn run(a: TuneArgs) -> Result<()> {
             cfg.pso.seed = s;
         }
     })?;
+    ensure_dir(&a.out)?;
+    // One run per output directory: a second one is refused, naming the first.
+    let _lock = lock_dir(&a.out, "tune")?;
     let mut backend = a.device.backend()?;
     out(&format!("device: {}\n", backend.describe()));
-    ensure_dir(&a.out)?;
     let checkpoint = a
         .checkpoint
         .clone()
@@ -96,9 +120,10 @@ pub fn run(a: TuneArgs) -> Result<()> {
     let opts = RunOptions {
         checkpoint: Some(checkpoint),
         resume: a.resume,
+        stop: Some(stop_on_signals()?),
     };
     let run = tune::run(&cfg, backend.as_mut(), &opts, &mut observers).map_err(|e| {
-        if e.is::<crate::error::BadInput>() {
+        if e.is::<crate::error::BadInput>() || e.is::<crate::error::Interrupted>() {
             e
         } else {
             e.context("tuning failed")
@@ -115,14 +140,16 @@ pub fn run(a: TuneArgs) -> Result<()> {
         comparison_s: t.comparison_s,
         flights: run.evaluations,
         steps_per_flight: cfg.steps(),
-        particle_steps_per_s: run.evaluations as f64 * cfg.steps() as f64 / t.swarm_s.max(1e-9),
+        particle_steps: run.steps_flown,
+        particle_steps_per_s: run.steps_flown as f64 / t.swarm_s.max(1e-9),
     };
     write_atomic(&a.out.join("run.json"), canonical_json(&info)?.as_bytes())?;
     out(&results::table_markdown(&cfg, &run, &results));
     out(&format!(
-        "\nswarm: {} flights of {} steps in {:.2} s ({:.2} M particle-steps/s); training {:.2} s; total {:.2} s\nwrote {}\n",
+        "\nswarm: {} flights of up to {} steps, {} particle-steps actually flown in {:.2} s ({:.2} M particle-steps/s); training {:.2} s; total {:.2} s\nwrote {}\n",
         run.evaluations,
         cfg.steps(),
+        run.steps_flown,
         t.swarm_s,
         info.particle_steps_per_s / 1e6,
         t.training_s,

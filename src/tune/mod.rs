@@ -16,11 +16,11 @@ use crate::backend::Backend;
 use crate::channels::FAMILIES;
 use crate::config::Config;
 use crate::controllers::{flight_params, Controller, Families};
-use crate::error::{bad, bad_input};
+use crate::error::{bad, bad_input, Interrupted};
 use crate::kernel::params::{Gains, UNIT_GAINS};
 use crate::sim::metrics::StepMetrics;
 use crate::sim::record::{fly_recorded, Recorded};
-use crate::swarm::checkpoint::{self, Checkpointer};
+use crate::swarm::checkpoint::{self, CheckpointId, Checkpointer};
 use crate::swarm::executor::Executor;
 use crate::swarm::observer::Observer;
 use crate::swarm::pso::Pso;
@@ -28,14 +28,56 @@ use crate::swarm::solver::Solver;
 use crate::swarm::state::PsoState;
 use anyhow::Result;
 use problem::TuneProblem;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Arc;
 use std::time::Instant;
 
 /// How a tuning run is carried out (not what it computes).
+#[derive(Debug, Default)]
 pub struct RunOptions {
     /// Written after every iteration; read back with `resume`.
     pub checkpoint: Option<PathBuf>,
     pub resume: bool,
+    /// Set to a signal number (by a SIGINT/SIGTERM handler): the swarm stops
+    /// after the iteration in flight, once its checkpoint is on disk.
+    pub stop: Option<Arc<AtomicUsize>>,
+}
+
+/// Stops the run with [`Interrupted`] once a signal has been noted; runs
+/// after the checkpointer, so the checkpoint of the last iteration is complete.
+struct StopObserver<'a> {
+    flag: &'a AtomicUsize,
+    checkpoint: Option<&'a Path>,
+}
+
+impl Observer<PsoState> for StopObserver<'_> {
+    fn observe(&mut self, s: &PsoState) -> Result<()> {
+        let signal = self.flag.load(Ordering::SeqCst) as i32;
+        if signal == 0 {
+            return Ok(());
+        }
+        let name = match signal {
+            2 => "SIGINT",
+            15 => "SIGTERM",
+            _ => "a signal",
+        };
+        let how = match self.checkpoint {
+            Some(p) => format!(
+                "the checkpoint {} is complete: run the same command with --resume to continue",
+                p.display()
+            ),
+            None => "no checkpoint was kept".to_string(),
+        };
+        Err(Interrupted {
+            signal,
+            message: format!(
+                "interrupted by {name} after iteration {}; {how}",
+                s.iteration
+            ),
+        }
+        .into())
+    }
 }
 
 /// Seconds spent per phase (reported, never part of results.json).
@@ -66,6 +108,8 @@ pub struct TuneRun {
     pub payload: Vec<(f64, Vec<ControllerFlight>)>,
     /// Flights the swarm flew.
     pub evaluations: usize,
+    /// Particle-steps the swarm actually flew (a diverged flight stops early).
+    pub steps_flown: u64,
     pub timings: Timings,
 }
 
@@ -122,10 +166,14 @@ pub fn run(
     let t1 = Instant::now();
     let mut problem = TuneProblem::new(cfg, &families, backend)?;
     let solver = Pso::new(cfg.pso.clone())?;
-    let fp = fingerprint(cfg);
+    let id = CheckpointId {
+        producer: format!("quadtune {}", env!("CARGO_PKG_VERSION")),
+        space: format!("scaling ({} dimensions)", problem::DIMENSIONS),
+        fingerprint: fingerprint(cfg),
+    };
     let resume = match (&opts.checkpoint, opts.resume) {
         (Some(path), true) if path.exists() => {
-            let st: PsoState = checkpoint::load(path, &fp, &cfg.pso).map_err(bad_input)?;
+            let st: PsoState = checkpoint::load(path, &id, &cfg.pso).map_err(bad_input)?;
             solver
                 .check_state(&problem, &st)
                 .map_err(|e| bad(format!("checkpoint {}: {e:#}", path.display())))?;
@@ -136,7 +184,7 @@ pub fn run(
     };
     let mut checkpointer = opts.checkpoint.as_ref().map(|path| Checkpointer {
         path: path.clone(),
-        fingerprint: fp.clone(),
+        id: id.clone(),
         settings: cfg.pso.clone(),
     });
     let mut exec = Executor::new(&solver, &mut problem);
@@ -146,8 +194,16 @@ pub fn run(
     if let Some(c) = checkpointer.as_mut() {
         exec = exec.observe(c);
     }
+    let mut stop = opts.stop.as_deref().map(|flag| StopObserver {
+        flag,
+        checkpoint: opts.checkpoint.as_deref(),
+    });
+    if let Some(s) = stop.as_mut() {
+        exec = exec.observe(s);
+    }
     let state = exec.run(resume)?;
     let evaluations = problem.evaluations;
+    let steps_flown = problem.steps_flown;
     let swarm_s = t1.elapsed().as_secs_f64();
 
     let t2 = Instant::now();
@@ -167,6 +223,7 @@ pub fn run(
         flights,
         payload,
         evaluations,
+        steps_flown,
         timings: Timings {
             training_s,
             swarm_s,

@@ -20,6 +20,8 @@ pub struct TuneProblem<'a> {
     pub backend: &'a mut dyn Backend,
     /// Flights flown so far.
     pub evaluations: usize,
+    /// Particle-steps actually flown so far (diverged flights stop early).
+    pub steps_flown: u64,
 }
 
 /// The flight constants of each tuning scenario (ANFIS+I, payload per scenario).
@@ -49,6 +51,7 @@ impl<'a> TuneProblem<'a> {
             upper: cfg.tune.upper,
             backend,
             evaluations: 0,
+            steps_flown: 0,
         })
     }
 }
@@ -76,6 +79,7 @@ impl BatchProblem for TuneProblem<'_> {
             );
         }
         self.evaluations += results.len();
+        self.steps_flown += results.iter().map(|r| r.steps_flown() as u64).sum::<u64>();
         let n_scenarios = self.scenarios.len();
         Ok(results
             .chunks(n_scenarios)

@@ -1,0 +1,286 @@
+//! Faults during a run: a real SIGINT or SIGTERM, a second run into the same
+//! output directory, a full disk, an unwritable output, a foreign checkpoint.
+//! Each leaves a clear message and exit status, and loses nothing.
+
+mod common;
+use common::{assert_bad_input, assert_ok, quadtune, read, stderr, write_config};
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+/// Many short iterations: long enough to be interrupted mid-swarm, short
+/// enough to run whole in a test (~2 s on two cores).
+const SLOW: &str =
+    "[sim]\nhorizon = 1.0\n[payload]\nat = 0.5\n[pso]\nparticles = 40\niterations = 300\n";
+
+fn spawn_tune(cfg: &Path, out: &Path, extra: &[&str]) -> Child {
+    Command::new(env!("CARGO_BIN_EXE_quadtune"))
+        .args([
+            "tune",
+            "--config",
+            cfg.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .args(["--device", "cpu", "--quiet"])
+        .args(extra)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("quadtune starts")
+}
+
+fn tune(cfg: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
+    let mut args = vec![
+        "tune",
+        "--config",
+        cfg.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--device",
+        "cpu",
+        "--quiet",
+    ];
+    args.extend_from_slice(extra);
+    quadtune(&args)
+}
+
+/// Waits (at most 60 s) until `path` exists.
+fn wait_for(path: &Path) {
+    let start = Instant::now();
+    while !path.exists() {
+        assert!(
+            start.elapsed() < Duration::from_secs(60),
+            "{} never appeared",
+            path.display()
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
+fn signal(child: &Child, name: &str) {
+    let ok = Command::new("kill")
+        .args([&format!("-{name}"), &child.id().to_string()])
+        .status()
+        .expect("kill runs")
+        .success();
+    assert!(ok, "kill -{name} failed");
+}
+
+#[cfg(unix)]
+#[test]
+fn sigint_leaves_a_complete_checkpoint_and_resume_gives_the_identical_result() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = write_config(dir.path(), "slow.toml", SLOW);
+    let whole = dir.path().join("whole");
+    assert_ok(&tune(&cfg, &whole, &[]));
+
+    let out = dir.path().join("out");
+    let child = spawn_tune(&cfg, &out, &[]);
+    wait_for(&out.join("checkpoint.json"));
+    signal(&child, "INT");
+    let o = child.wait_with_output().unwrap();
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(130), "{err}");
+    assert!(
+        err.contains("interrupted by SIGINT after iteration")
+            && err.contains("complete: run the same command with --resume"),
+        "{err}"
+    );
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    assert!(!out.join("results.json").exists(), "stopped mid-swarm");
+    // The checkpoint on disk is whole JSON of a completed iteration.
+    let ck: serde_json::Value =
+        serde_json::from_slice(&read(&out.join("checkpoint.json"))).unwrap();
+    let done = ck["state"]["iteration"].as_u64().unwrap();
+    assert!(done >= 1 && done < 300, "iteration {done}");
+
+    assert_ok(&tune(&cfg, &out, &["--resume"]));
+    assert!(
+        read(&out.join("results.json")) == read(&whole.join("results.json")),
+        "resumed results.json differs from the uninterrupted run's"
+    );
+}
+
+#[cfg(unix)]
+#[test]
+fn sigterm_exits_143_and_a_second_run_into_the_same_directory_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = write_config(dir.path(), "slow.toml", SLOW);
+    let out = dir.path().join("out");
+    let first = spawn_tune(&cfg, &out, &[]);
+    wait_for(&out.join("checkpoint.json"));
+    let second = tune(&cfg, &out, &[]);
+    assert_bad_input(
+        &second,
+        &format!(
+            "output directory {} is in use by quadtune tune (pid {})",
+            out.display(),
+            first.id()
+        ),
+    );
+    signal(&first, "TERM");
+    let o = first.wait_with_output().unwrap();
+    assert_eq!(o.status.code(), Some(143), "{}", stderr(&o));
+    assert!(stderr(&o).contains("interrupted by SIGTERM"));
+    // The lock went with the process: the directory can be resumed into.
+    assert_ok(&tune(&cfg, &out, &["--resume"]));
+}
+
+/// A checkpoint from another config, program version, search space or
+/// format is refused, saying which.
+#[test]
+fn foreign_checkpoints_are_refused_saying_which_way_they_differ() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = write_config(
+        dir.path(),
+        "small.toml",
+        "[sim]\nhorizon = 1.0\n[payload]\nat = 0.5\n[pso]\nparticles = 4\niterations = 2\n",
+    );
+    let out = dir.path().join("out");
+    assert_ok(&tune(&cfg, &out, &[]));
+    let ck = out.join("checkpoint.json");
+    let good = String::from_utf8(read(&ck)).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&good).unwrap();
+    let edit = |key: &str, value: serde_json::Value| {
+        let mut w = v.clone();
+        w[key] = value;
+        std::fs::write(&ck, w.to_string()).unwrap();
+        tune(&cfg, &out, &["--resume"])
+    };
+    assert_bad_input(
+        &edit("producer", "quadtune 0.0.1".into()),
+        "was written by quadtune 0.0.1, this is quadtune",
+    );
+    assert_bad_input(
+        &edit("space", "pid (18 dimensions)".into()),
+        "searches the pid (18 dimensions) space, this run the scaling (12 dimensions) space",
+    );
+    assert_bad_input(
+        &edit("version", 1.into()),
+        "format quadtune-pso-checkpoint v1 is not quadtune-pso-checkpoint v2",
+    );
+    std::fs::write(&ck, &good).unwrap();
+    let other = write_config(
+        dir.path(),
+        "other.toml",
+        "[sim]\nhorizon = 1.0\n[payload]\nat = 0.5\n[pso]\nparticles = 4\niterations = 2\n[plant]\nmass = 0.7\n",
+    );
+    assert_bad_input(
+        &tune(&other, &out, &["--resume"]),
+        "belongs to another run (different config or data)",
+    );
+    assert_bad_input(
+        &edit("state", serde_json::json!({"iteration": 1})),
+        "is not readable",
+    );
+}
+
+#[test]
+fn an_unwritable_output_is_a_clear_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = write_config(dir.path(), "a-file", "x");
+    let cfg = write_config(
+        dir.path(),
+        "small.toml",
+        "[sim]\nhorizon = 1.0\n[payload]\nat = 0.5\n[pso]\nparticles = 4\niterations = 1\n",
+    );
+    let o = tune(&cfg, &file.join("out"), &[]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("cannot create output directory"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!stderr(&o).contains("panicked"));
+}
+
+/// A small tmpfs, unmounted when dropped.
+struct Tmpfs(PathBuf);
+
+impl Tmpfs {
+    fn mount(at: &Path, size: &str) -> Option<Tmpfs> {
+        std::fs::create_dir_all(at).unwrap();
+        let ok = Command::new("mount")
+            .args([
+                "-t",
+                "tmpfs",
+                "-o",
+                &format!("size={size}"),
+                "tmpfs",
+                at.to_str().unwrap(),
+            ])
+            .stderr(Stdio::null())
+            .status()
+            .is_ok_and(|s| s.success());
+        ok.then(|| Tmpfs(at.to_path_buf()))
+    }
+}
+
+impl Drop for Tmpfs {
+    fn drop(&mut self) {
+        let _ = Command::new("umount").arg(&self.0).status();
+    }
+}
+
+/// A full disk: the run fails with a clear error, and the previous
+/// checkpoint and results stay intact and loadable.
+#[cfg(target_os = "linux")]
+#[test]
+fn a_full_disk_loses_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let Some(fs) = Tmpfs::mount(&dir.path().join("disk"), "4m") else {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI runs as root and must be able to mount a tmpfs for this test"
+        );
+        eprintln!("skipping the full-disk test: cannot mount a tmpfs here (not root?)");
+        return;
+    };
+    let cfg = write_config(
+        dir.path(),
+        "small.toml",
+        "[sim]\nhorizon = 1.0\n[payload]\nat = 0.5\n[pso]\nparticles = 8\niterations = 3\n",
+    );
+    let out = fs.0.join("out");
+    assert_ok(&tune(&cfg, &out, &[]));
+    let (results, checkpoint) = (
+        read(&out.join("results.json")),
+        read(&out.join("checkpoint.json")),
+    );
+    // Fill the disk to the last byte.
+    let filler = fs.0.join("filler");
+    let _ = Command::new("dd")
+        .args([
+            "if=/dev/zero",
+            &format!("of={}", filler.display()),
+            "bs=4096",
+        ])
+        .stderr(Stdio::null())
+        .status();
+    let o = tune(&cfg, &out, &[]);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("No space left on device"), "{err}");
+    assert!(err.contains("cannot write"), "{err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    assert!(
+        read(&out.join("results.json")) == results,
+        "results.json changed"
+    );
+    assert!(
+        read(&out.join("checkpoint.json")) == checkpoint,
+        "checkpoint.json changed"
+    );
+    let leftovers: Vec<String> = std::fs::read_dir(&out)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.contains(".tmp-"))
+        .collect();
+    assert!(leftovers.is_empty(), "temporary files left: {leftovers:?}");
+    // With room again, the old checkpoint resumes to the same results.
+    std::fs::remove_file(&filler).unwrap();
+    assert_ok(&tune(&cfg, &out, &["--resume"]));
+    assert!(read(&out.join("results.json")) == results);
+}
