@@ -3,7 +3,7 @@
 //! Each leaves a clear message and exit status, and loses nothing.
 
 mod common;
-use common::{assert_bad_input, assert_ok, quadtune, read, stderr, write_config};
+use common::{assert_bad_input, assert_ok, read, stderr, tune_cmd, write_config};
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -31,19 +31,9 @@ fn spawn_tune(cfg: &Path, out: &Path, extra: &[&str]) -> Child {
         .expect("quadtune starts")
 }
 
+/// `tune` on the CPU (the faults are the same on any backend).
 fn tune(cfg: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
-    let mut args = vec![
-        "tune",
-        "--config",
-        cfg.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--device",
-        "cpu",
-        "--quiet",
-    ];
-    args.extend_from_slice(extra);
-    quadtune(&args)
+    tune_cmd(cfg, out, &[&["--device", "cpu"], extra].concat())
 }
 
 /// Waits (at most 60 s) until `path` exists.

@@ -2,7 +2,7 @@
 //! resume after a kill, the paper's claim, and the command line.
 
 mod common;
-use common::{assert_bad_input, assert_ok, quadtune, stderr, stdout, write_config};
+use common::{assert_bad_input, assert_ok, quadtune, stderr, stdout, tune_cmd, write_config};
 
 use quadtune::backend::cpu::CpuBackend;
 use quadtune::backend::{Backend, Batch};
@@ -147,20 +147,6 @@ fn small_config(
             horizon / 2.0
         ),
     )
-}
-
-/// `quadtune tune --config CFG --out OUT -q` followed by `extra`.
-fn tune_cmd(cfg: &std::path::Path, out: &std::path::Path, extra: &[&str]) -> std::process::Output {
-    let mut args = vec![
-        "tune",
-        "--config",
-        cfg.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--quiet",
-    ];
-    args.extend_from_slice(extra);
-    quadtune(&args)
 }
 
 #[test]

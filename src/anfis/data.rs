@@ -14,6 +14,17 @@ pub struct DataSet {
     pub y: Vec<f64>,
 }
 
+/// The first row's column count, within `limits::MAX_INPUTS` inputs + 1 output.
+fn check_width(width: usize, line_no: usize) -> Result<usize> {
+    if width > crate::limits::MAX_INPUTS + 1 {
+        bail!(
+            "line {line_no}: {width} columns; at most {} inputs and one output are allowed",
+            crate::limits::MAX_INPUTS
+        );
+    }
+    Ok(width)
+}
+
 impl DataSet {
     pub fn new(n_inputs: usize) -> DataSet {
         DataSet {
@@ -108,23 +119,11 @@ impl DataSet {
             if set.is_none() {
                 if parsed.iter().any(|p| p.is_none()) && parsed.iter().all(|p| p.is_none()) {
                     // A header row: names only.
-                    width = cells.len();
-                    if width > crate::limits::MAX_INPUTS + 1 {
-                        bail!(
-                            "line {line_no}: {width} columns; at most {} inputs and one output are allowed",
-                            crate::limits::MAX_INPUTS
-                        );
-                    }
+                    width = check_width(cells.len(), line_no)?;
                     set = Some(DataSet::new(width.saturating_sub(1)));
                     continue;
                 }
-                width = cells.len();
-                if width > crate::limits::MAX_INPUTS + 1 {
-                    bail!(
-                        "line {line_no}: {width} columns; at most {} inputs and one output are allowed",
-                        crate::limits::MAX_INPUTS
-                    );
-                }
+                width = check_width(cells.len(), line_no)?;
                 set = Some(DataSet::new(width.saturating_sub(1)));
             }
             if cells.len() != width {

@@ -48,3 +48,17 @@ pub fn assert_bad_input(o: &Output, needle: &str) {
     assert_eq!(err.trim_end().lines().count(), 1, "one line: {err:?}");
     assert!(!err.contains("panicked"), "{err}");
 }
+
+/// `quadtune tune --config CFG --out OUT --quiet` followed by `extra`.
+pub fn tune_cmd(cfg: &Path, out: &Path, extra: &[&str]) -> Output {
+    let mut args = vec![
+        "tune",
+        "--config",
+        cfg.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ];
+    args.extend_from_slice(extra);
+    quadtune(&args)
+}
