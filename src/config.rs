@@ -6,7 +6,7 @@
 //! default and source; SI units throughout (m, s, rad, kg, N).
 
 use crate::channels::{CHANNELS, FAMILIES, REFERENCE_AXES};
-use anyhow::{anyhow, bail, Context, Result};
+use anyhow::{anyhow, bail, Result};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -340,8 +340,7 @@ impl Default for Config {
 impl Config {
     /// Reads a user's file, merged over the embedded defaults, and validates it.
     pub fn load(path: &Path) -> Result<Config> {
-        let text = std::fs::read_to_string(path)
-            .with_context(|| format!("cannot read config file {}", path.display()))?;
+        let text = crate::fsutil::read_text(path, crate::limits::MAX_CONFIG_BYTES, "config file")?;
         Config::from_toml_str(&text, &path.display().to_string())
     }
 
@@ -466,6 +465,16 @@ impl Config {
             bail!("anfis.sample_every must be at least 1");
         }
         self.pso.validate()?;
+        // TOML integers are signed 64-bit: a larger seed could not be
+        // written into a checkpoint's fingerprint or `quadtune config`.
+        for (name, seed) in [("pso.seed (--seed)", self.pso.seed), ("anfis.seed", a.seed)] {
+            if seed > i64::MAX as u64 {
+                bail!(
+                    "{name} is {seed}; at most {} (2^63 − 1) is allowed",
+                    i64::MAX
+                );
+            }
+        }
         crate::limits::admit_epochs("anfis.epochs", a.epochs as usize)?;
         if self.pso.iterations > crate::limits::MAX_EPOCHS {
             bail!(

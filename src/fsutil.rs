@@ -170,3 +170,24 @@ pub fn lock_dir(dir: &Path, what: &str) -> Result<DirLock> {
     file.sync_all()?;
     Ok(DirLock { _file: file })
 }
+
+/// Reads a text file of at most `limit` bytes: a longer file (or an endless
+/// one such as a device) is refused instead of filling memory, invalid
+/// UTF-8 is an error. `what` names the file in errors ("config file").
+pub fn read_text(path: &Path, limit: u64, what: &str) -> Result<String> {
+    use std::io::Read;
+    let file = std::fs::File::open(path)
+        .with_context(|| format!("cannot read {what} {}", path.display()))?;
+    let mut bytes = Vec::new();
+    file.take(limit.saturating_add(1))
+        .read_to_end(&mut bytes)
+        .with_context(|| format!("cannot read {what} {}", path.display()))?;
+    if bytes.len() as u64 > limit {
+        anyhow::bail!(
+            "{what} {} is larger than {limit} bytes; it is not read",
+            path.display()
+        );
+    }
+    String::from_utf8(bytes)
+        .map_err(|e| anyhow::anyhow!("{what} {} is not UTF-8 text ({e})", path.display()))
+}

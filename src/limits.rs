@@ -26,6 +26,12 @@ pub const MAX_INPUTS: usize = 64;
 pub const MAX_EPOCHS: usize = 1_000_000;
 /// Size of a CSV data file read into memory.
 pub const MAX_CSV_BYTES: u64 = 1 << 30;
+/// Size of a config file.
+pub const MAX_CONFIG_BYTES: u64 = 1 << 20;
+/// Size of a `.fis` or FIS JSON file.
+pub const MAX_FIS_BYTES: u64 = 1 << 26;
+/// Size of a checkpoint (a 2²⁴-particle swarm in 12 dimensions is ~10 GB).
+pub const MAX_CHECKPOINT_BYTES: u64 = 1 << 35;
 
 /// Host memory a swarm batch needs per (particle × scenario) flight: the
 /// 176-byte final state the CPU backend collects and its 16-byte result,

@@ -156,3 +156,47 @@ fn a_fis_with_a_tiny_width_is_refused_at_import() {
         common::stderr(&o)
     );
 }
+
+/// Numbers clap accepts but the rest cannot hold: a seed past TOML's signed
+/// 64-bit integers, a NaN training goal.
+#[test]
+fn out_of_range_numbers_on_the_command_line_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    assert_bad_input(
+        &quadtune(&[
+            "tune",
+            "--seed",
+            "18446744073709551615",
+            "--out",
+            dir.path().join("o").to_str().unwrap(),
+        ]),
+        "pso.seed (--seed) is 18446744073709551615; at most 9223372036854775807",
+    );
+    let data = write_config(dir.path(), "d.csv", "1,2\n2,3\n3,5\n4,4\n");
+    assert_bad_input(
+        &quadtune(&["train", "--data", data.to_str().unwrap(), "--goal", "nan"]),
+        "--goal must be a finite number ≥ 0, got NaN",
+    );
+}
+
+/// An endless or binary "file" (a device) is refused after its limit, not
+/// read until memory runs out.
+#[cfg(unix)]
+#[test]
+fn endless_and_binary_inputs_are_refused_quickly() {
+    assert_bad_input(
+        &quadtune(&["simulate", "--config", "/dev/zero"]),
+        "config file /dev/zero is larger than 1048576 bytes; it is not read",
+    );
+    assert_bad_input(
+        &quadtune(&["train", "--data", "/dev/zero"]),
+        "data file /dev/zero is larger than 1073741824 bytes",
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let bin = dir.path().join("bin.toml");
+    std::fs::write(&bin, [0xff, 0xfe, 0x00, 0x80]).unwrap();
+    assert_bad_input(
+        &quadtune(&["simulate", "--config", bin.to_str().unwrap()]),
+        "is not UTF-8 text",
+    );
+}

@@ -89,18 +89,7 @@ impl DataSet {
     }
 
     pub fn load_csv(path: &Path) -> Result<DataSet> {
-        let size = std::fs::metadata(path)
-            .with_context(|| format!("cannot read data file {}", path.display()))?
-            .len();
-        if size > crate::limits::MAX_CSV_BYTES {
-            bail!(
-                "data file {} is {size} bytes; at most {} are read",
-                path.display(),
-                crate::limits::MAX_CSV_BYTES
-            );
-        }
-        let text = std::fs::read_to_string(path)
-            .with_context(|| format!("cannot read data file {}", path.display()))?;
+        let text = crate::fsutil::read_text(path, crate::limits::MAX_CSV_BYTES, "data file")?;
         DataSet::parse_csv(&text).with_context(|| format!("data file {}", path.display()))
     }
 

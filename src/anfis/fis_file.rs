@@ -79,8 +79,7 @@ pub fn save(fis: &Fis, path: &Path) -> Result<()> {
 /// Reads a MATLAB `.fis` file, or the JSON form (`*.json`, as `train --out
 /// model.json` writes it); either is validated like an import.
 pub fn load(path: &Path) -> Result<Fis> {
-    let text = std::fs::read_to_string(path)
-        .with_context(|| format!("cannot read FIS file {}", path.display()))?;
+    let text = crate::fsutil::read_text(path, crate::limits::MAX_FIS_BYTES, "FIS file")?;
     if path.extension().is_some_and(|e| e == "json") {
         return parse_json(&text).with_context(|| format!("FIS file {}", path.display()));
     }

@@ -83,6 +83,12 @@ pub fn run_train(a: TrainArgs) -> Result<()> {
             a.out.display()
         )));
     }
+    if !(a.goal.is_finite() && a.goal >= 0.0) {
+        return Err(bad(format!(
+            "--goal must be a finite number ≥ 0, got {}",
+            a.goal
+        )));
+    }
     if !(a.split > 0.0 && a.split <= 1.0) {
         return Err(bad(format!("--split must be in (0, 1], got {}", a.split)));
     }

@@ -4,7 +4,7 @@
 
 use super::observer::Observer;
 use crate::fsutil::write_atomic;
-use anyhow::{anyhow, bail, Context, Result};
+use anyhow::{anyhow, bail, Result};
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -65,8 +65,7 @@ pub fn load<Se: DeserializeOwned + PartialEq, St: DeserializeOwned>(
     id: &CheckpointId,
     settings: &Se,
 ) -> Result<St> {
-    let text = std::fs::read_to_string(path)
-        .with_context(|| format!("cannot read checkpoint {}", path.display()))?;
+    let text = crate::fsutil::read_text(path, crate::limits::MAX_CHECKPOINT_BYTES, "checkpoint")?;
     let what = path.display();
     // The header first, so an old or foreign file says what it is.
     #[derive(Deserialize)]
