@@ -11,7 +11,7 @@
 // no fma; canonical forms Mesa's optimiser leaves alone; constants written
 // with the `f` suffix so they parse straight to f32 like Rust's.
 
-// Keep in sync with `FlightParams` in src/kernel/params.rs (size 1056 bytes).
+// Keep in sync with `FlightParams` in src/kernel/params.rs (size 1088 bytes).
 struct FlightParams {
     g: f32,
     mass_ctrl: f32,
@@ -51,6 +51,7 @@ struct FlightParams {
     weights: array<f32, 8>,
     mode: array<u32, 8>,
     anfis: array<array<f32, ANFIS_FLOATS>, 4>,
+    initial_motion: array<f32, 8>,
 }
 
 // Keep in sync with `FlightState` in src/kernel/flight.rs (size 176 bytes).
@@ -179,6 +180,15 @@ fn init_state(fp: ptr<function, FlightParams>) -> FlightState {
     st.rel_state[1] = (*fp).initial[1] - reference(fp, 1u, 0.0f);
     st.rel_state[2] = (*fp).initial[2] - reference(fp, 2u, 0.0f);
     st.rel_state[5] = (*fp).initial[3];
+    // φ, θ, vx, vy, vz, p, q, r.
+    st.rel_state[3] = (*fp).initial_motion[0];
+    st.rel_state[4] = (*fp).initial_motion[1];
+    st.rel_state[6] = (*fp).initial_motion[2];
+    st.rel_state[7] = (*fp).initial_motion[3];
+    st.rel_state[8] = (*fp).initial_motion[4];
+    st.rel_state[9] = (*fp).initial_motion[5];
+    st.rel_state[10] = (*fp).initial_motion[6];
+    st.rel_state[11] = (*fp).initial_motion[7];
     st.pref[0] = st.rel_state[0];
     st.pref[1] = st.rel_state[1];
     st.pref[2] = st.rel_state[2];

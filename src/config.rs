@@ -16,8 +16,11 @@ pub const DEFAULT_TOML: &str = include_str!("../config/default.toml");
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Config {
-    /// The nominal quadrotor (paper Table 3).
+    /// The nominal quadrotor (paper Table 3): what the controller believes.
     pub plant: PlantConfig,
+    /// The simulated quadrotor where it differs from the nominal one
+    /// (SPEC §10); unknown to the controller. Default: the nominal plant.
+    pub truth: TruthConfig,
     /// Integration step and horizon.
     pub sim: SimConfig,
     /// The unknown payload of the paper's Fig. 12 (none by default).
@@ -145,6 +148,40 @@ impl ScalingConfig {
     }
 }
 
+/// The true plant as factors on the nominal `[plant]` (1 = as nominal).
+/// The controller's feed-forward m·g and mixing inverse keep the nominal
+/// values; the simulated rigid body and rotors use these.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TruthConfig {
+    /// True mass / nominal mass, dimensionless (default 1).
+    pub mass_scale: f64,
+    /// True Jx, Jy, Jz / nominal, dimensionless (default 1, 1, 1).
+    pub inertia_scale: [f64; 3],
+    /// True thrust coefficient k / nominal (default 1).
+    pub thrust_coeff_scale: f64,
+    /// True drag-torque coefficient d / nominal (default 1).
+    pub drag_coeff_scale: f64,
+    /// True arm length l / nominal (default 1).
+    pub arm_length_scale: f64,
+}
+
+impl PlantConfig {
+    /// The plant `truth` describes: the nominal one with its factors applied.
+    pub fn true_plant(&self, truth: &TruthConfig) -> PlantConfig {
+        PlantConfig {
+            mass: self.mass * truth.mass_scale,
+            jx: self.jx * truth.inertia_scale[0],
+            jy: self.jy * truth.inertia_scale[1],
+            jz: self.jz * truth.inertia_scale[2],
+            thrust_coeff: self.thrust_coeff * truth.thrust_coeff_scale,
+            drag_coeff: self.drag_coeff * truth.drag_coeff_scale,
+            arm_length: self.arm_length * truth.arm_length_scale,
+            ..self.clone()
+        }
+    }
+}
+
 /// Paper Table 3. SI units.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -207,8 +244,14 @@ pub struct ReferenceConfig {
     /// Time constant τ of the prefilter 1/(τs+1) on every reference, s
     /// (default 1; 0 = none). Ours: SPEC §2's reconstruction.
     pub prefilter_tau: f64,
-    /// Start x, y, z (m) and ψ (rad), hovering at rest (default 0).
+    /// Start x, y, z (m) and ψ (rad) (default 0).
     pub initial: [f64; 4],
+    /// Start φ, θ, rad (default 0: level).
+    pub initial_attitude: [f64; 2],
+    /// Start earth-frame velocity vx, vy, vz, m/s (default 0: at rest).
+    pub initial_velocity: [f64; 3],
+    /// Start body rates p, q, r, rad/s (default 0).
+    pub initial_body_rates: [f64; 3],
     /// x, m (default a 0.1 m step at 0 s).
     pub x: AxisReference,
     /// y, m (default a 0.15 m step).
@@ -410,8 +453,32 @@ impl Config {
             );
         }
         non_negative("reference.prefilter_tau", self.reference.prefilter_tau)?;
-        for (i, v) in self.reference.initial.iter().enumerate() {
-            finite(&format!("reference.initial[{i}]"), *v)?;
+        let r = &self.reference;
+        for (name, values) in [
+            ("reference.initial", &r.initial[..]),
+            ("reference.initial_attitude", &r.initial_attitude[..]),
+            ("reference.initial_velocity", &r.initial_velocity[..]),
+            ("reference.initial_body_rates", &r.initial_body_rates[..]),
+        ] {
+            for (i, v) in values.iter().enumerate() {
+                finite(&format!("{name}[{i}]"), *v)?;
+            }
+        }
+        let tilt = std::f64::consts::FRAC_PI_2 - self.envelope.tilt_margin;
+        if let Some(a) = r.initial_attitude.iter().find(|a| a.abs() >= tilt) {
+            bail!("reference.initial_attitude: {a} rad is outside the flight envelope (|φ|, |θ| < π/2 − envelope.tilt_margin = {tilt})");
+        }
+        let t = &self.truth;
+        for (name, v) in [
+            ("truth.mass_scale", t.mass_scale),
+            ("truth.inertia_scale[0]", t.inertia_scale[0]),
+            ("truth.inertia_scale[1]", t.inertia_scale[1]),
+            ("truth.inertia_scale[2]", t.inertia_scale[2]),
+            ("truth.thrust_coeff_scale", t.thrust_coeff_scale),
+            ("truth.drag_coeff_scale", t.drag_coeff_scale),
+            ("truth.arm_length_scale", t.arm_length_scale),
+        ] {
+            positive(name, v)?;
         }
         for (axis, r) in REFERENCE_AXES.iter().zip(self.reference.axes()) {
             for (f, v) in [
@@ -555,7 +622,13 @@ fn non_negative(name: &str, v: f64) -> Result<()> {
 }
 
 /// Arrays that are fixed-size vectors in the config structs.
-const FIXED_ARRAYS: [&str; 1] = ["reference.initial"];
+const FIXED_ARRAYS: [&str; 5] = [
+    "reference.initial",
+    "reference.initial_attitude",
+    "reference.initial_velocity",
+    "reference.initial_body_rates",
+    "truth.inertia_scale",
+];
 
 /// Checks a user's value against the default's shape, naming the field on a
 /// mismatch: unknown keys, wrong types, wrong array lengths. Integers where the

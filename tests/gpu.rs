@@ -68,7 +68,7 @@ fn shader_structs_match_the_rust_structs() {
     let params = rust_layout!(FlightParams; g, mass_ctrl, inv_m, inv_m_pay, inv_jx, inv_jy, inv_jz, inv_jx_pay,
         inv_jy_pay, inv_jz_pay, ax, ay, az, k, kl, d, inv_4k, inv_2kl, inv_4d, omega_max_sq, dt, half_dt, sixth_dt,
         n_steps, t_payload, prefilter_keep, n_filter, _pad1, tilt_bound, pos_bound, yaw_bound, _pad0, reference,
-        initial, pid, weights, mode, anfis);
+        initial, pid, weights, mode, anfis, initial_motion);
     assert_eq!(wgsl_layout(&m, "FlightParams"), params);
     let state = rust_layout!(FlightState; rel_state, integ, filt, pref, itae, block, step, status, diverged_at, cost);
     assert_eq!(wgsl_layout(&m, "FlightState"), state);
@@ -185,6 +185,43 @@ fn five_hundred_particles_are_bit_identical_over_the_full_flight() {
         "the swarm must hold both diverging and surviving flights: {diverged}"
     );
     assert!(cpu.iter().all(|s| s.step > 0));
+}
+
+/// The realism terms (SPEC §10) flown on both sides: a true plant unknown
+/// to the controller (mass +20 %, inertia +30 %, rotors −5 %) and a tilted,
+/// moving start, with the payload scenario on top; diverging flights included.
+#[test]
+fn a_true_plant_and_a_disturbed_start_are_bit_identical() {
+    let Some(mut g) = gpu(GpuOptions::default()) else {
+        return;
+    };
+    let mut cfg = Config::default();
+    cfg.sim.horizon = 10.0;
+    cfg.truth.mass_scale = 1.2;
+    cfg.truth.inertia_scale = [1.3, 1.3, 1.3];
+    cfg.truth.thrust_coeff_scale = 0.95;
+    cfg.reference.initial_attitude = [0.1, -0.05];
+    cfg.reference.initial_velocity = [0.2, -0.1, 0.1];
+    cfg.reference.initial_body_rates = [0.3, 0.0, -0.2];
+    cfg.tune.scenarios.push(quadtune::config::ScenarioConfig {
+        payload: 0.15,
+        at: 5.0,
+    });
+    let (sc, gains) = swarm_batch(&cfg, 200);
+    let batch = Batch {
+        scenarios: &sc,
+        gains: &gains,
+    };
+    let cpu = fly_both(&mut g, &batch, "true plant, disturbed start");
+    let diverged = cpu
+        .iter()
+        .filter(|s| s.status == quadtune::kernel::flight::Status::Diverged)
+        .count();
+    assert!(
+        diverged > 0 && diverged < cpu.len(),
+        "{diverged} of {}",
+        cpu.len()
+    );
 }
 
 #[test]

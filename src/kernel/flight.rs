@@ -264,6 +264,12 @@ pub fn init_state(fp: &FlightParams) -> FlightState {
     st.rel_state[1] = fp.initial[1] - reference(fp, 1, 0.0);
     st.rel_state[2] = fp.initial[2] - reference(fp, 2, 0.0);
     st.rel_state[5] = fp.initial[3];
+    // φ, θ, vx, vy, vz, p, q, r.
+    st.rel_state[3] = fp.initial_motion[0];
+    st.rel_state[4] = fp.initial_motion[1];
+    for i in 0..6 {
+        st.rel_state[6 + i] = fp.initial_motion[2 + i];
+    }
     st.pref = [
         st.rel_state[0],
         st.rel_state[1],

@@ -74,13 +74,14 @@ pub struct FlightParams {
     pub ay: f32,
     /// (Jx−Jy)/Jz, dimensionless.
     pub az: f32,
-    /// Thrust coefficient k, N·s² (rotor thrust k·ω²; default 3.13e-5).
+    /// True thrust coefficient k, N·s² (rotor thrust k·ω²; default 3.13e-5).
     pub k: f32,
     /// k·l, N·m·s² (l = arm length, default 0.23 m).
     pub kl: f32,
     /// Drag-torque coefficient d, N·m·s² (default 7.5e-7).
     pub d: f32,
-    /// 1/(4k), 1/(2kl), 1/(4d): the mixing inverse Ma⁻¹ (eq. 13–14).
+    /// 1/(4k), 1/(2kl), 1/(4d) of the *nominal* plant: the controller's
+    /// mixing inverse Ma⁻¹ (eq. 13–14).
     pub inv_4k: f32,
     /// 1/(2kl), 1/(N·m·s²).
     pub inv_2kl: f32,
@@ -129,9 +130,12 @@ pub struct FlightParams {
     pub mode: [u32; 8],
     /// Per family xy, z, att, yaw: see `anfis_layout`.
     pub anfis: [AnfisBlock; 4],
+    /// Start φ, θ (rad), vx, vy, vz (m/s), p, q, r (rad/s).
+    pub initial_motion: [f32; 8],
 }
 
-const _: () = assert!(std::mem::size_of::<FlightParams>() == 4 * (32 + 48 + 4 + 24 + 8 + 8 + 160));
+const _: () =
+    assert!(std::mem::size_of::<FlightParams>() == 4 * (32 + 48 + 4 + 24 + 8 + 8 + 160 + 8));
 
 /// Per-particle scaling gains: (Ge, Gd, Gu) for families xy, z, att, yaw
 /// (dimensionless; the paper tunes them in [0.1, 5]).
@@ -163,7 +167,10 @@ impl FlightParams {
     /// Builds the constants of a flight from the config, with every channel in `mode`
     /// and the four family ANFIS in kernel layout (zeros when none is used).
     pub fn new(cfg: &Config, modes: [Mode; 6], anfis: [AnfisBlock; 4]) -> FlightParams {
-        let p = &cfg.plant;
+        // The controller's side (feed-forward, mixing inverse) is nominal;
+        // the rigid body and rotors are the true plant.
+        let nominal = &cfg.plant;
+        let p = &nominal.true_plant(&cfg.truth);
         let pay = 1.0 + cfg.payload.delta;
         let jpay = if cfg.payload.scale_inertia { pay } else { 1.0 };
         let dt = cfg.sim.dt;
@@ -181,7 +188,7 @@ impl FlightParams {
         }
         FlightParams {
             g: p.g as f32,
-            mass_ctrl: p.mass as f32,
+            mass_ctrl: nominal.mass as f32,
             inv_m: (1.0 / p.mass) as f32,
             inv_m_pay: (1.0 / (p.mass * pay)) as f32,
             inv_jx: (1.0 / p.jx) as f32,
@@ -196,9 +203,9 @@ impl FlightParams {
             k: p.thrust_coeff as f32,
             kl: (p.thrust_coeff * p.arm_length) as f32,
             d: p.drag_coeff as f32,
-            inv_4k: (1.0 / (4.0 * p.thrust_coeff)) as f32,
-            inv_2kl: (1.0 / (2.0 * p.thrust_coeff * p.arm_length)) as f32,
-            inv_4d: (1.0 / (4.0 * p.drag_coeff)) as f32,
+            inv_4k: (1.0 / (4.0 * nominal.thrust_coeff)) as f32,
+            inv_2kl: (1.0 / (2.0 * nominal.thrust_coeff * nominal.arm_length)) as f32,
+            inv_4d: (1.0 / (4.0 * nominal.drag_coeff)) as f32,
             omega_max_sq: (p.omega_max * p.omega_max) as f32,
             dt: dt as f32,
             half_dt: (0.5 * dt) as f32,
@@ -226,6 +233,17 @@ impl FlightParams {
             weights,
             mode,
             anfis,
+            initial_motion: [
+                r.initial_attitude[0],
+                r.initial_attitude[1],
+                r.initial_velocity[0],
+                r.initial_velocity[1],
+                r.initial_velocity[2],
+                r.initial_body_rates[0],
+                r.initial_body_rates[1],
+                r.initial_body_rates[2],
+            ]
+            .map(|v| v as f32),
         }
     }
 

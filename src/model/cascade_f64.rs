@@ -32,8 +32,8 @@ pub struct Flight64 {
 
 /// Flies the configured scenario under the PID cascade in f64.
 pub fn fly_pid64(cfg: &Config) -> Flight64 {
-    let nominal = Plant64::new(&cfg.plant);
-    let loaded = nominal.with_payload(cfg.payload.delta, cfg.payload.scale_inertia);
+    let unloaded = Plant64::controlled(&cfg.plant, &cfg.plant.true_plant(&cfg.truth));
+    let loaded = unloaded.with_payload(cfg.payload.delta, cfg.payload.scale_inertia);
     let dt = cfg.sim.dt;
     let n = cfg.steps() as usize;
     let nf = cfg.pid.derivative_filter;
@@ -44,9 +44,16 @@ pub fn fly_pid64(cfg: &Config) -> Flight64 {
     };
     let g = cfg.pid.channels();
     let refs = cfg.reference.axes();
-    let init = cfg.reference.initial;
+    let r = &cfg.reference;
+    let (init, att, vel, rates) = (
+        r.initial,
+        r.initial_attitude,
+        r.initial_velocity,
+        r.initial_body_rates,
+    );
     let mut s = State64::from_array(&[
-        init[0], init[1], init[2], 0.0, 0.0, init[3], 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+        init[0], init[1], init[2], att[0], att[1], init[3], vel[0], vel[1], vel[2], rates[0],
+        rates[1], rates[2],
     ]);
     let mut pref = init;
     let mut integ = [0.0f64; 6];
@@ -90,7 +97,7 @@ pub fn fly_pid64(cfg: &Config) -> Flight64 {
         let plant = if cfg.payload.delta != 0.0 && t >= cfg.payload.at {
             &loaded
         } else {
-            &nominal
+            &unloaded
         };
         let u = plant.actuate(&u);
         s = plant.rk4(&s, &u, dt);

@@ -97,6 +97,15 @@ impl Plant64 {
         }
     }
 
+    /// The `true_plant` flown by a controller that believes `nominal`: its
+    /// allocation inverts the nominal Ma, the rotors are the true ones.
+    pub fn controlled(nominal: &PlantConfig, true_plant: &PlantConfig) -> Plant64 {
+        Plant64 {
+            ma_inv: Plant64::new(nominal).ma_inv,
+            ..Plant64::new(true_plant)
+        }
+    }
+
     /// The plant after a payload of relative mass `delta`.
     pub fn with_payload(&self, delta: f64, scale_inertia: bool) -> Plant64 {
         let mut p = self.clone();
@@ -107,7 +116,8 @@ impl Plant64 {
         p
     }
 
-    /// Actuator limits: U → ωᵢ² (clamped) → U.
+    /// The controller's allocation U → ωᵢ² (nominal Ma⁻¹), the rotor limits
+    /// (clamped ωᵢ²), and what the true rotors produce (true Ma).
     pub fn actuate(&self, u: &Vector4<f64>) -> Vector4<f64> {
         let w = (self.ma_inv * u).map(|v| v.clamp(0.0, self.omega_max_sq));
         self.ma * w

@@ -1,0 +1,157 @@
+//! Plant realism (SPEC §10, issue 11): a true plant the controller does not
+//! know and a disturbed start — in the f32 kernel against the independent
+//! f64 model, and in the direction physics says.
+
+mod common;
+use common::{assert_bad_input, quadtune, write_config};
+
+use quadtune::config::Config;
+use quadtune::kernel::flight::Status;
+use quadtune::kernel::params::{FlightParams, UNIT_GAINS};
+use quadtune::model::cascade_f64::{fly_pid64, Flight64};
+use quadtune::sim::record::{fly_recorded, Recorded};
+
+/// True mass +20 %, inertia +30 %, rotors 5 % weaker, arms 2 % longer,
+/// yaw drag 10 % higher — none known to the controller — and a tilted,
+/// moving, spinning start.
+fn realistic() -> Config {
+    let mut cfg = Config::default();
+    cfg.truth.mass_scale = 1.2;
+    cfg.truth.inertia_scale = [1.3, 1.3, 1.3];
+    cfg.truth.thrust_coeff_scale = 0.95;
+    cfg.truth.arm_length_scale = 1.02;
+    cfg.truth.drag_coeff_scale = 1.1;
+    cfg.reference.initial_attitude = [0.1, -0.05];
+    cfg.reference.initial_velocity = [0.2, -0.1, 0.1];
+    cfg.reference.initial_body_rates = [0.3, 0.0, -0.2];
+    cfg
+}
+
+/// Largest |f32 − f64| of positions and of angles over the flight, the
+/// largest relative ITAE difference of x, y, z, and ψ's.
+fn distance(a: &Recorded, b: &Flight64) -> (f64, f64, f64, f64) {
+    let (mut pos, mut ang) = (0.0f64, 0.0f64);
+    for (s, t) in a.samples.iter().zip(&b.states) {
+        for i in 0..3 {
+            pos = pos.max((s.state[i] as f64 - t[i]).abs());
+            ang = ang.max((s.state[3 + i] as f64 - t[3 + i]).abs());
+        }
+    }
+    let itae = a.itae();
+    let rel = |c: usize| (itae[c] - b.itae[c]).abs() / b.itae[c].abs().max(1e-9);
+    (pos, ang, rel(0).max(rel(1)).max(rel(2)), rel(5))
+}
+
+#[test]
+fn true_plant_and_disturbed_start_agree_with_the_f64_model() {
+    let cfg = realistic();
+    let f32_flight = fly_recorded(&FlightParams::pid(&cfg), &UNIT_GAINS);
+    assert_eq!(f32_flight.last.status(), Some(Status::Finished));
+    let f64_flight = fly_pid64(&cfg);
+    let (pos, ang, rel, rel_psi) = distance(&f32_flight, &f64_flight);
+    eprintln!("true plant: position {pos:e} m, angle {ang:e} rad, ITAE xyz {rel:e}, ψ {rel_psi:e}");
+    // Measured: 1.3e-5 m (z, late: the z integral carries the 20 % weight
+    // deficit, ≈ 0.85, where an f32 ulp is 6e-8 and the increments dt·e fall
+    // below it — the f32 integrator stalls ~1e-5 m off), 4.2e-7 rad, ITAE
+    // 4.1e-5 on x, y, z and 6.3e-4 on ψ (whose ITAE is only 5e-4).
+    assert!(pos < 3e-5, "position differs by {pos:e} m");
+    assert!(ang < 1e-5, "attitude differs by {ang:e} rad");
+    assert!(rel < 1e-4, "ITAE x, y, z differs by {rel:e}");
+    assert!(rel_psi < 2e-3, "ITAE ψ differs by {rel_psi:e}");
+    // The start really is the configured one.
+    let s0 = &f32_flight.samples[0].state;
+    assert_eq!([s0[3], s0[4]], [0.1f32, -0.05]);
+    assert_eq!([s0[6], s0[9], s0[11]], [0.2f32, 0.3, -0.2]);
+
+    // The comparison sees the terms: an f64 model that ignored the true
+    // plant (or the start) would be far outside the bounds.
+    let mut blind = cfg.clone();
+    blind.truth = Config::default().truth;
+    let (pos, _, rel, _) = distance(&f32_flight, &fly_pid64(&blind));
+    assert!(
+        pos > 1e-3 && rel > 1e-2,
+        "ignoring the true plant must show: {pos:e} {rel:e}"
+    );
+    let mut still = cfg.clone();
+    still.reference.initial_attitude = [0.0, 0.0];
+    let (_, ang, _, _) = distance(&f32_flight, &fly_pid64(&still));
+    assert!(ang > 1e-2, "ignoring the tilted start must show: {ang:e}");
+}
+
+#[test]
+fn an_unknown_heavier_plant_sags_and_the_z_integral_recovers() {
+    let nominal = Config::default();
+    let mut heavy = nominal.clone();
+    heavy.truth.mass_scale = 1.2;
+    let fly = |c: &Config| fly_recorded(&FlightParams::pid(c), &UNIT_GAINS);
+    let (n, h) = (fly(&nominal), fly(&heavy));
+    // The feed-forward m·g is 20 % short: z lags its step, so ITAE z grows…
+    assert!(
+        h.itae()[2] > 1.5 * n.itae()[2],
+        "{} vs {}",
+        h.itae()[2],
+        n.itae()[2]
+    );
+    let z = |f: &Recorded, t: f64| f.samples[(t / 1e-3) as usize].state[2];
+    assert!(
+        z(&h, 2.0) < z(&n, 2.0) - 0.01,
+        "the heavier plant must rise slower"
+    );
+    // …and the integral (z has ki = 1.5) brings it back to the reference.
+    assert!((z(&h, 29.9) - 0.1).abs() < 1e-3, "final z {}", z(&h, 29.9));
+    // x and y have no integral but need none: the attitude loops compensate
+    // the inertia, and x still settles on its step.
+    let x = |f: &Recorded| f.samples.last().unwrap().state[0];
+    assert!((x(&h) - 0.1).abs() < 1e-3);
+}
+
+#[test]
+fn a_tilted_start_is_levelled() {
+    let mut cfg = Config::default();
+    cfg.reference.initial_attitude = [0.3, -0.2];
+    let f = fly_recorded(&FlightParams::pid(&cfg), &UNIT_GAINS);
+    assert_eq!(f.last.status(), Some(Status::Finished));
+    let last = f.samples.last().unwrap().state;
+    assert!(last[3].abs() < 1e-3 && last[4].abs() < 1e-3, "{last:?}");
+    // The tilt throws the drone sideways first: +φ accelerates it towards −y.
+    let y_early = f.samples[500].state[1];
+    let nominal = fly_recorded(&FlightParams::pid(&Config::default()), &UNIT_GAINS);
+    assert!(y_early < nominal.samples[500].state[1] - 1e-3, "{y_early}");
+}
+
+#[test]
+fn bad_realism_values_are_one_line_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    for (body, needle) in [
+        (
+            "[truth]\nmass_scale = -1.0\n",
+            "truth.mass_scale must be a finite positive number, got -1",
+        ),
+        (
+            "[truth]\nmass_scale = nan\n",
+            "truth.mass_scale must be a finite positive number, got NaN",
+        ),
+        (
+            "[truth]\ninertia_scale = [1.0, 0.0, 1.0]\n",
+            "truth.inertia_scale[1] must be a finite positive number, got 0",
+        ),
+        (
+            "[truth]\ninertia_scale = [1.0, 1.0]\n",
+            "truth.inertia_scale must have 3 elements, got 2",
+        ),
+        (
+            "[reference]\ninitial_attitude = [2.0, 0.0]\n",
+            "reference.initial_attitude: 2 rad is outside the flight envelope",
+        ),
+        (
+            "[reference]\ninitial_velocity = [0.0, inf, 0.0]\n",
+            "reference.initial_velocity[1] must be a finite number, got inf",
+        ),
+    ] {
+        let cfg = write_config(dir.path(), "bad.toml", body);
+        assert_bad_input(
+            &quadtune(&["simulate", "--config", cfg.to_str().unwrap()]),
+            needle,
+        );
+    }
+}
