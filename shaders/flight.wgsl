@@ -11,7 +11,7 @@
 // no fma; canonical forms Mesa's optimiser leaves alone; constants written
 // with the `f` suffix so they parse straight to f32 like Rust's.
 
-// Keep in sync with `FlightParams` in src/kernel/params.rs (size 1088 bytes).
+// Keep in sync with `FlightParams` in src/kernel/params.rs (size 1296 bytes).
 struct FlightParams {
     g: f32,
     mass_ctrl: f32,
@@ -52,6 +52,11 @@ struct FlightParams {
     mode: array<u32, 8>,
     anfis: array<array<f32, ANFIS_FLOATS>, 4>,
     initial_motion: array<f32, 8>,
+    drag_translational: f32,
+    air: u32,
+    _pad2: f32,
+    _pad3: f32,
+    wind: array<array<f32, 4>, 12>,
 }
 
 // Keep in sync with `FlightState` in src/kernel/flight.rs (size 176 bytes).
@@ -104,6 +109,11 @@ const ANFIS_DE_CENTRES: u32 = 6u;
 const ANFIS_DE_WIDTHS: u32 = 9u;
 const ANFIS_CONSEQUENTS: u32 = 12u;
 const ANFIS_FLOATS: u32 = 40u;
+// Rows of FlightParams.wind (src/kernel/params.rs).
+const WIND_MEAN: u32 = 0u;
+const WIND_GUST: u32 = 1u;
+const WIND_GUST_TIMING: u32 = 2u;
+const WIND_SINES: u32 = 3u;
 
 // ---- kernel/fmath.rs twin ------------------------------------------------
 
@@ -207,7 +217,29 @@ fn reference_increment(fp: ptr<function, FlightParams>, i: u32, k: u32) -> f32 {
     return o(jump + ramp) + axis[8] * sc.y;
 }
 
-fn deriv(fp: ptr<function, FlightParams>, state: array<f32, 12>, u: vec4<f32>, inv_m: f32, inv_j: vec3<f32>) -> array<f32, 12> {
+// Twin of kernel::flight::Air: the wind and c_d/m held over a step.
+struct Air {
+    on: bool,
+    wind: vec3<f32>,
+    cd_over_m: f32,
+}
+
+// Twin of kernel::flight::wind.
+fn wind(fp: ptr<function, FlightParams>, i: u32, t: f32) -> f32 {
+    let timing = (*fp).wind[WIND_GUST_TIMING];
+    let inside = t >= timing[0] && t <= o(timing[0] + timing[1]);
+    let cos_g = sincos(timing[2] * o(t - timing[0])).y;
+    let gust = select(0.0f, o(0.5f * (*fp).wind[WIND_GUST][i]) * o(1.0f - cos_g), inside);
+    let s0 = (*fp).wind[WIND_SINES + 3u * i];
+    let s1 = (*fp).wind[WIND_SINES + 3u * i + 1u];
+    let s2 = (*fp).wind[WIND_SINES + 3u * i + 2u];
+    let sine0 = s0[0] * sincos(o(s0[1] * t) + s0[2]).x;
+    let sine1 = s1[0] * sincos(o(s1[1] * t) + s1[2]).x;
+    let sine2 = s2[0] * sincos(o(s2[1] * t) + s2[2]).x;
+    return o(o(o(o((*fp).wind[WIND_MEAN][i] + gust) + sine0) + sine1) + sine2);
+}
+
+fn deriv(fp: ptr<function, FlightParams>, state: array<f32, 12>, u: vec4<f32>, inv_m: f32, inv_j: vec3<f32>, air: Air) -> array<f32, 12> {
     let p = state[9];
     let q = state[10];
     let r = state[11];
@@ -228,7 +260,7 @@ fn deriv(fp: ptr<function, FlightParams>, state: array<f32, 12>, u: vec4<f32>, i
     let q_sphi_r_cphi = q * sphi + r * cphi;
     // Every derivative leaves through o(): the RK4 stages share factors (T/m,
     // 1/J, U), and Mesa would otherwise factor k2 + k3 = (A2 + A3)·T/m.
-    return array<f32, 12>(
+    var d = array<f32, 12>(
         state[6],
         state[7],
         state[8],
@@ -242,6 +274,13 @@ fn deriv(fp: ptr<function, FlightParams>, state: array<f32, 12>, u: vec4<f32>, i
         o(u.z * inv_j.y + (*fp).ay * pr),
         o(u.w * inv_j.z + (*fp).az * pq),
     );
+    if (air.on) {
+        let cd = air.cd_over_m;
+        d[6] = o(d[6] + o(cd * o(air.wind.x - state[6])));
+        d[7] = o(d[7] + o(cd * o(air.wind.y - state[7])));
+        d[8] = o(d[8] + o(cd * o(air.wind.z - state[8])));
+    }
+    return d;
 }
 
 fn axpy(state: array<f32, 12>, h: f32, k: array<f32, 12>) -> array<f32, 12> {
@@ -265,11 +304,11 @@ fn comb(x: f32, h6: f32, a: f32, b: f32, c: f32, d: f32) -> f32 {
     return x + h6 * o(o(a + 2.0f * o(b + c)) + d);
 }
 
-fn rk4(fp: ptr<function, FlightParams>, state: array<f32, 12>, u: vec4<f32>, inv_m: f32, inv_j: vec3<f32>) -> array<f32, 12> {
-    let k1 = deriv(fp, state, u, inv_m, inv_j);
-    let k2 = deriv(fp, axpy(state, (*fp).half_dt, k1), u, inv_m, inv_j);
-    let k3 = deriv(fp, axpy(state, (*fp).half_dt, k2), u, inv_m, inv_j);
-    let k4 = deriv(fp, axpy(state, (*fp).dt, k3), u, inv_m, inv_j);
+fn rk4(fp: ptr<function, FlightParams>, state: array<f32, 12>, u: vec4<f32>, inv_m: f32, inv_j: vec3<f32>, air: Air) -> array<f32, 12> {
+    let k1 = deriv(fp, state, u, inv_m, inv_j, air);
+    let k2 = deriv(fp, axpy(state, (*fp).half_dt, k1), u, inv_m, inv_j, air);
+    let k3 = deriv(fp, axpy(state, (*fp).half_dt, k2), u, inv_m, inv_j, air);
+    let k4 = deriv(fp, axpy(state, (*fp).dt, k3), u, inv_m, inv_j, air);
     let h6 = (*fp).sixth_dt;
     return array<f32, 12>(
         comb(state[0], h6, k1[0], k2[0], k3[0], k4[0]),
@@ -459,7 +498,11 @@ fn step(fp: ptr<function, FlightParams>, g0: u32, st: ptr<function, FlightState>
         select((*fp).inv_jy, (*fp).inv_jy_pay, pay),
         select((*fp).inv_jz, (*fp).inv_jz_pay, pay),
     );
-    var next = rk4(fp, state, u, inv_m, inv_j);
+    var air = Air(false, vec3<f32>(0.0f, 0.0f, 0.0f), 0.0f);
+    if ((*fp).air != 0u) {
+        air = Air(true, vec3<f32>(wind(fp, 0u, t), wind(fp, 1u, t), wind(fp, 2u, t)), o((*fp).drag_translational * inv_m));
+    }
+    var next = rk4(fp, state, u, inv_m, inv_j, air);
     let dx = reference_increment(fp, 0u, k);
     let dy = reference_increment(fp, 1u, k);
     let dz = reference_increment(fp, 2u, k);

@@ -21,6 +21,8 @@ pub struct Config {
     /// The simulated quadrotor where it differs from the nominal one
     /// (SPEC §10); unknown to the controller. Default: the nominal plant.
     pub truth: TruthConfig,
+    /// Wind acting through `plant.drag_coeff_translational` (default calm).
+    pub wind: WindConfig,
     /// Integration step and horizon.
     pub sim: SimConfig,
     /// The unknown payload of the paper's Fig. 12 (none by default).
@@ -205,6 +207,67 @@ pub struct PlantConfig {
     /// Rotor speed limit, rad/s (default 400: thrust/weight ≈ 3.1; ours, the
     /// paper gives none).
     pub omega_max: f64,
+    /// Translational drag c_d, N·s/m: m·v̇ += c_d·(w − v) per earth axis
+    /// (SPEC §10; default 0, the paper's drag-free plant).
+    pub drag_coeff_translational: f64,
+}
+
+/// Wind w(t) = w₀ + g(t) + Σ aₖ·sin(Ωₖt + φₖ) per earth axis, m/s, with one
+/// discrete 1−cos gust g(t) = ½·A·(1 − cos(2π(t − t_g)/L))·n̂ for
+/// t_g ≤ t ≤ t_g + L (MIL-F-8785C's shape). It acts through the drag
+/// c_d·(w − v) and is held over each step, like the control. Default calm.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WindConfig {
+    /// Mean wind w₀, m/s, earth frame x, y, z (default 0).
+    pub mean: [f64; 3],
+    /// Gust amplitude A, m/s (default 0: no gust).
+    pub gust_amplitude: f64,
+    /// Gust direction n̂ (normalised here; default x).
+    pub gust_direction: [f64; 3],
+    /// Gust start t_g, s (default 0).
+    pub gust_start: f64,
+    /// Gust length L, s (default 1; may outlast the flight).
+    pub gust_length: f64,
+    /// Up to three sinusoidal components per axis (default none).
+    pub sines: Vec<WindSine>,
+}
+
+/// One sinusoidal wind component.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WindSine {
+    /// The earth axis it blows along.
+    pub axis: WindAxis,
+    /// a, m/s.
+    pub amplitude: f64,
+    /// Ω, rad/s.
+    pub omega: f64,
+    /// φ, rad.
+    pub phase: f64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum WindAxis {
+    X,
+    Y,
+    Z,
+}
+
+impl WindAxis {
+    pub fn index(self) -> usize {
+        self as usize
+    }
+}
+
+impl WindConfig {
+    /// No wind at all (drag may still act, against the drone's own motion).
+    pub fn is_calm(&self) -> bool {
+        self.mean == [0.0; 3]
+            && self.gust_amplitude == 0.0
+            && self.sines.iter().all(|s| s.amplitude == 0.0)
+    }
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -468,6 +531,36 @@ impl Config {
         if let Some(a) = r.initial_attitude.iter().find(|a| a.abs() >= tilt) {
             bail!("reference.initial_attitude: {a} rad is outside the flight envelope (|φ|, |θ| < π/2 − envelope.tilt_margin = {tilt})");
         }
+        non_negative(
+            "plant.drag_coeff_translational",
+            self.plant.drag_coeff_translational,
+        )?;
+        let w = &self.wind;
+        for (i, v) in w.mean.iter().enumerate() {
+            finite(&format!("wind.mean[{i}]"), *v)?;
+        }
+        non_negative("wind.gust_amplitude", w.gust_amplitude)?;
+        for (i, v) in w.gust_direction.iter().enumerate() {
+            finite(&format!("wind.gust_direction[{i}]"), *v)?;
+        }
+        if w.gust_amplitude > 0.0 && w.gust_direction == [0.0; 3] {
+            bail!("wind.gust_direction must not be zero when wind.gust_amplitude is set");
+        }
+        finite("wind.gust_start", w.gust_start)?;
+        positive("wind.gust_length", w.gust_length)?;
+        let mut per_axis = [0usize; 3];
+        for (i, s) in w.sines.iter().enumerate() {
+            finite(&format!("wind.sines[{i}].amplitude"), s.amplitude)?;
+            non_negative(&format!("wind.sines[{i}].omega"), s.omega)?;
+            finite(&format!("wind.sines[{i}].phase"), s.phase)?;
+            per_axis[s.axis.index()] += 1;
+            if per_axis[s.axis.index()] > 3 {
+                bail!(
+                    "wind.sines: at most three components per axis, axis {:?} has more",
+                    s.axis
+                );
+            }
+        }
         let t = &self.truth;
         for (name, v) in [
             ("truth.mass_scale", t.mass_scale),
@@ -622,7 +715,9 @@ fn non_negative(name: &str, v: f64) -> Result<()> {
 }
 
 /// Arrays that are fixed-size vectors in the config structs.
-const FIXED_ARRAYS: [&str; 5] = [
+const FIXED_ARRAYS: [&str; 7] = [
+    "wind.mean",
+    "wind.gust_direction",
     "reference.initial",
     "reference.initial_attitude",
     "reference.initial_velocity",

@@ -68,7 +68,7 @@ fn shader_structs_match_the_rust_structs() {
     let params = rust_layout!(FlightParams; g, mass_ctrl, inv_m, inv_m_pay, inv_jx, inv_jy, inv_jz, inv_jx_pay,
         inv_jy_pay, inv_jz_pay, ax, ay, az, k, kl, d, inv_4k, inv_2kl, inv_4d, omega_max_sq, dt, half_dt, sixth_dt,
         n_steps, t_payload, prefilter_keep, n_filter, _pad1, tilt_bound, pos_bound, yaw_bound, _pad0, reference,
-        initial, pid, weights, mode, anfis, initial_motion);
+        initial, pid, weights, mode, anfis, initial_motion, drag_translational, air, _pad2, _pad3, wind);
     assert_eq!(wgsl_layout(&m, "FlightParams"), params);
     let state = rust_layout!(FlightState; rel_state, integ, filt, pref, itae, block, step, status, diverged_at, cost);
     assert_eq!(wgsl_layout(&m, "FlightState"), state);
@@ -116,6 +116,13 @@ fn shader_constants_match_the_rust_constants() {
         ("ANFIS_DE_WIDTHS", u(layout::DE_WIDTHS)),
         ("ANFIS_CONSEQUENTS", u(layout::CONSEQUENTS)),
         ("ANFIS_FLOATS", u(layout::ANFIS_FLOATS)),
+        ("WIND_MEAN", u(quadtune::kernel::params::WIND_MEAN)),
+        ("WIND_GUST", u(quadtune::kernel::params::WIND_GUST)),
+        (
+            "WIND_GUST_TIMING",
+            u(quadtune::kernel::params::WIND_GUST_TIMING),
+        ),
+        ("WIND_SINES", u(quadtune::kernel::params::WIND_SINES)),
     ] {
         assert_eq!(wgsl_const(&m, name), want, "shader constant {name}");
     }
@@ -188,8 +195,9 @@ fn five_hundred_particles_are_bit_identical_over_the_full_flight() {
 }
 
 /// The realism terms (SPEC §10) flown on both sides: a true plant unknown
-/// to the controller (mass +20 %, inertia +30 %, rotors −5 %) and a tilted,
-/// moving start, with the payload scenario on top; diverging flights included.
+/// to the controller (mass +20 %, inertia +30 %, rotors −5 %), a tilted,
+/// moving start, drag in a 3 m/s wind with a 5 m/s gust and a sine, and the
+/// payload scenario on top; diverging flights included.
 #[test]
 fn a_true_plant_and_a_disturbed_start_are_bit_identical() {
     let Some(mut g) = gpu(GpuOptions::default()) else {
@@ -203,6 +211,18 @@ fn a_true_plant_and_a_disturbed_start_are_bit_identical() {
     cfg.reference.initial_attitude = [0.1, -0.05];
     cfg.reference.initial_velocity = [0.2, -0.1, 0.1];
     cfg.reference.initial_body_rates = [0.3, 0.0, -0.2];
+    cfg.plant.drag_coeff_translational = 0.1;
+    cfg.wind.mean = [3.0, -1.0, 0.2];
+    cfg.wind.gust_amplitude = 5.0;
+    cfg.wind.gust_direction = [0.3, 1.0, 0.0];
+    cfg.wind.gust_start = 2.0;
+    cfg.wind.gust_length = 4.0;
+    cfg.wind.sines = vec![quadtune::config::WindSine {
+        axis: quadtune::config::WindAxis::X,
+        amplitude: 0.5,
+        omega: 2.0,
+        phase: 0.3,
+    }];
     cfg.tune.scenarios.push(quadtune::config::ScenarioConfig {
         payload: 0.15,
         at: 5.0,
@@ -212,7 +232,7 @@ fn a_true_plant_and_a_disturbed_start_are_bit_identical() {
         scenarios: &sc,
         gains: &gains,
     };
-    let cpu = fly_both(&mut g, &batch, "true plant, disturbed start");
+    let cpu = fly_both(&mut g, &batch, "true plant, disturbed start, wind and drag");
     let diverged = cpu
         .iter()
         .filter(|s| s.status == quadtune::kernel::flight::Status::Diverged)

@@ -23,8 +23,15 @@ fn open_loop_tumble_agrees_with_f64_model() {
     let u64 = Vector4::new(6.5, 0.01f32 as f64, -0.02f32 as f64, 0.003f32 as f64);
     let mut worst = 0.0f64;
     for _ in 0..200 {
-        s32 = quadtune::kernel::flight::rk4(&p, &s32, &u, p.inv_m, &[p.inv_jx, p.inv_jy, p.inv_jz]);
-        s64 = plant.rk4(&s64, &u64, cfg.sim.dt);
+        s32 = quadtune::kernel::flight::rk4(
+            &p,
+            &s32,
+            &u,
+            p.inv_m,
+            &[p.inv_jx, p.inv_jy, p.inv_jz],
+            &quadtune::kernel::flight::Air::NONE,
+        );
+        s64 = plant.rk4(&s64, &u64, &nalgebra::Vector3::zeros(), cfg.sim.dt);
         let a = s64.to_array();
         for i in 0..12 {
             worst = worst.max((s32[i] as f64 - a[i]).abs() / (1.0 + a[i].abs()));

@@ -119,6 +119,79 @@ fn a_tilted_start_is_levelled() {
     assert!(y_early < nominal.samples[500].state[1] - 1e-3, "{y_early}");
 }
 
+/// Drag 0.1 N·s/m in a 1.5 m/s wind along (x, y) with a 2 m/s gust at
+/// 8–11 s and a sine on z.
+fn windy() -> Config {
+    use quadtune::config::{WindAxis, WindSine};
+    let mut cfg = Config::default();
+    cfg.plant.drag_coeff_translational = 0.1;
+    cfg.wind.mean = [1.2, -0.9, 0.0];
+    cfg.wind.gust_amplitude = 2.0;
+    cfg.wind.gust_direction = [0.0, 1.0, 0.3];
+    cfg.wind.gust_start = 8.0;
+    cfg.wind.gust_length = 3.0;
+    cfg.wind.sines = vec![WindSine {
+        axis: WindAxis::Z,
+        amplitude: 0.4,
+        omega: 1.3,
+        phase: 0.2,
+    }];
+    cfg
+}
+
+#[test]
+fn wind_and_drag_agree_with_the_f64_model_and_a_flipped_drag_shows() {
+    let cfg = windy();
+    let f32_flight = fly_recorded(&FlightParams::pid(&cfg), &UNIT_GAINS);
+    assert_eq!(f32_flight.last.status(), Some(Status::Finished));
+    let (pos, ang, rel, _) = distance(&f32_flight, &fly_pid64(&cfg));
+    eprintln!("wind: position {pos:e} m, angle {ang:e} rad, ITAE xyz {rel:e}");
+    // Measured: 3.4e-4 m (x, at the end), 6.5e-6 rad, ITAE 1.4e-4. Not
+    // round-off of the new terms but of the f32 derivative filters: held
+    // ~1.5 m off its step by the wind, x's filter state f has an ulp of
+    // 1.2e-7, the per-step increments dt·ė of a slow drift fall below it, ė
+    // is off by up to N·ulp ≈ 1e-5 m/s, and the weak position loop (kp =
+    // 0.011) turns that bias into ~1e-4 m (consistent: N = 30 gives 2.1e-4
+    // m, N = 10 7.8e-5 m). The nominal flight, whose errors go to zero,
+    // agrees to 3e-7 m.
+    assert!(pos < 1e-3, "position differs by {pos:e} m");
+    assert!(ang < 2e-5, "attitude differs by {ang:e} rad");
+    assert!(rel < 5e-4, "ITAE x, y, z differs by {rel:e}");
+    // Drag with the wrong sign, or the wind forgotten, is far outside.
+    let mut flipped = cfg.clone();
+    flipped.plant.drag_coeff_translational = -0.1;
+    let (pos, _, _, _) = distance(&f32_flight, &fly_pid64(&flipped));
+    assert!(pos > 0.1, "a flipped drag must show: {pos:e}");
+    let mut calm = cfg.clone();
+    calm.wind = Config::default().wind;
+    let (pos, _, _, _) = distance(&f32_flight, &fly_pid64(&calm));
+    assert!(pos > 0.1, "a forgotten wind must show: {pos:e}");
+}
+
+#[test]
+fn a_steady_wind_leaves_an_offset_only_the_z_integral_removes() {
+    let mut cfg = Config::default();
+    cfg.plant.drag_coeff_translational = 0.1;
+    cfg.wind.mean = [1.0, 0.0, 0.5];
+    let f = fly_recorded(&FlightParams::pid(&cfg), &UNIT_GAINS);
+    let last = f.samples.last().unwrap().state;
+    // x has no integral (Table 4: ki = 0): the drone settles downwind, where
+    // the tilt that holds it against c_d·w is kp·e: e ≈ c_d·w/(m·g·kp) ≈ 1.4 m.
+    let expected = 0.1 * 1.0 / (0.65 * 9.81 * 0.011);
+    assert!(
+        (last[0] as f64 - 0.1 - expected).abs() < 0.1 * expected,
+        "x offset {} (expected ≈ {expected})",
+        last[0] - 0.1
+    );
+    // z's integral removes the updraught's offset.
+    assert!((last[2] - 0.1).abs() < 1e-3, "z {}", last[2]);
+    // Drag alone (no wind) only damps: the paper's x step still settles.
+    let mut still = Config::default();
+    still.plant.drag_coeff_translational = 0.1;
+    let f = fly_recorded(&FlightParams::pid(&still), &UNIT_GAINS);
+    assert!((f.samples.last().unwrap().state[0] - 0.1).abs() < 1e-3);
+}
+
 #[test]
 fn bad_realism_values_are_one_line_errors() {
     let dir = tempfile::tempdir().unwrap();

@@ -30,7 +30,10 @@
 use super::anfis_layout::{AnfisBlock, CONSEQUENTS, DE_CENTRES, DE_WIDTHS, E_CENTRES, E_WIDTHS};
 use super::fmath::{exp, o, select, sincos};
 use super::lane::{Lane, Mask};
-use super::params::{FlightParams, Gains, Mode, ITAE_BLOCK, PENALTY};
+use super::params::{
+    FlightParams, Gains, Mode, ITAE_BLOCK, PENALTY, WIND_GUST, WIND_GUST_TIMING, WIND_MEAN,
+    WIND_SINES,
+};
 use crate::channels::{CHANNEL_FAMILY, CHANNEL_SIGN};
 use bytemuck::{Pod, Zeroable};
 
@@ -308,7 +311,42 @@ pub fn reference_increment(fp: &FlightParams, i: usize, k: u32) -> f32 {
     o(jump + ramp) + axis[8] * cosine
 }
 
-/// Right-hand side of eq. (15) with the input u = (T, τφ, τθ, τψ) held.
+/// The air a step flies through, held over the step like the control: the
+/// wind w (m/s, earth frame) and c_d/m (1/s). `on` is false for the
+/// paper's drag-free plant, whose lines are then exactly today's.
+#[derive(Debug, Clone, Copy)]
+pub struct Air {
+    pub on: bool,
+    pub wind: [f32; 3],
+    pub cd_over_m: f32,
+}
+
+impl Air {
+    /// No drag, no wind.
+    pub const NONE: Air = Air {
+        on: false,
+        wind: [0.0; 3],
+        cd_over_m: 0.0,
+    };
+}
+
+/// Wind at time t (s) on earth axis `i`: mean + 1−cos gust + three sines.
+#[inline(always)]
+pub fn wind(fp: &FlightParams, i: usize, t: f32) -> f32 {
+    let w = &fp.wind;
+    let [t_g, length, omega_g, _] = w[WIND_GUST_TIMING];
+    let inside = t >= t_g && t <= o(t_g + length);
+    let (_, cos_g) = sincos(omega_g * o(t - t_g));
+    let gust = select(0.0, o(0.5 * w[WIND_GUST][i]) * o(1.0 - cos_g), inside);
+    let sine = |k: usize| {
+        let [a, omega, phase, _] = w[WIND_SINES + 3 * i + k];
+        a * sincos(o(omega * t) + phase).0
+    };
+    o(o(o(o(w[WIND_MEAN][i] + gust) + sine(0)) + sine(1)) + sine(2))
+}
+
+/// Right-hand side of eq. (15) with the input u = (T, τφ, τθ, τψ) and the
+/// air held; with `air.on`, the drag c_d/m·(w − v) joins each v̇.
 #[inline(always)]
 fn deriv<L: Lane>(
     fp: &FlightParams,
@@ -316,6 +354,7 @@ fn deriv<L: Lane>(
     u: &[L; 4],
     inv_m: L,
     inv_j: &[L; 3],
+    air: &Air,
 ) -> [L; 12] {
     let [_, _, _, phi, theta, psi, vx, vy, vz, p, q, r] = *state;
     let (sphi, cphi) = sincos(phi);
@@ -329,7 +368,7 @@ fn deriv<L: Lane>(
     let q_sphi_r_cphi = q * sphi + r * cphi;
     // d/dt of (x y z φ θ ψ vx vy vz p q r), eq. (15) without small-angle terms.
     // Every derivative leaves through o() (the shader's stages share factors).
-    [
+    let mut d = [
         vx,
         vy,
         vz,
@@ -342,7 +381,14 @@ fn deriv<L: Lane>(
         o(u[1] * inv_j[0] + c::<L>(fp.ax) * qr),
         o(u[2] * inv_j[1] + c::<L>(fp.ay) * pr),
         o(u[3] * inv_j[2] + c::<L>(fp.az) * pq),
-    ]
+    ];
+    if air.on {
+        let cd = c::<L>(air.cd_over_m);
+        d[6] = o(d[6] + o(cd * o(c::<L>(air.wind[0]) - vx)));
+        d[7] = o(d[7] + o(cd * o(c::<L>(air.wind[1]) - vy)));
+        d[8] = o(d[8] + o(cd * o(c::<L>(air.wind[2]) - vz)));
+    }
+    d
 }
 
 /// state + h·k, component by component.
@@ -351,8 +397,8 @@ fn axpy<L: Lane>(state: &[L; 12], h: L, k: &[L; 12]) -> [L; 12] {
     std::array::from_fn(|i| state[i] + h * k[i])
 }
 
-/// One classical RK4 step of the plant (eq. 15) with U held; `inv_m`, `inv_j`
-/// are the current 1/m and 1/J (payload applied).
+/// One classical RK4 step of the plant (eq. 15) with U and the air held;
+/// `inv_m`, `inv_j` are the current 1/m and 1/J (payload applied).
 #[inline(always)]
 pub fn rk4<L: Lane>(
     fp: &FlightParams,
@@ -360,11 +406,12 @@ pub fn rk4<L: Lane>(
     u: &[L; 4],
     inv_m: L,
     inv_j: &[L; 3],
+    air: &Air,
 ) -> [L; 12] {
-    let k1 = deriv(fp, state, u, inv_m, inv_j);
-    let k2 = deriv(fp, &axpy(state, c(fp.half_dt), &k1), u, inv_m, inv_j);
-    let k3 = deriv(fp, &axpy(state, c(fp.half_dt), &k2), u, inv_m, inv_j);
-    let k4 = deriv(fp, &axpy(state, c(fp.dt), &k3), u, inv_m, inv_j);
+    let k1 = deriv(fp, state, u, inv_m, inv_j, air);
+    let k2 = deriv(fp, &axpy(state, c(fp.half_dt), &k1), u, inv_m, inv_j, air);
+    let k3 = deriv(fp, &axpy(state, c(fp.half_dt), &k2), u, inv_m, inv_j, air);
+    let k4 = deriv(fp, &axpy(state, c(fp.dt), &k3), u, inv_m, inv_j, air);
     let h6 = c::<L>(fp.sixth_dt);
     // x + dt/6·(k1 + 2(k2 + k3) + k4); the shader spells the 12 lines out.
     std::array::from_fn(|i| state[i] + h6 * o(o(k1[i] + c::<L>(2.0) * o(k2[i] + k3[i])) + k4[i]))
@@ -579,7 +626,17 @@ fn step<L: Lane, O: StepObserver>(
 
     let u = mix(fp, thrust, tau_phi, tau_theta, tau_psi);
     let pay = t >= fp.t_payload;
-    let inv_m = c(select(fp.inv_m, fp.inv_m_pay, pay));
+    let inv_m_now = select(fp.inv_m, fp.inv_m_pay, pay);
+    let inv_m = c(inv_m_now);
+    let air = if fp.air != 0 {
+        Air {
+            on: true,
+            wind: [wind(fp, 0, t), wind(fp, 1, t), wind(fp, 2, t)],
+            cd_over_m: o(fp.drag_translational * inv_m_now),
+        }
+    } else {
+        Air::NONE
+    };
     let inv_j = [
         c(select(fp.inv_jx, fp.inv_jx_pay, pay)),
         c(select(fp.inv_jy, fp.inv_jy_pay, pay)),
@@ -616,7 +673,7 @@ fn step<L: Lane, O: StepObserver>(
             applied: u.map(l0),
         });
     }
-    let mut next = rk4(fp, &state, &u, inv_m, &inv_j);
+    let mut next = rk4(fp, &state, &u, inv_m, &inv_j, &air);
     let dx = reference_increment(fp, 0, k);
     let dy = reference_increment(fp, 1, k);
     let dz = reference_increment(fp, 2, k);

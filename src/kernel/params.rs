@@ -132,10 +132,28 @@ pub struct FlightParams {
     pub anfis: [AnfisBlock; 4],
     /// Start φ, θ (rad), vx, vy, vz (m/s), p, q, r (rad/s).
     pub initial_motion: [f32; 8],
+    /// Translational drag c_d, N·s/m: m·v̇ += c_d·(w − v) (default 0).
+    pub drag_translational: f32,
+    /// 1 when drag or wind is on (the kernel then adds the air terms), else 0.
+    pub air: u32,
+    pub _pad2: f32,
+    pub _pad3: f32,
+    /// Wind, m/s per earth axis x, y, z (`[WIND_*]` rows, each x, y, z, pad):
+    /// the mean w₀; the gust's amplitude·direction A·n̂; the gust's start t_g
+    /// (s), length L (s) and 2π/L (rad/s); then three (a, Ω, φ) sines per
+    /// axis, row `WIND_SINES + 3·axis + k` holding a (m/s), Ω (rad/s), φ (rad).
+    pub wind: [[f32; 4]; 12],
 }
 
-const _: () =
-    assert!(std::mem::size_of::<FlightParams>() == 4 * (32 + 48 + 4 + 24 + 8 + 8 + 160 + 8));
+/// Rows of [`FlightParams::wind`].
+pub const WIND_MEAN: usize = 0;
+pub const WIND_GUST: usize = 1;
+pub const WIND_GUST_TIMING: usize = 2;
+pub const WIND_SINES: usize = 3;
+
+const _: () = assert!(
+    std::mem::size_of::<FlightParams>() == 4 * (32 + 48 + 4 + 24 + 8 + 8 + 160 + 8 + 4 + 48)
+);
 
 /// Per-particle scaling gains: (Ge, Gd, Gu) for families xy, z, att, yaw
 /// (dimensionless; the paper tunes them in [0.1, 5]).
@@ -161,6 +179,37 @@ fn axis_block(a: &AxisReference, dt: f64) -> [f32; 12] {
         0.0,
     ]
     .map(|v| v as f32)
+}
+
+/// The wind in kernel layout (see [`FlightParams::wind`]).
+fn wind_rows(w: &crate::config::WindConfig) -> [[f32; 4]; 12] {
+    let mut rows = [[0.0f64; 4]; 12];
+    rows[WIND_MEAN][..3].copy_from_slice(&w.mean);
+    let n = w.gust_direction;
+    let norm = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+    for i in 0..3 {
+        rows[WIND_GUST][i] = if norm > 0.0 {
+            w.gust_amplitude * n[i] / norm
+        } else {
+            0.0
+        };
+    }
+    rows[WIND_GUST_TIMING][..3].copy_from_slice(&[
+        w.gust_start,
+        w.gust_length,
+        2.0 * std::f64::consts::PI / w.gust_length,
+    ]);
+    let mut used = [0usize; 3];
+    for s in &w.sines {
+        let axis = s.axis.index();
+        rows[WIND_SINES + 3 * axis + used[axis]][..3].copy_from_slice(&[
+            s.amplitude,
+            s.omega,
+            s.phase,
+        ]);
+        used[axis] += 1;
+    }
+    rows.map(|r| r.map(|v| v as f32))
 }
 
 impl FlightParams {
@@ -233,6 +282,11 @@ impl FlightParams {
             weights,
             mode,
             anfis,
+            drag_translational: p.drag_coeff_translational as f32,
+            air: (p.drag_coeff_translational != 0.0 || !cfg.wind.is_calm()) as u32,
+            _pad2: 0.0,
+            _pad3: 0.0,
+            wind: wind_rows(&cfg.wind),
             initial_motion: [
                 r.initial_attitude[0],
                 r.initial_attitude[1],

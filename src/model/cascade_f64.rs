@@ -3,8 +3,8 @@
 //! plainly in f64), used to bound the f32 kernel's error.
 
 use super::plant_f64::{Plant64, State64};
-use crate::config::{AxisReference, Config};
-use nalgebra::Vector4;
+use crate::config::{AxisReference, Config, WindConfig};
+use nalgebra::{Vector3, Vector4};
 
 /// r(t) of one reference channel (see `config::AxisReference`).
 pub fn reference64(r: &AxisReference, t: f64) -> f64 {
@@ -19,6 +19,22 @@ pub fn reference64(r: &AxisReference, t: f64) -> f64 {
 pub fn reference_rate64(r: &AxisReference, t: f64) -> f64 {
     let ramp = if t >= r.ramp_at { r.ramp } else { 0.0 };
     ramp + r.amplitude * r.omega * (r.omega * t + r.phase).cos()
+}
+
+/// w(t), m/s, earth frame: the mean, the 1−cos gust along its (normalised)
+/// direction, and the sinusoidal components (see `config::WindConfig`).
+pub fn wind64(w: &WindConfig, t: f64) -> Vector3<f64> {
+    let mut v = Vector3::from(w.mean);
+    let in_gust = t >= w.gust_start && t <= w.gust_start + w.gust_length;
+    let dir = Vector3::from(w.gust_direction);
+    if in_gust && w.gust_amplitude > 0.0 && dir.norm() > 0.0 {
+        let phase = 2.0 * std::f64::consts::PI * (t - w.gust_start) / w.gust_length;
+        v += dir.normalize() * (0.5 * w.gust_amplitude * (1.0 - phase.cos()));
+    }
+    for s in &w.sines {
+        v[s.axis.index()] += s.amplitude * (s.omega * t + s.phase).sin();
+    }
+    v
 }
 
 /// Result of an f64 PID flight.
@@ -100,7 +116,7 @@ pub fn fly_pid64(cfg: &Config) -> Flight64 {
             &unloaded
         };
         let u = plant.actuate(&u);
-        s = plant.rk4(&s, &u, dt);
+        s = plant.rk4(&s, &u, &wind64(&cfg.wind, t), dt);
         for c in 0..6 {
             integ[c] += dt * e[c];
             filt[c] += dt * nf * (e[c] - filt[c]);

@@ -74,6 +74,8 @@ pub struct Plant64 {
     pub ma: Matrix4<f64>,
     pub ma_inv: Matrix4<f64>,
     pub omega_max_sq: f64,
+    /// Translational drag c_d, N·s/m.
+    pub drag: f64,
 }
 
 impl Plant64 {
@@ -94,6 +96,7 @@ impl Plant64 {
             ma,
             ma_inv,
             omega_max_sq: p.omega_max * p.omega_max,
+            drag: p.drag_coeff_translational,
         }
     }
 
@@ -123,10 +126,12 @@ impl Plant64 {
         self.ma * w
     }
 
-    /// Time derivative of the state under U = (T, τφ, τθ, τψ).
-    pub fn derivative(&self, s: &State64, u: &Vector4<f64>) -> State64 {
+    /// Time derivative of the state under U = (T, τφ, τθ, τψ) in the wind
+    /// `wind` (m/s, earth frame): m·v̇ = R·(0, 0, T) − m·g·e₃ + c_d·(w − v).
+    pub fn derivative(&self, s: &State64, u: &Vector4<f64>, wind: &Vector3<f64>) -> State64 {
         let thrust_body = Vector3::new(0.0, 0.0, u[0]);
-        let acc = rotation(&s.eta) * thrust_body / self.mass - Vector3::new(0.0, 0.0, self.g);
+        let force = rotation(&s.eta) * thrust_body + (wind - s.vel) * self.drag;
+        let acc = force / self.mass - Vector3::new(0.0, 0.0, self.g);
         let eta_dot = transfer(&s.eta)
             .lu()
             .solve(&s.omega)
@@ -146,12 +151,12 @@ impl Plant64 {
         }
     }
 
-    /// One classical RK4 step of length h with U held.
-    pub fn rk4(&self, s: &State64, u: &Vector4<f64>, h: f64) -> State64 {
-        let k1 = self.derivative(s, u);
-        let k2 = self.derivative(&s.add_scaled(h / 2.0, &k1), u);
-        let k3 = self.derivative(&s.add_scaled(h / 2.0, &k2), u);
-        let k4 = self.derivative(&s.add_scaled(h, &k3), u);
+    /// One classical RK4 step of length h with U and the wind held.
+    pub fn rk4(&self, s: &State64, u: &Vector4<f64>, wind: &Vector3<f64>, h: f64) -> State64 {
+        let k1 = self.derivative(s, u, wind);
+        let k2 = self.derivative(&s.add_scaled(h / 2.0, &k1), u, wind);
+        let k3 = self.derivative(&s.add_scaled(h / 2.0, &k2), u, wind);
+        let k4 = self.derivative(&s.add_scaled(h, &k3), u, wind);
         State64 {
             pos: s.pos + (k1.pos + k2.pos * 2.0 + k3.pos * 2.0 + k4.pos) * (h / 6.0),
             vel: s.vel + (k1.vel + k2.vel * 2.0 + k3.vel * 2.0 + k4.vel) * (h / 6.0),
