@@ -11,7 +11,7 @@
 // no fma; canonical forms Mesa's optimiser leaves alone; constants written
 // with the `f` suffix so they parse straight to f32 like Rust's.
 
-// Keep in sync with `FlightParams` in src/kernel/params.rs (size 1296 bytes).
+// Keep in sync with `FlightParams` in src/kernel/params.rs (size 1328 bytes).
 struct FlightParams {
     g: f32,
     mass_ctrl: f32,
@@ -54,9 +54,10 @@ struct FlightParams {
     initial_motion: array<f32, 8>,
     drag_translational: f32,
     air: u32,
-    _pad2: f32,
-    _pad3: f32,
+    noise_seed: u32,
+    noise: u32,
     wind: array<array<f32, 4>, 12>,
+    noise_sigma: array<f32, 8>,
 }
 
 // Keep in sync with `FlightState` in src/kernel/flight.rs (size 176 bytes).
@@ -167,6 +168,38 @@ fn sincos(x: f32) -> vec2<f32> {
     let sn = select(select(select(-c, -s, q == 2), c, q == 1), s, q == 0);
     let cs = select(select(select(s, -c, q == 2), -s, q == 1), c, q == 0);
     return vec2<f32>(sn, cs);
+}
+
+// ---- kernel/noise.rs twin ------------------------------------------------
+
+fn hash32(x_in: u32) -> u32 {
+    var x = x_in;
+    x = x ^ (x >> 16u);
+    x = x * 0x7feb352du;
+    x = x ^ (x >> 15u);
+    x = x * 0x846ca68bu;
+    x = x ^ (x >> 16u);
+    return x;
+}
+
+fn noise_hash(seed: u32, step: u32, channel: u32, i: u32) -> u32 {
+    let h0 = hash32(seed ^ 0x9e3779b9u);
+    let h1 = hash32(h0 ^ step);
+    return hash32(h1 ^ (channel * 4u + i));
+}
+
+const TWO_M24: f32 = 5.9604645e-8f;
+const SQRT3: f32 = 1.7320508f;
+
+// The four 24-bit uniforms are summed exactly as integers and converted
+// once: in float, Mesa factors the shared 2⁻²⁴ out of the sum (even through
+// o()), which rounds differently from the CPU.
+fn irwin_hall(seed: u32, step: u32, channel: u32) -> f32 {
+    let sum = (noise_hash(seed, step, channel, 0u) >> 8u)
+        + (noise_hash(seed, step, channel, 1u) >> 8u)
+        + (noise_hash(seed, step, channel, 2u) >> 8u)
+        + (noise_hash(seed, step, channel, 3u) >> 8u);
+    return o(o(o(f32(sum) * TWO_M24) - 2.0f) * SQRT3);
 }
 
 // ---- the plant -----------------------------------------------------------
@@ -463,6 +496,19 @@ fn step(fp: ptr<function, FlightParams>, g0: u32, st: ptr<function, FlightState>
         diverge(fp, st, k);
         return;
     }
+    // What the controller measures (twin of `sensed` in kernel::flight::step).
+    var sensed = array<f32, 7>(state[0], state[1], state[2], state[3], state[4], state[5], state[8]);
+    var psi_ctrl = psi_rel;
+    if ((*fp).noise != 0u) {
+        sensed[0] = o(state[0] + o((*fp).noise_sigma[0] * irwin_hall((*fp).noise_seed, k, 0u)));
+        sensed[1] = o(state[1] + o((*fp).noise_sigma[1] * irwin_hall((*fp).noise_seed, k, 1u)));
+        sensed[2] = o(state[2] + o((*fp).noise_sigma[2] * irwin_hall((*fp).noise_seed, k, 2u)));
+        sensed[3] = o(state[3] + o((*fp).noise_sigma[3] * irwin_hall((*fp).noise_seed, k, 3u)));
+        sensed[4] = o(state[4] + o((*fp).noise_sigma[4] * irwin_hall((*fp).noise_seed, k, 4u)));
+        sensed[5] = o(state[5] + o((*fp).noise_sigma[5] * irwin_hall((*fp).noise_seed, k, 5u)));
+        sensed[6] = o(state[8] + o((*fp).noise_sigma[6] * irwin_hall((*fp).noise_seed, k, 6u)));
+        psi_ctrl = sensed[5] - rpsi;
+    }
     let keep = (*fp).prefilter_keep;
     let qx = keep * (*st).pref[0];
     let qy = keep * (*st).pref[1];
@@ -470,22 +516,22 @@ fn step(fp: ptr<function, FlightParams>, g0: u32, st: ptr<function, FlightState>
     let qpsi = keep * (*st).pref[3];
 
     let n_filt = (*fp).n_filter;
-    let ex = qx - state[0];
+    let ex = qx - sensed[0];
     let dex = n_filt * (ex - (*st).filt[0]);
     let theta_d = control(fp, g0, 0u, ex, dex, (*st).integ[0]);
-    let ey = qy - state[1];
+    let ey = qy - sensed[1];
     let dey = n_filt * (ey - (*st).filt[1]);
     let phi_d = control(fp, g0, 1u, ey, dey, (*st).integ[1]);
-    let ez = qz - state[2];
-    let dez = -state[8];
+    let ez = qz - sensed[2];
+    let dez = -sensed[6];
     let uz = control(fp, g0, 2u, ez, dez, (*st).integ[2]);
-    let ephi = phi_d - state[3];
+    let ephi = phi_d - sensed[3];
     let dephi = n_filt * (ephi - (*st).filt[3]);
     let tau_phi = control(fp, g0, 3u, ephi, dephi, (*st).integ[3]);
-    let eth = theta_d - state[4];
+    let eth = theta_d - sensed[4];
     let deth = n_filt * (eth - (*st).filt[4]);
     let tau_theta = control(fp, g0, 4u, eth, deth, (*st).integ[4]);
-    let epsi = qpsi - psi_rel;
+    let epsi = qpsi - psi_ctrl;
     let depsi = n_filt * (epsi - (*st).filt[5]);
     let tau_psi = control(fp, g0, 5u, epsi, depsi, (*st).integ[5]);
     let thrust = o((*fp).mass_ctrl * (*fp).g) + uz;

@@ -23,6 +23,8 @@ pub struct Config {
     pub truth: TruthConfig,
     /// Wind acting through `plant.drag_coeff_translational` (default calm).
     pub wind: WindConfig,
+    /// Sensor noise the controller sees (default none).
+    pub noise: NoiseConfig,
     /// Integration step and horizon.
     pub sim: SimConfig,
     /// The unknown payload of the paper's Fig. 12 (none by default).
@@ -231,6 +233,44 @@ pub struct WindConfig {
     pub gust_length: f64,
     /// Up to three sinusoidal components per axis (default none).
     pub sines: Vec<WindSine>,
+}
+
+/// Sensor noise (SPEC §10): the controller sees each measured channel plus
+/// σ·n, n a unit-variance Irwin–Hall sample drawn per step from a
+/// counter-based hash of (seed, step, channel) — the same for every particle
+/// of a scenario. The envelope and the ITAE use the true state.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NoiseConfig {
+    /// σ per measured channel (default 0 everywhere).
+    pub sigma: NoiseSigma,
+    /// Seeds the noise (at most 2³² − 1; default 1).
+    pub seed: u64,
+}
+
+/// σ per measured channel.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NoiseSigma {
+    /// Position x, y, z, m.
+    pub x: f64,
+    pub y: f64,
+    pub z: f64,
+    /// Attitude φ, θ, ψ, rad.
+    pub phi: f64,
+    pub theta: f64,
+    pub psi: f64,
+    /// Vertical rate ż, m/s (the z loop's D signal).
+    pub vz: f64,
+}
+
+impl NoiseSigma {
+    /// In `kernel::noise::NOISE_CHANNELS` order.
+    pub fn as_array(&self) -> [f64; 7] {
+        [
+            self.x, self.y, self.z, self.phi, self.theta, self.psi, self.vz,
+        ]
+    }
 }
 
 /// One sinusoidal wind component.
@@ -560,6 +600,19 @@ impl Config {
                     s.axis
                 );
             }
+        }
+        for (name, v) in ["x", "y", "z", "phi", "theta", "psi", "vz"]
+            .iter()
+            .zip(self.noise.sigma.as_array())
+        {
+            non_negative(&format!("noise.sigma.{name}"), v)?;
+        }
+        if self.noise.seed > u32::MAX as u64 {
+            bail!(
+                "noise.seed is {}; at most {} (the kernel hashes 32 bits)",
+                self.noise.seed,
+                u32::MAX
+            );
         }
         let t = &self.truth;
         for (name, v) in [

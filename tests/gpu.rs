@@ -68,7 +68,7 @@ fn shader_structs_match_the_rust_structs() {
     let params = rust_layout!(FlightParams; g, mass_ctrl, inv_m, inv_m_pay, inv_jx, inv_jy, inv_jz, inv_jx_pay,
         inv_jy_pay, inv_jz_pay, ax, ay, az, k, kl, d, inv_4k, inv_2kl, inv_4d, omega_max_sq, dt, half_dt, sixth_dt,
         n_steps, t_payload, prefilter_keep, n_filter, _pad1, tilt_bound, pos_bound, yaw_bound, _pad0, reference,
-        initial, pid, weights, mode, anfis, initial_motion, drag_translational, air, _pad2, _pad3, wind);
+        initial, pid, weights, mode, anfis, initial_motion, drag_translational, air, noise_seed, noise, wind, noise_sigma);
     assert_eq!(wgsl_layout(&m, "FlightParams"), params);
     let state = rust_layout!(FlightState; rel_state, integ, filt, pref, itae, block, step, status, diverged_at, cost);
     assert_eq!(wgsl_layout(&m, "FlightState"), state);
@@ -196,8 +196,9 @@ fn five_hundred_particles_are_bit_identical_over_the_full_flight() {
 
 /// The realism terms (SPEC §10) flown on both sides: a true plant unknown
 /// to the controller (mass +20 %, inertia +30 %, rotors −5 %), a tilted,
-/// moving start, drag in a 3 m/s wind with a 5 m/s gust and a sine, and the
-/// payload scenario on top; diverging flights included.
+/// moving start, drag in a 3 m/s wind with a 5 m/s gust and a sine, noise
+/// on every measured channel, and the payload scenario on top; diverging
+/// flights included.
 #[test]
 fn a_true_plant_and_a_disturbed_start_are_bit_identical() {
     let Some(mut g) = gpu(GpuOptions::default()) else {
@@ -223,6 +224,9 @@ fn a_true_plant_and_a_disturbed_start_are_bit_identical() {
         omega: 2.0,
         phase: 0.3,
     }];
+    let s = &mut cfg.noise.sigma;
+    (s.x, s.y, s.z, s.phi, s.theta, s.psi, s.vz) = (0.01, 0.01, 0.01, 0.002, 0.002, 0.002, 0.02);
+    cfg.noise.seed = 77;
     cfg.tune.scenarios.push(quadtune::config::ScenarioConfig {
         payload: 0.15,
         at: 5.0,
@@ -232,7 +236,11 @@ fn a_true_plant_and_a_disturbed_start_are_bit_identical() {
         scenarios: &sc,
         gains: &gains,
     };
-    let cpu = fly_both(&mut g, &batch, "true plant, disturbed start, wind and drag");
+    let cpu = fly_both(
+        &mut g,
+        &batch,
+        "true plant, disturbed start, wind, drag, noise",
+    );
     let diverged = cpu
         .iter()
         .filter(|s| s.status == quadtune::kernel::flight::Status::Diverged)

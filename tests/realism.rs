@@ -7,8 +7,9 @@ use common::{assert_bad_input, quadtune, write_config};
 
 use quadtune::config::Config;
 use quadtune::kernel::flight::Status;
+use quadtune::kernel::noise::irwin_hall;
 use quadtune::kernel::params::{FlightParams, UNIT_GAINS};
-use quadtune::model::cascade_f64::{fly_pid64, Flight64};
+use quadtune::model::cascade_f64::{fly_pid64, fly_pid64_with_noise, Flight64};
 use quadtune::sim::record::{fly_recorded, Recorded};
 
 /// True mass +20 %, inertia +30 %, rotors 5 % weaker, arms 2 % longer,
@@ -190,6 +191,62 @@ fn a_steady_wind_leaves_an_offset_only_the_z_integral_removes() {
     still.plant.drag_coeff_translational = 0.1;
     let f = fly_recorded(&FlightParams::pid(&still), &UNIT_GAINS);
     assert!((f.samples.last().unwrap().state[0] - 0.1).abs() < 1e-3);
+}
+
+/// Noise on every measured channel.
+fn noisy(seed: u64) -> Config {
+    let mut cfg = Config::default();
+    let s = &mut cfg.noise.sigma;
+    (s.x, s.y, s.z) = (0.01, 0.01, 0.01);
+    (s.phi, s.theta, s.psi) = (0.002, 0.002, 0.002);
+    s.vz = 0.02;
+    cfg.noise.seed = seed;
+    cfg
+}
+
+#[test]
+fn sensor_noise_agrees_with_the_f64_model_fed_the_same_samples() {
+    let cfg = noisy(5);
+    let f32_flight = fly_recorded(&FlightParams::pid(&cfg), &UNIT_GAINS);
+    assert_eq!(f32_flight.last.status(), Some(Status::Finished));
+    let seed = cfg.noise.seed as u32;
+    let same = |k: u32, ch: usize| irwin_hall(seed, k, ch as u32) as f64;
+    let (pos, ang, rel, rel_psi) = distance(&f32_flight, &fly_pid64_with_noise(&cfg, &same));
+    eprintln!("noise: position {pos:e} m, angle {ang:e} rad, ITAE xyz {rel:e}, ψ {rel_psi:e}");
+    // Measured: 3.2e-6 m, 1.2e-6 rad, ITAE 9.6e-6 (x, y, z) and 3.6e-7 (ψ).
+    assert!(pos < 3e-5, "position differs by {pos:e} m");
+    assert!(ang < 2e-5, "attitude differs by {ang:e} rad");
+    assert!(rel < 1e-4, "ITAE x, y, z differs by {rel:e}");
+    assert!(rel_psi < 1e-3, "ITAE ψ differs by {rel_psi:e}");
+    // Other samples, or none, are far outside.
+    let other = |k: u32, ch: usize| irwin_hall(seed + 1, k, ch as u32) as f64;
+    let (pos, _, _, _) = distance(&f32_flight, &fly_pid64_with_noise(&cfg, &other));
+    assert!(pos > 1e-4, "other noise must show: {pos:e}");
+    let (pos, _, _, _) = distance(&f32_flight, &fly_pid64(&cfg));
+    assert!(pos > 1e-4, "no noise must show: {pos:e}");
+}
+
+#[test]
+fn noise_raises_the_itae_and_spreads_it_over_seeds() {
+    let fly = |c: &Config| fly_recorded(&FlightParams::pid(c), &UNIT_GAINS).itae();
+    let clean = fly(&Config::default());
+    let runs: Vec<[f64; 6]> = (1..=5).map(|s| fly(&noisy(s))).collect();
+    for ch in [0, 1, 2, 5] {
+        let v: Vec<f64> = runs.iter().map(|r| r[ch]).collect();
+        assert!(
+            v.iter().all(|&x| x > clean[ch]),
+            "channel {ch}: {v:?} vs {}",
+            clean[ch]
+        );
+        let mean = v.iter().sum::<f64>() / v.len() as f64;
+        let var = v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (v.len() - 1) as f64;
+        assert!(
+            var > 0.0 && var.sqrt() > 1e-6 * mean,
+            "channel {ch}: no spread over seeds {v:?}"
+        );
+    }
+    // The same seed gives the same noise: a scenario's particles share it.
+    assert_eq!(fly(&noisy(3)), runs[2]);
 }
 
 #[test]

@@ -30,6 +30,7 @@
 use super::anfis_layout::{AnfisBlock, CONSEQUENTS, DE_CENTRES, DE_WIDTHS, E_CENTRES, E_WIDTHS};
 use super::fmath::{exp, o, select, sincos};
 use super::lane::{Lane, Mask};
+use super::noise::irwin_hall;
 use super::params::{
     FlightParams, Gains, Mode, ITAE_BLOCK, PENALTY, WIND_GUST, WIND_GUST_TIMING, WIND_MEAN,
     WIND_SINES,
@@ -596,6 +597,26 @@ fn step<L: Lane, O: StepObserver>(
         return;
     }
     let live = st.flying;
+    // What the controller measures: the true x̃ ỹ z̃ φ θ ψ and ż, plus σ·n
+    // when there is sensor noise (the same n for every lane: one scenario).
+    let sensed: [L; 7] = if fp.noise != 0 {
+        let n = |ch: usize| {
+            c::<L>(o(
+                fp.noise_sigma[ch] * irwin_hall(fp.noise_seed, k, ch as u32)
+            ))
+        };
+        let at = [0, 1, 2, 3, 4, 5, 8];
+        std::array::from_fn(|ch| o(state[at[ch]] + n(ch)))
+    } else {
+        [
+            state[0], state[1], state[2], state[3], state[4], state[5], state[8],
+        ]
+    };
+    let psi_ctrl = if fp.noise != 0 {
+        sensed[5] - c(rpsi)
+    } else {
+        psi_rel
+    };
     // Prefilter (update, then use), as its distance to the raw reference.
     let keep = c::<L>(fp.prefilter_keep);
     let qx = keep * st.pref[0];
@@ -604,22 +625,22 @@ fn step<L: Lane, O: StepObserver>(
     let qpsi = keep * st.pref[3];
 
     let n_filt = c::<L>(fp.n_filter);
-    let ex = qx - state[0];
+    let ex = qx - sensed[0];
     let dex = n_filt * (ex - st.filt[0]);
     let theta_d = control(fp, g, 0, ex, dex, st.integ[0]);
-    let ey = qy - state[1];
+    let ey = qy - sensed[1];
     let dey = n_filt * (ey - st.filt[1]);
     let phi_d = control(fp, g, 1, ey, dey, st.integ[1]);
-    let ez = qz - state[2];
-    let dez = -state[8];
+    let ez = qz - sensed[2];
+    let dez = -sensed[6];
     let uz = control(fp, g, 2, ez, dez, st.integ[2]);
-    let ephi = phi_d - state[3];
+    let ephi = phi_d - sensed[3];
     let dephi = n_filt * (ephi - st.filt[3]);
     let tau_phi = control(fp, g, 3, ephi, dephi, st.integ[3]);
-    let eth = theta_d - state[4];
+    let eth = theta_d - sensed[4];
     let deth = n_filt * (eth - st.filt[4]);
     let tau_theta = control(fp, g, 4, eth, deth, st.integ[4]);
-    let epsi = qpsi - psi_rel;
+    let epsi = qpsi - psi_ctrl;
     let depsi = n_filt * (epsi - st.filt[5]);
     let tau_psi = control(fp, g, 5, epsi, depsi, st.integ[5]);
     let thrust = c::<L>(o(fp.mass_ctrl * fp.g)) + uz;

@@ -7,6 +7,7 @@
 //! | [`anfis_layout`] | `ANFIS_*` constants, `anfis()` | the 40-float ANFIS block and its packing |
 //! | [`flight`] | `struct FlightState`, `step()` … `main()` | the closed loop, RK4, envelope, ITAE |
 //! | [`fmath`] | `o()`, `qexp()`, `sincos()` | shader-style elementary functions |
+//! | [`noise`] | `noise_hash()`, `irwin_hall()` | counter-based sensor noise |
 //! | [`lane`] | — | the number type the kernel is written over (1 or 8 lanes) |
 //!
 //! Every struct here that the GPU reads is `#[repr(C)]`, mirrored by hand in
@@ -18,4 +19,5 @@ pub mod anfis_layout;
 pub mod flight;
 pub mod fmath;
 pub mod lane;
+pub mod noise;
 pub mod params;

@@ -136,13 +136,17 @@ pub struct FlightParams {
     pub drag_translational: f32,
     /// 1 when drag or wind is on (the kernel then adds the air terms), else 0.
     pub air: u32,
-    pub _pad2: f32,
-    pub _pad3: f32,
+    /// Seed of the sensor noise (32 bits: the kernel hashes u32s).
+    pub noise_seed: u32,
+    /// 1 when any sensor noise σ is non-zero, else 0.
+    pub noise: u32,
     /// Wind, m/s per earth axis x, y, z (`[WIND_*]` rows, each x, y, z, pad):
     /// the mean w₀; the gust's amplitude·direction A·n̂; the gust's start t_g
     /// (s), length L (s) and 2π/L (rad/s); then three (a, Ω, φ) sines per
     /// axis, row `WIND_SINES + 3·axis + k` holding a (m/s), Ω (rad/s), φ (rad).
     pub wind: [[f32; 4]; 12],
+    /// Sensor noise σ per `noise::NOISE_CHANNELS` (m, rad, m/s), then a pad.
+    pub noise_sigma: [f32; 8],
 }
 
 /// Rows of [`FlightParams::wind`].
@@ -152,7 +156,7 @@ pub const WIND_GUST_TIMING: usize = 2;
 pub const WIND_SINES: usize = 3;
 
 const _: () = assert!(
-    std::mem::size_of::<FlightParams>() == 4 * (32 + 48 + 4 + 24 + 8 + 8 + 160 + 8 + 4 + 48)
+    std::mem::size_of::<FlightParams>() == 4 * (32 + 48 + 4 + 24 + 8 + 8 + 160 + 8 + 4 + 48 + 8)
 );
 
 /// Per-particle scaling gains: (Ge, Gd, Gu) for families xy, z, att, yaw
@@ -284,9 +288,16 @@ impl FlightParams {
             anfis,
             drag_translational: p.drag_coeff_translational as f32,
             air: (p.drag_coeff_translational != 0.0 || !cfg.wind.is_calm()) as u32,
-            _pad2: 0.0,
-            _pad3: 0.0,
+            noise_seed: cfg.noise.seed as u32,
+            noise: cfg.noise.sigma.as_array().iter().any(|s| *s != 0.0) as u32,
             wind: wind_rows(&cfg.wind),
+            noise_sigma: {
+                let mut s = [0.0f32; 8];
+                for (d, v) in s.iter_mut().zip(cfg.noise.sigma.as_array()) {
+                    *d = v as f32;
+                }
+                s
+            },
             initial_motion: [
                 r.initial_attitude[0],
                 r.initial_attitude[1],

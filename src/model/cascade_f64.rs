@@ -46,8 +46,18 @@ pub struct Flight64 {
     pub itae: [f64; 6],
 }
 
-/// Flies the configured scenario under the PID cascade in f64.
+/// Flies the configured scenario under the PID cascade in f64, without
+/// sensor noise (for a config with noise, see [`fly_pid64_with_noise`]).
 pub fn fly_pid64(cfg: &Config) -> Flight64 {
+    fly_pid64_with_noise(cfg, &|_, _| 0.0)
+}
+
+/// Flies the configured scenario with sensor noise: `noise(step, channel)`
+/// is the unit sample of channel x, y, z, φ, θ, ψ, ż (0–6) at that step,
+/// scaled here by the config's σ. The model takes the samples from outside
+/// so that it is fed the same values as the kernel without sharing its code.
+pub fn fly_pid64_with_noise(cfg: &Config, noise: &dyn Fn(u32, usize) -> f64) -> Flight64 {
+    let sigma = cfg.noise.sigma.as_array();
     let unloaded = Plant64::controlled(&cfg.plant, &cfg.plant.true_plant(&cfg.truth));
     let loaded = unloaded.with_payload(cfg.payload.delta, cfg.payload.scale_inertia);
     let dt = cfg.sim.dt;
@@ -87,22 +97,27 @@ pub fn fly_pid64(cfg: &Config) -> Flight64 {
         let pd = |c: usize, e: f64, de: f64, integ: &[f64; 6]| {
             g[c].kp * e + g[c].ki * integ[c] + g[c].kd * de
         };
+        // The measured x y z φ θ ψ and ż.
+        let at = [0, 1, 2, 3, 4, 5, 8];
+        let m: Vec<f64> = (0..7)
+            .map(|ch| a[at[ch]] + sigma[ch] * noise(k as u32, ch))
+            .collect();
         let mut e = [0.0; 6];
         let mut de = [0.0; 6];
-        e[0] = pref[0] - a[0];
+        e[0] = pref[0] - m[0];
         de[0] = nf * (e[0] - filt[0]);
         let theta_d = pd(0, e[0], de[0], &integ);
-        e[1] = pref[1] - a[1];
+        e[1] = pref[1] - m[1];
         de[1] = nf * (e[1] - filt[1]);
         let phi_d = pd(1, e[1], de[1], &integ);
-        e[2] = pref[2] - a[2];
-        de[2] = -a[8];
+        e[2] = pref[2] - m[2];
+        de[2] = -m[6];
         let thrust = cfg.plant.mass * cfg.plant.g + pd(2, e[2], de[2], &integ);
-        e[3] = phi_d - a[3];
+        e[3] = phi_d - m[3];
         de[3] = nf * (e[3] - filt[3]);
-        e[4] = theta_d - a[4];
+        e[4] = theta_d - m[4];
         de[4] = nf * (e[4] - filt[4]);
-        e[5] = pref[3] - a[5];
+        e[5] = pref[3] - m[5];
         de[5] = nf * (e[5] - filt[5]);
         let u = Vector4::new(
             thrust,

@@ -1,0 +1,74 @@
+//! Sensor noise (SPEC §10): Irwin–Hall samples from a counter-based 32-bit
+//! integer hash, built from wrapping `*`, `^` and `>>` only, so the CPU and
+//! every GPU compute the same bits. Twin of `noise_hash`/`irwin_hall` in
+//! shaders/flight.wgsl (keep in sync). The noise depends on (seed, step,
+//! channel) only: every particle of a scenario sees the same noise (common
+//! random numbers — comparisons between particles are not blurred by it).
+
+use super::fmath::o;
+
+/// Measured channels, in `FlightParams::noise_sigma` order: x, y, z, φ, θ, ψ
+/// and ż (the rate the z loop's D term uses).
+pub const NOISE_CHANNELS: [&str; 7] = ["x", "y", "z", "phi", "theta", "psi", "vz"];
+
+/// A 32-bit mixer with full avalanche (Wellons' "lowbias32").
+#[inline(always)]
+pub fn hash32(mut x: u32) -> u32 {
+    x ^= x >> 16;
+    x = x.wrapping_mul(0x7feb_352d);
+    x ^= x >> 15;
+    x = x.wrapping_mul(0x846c_a68b);
+    x ^= x >> 16;
+    x
+}
+
+/// The hash of the counter (seed, step, channel, i).
+#[inline(always)]
+pub fn noise_hash(seed: u32, step: u32, channel: u32, i: u32) -> u32 {
+    let h = hash32(seed ^ 0x9e37_79b9);
+    let h = hash32(h ^ step);
+    hash32(h ^ channel.wrapping_mul(4).wrapping_add(i))
+}
+
+/// 2⁻²⁴.
+const TWO_M24: f32 = 1.0 / 16_777_216.0;
+/// √3, rounded to f32: scales the sum of four uniforms to unit variance.
+const SQRT3: f32 = 1.732_050_8;
+
+/// A unit-variance, zero-mean Irwin–Hall sample (u₁+u₂+u₃+u₄ − 2)·√3 with
+/// uᵢ = (hᵢ >> 8)·2⁻²⁴ ∈ [0, 1), bounded by ±2√3. The four 24-bit integers
+/// are summed exactly (in u32) and converted to f32 once: summing the uᵢ in
+/// float lets Mesa factor the shared 2⁻²⁴ out of the sum, which rounds
+/// differently (found by `tests/gpu.rs`).
+#[inline(always)]
+pub fn irwin_hall(seed: u32, step: u32, channel: u32) -> f32 {
+    let sum = (noise_hash(seed, step, channel, 0) >> 8)
+        + (noise_hash(seed, step, channel, 1) >> 8)
+        + (noise_hash(seed, step, channel, 2) >> 8)
+        + (noise_hash(seed, step, channel, 3) >> 8);
+    o(o(o((sum as f32) * TWO_M24) - 2.0) * SQRT3)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn irwin_hall_has_zero_mean_unit_variance_and_bounds() {
+        let n = 200_000u32;
+        let (mut sum, mut sq) = (0.0f64, 0.0f64);
+        for k in 0..n {
+            let v = irwin_hall(7, k, 3) as f64;
+            assert!(v.abs() <= 2.0 * 3f64.sqrt() + 1e-6);
+            sum += v;
+            sq += v * v;
+        }
+        let mean = sum / n as f64;
+        let var = sq / n as f64 - mean * mean;
+        assert!(mean.abs() < 0.01, "mean {mean}");
+        assert!((var - 1.0).abs() < 0.02, "variance {var}");
+        // Channels and seeds are independent streams.
+        assert_ne!(irwin_hall(7, 5, 3), irwin_hall(7, 5, 4));
+        assert_ne!(irwin_hall(7, 5, 3), irwin_hall(8, 5, 3));
+    }
+}
