@@ -40,11 +40,11 @@ struct FlightParams {
     t_payload: f32,
     prefilter_keep: f32,
     n_filter: f32,
-    _pad1: f32,
+    inv_motor_tau: f32,
     tilt_bound: f32,
     pos_bound: f32,
     yaw_bound: f32,
-    _pad0: f32,
+    omega_hover: f32,
     reference: array<array<f32, 12>, 4>,
     initial: array<f32, 4>,
     pid: array<array<f32, 4>, 6>,
@@ -60,7 +60,7 @@ struct FlightParams {
     noise_sigma: array<f32, 8>,
 }
 
-// Keep in sync with `FlightState` in src/kernel/flight.rs (size 176 bytes).
+// Keep in sync with `FlightState` in src/kernel/flight.rs (size 192 bytes).
 // rel_state: the plant state in error coordinates (x̃ ỹ z̃ = position minus
 // the raw reference).
 struct FlightState {
@@ -74,6 +74,7 @@ struct FlightState {
     status: u32,
     diverged_at: u32,
     cost: f32,
+    rotor: vec4<f32>,
 }
 
 // Keep in sync with `Dispatch` in src/backend/gpu.rs (size 16 bytes).
@@ -232,6 +233,9 @@ fn init_state(fp: ptr<function, FlightParams>) -> FlightState {
     st.rel_state[9] = (*fp).initial_motion[5];
     st.rel_state[10] = (*fp).initial_motion[6];
     st.rel_state[11] = (*fp).initial_motion[7];
+    if ((*fp).inv_motor_tau != 0.0f) {
+        st.rotor = vec4<f32>((*fp).omega_hover);
+    }
     st.pref[0] = st.rel_state[0];
     st.pref[1] = st.rel_state[1];
     st.pref[2] = st.rel_state[2];
@@ -359,7 +363,20 @@ fn rk4(fp: ptr<function, FlightParams>, state: array<f32, 12>, u: vec4<f32>, inv
     );
 }
 
-fn mix(fp: ptr<function, FlightParams>, thrust: f32, tau_phi: f32, tau_theta: f32, tau_psi: f32) -> vec4<f32> {
+// Twin of kernel::fmath::sqrt: 1/√x from the bit-trick seed and three
+// Newton steps, then x·(1/√x) — no driver-precision `sqrt`.
+fn fsqrt(x: f32) -> f32 {
+    let xs = max(x, 1e-30f);
+    var y = bitcast<f32>(0x5f3759dfu - (bitcast<u32>(xs) >> 1u));
+    let half_x = o(0.5f * xs);
+    y = y * o(1.5f - o(half_x * o(y * y)));
+    y = y * o(1.5f - o(half_x * o(y * y)));
+    y = y * o(1.5f - o(half_x * o(y * y)));
+    return o(x * y);
+}
+
+// Twin of kernel::flight::omega_sq_command: the nominal Ma⁻¹, ωᵢ² clamped.
+fn omega_sq_command(fp: ptr<function, FlightParams>, thrust: f32, tau_phi: f32, tau_theta: f32, tau_psi: f32) -> vec4<f32> {
     // Each rotor's share of the demand, in ω² (rad²/s²).
     let lift = thrust * (*fp).inv_4k;
     let roll = tau_phi * (*fp).inv_2kl;
@@ -370,12 +387,76 @@ fn mix(fp: ptr<function, FlightParams>, thrust: f32, tau_phi: f32, tau_theta: f3
     let w2 = min(max(o(lift - roll) + yaw, 0.0f), (*fp).omega_max_sq);
     let w3 = min(max(o(lift + pitch) - yaw, 0.0f), (*fp).omega_max_sq);
     let w4 = min(max(o(lift + roll) + yaw, 0.0f), (*fp).omega_max_sq);
+    return vec4<f32>(w1, w2, w3, w4);
+}
+
+// Twin of kernel::flight::forces: the true Ma·Ωs.
+fn forces(fp: ptr<function, FlightParams>, w: vec4<f32>) -> vec4<f32> {
     return vec4<f32>(
-        (*fp).k * o(o(o(w1 + w2) + w3) + w4),
-        (*fp).kl * (w4 - w2),
-        (*fp).kl * (w3 - w1),
-        (*fp).d * o(o(o(w2 - w1) + w4) - w3),
+        (*fp).k * o(o(o(w.x + w.y) + w.z) + w.w),
+        (*fp).kl * (w.w - w.y),
+        (*fp).kl * (w.z - w.x),
+        (*fp).d * o(o(o(w.y - w.x) + w.w) - w.z),
     );
+}
+
+fn square4(w: vec4<f32>) -> vec4<f32> {
+    return vec4<f32>(o(w.x * w.x), o(w.y * w.y), o(w.z * w.z), o(w.w * w.w));
+}
+
+// The 16 states of RK4 with motor lag (twin of kernel::flight::rk4_lag).
+struct S16 {
+    s: array<f32, 12>,
+    w: vec4<f32>,
+}
+
+fn deriv_lag(fp: ptr<function, FlightParams>, state: array<f32, 12>, rotor: vec4<f32>, omega_cmd: vec4<f32>, inv_m: f32, inv_j: vec3<f32>, air: Air) -> S16 {
+    let u = forces(fp, square4(rotor));
+    let d = deriv(fp, state, u, inv_m, inv_j, air);
+    let tau = (*fp).inv_motor_tau;
+    let dw = vec4<f32>(
+        o(o(omega_cmd.x - rotor.x) * tau),
+        o(o(omega_cmd.y - rotor.y) * tau),
+        o(o(omega_cmd.z - rotor.z) * tau),
+        o(o(omega_cmd.w - rotor.w) * tau),
+    );
+    return S16(d, dw);
+}
+
+fn w_at(rotor: vec4<f32>, h: f32, k: vec4<f32>) -> vec4<f32> {
+    return vec4<f32>(rotor.x + h * k.x, rotor.y + h * k.y, rotor.z + h * k.z, rotor.w + h * k.w);
+}
+
+fn rk4_lag(fp: ptr<function, FlightParams>, state: array<f32, 12>, rotor: vec4<f32>, omega_cmd: vec4<f32>, inv_m: f32, inv_j: vec3<f32>, air: Air) -> S16 {
+    let half = (*fp).half_dt;
+    let full = (*fp).dt;
+    let a1 = deriv_lag(fp, state, rotor, omega_cmd, inv_m, inv_j, air);
+    let a2 = deriv_lag(fp, axpy(state, half, a1.s), w_at(rotor, half, a1.w), omega_cmd, inv_m, inv_j, air);
+    let a3 = deriv_lag(fp, axpy(state, half, a2.s), w_at(rotor, half, a2.w), omega_cmd, inv_m, inv_j, air);
+    let a4 = deriv_lag(fp, axpy(state, full, a3.s), w_at(rotor, full, a3.w), omega_cmd, inv_m, inv_j, air);
+    let h6 = (*fp).sixth_dt;
+    var out: S16;
+    out.s = array<f32, 12>(
+        comb(state[0], h6, a1.s[0], a2.s[0], a3.s[0], a4.s[0]),
+        comb(state[1], h6, a1.s[1], a2.s[1], a3.s[1], a4.s[1]),
+        comb(state[2], h6, a1.s[2], a2.s[2], a3.s[2], a4.s[2]),
+        comb(state[3], h6, a1.s[3], a2.s[3], a3.s[3], a4.s[3]),
+        comb(state[4], h6, a1.s[4], a2.s[4], a3.s[4], a4.s[4]),
+        comb(state[5], h6, a1.s[5], a2.s[5], a3.s[5], a4.s[5]),
+        comb(state[6], h6, a1.s[6], a2.s[6], a3.s[6], a4.s[6]),
+        comb(state[7], h6, a1.s[7], a2.s[7], a3.s[7], a4.s[7]),
+        comb(state[8], h6, a1.s[8], a2.s[8], a3.s[8], a4.s[8]),
+        comb(state[9], h6, a1.s[9], a2.s[9], a3.s[9], a4.s[9]),
+        comb(state[10], h6, a1.s[10], a2.s[10], a3.s[10], a4.s[10]),
+        comb(state[11], h6, a1.s[11], a2.s[11], a3.s[11], a4.s[11]),
+    );
+    out.w = vec4<f32>(
+        comb(rotor.x, h6, a1.w.x, a2.w.x, a3.w.x, a4.w.x),
+        comb(rotor.y, h6, a1.w.y, a2.w.y, a3.w.y, a4.w.y),
+        comb(rotor.z, h6, a1.w.z, a2.w.z, a3.w.z, a4.w.z),
+        comb(rotor.w, h6, a1.w.w, a2.w.w, a3.w.w, a4.w.w),
+    );
+    return out;
 }
 
 // ---- ANFIS (twin of kernel::flight::anfis) -------------------------------
@@ -536,7 +617,15 @@ fn step(fp: ptr<function, FlightParams>, g0: u32, st: ptr<function, FlightState>
     let tau_psi = control(fp, g0, 5u, epsi, depsi, (*st).integ[5]);
     let thrust = o((*fp).mass_ctrl * (*fp).g) + uz;
 
-    let u = mix(fp, thrust, tau_phi, tau_theta, tau_psi);
+    let omega_sq = omega_sq_command(fp, thrust, tau_phi, tau_theta, tau_psi);
+    let lag = (*fp).inv_motor_tau != 0.0f;
+    // Without lag the rotors are at their command; with it, at their state.
+    var u = forces(fp, omega_sq);
+    var omega_cmd = omega_sq;
+    if (lag) {
+        omega_cmd = vec4<f32>(fsqrt(omega_sq.x), fsqrt(omega_sq.y), fsqrt(omega_sq.z), fsqrt(omega_sq.w));
+        u = forces(fp, square4((*st).rotor));
+    }
     let pay = t >= (*fp).t_payload;
     let inv_m = select((*fp).inv_m, (*fp).inv_m_pay, pay);
     let inv_j = vec3<f32>(
@@ -548,7 +637,14 @@ fn step(fp: ptr<function, FlightParams>, g0: u32, st: ptr<function, FlightState>
     if ((*fp).air != 0u) {
         air = Air(true, vec3<f32>(wind(fp, 0u, t), wind(fp, 1u, t), wind(fp, 2u, t)), o((*fp).drag_translational * inv_m));
     }
-    var next = rk4(fp, state, u, inv_m, inv_j, air);
+    var next: array<f32, 12>;
+    if (lag) {
+        let both = rk4_lag(fp, state, (*st).rotor, omega_cmd, inv_m, inv_j, air);
+        next = both.s;
+        (*st).rotor = both.w;
+    } else {
+        next = rk4(fp, state, u, inv_m, inv_j, air);
+    }
     let dx = reference_increment(fp, 0u, k);
     let dy = reference_increment(fp, 1u, k);
     let dz = reference_increment(fp, 2u, k);

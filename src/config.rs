@@ -212,6 +212,9 @@ pub struct PlantConfig {
     /// Translational drag c_d, N·s/m: m·v̇ += c_d·(w − v) per earth axis
     /// (SPEC §10; default 0, the paper's drag-free plant).
     pub drag_coeff_translational: f64,
+    /// Motor time constant τ_m, s: ω̇ᵢ = (ω_cmd,i − ωᵢ)/τ_m (SPEC §10;
+    /// default 0, rotors at their command at once).
+    pub motor_tau: f64,
 }
 
 /// Wind w(t) = w₀ + g(t) + Σ aₖ·sin(Ωₖt + φₖ) per earth axis, m/s, with one
@@ -570,6 +573,14 @@ impl Config {
         let tilt = std::f64::consts::FRAC_PI_2 - self.envelope.tilt_margin;
         if let Some(a) = r.initial_attitude.iter().find(|a| a.abs() >= tilt) {
             bail!("reference.initial_attitude: {a} rad is outside the flight envelope (|φ|, |θ| < π/2 − envelope.tilt_margin = {tilt})");
+        }
+        non_negative("plant.motor_tau", self.plant.motor_tau)?;
+        if self.plant.motor_tau > 0.0 && self.plant.motor_tau < self.sim.dt {
+            bail!(
+                "plant.motor_tau ({}) must be 0 or at least one step of sim.dt ({}) for RK4 to resolve it",
+                self.plant.motor_tau,
+                self.sim.dt
+            );
         }
         non_negative(
             "plant.drag_coeff_translational",

@@ -67,10 +67,10 @@ fn shader_structs_match_the_rust_structs() {
     let m = module();
     let params = rust_layout!(FlightParams; g, mass_ctrl, inv_m, inv_m_pay, inv_jx, inv_jy, inv_jz, inv_jx_pay,
         inv_jy_pay, inv_jz_pay, ax, ay, az, k, kl, d, inv_4k, inv_2kl, inv_4d, omega_max_sq, dt, half_dt, sixth_dt,
-        n_steps, t_payload, prefilter_keep, n_filter, _pad1, tilt_bound, pos_bound, yaw_bound, _pad0, reference,
+        n_steps, t_payload, prefilter_keep, n_filter, inv_motor_tau, tilt_bound, pos_bound, yaw_bound, omega_hover, reference,
         initial, pid, weights, mode, anfis, initial_motion, drag_translational, air, noise_seed, noise, wind, noise_sigma);
     assert_eq!(wgsl_layout(&m, "FlightParams"), params);
-    let state = rust_layout!(FlightState; rel_state, integ, filt, pref, itae, block, step, status, diverged_at, cost);
+    let state = rust_layout!(FlightState; rel_state, integ, filt, pref, itae, block, step, status, diverged_at, cost, rotor);
     assert_eq!(wgsl_layout(&m, "FlightState"), state);
     let dispatch =
         rust_layout!(quadtune::backend::gpu::Dispatch; first_pair, pairs, scenarios, steps);
@@ -195,8 +195,9 @@ fn five_hundred_particles_are_bit_identical_over_the_full_flight() {
 }
 
 /// The realism terms (SPEC §10) flown on both sides: a true plant unknown
-/// to the controller (mass +20 %, inertia +30 %, rotors −5 %), a tilted,
-/// moving start, drag in a 3 m/s wind with a 5 m/s gust and a sine, noise
+/// to the controller (mass +20 %, inertia +30 %, rotors −5 %), 30 ms of
+/// motor lag, a tilted,
+/// moving start, drag in a 1 m/s wind with a 2 m/s gust and a sine, noise
 /// on every measured channel, and the payload scenario on top; diverging
 /// flights included.
 #[test]
@@ -212,9 +213,10 @@ fn a_true_plant_and_a_disturbed_start_are_bit_identical() {
     cfg.reference.initial_attitude = [0.1, -0.05];
     cfg.reference.initial_velocity = [0.2, -0.1, 0.1];
     cfg.reference.initial_body_rates = [0.3, 0.0, -0.2];
+    cfg.plant.motor_tau = 0.03;
     cfg.plant.drag_coeff_translational = 0.1;
-    cfg.wind.mean = [3.0, -1.0, 0.2];
-    cfg.wind.gust_amplitude = 5.0;
+    cfg.wind.mean = [1.0, -0.5, 0.2];
+    cfg.wind.gust_amplitude = 2.0;
     cfg.wind.gust_direction = [0.3, 1.0, 0.0];
     cfg.wind.gust_start = 2.0;
     cfg.wind.gust_length = 4.0;
@@ -231,7 +233,10 @@ fn a_true_plant_and_a_disturbed_start_are_bit_identical() {
         payload: 0.15,
         at: 5.0,
     });
-    let (sc, gains) = swarm_batch(&cfg, 200);
+    // The controllers are trained on the paper's flight, then flown in this one.
+    let fam = Families::train(&Config::default()).unwrap();
+    let sc = tuning_scenarios(&cfg, &fam).unwrap();
+    let gains = random_swarm(200, 1, cfg.tune.lower, cfg.tune.upper);
     let batch = Batch {
         scenarios: &sc,
         gains: &gains,
@@ -239,7 +244,7 @@ fn a_true_plant_and_a_disturbed_start_are_bit_identical() {
     let cpu = fly_both(
         &mut g,
         &batch,
-        "true plant, disturbed start, wind, drag, noise",
+        "true plant, disturbed start, motor lag, wind, drag, noise",
     );
     let diverged = cpu
         .iter()

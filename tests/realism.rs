@@ -249,6 +249,88 @@ fn noise_raises_the_itae_and_spreads_it_over_seeds() {
     assert_eq!(fly(&noisy(3)), runs[2]);
 }
 
+/// The "every term on": motor lag 30 ms, drag 0.1 N·s/m, a 3 m/s
+/// wind with a 5 m/s gust, noise on every channel, true mass +20 % and
+/// inertia +30 % unknown to the controller, a tilted start.
+fn everything() -> Config {
+    let mut cfg = realistic();
+    cfg.truth.thrust_coeff_scale = 1.0;
+    cfg.truth.arm_length_scale = 1.0;
+    cfg.truth.drag_coeff_scale = 1.0;
+    cfg.plant.motor_tau = 0.03;
+    cfg.plant.drag_coeff_translational = 0.1;
+    cfg.wind.mean = [2.4, -1.8, 0.0];
+    cfg.wind.gust_amplitude = 5.0;
+    cfg.wind.gust_direction = [1.0, 1.0, 0.0];
+    cfg.wind.gust_start = 10.0;
+    cfg.wind.gust_length = 4.0;
+    cfg.noise = noisy(9).noise;
+    cfg
+}
+
+#[test]
+fn every_term_on_agrees_with_the_f64_model_and_the_lag_shows() {
+    let cfg = everything();
+    let f32_flight = fly_recorded(&FlightParams::pid(&cfg), &UNIT_GAINS);
+    assert_eq!(f32_flight.last.status(), Some(Status::Finished));
+    let seed = cfg.noise.seed as u32;
+    let same = |k: u32, ch: usize| irwin_hall(seed, k, ch as u32) as f64;
+    let f64_flight = fly_pid64_with_noise(&cfg, &same);
+    let (pos, ang, rel, rel_psi) = distance(&f32_flight, &f64_flight);
+    eprintln!("everything: position {pos:e} m, angle {ang:e} rad, ITAE xyz {rel:e}, ψ {rel_psi:e}");
+    // Measured: 3.6e-5 m, 1.4e-5 rad, ITAE 3.6e-6 (x, y, z), 2.0e-6 (ψ).
+    assert!(pos < 3e-4, "position differs by {pos:e} m");
+    assert!(ang < 5e-5, "attitude differs by {ang:e} rad");
+    assert!(rel < 1e-4, "ITAE x, y, z differs by {rel:e}");
+    assert!(rel_psi < 1e-3, "ITAE ψ differs by {rel_psi:e}");
+    // The lag is seen: an f64 model with none, or with twice it, is far off.
+    for tau in [0.0, 0.06] {
+        let mut other = cfg.clone();
+        other.plant.motor_tau = tau;
+        let (_, ang, _, _) = distance(&f32_flight, &fly_pid64_with_noise(&other, &same));
+        assert!(ang > 1e-3, "motor_tau {tau} must show: {ang:e}");
+    }
+    // The rotors start at hover and stay within their limit.
+    let r0 = f32_flight.samples[0].rotor;
+    let hover = (0.65f64 * 1.2 * 9.81 / (4.0 * 3.13e-5)).sqrt() as f32;
+    assert!(
+        r0.iter().all(|w| (w - hover).abs() < 1e-2),
+        "{r0:?} vs {hover}"
+    );
+    assert!(f32_flight
+        .samples
+        .iter()
+        .all(|s| s.rotor.iter().all(|w| (0.0..=400.01).contains(w))));
+}
+
+#[test]
+fn motor_lag_erodes_the_attitude_loops_and_too_much_of_it_diverges() {
+    let fly = |tau: f64| {
+        let mut cfg = Config::default();
+        cfg.plant.motor_tau = tau;
+        let f = fly_recorded(&FlightParams::pid(&cfg), &UNIT_GAINS);
+        let m = f.metrics(&cfg);
+        (
+            f.last.status(),
+            f.itae(),
+            m[0].1.overshoot_pct.unwrap_or(0.0),
+        )
+    };
+    let runs: Vec<_> = [0.0, 0.01, 0.03, 0.05].iter().map(|&t| fly(t)).collect();
+    for w in runs.windows(2) {
+        let ((_, a, mp_a), (_, b, mp_b)) = (&w[0], &w[1]);
+        // The lag delays the torques: φ and θ track their commands worse…
+        assert!(b[3] > a[3] && b[4] > a[4], "attitude ITAE {a:?} → {b:?}");
+        // …and x overshoots no less (measured 5.12 → 5.13 % at 30–50 ms).
+        assert!(mp_b >= &(mp_a - 1e-3), "x overshoot {mp_a} → {mp_b}");
+    }
+    assert!(runs.iter().all(|r| r.0 == Some(Status::Finished)));
+    // 150 ms of lag is more than Table 4's gains can carry (100 ms still
+    // flies, its cost ×9 from the yaw loop).
+    assert_eq!(fly(0.1).0, Some(Status::Finished));
+    assert_eq!(fly(0.15).0, Some(Status::Diverged));
+}
+
 #[test]
 fn bad_realism_values_are_one_line_errors() {
     let dir = tempfile::tempdir().unwrap();

@@ -28,7 +28,7 @@
 //! 1e-3 from the f64 model; in error coordinates it keeps full precision.
 
 use super::anfis_layout::{AnfisBlock, CONSEQUENTS, DE_CENTRES, DE_WIDTHS, E_CENTRES, E_WIDTHS};
-use super::fmath::{exp, o, select, sincos};
+use super::fmath::{exp, o, select, sincos, sqrt};
 use super::lane::{Lane, Mask};
 use super::noise::irwin_hall;
 use super::params::{
@@ -104,9 +104,12 @@ pub struct FlightState {
     pub diverged_at: u32,
     /// Weighted ITAE, s²·m (Finished), or the ranked penalty (Diverged).
     pub cost: f32,
+    /// Rotor speeds ω₁…ω₄, rad/s, with motor lag (0 without: the rotors
+    /// then follow their command at once).
+    pub rotor: [f32; 4],
 }
 
-const _: () = assert!(std::mem::size_of::<FlightState>() == 176);
+const _: () = assert!(std::mem::size_of::<FlightState>() == 192);
 
 impl FlightState {
     /// Its status; `None` for a code no kernel writes (a corrupted read-back).
@@ -146,6 +149,7 @@ pub struct FlightLanes<L: Lane> {
     /// As f32: exact, since a flight has at most 2²⁴ steps.
     pub diverged_at: L,
     pub cost: L,
+    pub rotor: [L; 4],
 }
 
 impl<L: Lane> FlightLanes<L> {
@@ -179,6 +183,7 @@ impl<L: Lane> FlightLanes<L> {
             diverged,
             diverged_at: f(&|s| s.diverged_at as f32),
             cost: f(&|s| s.cost),
+            rotor: std::array::from_fn(|j| arr(&|s, j| s.rotor[j], j)),
         }
     }
 
@@ -207,6 +212,7 @@ impl<L: Lane> FlightLanes<L> {
             status: status as u32,
             diverged_at,
             cost: self.cost.lane(i),
+            rotor: self.rotor.map(|v| v.lane(i)),
         }
     }
 }
@@ -232,8 +238,12 @@ pub struct Sample {
     /// Channel commands: θ_d, φ_d (rad), z thrust without its m·g
     /// feed-forward (N), τφ, τθ, τψ (N·m).
     pub u: [f32; 6],
-    /// T (N), τφ, τθ, τψ (N·m) after the actuator limits.
+    /// T (N), τφ, τθ, τψ (N·m) after the actuator limits (and the lag).
     pub applied: [f32; 4],
+    /// Rotor speeds ω₁…ω₄, rad/s: the lagging state, or the command.
+    pub rotor: [f32; 4],
+    /// The wind the step flies in, m/s, earth frame.
+    pub wind: [f32; 3],
 }
 
 /// Receives every step's [`Sample`] of lane 0; `()` discards them (the batch path).
@@ -273,6 +283,10 @@ pub fn init_state(fp: &FlightParams) -> FlightState {
     st.rel_state[4] = fp.initial_motion[1];
     for i in 0..6 {
         st.rel_state[6 + i] = fp.initial_motion[2 + i];
+    }
+    // With motor lag the rotors start at the true plant's hover speed.
+    if fp.inv_motor_tau != 0.0 {
+        st.rotor = [fp.omega_hover; 4];
     }
     st.pref = [
         st.rel_state[0],
@@ -418,9 +432,16 @@ pub fn rk4<L: Lane>(
     std::array::from_fn(|i| state[i] + h6 * o(o(k1[i] + c::<L>(2.0) * o(k2[i] + k3[i])) + k4[i]))
 }
 
-/// Actuators (eq. 13–14): Ωs = Ma⁻¹U, each ωᵢ² clamped to [0, ω_max²], U = Ma·Ωs.
+/// The controller's allocation (eq. 13–14): Ωs = Ma⁻¹U with the nominal
+/// Ma, each ωᵢ² clamped to [0, ω_max²].
 #[inline(always)]
-fn mix<L: Lane>(fp: &FlightParams, thrust: L, tau_phi: L, tau_theta: L, tau_psi: L) -> [L; 4] {
+fn omega_sq_command<L: Lane>(
+    fp: &FlightParams,
+    thrust: L,
+    tau_phi: L,
+    tau_theta: L,
+    tau_psi: L,
+) -> [L; 4] {
     // Each rotor's share of the demand, in ω² (rad²/s²).
     let lift = thrust * c(fp.inv_4k);
     let roll = tau_phi * c(fp.inv_2kl);
@@ -432,12 +453,92 @@ fn mix<L: Lane>(fp: &FlightParams, thrust: L, tau_phi: L, tau_theta: L, tau_psi:
     let w2 = (o(lift - roll) + yaw).max(zero).min(top);
     let w3 = (o(lift + pitch) - yaw).max(zero).min(top);
     let w4 = (o(lift + roll) + yaw).max(zero).min(top);
+    [w1, w2, w3, w4]
+}
+
+/// What the true rotors produce (eq. 13, U = Ma·Ωs): T, τφ, τθ, τψ from ωᵢ².
+#[inline(always)]
+fn forces<L: Lane>(fp: &FlightParams, w: &[L; 4]) -> [L; 4] {
+    let [w1, w2, w3, w4] = *w;
     [
         c::<L>(fp.k) * o(o(o(w1 + w2) + w3) + w4),
         c::<L>(fp.kl) * (w4 - w2),
         c::<L>(fp.kl) * (w3 - w1),
         c::<L>(fp.d) * o(o(o(w2 - w1) + w4) - w3),
     ]
+}
+
+/// The 16-state right-hand side with motor lag: the rigid body under the
+/// forces of the current rotor speeds, and ω̇ᵢ = (ω_cmd,i − ωᵢ)/τ_m.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn deriv_lag<L: Lane>(
+    fp: &FlightParams,
+    state: &[L; 12],
+    rotor: &[L; 4],
+    omega_cmd: &[L; 4],
+    inv_m: L,
+    inv_j: &[L; 3],
+    air: &Air,
+) -> ([L; 12], [L; 4]) {
+    let sq = rotor.map(|w| o(w * w));
+    let u = forces(fp, &sq);
+    let d = deriv(fp, state, &u, inv_m, inv_j, air);
+    let tau = c::<L>(fp.inv_motor_tau);
+    let dw = std::array::from_fn(|i| o(o(omega_cmd[i] - rotor[i]) * tau));
+    (d, dw)
+}
+
+/// One RK4 step of the 16 states (rigid body and rotors) with the command
+/// and the air held.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+pub fn rk4_lag<L: Lane>(
+    fp: &FlightParams,
+    state: &[L; 12],
+    rotor: &[L; 4],
+    omega_cmd: &[L; 4],
+    inv_m: L,
+    inv_j: &[L; 3],
+    air: &Air,
+) -> ([L; 12], [L; 4]) {
+    let half = c::<L>(fp.half_dt);
+    let full = c::<L>(fp.dt);
+    let w_at = |h: L, k: &[L; 4]| -> [L; 4] { std::array::from_fn(|i| rotor[i] + h * k[i]) };
+    let (k1, r1) = deriv_lag(fp, state, rotor, omega_cmd, inv_m, inv_j, air);
+    let (k2, r2) = deriv_lag(
+        fp,
+        &axpy(state, half, &k1),
+        &w_at(half, &r1),
+        omega_cmd,
+        inv_m,
+        inv_j,
+        air,
+    );
+    let (k3, r3) = deriv_lag(
+        fp,
+        &axpy(state, half, &k2),
+        &w_at(half, &r2),
+        omega_cmd,
+        inv_m,
+        inv_j,
+        air,
+    );
+    let (k4, r4) = deriv_lag(
+        fp,
+        &axpy(state, full, &k3),
+        &w_at(full, &r3),
+        omega_cmd,
+        inv_m,
+        inv_j,
+        air,
+    );
+    let h6 = c::<L>(fp.sixth_dt);
+    let comb = |x: L, a: L, b: L, cc: L, d: L| x + h6 * o(o(a + c::<L>(2.0) * o(b + cc)) + d);
+    (
+        std::array::from_fn(|i| comb(state[i], k1[i], k2[i], k3[i], k4[i])),
+        std::array::from_fn(|i| comb(rotor[i], r1[i], r2[i], r3[i], r4[i])),
+    )
 }
 
 /// Normalised membership values of one input's 3 Gaussian MFs, in the log
@@ -645,7 +746,15 @@ fn step<L: Lane, O: StepObserver>(
     let tau_psi = control(fp, g, 5, epsi, depsi, st.integ[5]);
     let thrust = c::<L>(o(fp.mass_ctrl * fp.g)) + uz;
 
-    let u = mix(fp, thrust, tau_phi, tau_theta, tau_psi);
+    let omega_sq = omega_sq_command(fp, thrust, tau_phi, tau_theta, tau_psi);
+    let lag = fp.inv_motor_tau != 0.0;
+    // Without lag the rotors are at their command; with it, at their state.
+    let (u, omega_cmd) = if lag {
+        let cmd = omega_sq.map(sqrt);
+        (forces(fp, &st.rotor.map(|w| o(w * w))), cmd)
+    } else {
+        (forces(fp, &omega_sq), omega_sq)
+    };
     let pay = t >= fp.t_payload;
     let inv_m_now = select(fp.inv_m, fp.inv_m_pay, pay);
     let inv_m = c(inv_m_now);
@@ -692,9 +801,20 @@ fn step<L: Lane, O: StepObserver>(
             integ: st.integ.map(l0),
             u: [theta_d, phi_d, uz, tau_phi, tau_theta, tau_psi].map(l0),
             applied: u.map(l0),
+            rotor: if lag {
+                st.rotor.map(l0)
+            } else {
+                omega_sq.map(|w| sqrt(w).lane(0))
+            },
+            wind: air.wind,
         });
     }
-    let mut next = rk4(fp, &state, &u, inv_m, &inv_j, &air);
+    let (mut next, rotor_next) = if lag {
+        rk4_lag(fp, &state, &st.rotor, &omega_cmd, inv_m, &inv_j, &air)
+    } else {
+        (rk4(fp, &state, &u, inv_m, &inv_j, &air), st.rotor)
+    };
+    st.rotor = std::array::from_fn(|i| select(st.rotor[i], rotor_next[i], live));
     let dx = reference_increment(fp, 0, k);
     let dy = reference_increment(fp, 1, k);
     let dz = reference_increment(fp, 2, k);

@@ -89,6 +89,23 @@ pub fn sincos<L: Lane>(x: L) -> (L, L) {
     (sin, cos)
 }
 
+/// √x for x ≥ 0 in f32 from +, −, × and bit casts only (exact on every
+/// backend, unlike WGSL's `sqrt`, whose precision is the driver's): a
+/// bit-trick seed for 1/√x, three Newton steps, then x·(1/√x). Relative
+/// error < 5e-7 on [1e-30, 1e30] (tested); √0 = 0 (below 1e-30, x·1e15).
+#[inline(always)]
+pub fn sqrt<L: Lane>(x: L) -> L {
+    // The seed and the Newton steps on max(x, 1e-30): at x = 0 the seed's
+    // square would overflow to ∞ and 0·∞ give NaN; x·y is still exactly 0.
+    let xs = x.max(c(1e-30));
+    let mut y = L::rsqrt_seed(xs);
+    let half_x = o(c::<L>(0.5) * xs);
+    for _ in 0..3 {
+        y = y * o(c::<L>(1.5) - o(half_x * o(y * y)));
+    }
+    o(x * y)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -122,5 +139,21 @@ mod tests {
         }
         assert!(worst < 5e-7, "sincos worst absolute error {worst}");
         assert_eq!(sincos(0.0f32), (0.0, 1.0));
+    }
+
+    #[test]
+    fn sqrt_is_close_to_libm() {
+        let mut worst = 0.0f64;
+        let mut x = 1e-30f32;
+        while x < 1e30 {
+            let got = sqrt(x) as f64;
+            let want = (x as f64).sqrt();
+            worst = worst.max(((got - want) / want).abs());
+            x *= 1.0173;
+        }
+        assert!(worst < 5e-7, "sqrt worst relative error {worst}");
+        assert_eq!(sqrt(0.0f32), 0.0);
+        assert!(sqrt(1e-35f32).is_finite() && sqrt(1e-35f32) >= 0.0);
+        assert!((sqrt(160000.0f32) - 400.0).abs() < 1e-3);
     }
 }

@@ -42,6 +42,8 @@ pub trait Lane:
     fn pow2i(n: Self) -> Self;
     /// Masks of q = (n as i32) & 3 being 0, 1 and 2.
     fn quadrant(n: Self) -> (Self::M, Self::M, Self::M);
+    /// The bit-trick seed of 1/√x: from_bits(0x5f3759df − (bits(x) >> 1)).
+    fn rsqrt_seed(x: Self) -> Self;
 }
 
 impl Mask for bool {
@@ -122,6 +124,10 @@ impl Lane for f32 {
     fn quadrant(n: Self) -> (bool, bool, bool) {
         let q = (n as i32) & 3;
         (q == 0, q == 1, q == 2)
+    }
+    #[inline(always)]
+    fn rsqrt_seed(x: Self) -> Self {
+        f32::from_bits(0x5f37_59df_u32.wrapping_sub(x.to_bits() >> 1))
     }
 }
 
@@ -275,6 +281,10 @@ impl Lane for F32x8 {
             Mask8(q.map(|v| word(v == 2))),
         )
     }
+    #[inline(always)]
+    fn rsqrt_seed(x: Self) -> Self {
+        F32x8(x.0.map(f32::rsqrt_seed))
+    }
 }
 
 /// An f32 lane that counts its operations (one flight), to state the
@@ -388,5 +398,9 @@ impl Lane for Counted {
     fn quadrant(n: Self) -> (bool, bool, bool) {
         count(3);
         f32::quadrant(n.0)
+    }
+    fn rsqrt_seed(x: Self) -> Self {
+        count(3);
+        Counted(f32::rsqrt_seed(x.0))
     }
 }

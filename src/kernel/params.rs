@@ -105,16 +105,17 @@ pub struct FlightParams {
     /// N of the derivative filter kd·N·s/(s+N), rad/s (default 100; the
     /// filter state is updated as f + dt·ė).
     pub n_filter: f32,
-    /// Padding (keeps the shader's offsets; always 0).
-    pub _pad1: f32,
+    /// 1/τ_m of the motor lag, 1/s; 0 = instantaneous rotors (default).
+    pub inv_motor_tau: f32,
     /// |φ|, |θ| must stay below this, rad (π/2 − envelope.tilt_margin).
     pub tilt_bound: f32,
     /// |x − x_r|, |y − y_r|, |z − z_r| bound, m (default 10).
     pub pos_bound: f32,
     /// |ψ − ψ_r| bound, rad (default 3.14).
     pub yaw_bound: f32,
-    /// Padding (the arrays start on a 16-byte boundary; always 0).
-    pub _pad0: f32,
+    /// Hover speed of the true plant's rotors, √(m·g/(4k)), rad/s: where
+    /// they start with motor lag.
+    pub omega_hover: f32,
     /// Per reference axis x, y, z, ψ (m or rad): offset, step, step_at (s),
     /// ramp (per s), ramp_at (s), amplitude, omega (rad/s), phase (rad), then
     /// 2·amplitude·sin(omega·dt/2) (the sine's exact increment over one step
@@ -275,11 +276,15 @@ impl FlightParams {
                 0.0
             },
             n_filter: cfg.pid.derivative_filter as f32,
-            _pad1: 0.0,
+            inv_motor_tau: if p.motor_tau > 0.0 {
+                (1.0 / p.motor_tau) as f32
+            } else {
+                0.0
+            },
             tilt_bound: (std::f64::consts::FRAC_PI_2 - cfg.envelope.tilt_margin) as f32,
             pos_bound: cfg.envelope.max_position_error as f32,
             yaw_bound: cfg.envelope.max_yaw_error as f32,
-            _pad0: 0.0,
+            omega_hover: (p.mass * p.g / (4.0 * p.thrust_coeff)).sqrt() as f32,
             reference: r.axes().map(|a| axis_block(a, dt)),
             initial: r.initial.map(|v| v as f32),
             pid,

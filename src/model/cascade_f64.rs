@@ -82,6 +82,8 @@ pub fn fly_pid64_with_noise(cfg: &Config, noise: &dyn Fn(u32, usize) -> f64) -> 
         rates[1], rates[2],
     ]);
     let mut pref = init;
+    // With motor lag the rotors are states, starting at the true hover speed.
+    let mut rotor = Vector4::from_element(unloaded.hover_speed());
     let mut integ = [0.0f64; 6];
     let mut filt = [0.0f64; 6];
     let mut itae = [0.0f64; 6];
@@ -130,8 +132,14 @@ pub fn fly_pid64_with_noise(cfg: &Config, noise: &dyn Fn(u32, usize) -> f64) -> 
         } else {
             &unloaded
         };
-        let u = plant.actuate(&u);
-        s = plant.rk4(&s, &u, &wind64(&cfg.wind, t), dt);
+        let wind = wind64(&cfg.wind, t);
+        if plant.motor_tau > 0.0 {
+            let w_cmd = plant.commanded_omega_sq(&u).map(f64::sqrt);
+            (s, rotor) = plant.rk4_lag(&s, &rotor, &w_cmd, &wind, dt);
+        } else {
+            let u = plant.actuate(&u);
+            s = plant.rk4(&s, &u, &wind, dt);
+        }
         for c in 0..6 {
             integ[c] += dt * e[c];
             filt[c] += dt * nf * (e[c] - filt[c]);

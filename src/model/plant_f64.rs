@@ -76,6 +76,8 @@ pub struct Plant64 {
     pub omega_max_sq: f64,
     /// Translational drag c_d, N·s/m.
     pub drag: f64,
+    /// Motor time constant τ_m, s (0: rotors at their command).
+    pub motor_tau: f64,
 }
 
 impl Plant64 {
@@ -97,6 +99,7 @@ impl Plant64 {
             ma_inv,
             omega_max_sq: p.omega_max * p.omega_max,
             drag: p.drag_coeff_translational,
+            motor_tau: p.motor_tau,
         }
     }
 
@@ -149,6 +152,44 @@ impl Plant64 {
             eta: eta_dot,
             omega: omega_dot,
         }
+    }
+
+    /// The controller's allocation alone: the clamped ωᵢ² it commands.
+    pub fn commanded_omega_sq(&self, u: &Vector4<f64>) -> Vector4<f64> {
+        (self.ma_inv * u).map(|v| v.clamp(0.0, self.omega_max_sq))
+    }
+
+    /// Rotor speeds at hover: √(m·g/(4k)) with this plant's m and k.
+    pub fn hover_speed(&self) -> f64 {
+        (self.mass * self.g / self.ma[(0, 0)] / 4.0).sqrt()
+    }
+
+    /// With motor lag: the rigid body under the thrust and torques of the
+    /// rotor speeds `w` (U = Ma·(ω₁², …, ω₄²)) and the rotors' first-order
+    /// response ẇ = (w_cmd − w)/τ_m, one RK4 step of length h.
+    pub fn rk4_lag(
+        &self,
+        s: &State64,
+        w: &Vector4<f64>,
+        w_cmd: &Vector4<f64>,
+        wind: &Vector3<f64>,
+        h: f64,
+    ) -> (State64, Vector4<f64>) {
+        let f = |s: &State64, w: &Vector4<f64>| {
+            let u = self.ma * w.component_mul(w);
+            (self.derivative(s, &u, wind), (w_cmd - w) / self.motor_tau)
+        };
+        let (k1, r1) = f(s, w);
+        let (k2, r2) = f(&s.add_scaled(h / 2.0, &k1), &(w + r1 * (h / 2.0)));
+        let (k3, r3) = f(&s.add_scaled(h / 2.0, &k2), &(w + r2 * (h / 2.0)));
+        let (k4, r4) = f(&s.add_scaled(h, &k3), &(w + r3 * h));
+        let next = State64 {
+            pos: s.pos + (k1.pos + k2.pos * 2.0 + k3.pos * 2.0 + k4.pos) * (h / 6.0),
+            vel: s.vel + (k1.vel + k2.vel * 2.0 + k3.vel * 2.0 + k4.vel) * (h / 6.0),
+            eta: s.eta + (k1.eta + k2.eta * 2.0 + k3.eta * 2.0 + k4.eta) * (h / 6.0),
+            omega: s.omega + (k1.omega + k2.omega * 2.0 + k3.omega * 2.0 + k4.omega) * (h / 6.0),
+        };
+        (next, w + (r1 + r2 * 2.0 + r3 * 2.0 + r4) * (h / 6.0))
     }
 
     /// One classical RK4 step of length h with U and the wind held.
