@@ -141,7 +141,8 @@ fn simulate_writes_metrics_trajectory_and_figures() {
     let csv = String::from_utf8(read(&a.join("trajectory.csv"))).unwrap();
     let mut lines = csv.lines();
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    assert_eq!(header.len(), 27);
+    assert_eq!(header.len(), 34);
+    assert_eq!((header[27], header[33]), ("omega1[rad/s]", "wind_z[m/s]"));
     assert_eq!((header[0], header[1], header[3]), ("t[s]", "x[m]", "z[m]"));
     let rows: Vec<Vec<f64>> = lines
         .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
@@ -158,6 +159,11 @@ fn simulate_writes_metrics_trajectory_and_figures() {
         "the payload must pull z down"
     );
     assert!(read(&a.join("response_x.png")).starts_with(b"\x89PNG"));
+    assert!(read(&a.join("rotors.png")).starts_with(b"\x89PNG"));
+    assert!(read(&a.join("wind.png")).starts_with(b"\x89PNG"));
+    // Without lag the rotors are at their command: near hover, within ω_max.
+    let hover = (0.65f64 * 9.81 / (4.0 * 3.13e-5)).sqrt();
+    assert!((rows[3][27] - hover).abs() < 5.0, "ω1 {} vs hover {hover}", rows[3][27]);
     // No temporary files are left behind.
     assert!(std::fs::read_dir(&a).unwrap().all(|e| !e
         .unwrap()

@@ -107,6 +107,7 @@ pub fn run(a: SimulateArgs) -> Result<()> {
     )?;
     trajectory::write_csv(&a.out.join("trajectory.csv"), &flight.samples, a.csv_every)?;
     figures::response_figures(&a.out, &[(name, &flight)])?;
+    figures::realism_figures(&a.out, &flight)?;
     super::output::out(&format!("wrote {}\n", a.out.display()));
     Ok(())
 }

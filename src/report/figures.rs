@@ -59,3 +59,40 @@ pub fn response_figures(dir: &Path, flights: &[(&str, &Recorded)]) -> Result<()>
     }
     Ok(())
 }
+
+/// The plant's inputs of one flight (SPEC §10): the four rotor speeds
+/// (`rotors.png`) and the three wind components (`wind.png`).
+pub fn realism_figures(dir: &Path, flight: &Recorded) -> Result<()> {
+    let series = |names: &[&'static str], get: &dyn Fn(&crate::kernel::flight::Sample, usize) -> f32| {
+        names
+            .iter()
+            .enumerate()
+            .map(|(i, name)| plots::Series {
+                name,
+                points: plots::decimate(
+                    flight
+                        .samples
+                        .iter()
+                        .map(|s| (s.t as f64, get(s, i) as f64))
+                        .collect(),
+                    3000,
+                ),
+                thin: false,
+            })
+            .collect::<Vec<_>>()
+    };
+    plots::line_chart(
+        &dir.join("rotors.png"),
+        "rotor speeds",
+        "t (s)",
+        "ω (rad/s)",
+        &series(&["ω1", "ω2", "ω3", "ω4"], &|s, i| s.rotor[i]),
+    )?;
+    plots::line_chart(
+        &dir.join("wind.png"),
+        "wind (earth frame)",
+        "t (s)",
+        "w (m/s)",
+        &series(&["x", "y", "z"], &|s, i| s.wind[i]),
+    )
+}
