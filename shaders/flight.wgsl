@@ -93,6 +93,13 @@ struct Dispatch {
 // (keep in sync with `FlightResult` in src/backend/mod.rs).
 @group(0) @binding(4) var<storage, read_write> results: array<vec4<u32>>;
 
+// Realism terms compiled in (pipeline-overridable; the host sets them from
+// the batch's scenarios, so the paper's plant runs without their code). The
+// CPU twin tests the same per-scenario flags.
+override AIR: bool = true;
+override NOISE: bool = true;
+override LAG: bool = true;
+
 // `Status` codes (src/kernel/flight.rs).
 const FLYING: u32 = 0u;
 const FINISHED: u32 = 1u;
@@ -233,7 +240,7 @@ fn init_state(fp: ptr<function, FlightParams>) -> FlightState {
     st.rel_state[9] = (*fp).initial_motion[5];
     st.rel_state[10] = (*fp).initial_motion[6];
     st.rel_state[11] = (*fp).initial_motion[7];
-    if ((*fp).inv_motor_tau != 0.0f) {
+    if (LAG && (*fp).inv_motor_tau != 0.0f) {
         st.rotor = vec4<f32>((*fp).omega_hover);
     }
     st.pref[0] = st.rel_state[0];
@@ -580,7 +587,7 @@ fn step(fp: ptr<function, FlightParams>, g0: u32, st: ptr<function, FlightState>
     // What the controller measures (twin of `sensed` in kernel::flight::step).
     var sensed = array<f32, 7>(state[0], state[1], state[2], state[3], state[4], state[5], state[8]);
     var psi_ctrl = psi_rel;
-    if ((*fp).noise != 0u) {
+    if (NOISE && (*fp).noise != 0u) {
         sensed[0] = o(state[0] + o((*fp).noise_sigma[0] * irwin_hall((*fp).noise_seed, k, 0u)));
         sensed[1] = o(state[1] + o((*fp).noise_sigma[1] * irwin_hall((*fp).noise_seed, k, 1u)));
         sensed[2] = o(state[2] + o((*fp).noise_sigma[2] * irwin_hall((*fp).noise_seed, k, 2u)));
@@ -618,7 +625,7 @@ fn step(fp: ptr<function, FlightParams>, g0: u32, st: ptr<function, FlightState>
     let thrust = o((*fp).mass_ctrl * (*fp).g) + uz;
 
     let omega_sq = omega_sq_command(fp, thrust, tau_phi, tau_theta, tau_psi);
-    let lag = (*fp).inv_motor_tau != 0.0f;
+    let lag = LAG && (*fp).inv_motor_tau != 0.0f;
     // Without lag the rotors are at their command; with it, at their state.
     var u = forces(fp, omega_sq);
     var omega_cmd = omega_sq;
@@ -634,7 +641,7 @@ fn step(fp: ptr<function, FlightParams>, g0: u32, st: ptr<function, FlightState>
         select((*fp).inv_jz, (*fp).inv_jz_pay, pay),
     );
     var air = Air(false, vec3<f32>(0.0f, 0.0f, 0.0f), 0.0f);
-    if ((*fp).air != 0u) {
+    if (AIR && (*fp).air != 0u) {
         air = Air(true, vec3<f32>(wind(fp, 0u, t), wind(fp, 1u, t), wind(fp, 2u, t)), o((*fp).drag_translational * inv_m));
     }
     var next: array<f32, 12>;

@@ -163,7 +163,11 @@ fn simulate_writes_metrics_trajectory_and_figures() {
     assert!(read(&a.join("wind.png")).starts_with(b"\x89PNG"));
     // Without lag the rotors are at their command: near hover, within ω_max.
     let hover = (0.65f64 * 9.81 / (4.0 * 3.13e-5)).sqrt();
-    assert!((rows[3][27] - hover).abs() < 5.0, "ω1 {} vs hover {hover}", rows[3][27]);
+    assert!(
+        (rows[3][27] - hover).abs() < 5.0,
+        "ω1 {} vs hover {hover}",
+        rows[3][27]
+    );
     // No temporary files are left behind.
     assert!(std::fs::read_dir(&a).unwrap().all(|e| !e
         .unwrap()

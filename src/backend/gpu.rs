@@ -194,7 +194,12 @@ pub struct GpuBackend {
     pub info: AdapterSummary,
     device: wgpu::Device,
     queue: wgpu::Queue,
-    pipeline: wgpu::ComputePipeline,
+    module: wgpu::ShaderModule,
+    pipeline_layout: wgpu::PipelineLayout,
+    /// One pipeline per set of realism terms a batch uses (`Terms` bits),
+    /// built on first use: the shader's `override` flags turn the unused
+    /// terms' code off, so the paper's plant runs the code it always ran.
+    pipelines: [Option<wgpu::ComputePipeline>; 8],
     layout: wgpu::BindGroupLayout,
     buffers: Option<Buffers>,
     chunk_steps: u32,
@@ -203,6 +208,43 @@ pub struct GpuBackend {
     max_groups: u32,
     /// Largest storage binding, bytes.
     max_binding: u64,
+}
+
+/// Realism terms a batch flies with, as bits of a pipeline index.
+const AIR: usize = 1;
+const NOISE: usize = 2;
+const LAG: usize = 4;
+
+/// The terms any scenario of `scenarios` uses.
+fn terms(scenarios: &[FlightParams]) -> usize {
+    scenarios.iter().fold(0, |t, p| {
+        t | if p.air != 0 { AIR } else { 0 }
+            | if p.noise != 0 { NOISE } else { 0 }
+            | if p.inv_motor_tau != 0.0 { LAG } else { 0 }
+    })
+}
+
+/// The flight pipeline with the shader's `AIR`, `NOISE` and `LAG` overrides
+/// set from `terms`.
+fn build_pipeline(
+    device: &wgpu::Device,
+    module: &wgpu::ShaderModule,
+    layout: &wgpu::PipelineLayout,
+    terms: usize,
+) -> wgpu::ComputePipeline {
+    let on = |bit: usize| if terms & bit != 0 { 1.0 } else { 0.0 };
+    let constants = [("AIR", on(AIR)), ("NOISE", on(NOISE)), ("LAG", on(LAG))];
+    device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+        label: Some("flight"),
+        layout: Some(layout),
+        module,
+        entry_point: Some("main"),
+        compilation_options: wgpu::PipelineCompilationOptions {
+            constants: &constants,
+            ..Default::default()
+        },
+        cache: None,
+    })
 }
 
 const STATE: u64 = std::mem::size_of::<FlightState>() as u64;
@@ -272,14 +314,7 @@ impl GpuBackend {
             bind_group_layouts: &[Some(&layout)],
             immediate_size: 0,
         });
-        let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-            label: Some("flight"),
-            layout: Some(&pl),
-            module: &module,
-            entry_point: Some("main"),
-            compilation_options: Default::default(),
-            cache: None,
-        });
+        let pipeline = build_pipeline(&device, &module, &pl, 0);
         if let Some(e) = pollster::block_on(scope.pop()) {
             bail!("the flight shader does not build on {}: {e}", info.name);
         }
@@ -292,7 +327,9 @@ impl GpuBackend {
             info,
             device,
             queue,
-            pipeline,
+            module,
+            pipeline_layout: pl,
+            pipelines: [Some(pipeline), None, None, None, None, None, None, None],
             layout,
             buffers: None,
             chunk_steps: opts.chunk_steps,
@@ -397,6 +434,16 @@ impl GpuBackend {
         full: bool,
     ) -> Result<Vec<u8>> {
         let n_scenarios = batch.scenarios.len();
+        let t = terms(batch.scenarios);
+        if self.pipelines[t].is_none() {
+            let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
+            let p = build_pipeline(&self.device, &self.module, &self.pipeline_layout, t);
+            if let Some(e) = pollster::block_on(scope.pop()) {
+                bail!("the flight shader does not build with realism terms {t:#b}: {e}");
+            }
+            self.pipelines[t] = Some(p);
+        }
+        let pipeline = self.pipelines[t].as_ref().expect("built above");
         let b = self
             .buffers
             .as_ref()
@@ -427,7 +474,7 @@ impl GpuBackend {
                 label: Some("chunk"),
                 timestamp_writes: None,
             });
-            pass.set_pipeline(&self.pipeline);
+            pass.set_pipeline(pipeline);
             pass.set_bind_group(0, &b.bind_group, &[]);
             pass.dispatch_workgroups(gx, gy, 1);
         }

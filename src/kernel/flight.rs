@@ -650,8 +650,15 @@ pub fn advance_lanes<L: Lane, O: StepObserver>(
     obs: &mut O,
 ) {
     let end = st.step.saturating_add(steps).min(fp.n_steps);
+    // The paper's plant gets a step compiled without the realism terms (the
+    // twin of the shader's `override` flags), so it runs the code it always ran.
+    let realism = fp.air != 0 || fp.noise != 0 || fp.inv_motor_tau != 0.0;
     while st.flying.any() && st.step < end {
-        step(fp, g, st, obs);
+        if realism {
+            step::<L, O, true>(fp, g, st, obs);
+        } else {
+            step::<L, O, false>(fp, g, st, obs);
+        }
     }
     if st.flying.any() && st.step == fp.n_steps {
         finish(fp, st);
@@ -678,7 +685,7 @@ fn finish<L: Lane>(fp: &FlightParams, st: &mut FlightLanes<L>) {
 }
 
 #[inline(always)]
-fn step<L: Lane, O: StepObserver>(
+fn step<L: Lane, O: StepObserver, const REALISM: bool>(
     fp: &FlightParams,
     g: &[L; 12],
     st: &mut FlightLanes<L>,
@@ -700,7 +707,8 @@ fn step<L: Lane, O: StepObserver>(
     let live = st.flying;
     // What the controller measures: the true x̃ ỹ z̃ φ θ ψ and ż, plus σ·n
     // when there is sensor noise (the same n for every lane: one scenario).
-    let sensed: [L; 7] = if fp.noise != 0 {
+    let noise = REALISM && fp.noise != 0;
+    let sensed: [L; 7] = if noise {
         let n = |ch: usize| {
             c::<L>(o(
                 fp.noise_sigma[ch] * irwin_hall(fp.noise_seed, k, ch as u32)
@@ -713,11 +721,7 @@ fn step<L: Lane, O: StepObserver>(
             state[0], state[1], state[2], state[3], state[4], state[5], state[8],
         ]
     };
-    let psi_ctrl = if fp.noise != 0 {
-        sensed[5] - c(rpsi)
-    } else {
-        psi_rel
-    };
+    let psi_ctrl = if noise { sensed[5] - c(rpsi) } else { psi_rel };
     // Prefilter (update, then use), as its distance to the raw reference.
     let keep = c::<L>(fp.prefilter_keep);
     let qx = keep * st.pref[0];
@@ -747,7 +751,7 @@ fn step<L: Lane, O: StepObserver>(
     let thrust = c::<L>(o(fp.mass_ctrl * fp.g)) + uz;
 
     let omega_sq = omega_sq_command(fp, thrust, tau_phi, tau_theta, tau_psi);
-    let lag = fp.inv_motor_tau != 0.0;
+    let lag = REALISM && fp.inv_motor_tau != 0.0;
     // Without lag the rotors are at their command; with it, at their state.
     let (u, omega_cmd) = if lag {
         let cmd = omega_sq.map(sqrt);
@@ -758,7 +762,7 @@ fn step<L: Lane, O: StepObserver>(
     let pay = t >= fp.t_payload;
     let inv_m_now = select(fp.inv_m, fp.inv_m_pay, pay);
     let inv_m = c(inv_m_now);
-    let air = if fp.air != 0 {
+    let air = if REALISM && fp.air != 0 {
         Air {
             on: true,
             wind: [wind(fp, 0, t), wind(fp, 1, t), wind(fp, 2, t)],

@@ -63,7 +63,8 @@ pub fn response_figures(dir: &Path, flights: &[(&str, &Recorded)]) -> Result<()>
 /// The plant's inputs of one flight (SPEC §10): the four rotor speeds
 /// (`rotors.png`) and the three wind components (`wind.png`).
 pub fn realism_figures(dir: &Path, flight: &Recorded) -> Result<()> {
-    let series = |names: &[&'static str], get: &dyn Fn(&crate::kernel::flight::Sample, usize) -> f32| {
+    let series = |names: &[&'static str],
+                  get: &dyn Fn(&crate::kernel::flight::Sample, usize) -> f32| {
         names
             .iter()
             .enumerate()
