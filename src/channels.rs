@@ -19,6 +19,10 @@ pub const CHANNEL_FAMILY: [usize; 6] = [0, 0, 1, 2, 2, 3];
 /// shaders/flight.wgsl.
 pub const CHANNEL_SIGN: [f32; 6] = [1.0, -1.0, 1.0, 1.0, 1.0, 1.0];
 
+/// Channels the controller measures (and sensor noise perturbs): the six
+/// controlled ones and ż, the z loop's D signal.
+pub const SENSED: [&str; 7] = ["x", "y", "z", "phi", "theta", "psi", "vz"];
+
 /// Axes with a reference trajectory: x, y, z, ψ (φ and θ follow the outer
 /// loops' commands).
 pub const REFERENCE_AXES: [&str; 4] = ["x", "y", "z", "psi"];

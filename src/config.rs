@@ -612,7 +612,7 @@ impl Config {
                 );
             }
         }
-        for (name, v) in ["x", "y", "z", "phi", "theta", "psi", "vz"]
+        for (name, v) in crate::channels::SENSED
             .iter()
             .zip(self.noise.sigma.as_array())
         {

@@ -506,33 +506,20 @@ pub fn rk4_lag<L: Lane>(
     let full = c::<L>(fp.dt);
     let w_at = |h: L, k: &[L; 4]| -> [L; 4] { std::array::from_fn(|i| rotor[i] + h * k[i]) };
     let (k1, r1) = deriv_lag(fp, state, rotor, omega_cmd, inv_m, inv_j, air);
-    let (k2, r2) = deriv_lag(
-        fp,
-        &axpy(state, half, &k1),
-        &w_at(half, &r1),
-        omega_cmd,
-        inv_m,
-        inv_j,
-        air,
-    );
-    let (k3, r3) = deriv_lag(
-        fp,
-        &axpy(state, half, &k2),
-        &w_at(half, &r2),
-        omega_cmd,
-        inv_m,
-        inv_j,
-        air,
-    );
-    let (k4, r4) = deriv_lag(
-        fp,
-        &axpy(state, full, &k3),
-        &w_at(full, &r3),
-        omega_cmd,
-        inv_m,
-        inv_j,
-        air,
-    );
+    let stage = |h: L, k: &[L; 12], r: &[L; 4]| {
+        deriv_lag(
+            fp,
+            &axpy(state, h, k),
+            &w_at(h, r),
+            omega_cmd,
+            inv_m,
+            inv_j,
+            air,
+        )
+    };
+    let (k2, r2) = stage(half, &k1, &r1);
+    let (k3, r3) = stage(half, &k2, &r2);
+    let (k4, r4) = stage(full, &k3, &r3);
     let h6 = c::<L>(fp.sixth_dt);
     let comb = |x: L, a: L, b: L, cc: L, d: L| x + h6 * o(o(a + c::<L>(2.0) * o(b + cc)) + d);
     (

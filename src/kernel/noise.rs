@@ -7,9 +7,8 @@
 
 use super::fmath::o;
 
-/// Measured channels, in `FlightParams::noise_sigma` order: x, y, z, φ, θ, ψ
-/// and ż (the rate the z loop's D term uses).
-pub const NOISE_CHANNELS: [&str; 7] = ["x", "y", "z", "phi", "theta", "psi", "vz"];
+/// Measured channels, in `FlightParams::noise_sigma` order.
+pub use crate::channels::SENSED as NOISE_CHANNELS;
 
 /// A 32-bit mixer with full avalanche (Wellons' "lowbias32").
 #[inline(always)]
