@@ -6,12 +6,12 @@
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use quadtune::anfis::train::{genfis1, train, MfKind, TrainOptions};
 use quadtune::backend::bench::bench_swarm;
-use quadtune::tune::bench::bench_params;
 use quadtune::backend::cpu::{CpuBackend, Width};
 use quadtune::backend::gpu::{GpuBackend, GpuOptions};
 use quadtune::backend::{Backend, Batch};
 use quadtune::config::Config;
 use quadtune::controllers::{training_data, Families};
+use quadtune::tune::bench::bench_params;
 use std::time::Duration;
 
 const STEPS: u32 = 1000;

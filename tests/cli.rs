@@ -56,7 +56,7 @@ fn malformed_configs_are_rejected_with_the_field_named() {
     );
     rejects(
         "[cost]\naggregate = \"median\"\n",
-        "unknown variant `median`",
+        "cost.aggregate \"median\": expected \"mean\", \"max\"",
     );
     rejects(
         "[cost.weights]\nx = -1.0\n",

@@ -190,6 +190,44 @@ fn tune_command_writes_the_whole_report() {
     );
 }
 
+/// A particle diverging in one of its scenarios counts as diverged in the
+/// swarm's history, whatever the aggregate.
+#[test]
+fn a_particle_diverging_in_one_of_two_scenarios_counts_as_diverged() {
+    use quadtune::config::{Aggregate, ScenarioConfig};
+    use quadtune::swarm::problem::BatchProblem;
+    let mut cfg = small(6.0, 4, 1);
+    // Ten times the mass at 1 s: the drone falls out of the envelope.
+    cfg.tune.scenarios = vec![
+        ScenarioConfig {
+            payload: 0.0,
+            at: 0.0,
+        },
+        ScenarioConfig {
+            payload: 10.0,
+            at: 1.0,
+        },
+    ];
+    let fam = quadtune::controllers::Families::train(&cfg).unwrap();
+    let mut backend = CpuBackend::new(2).unwrap();
+    for agg in [
+        Aggregate::Mean,
+        Aggregate::Max,
+        Aggregate::Cvar(0.5),
+        Aggregate::Quantile(0.5),
+    ] {
+        cfg.cost.aggregate = agg;
+        let mut p = quadtune::tune::problem::TuneProblem::new(&cfg, &fam, &mut backend).unwrap();
+        let costs = p.evaluate(&[vec![1.0; 12]]).unwrap();
+        assert!(p.is_failure(costs[0]), "{agg}: {:e}", costs[0]);
+    }
+    let o = tune::run(&cfg, &mut backend, &no_checkpoint(), &mut []).unwrap();
+    assert_eq!(
+        o.state.history[0].diverged, 4,
+        "every particle fails the heavy scenario"
+    );
+}
+
 #[test]
 fn tune_rejects_bad_input() {
     let dir = tempfile::tempdir().unwrap();
@@ -223,6 +261,26 @@ fn tune_rejects_bad_input() {
     ];
     for (args, needle) in cases {
         assert_bad_input(&quadtune(args), needle);
+    }
+    for (body, needle) in [
+        (
+            "[cost]\naggregate = \"cvar:0\"\n",
+            "cost.aggregate \"cvar:0\": α must be in (0, 1]",
+        ),
+        (
+            "[cost]\naggregate = \"quantile:1.5\"\n",
+            "cost.aggregate \"quantile:1.5\": q must be in [0, 1]",
+        ),
+        (
+            "[cost]\naggregate = \"median\"\n",
+            "expected \"mean\", \"max\", \"cvar:α\"",
+        ),
+    ] {
+        let cfg = write_config(dir.path(), "agg.toml", body);
+        assert_bad_input(
+            &quadtune(&["tune", "--config", cfg.to_str().unwrap(), "--out", o_str]),
+            needle,
+        );
     }
     let bad = write_config(dir.path(), "bad.toml", "[tune]\nlower = 5.0\nupper = 1.0\n");
     let o = quadtune(&["tune", "--config", bad.to_str().unwrap(), "--out", o_str]);
