@@ -74,7 +74,7 @@ fn sigint_leaves_a_complete_checkpoint_and_resume_gives_the_identical_result() {
     let err = stderr(&o);
     assert_eq!(o.status.code(), Some(130), "{err}");
     assert!(
-        err.contains("interrupted by SIGINT after iteration")
+        err.contains("interrupted by SIGINT")
             && err.contains("complete: run the same command with --resume"),
         "{err}"
     );
@@ -91,6 +91,40 @@ fn sigint_leaves_a_complete_checkpoint_and_resume_gives_the_identical_result() {
         read(&out.join("results.json")) == read(&whole.join("results.json")),
         "resumed results.json differs from the uninterrupted run's"
     );
+}
+
+/// Long iterations (~1 s each): a signal during one stops the CPU backend
+/// mid-batch; the checkpoint on disk is the previous iteration's.
+#[cfg(unix)]
+#[test]
+fn a_signal_mid_iteration_stops_the_batch_and_resume_is_identical() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = write_config(
+        dir.path(),
+        "long.toml",
+        "[sim]\nhorizon = 20.0\n[payload]\nat = 10.0\n[pso]\nparticles = 400\niterations = 3\n",
+    );
+    let out = dir.path().join("out");
+    let child = spawn_tune(&cfg, &out, &[]);
+    wait_for(&out.join("checkpoint.json"));
+    signal(&child, "INT");
+    let o = child.wait_with_output().unwrap();
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(130), "{err}");
+    let ck: serde_json::Value =
+        serde_json::from_slice(&read(&out.join("checkpoint.json"))).unwrap();
+    assert_eq!(
+        ck["state"]["iteration"], 1,
+        "stopped inside iteration 2: {err}"
+    );
+    assert!(
+        err.contains("interrupted by SIGINT during an iteration"),
+        "{err}"
+    );
+    let whole = dir.path().join("whole");
+    assert_ok(&tune(&cfg, &whole, &[]));
+    assert_ok(&tune(&cfg, &out, &["--resume"]));
+    assert!(read(&out.join("results.json")) == read(&whole.join("results.json")));
 }
 
 #[cfg(unix)]

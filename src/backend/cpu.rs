@@ -12,6 +12,8 @@ use crate::kernel::params::{FlightParams, Gains};
 use anyhow::{Context, Result};
 use bytemuck::Zeroable;
 use rayon::prelude::*;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Arc;
 
 /// How the CPU backend flies.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -25,6 +27,7 @@ pub enum Width {
 pub struct CpuBackend {
     pool: rayon::ThreadPool,
     width: Width,
+    stop: Option<Arc<AtomicUsize>>,
 }
 
 impl CpuBackend {
@@ -38,7 +41,11 @@ impl CpuBackend {
             .num_threads(threads)
             .build()
             .context("cannot start CPU threads")?;
-        Ok(CpuBackend { pool, width })
+        Ok(CpuBackend {
+            pool,
+            width,
+            stop: None,
+        })
     }
 
     pub fn threads(&self) -> usize {
@@ -75,6 +82,10 @@ fn fly8_dispatch(p: &FlightParams, gains: &[Gains; 8], out: &mut [FlightState; 8
 }
 
 impl Backend for CpuBackend {
+    fn set_stop(&mut self, flag: Option<Arc<AtomicUsize>>) {
+        self.stop = flag;
+    }
+
     fn describe(&self) -> String {
         let w = match self.width {
             Width::Scalar => "scalar",
@@ -108,6 +119,8 @@ impl Backend for CpuBackend {
         // Groups of eight particles of one scenario; the last group of each
         // scenario is padded by repeating its last particle (results dropped).
         let groups_per = n_particles.div_ceil(8);
+        let stop = self.stop.as_deref();
+        let stopped_now = || stop.is_some_and(|f| f.load(Ordering::Relaxed) != 0);
         let results: Vec<(usize, usize, [FlightState; 8])> = self.pool.install(|| {
             (0..n_scenarios * groups_per)
                 .into_par_iter()
@@ -117,11 +130,16 @@ impl Backend for CpuBackend {
                     let gains: [Gains; 8] =
                         std::array::from_fn(|i| batch.gains[(first + i).min(n_particles - 1)]);
                     let mut out = [FlightState::zeroed(); 8];
-                    fly8_dispatch(&batch.scenarios[sc], &gains, &mut out);
+                    if !stopped_now() {
+                        fly8_dispatch(&batch.scenarios[sc], &gains, &mut out);
+                    }
                     (sc, first, out)
                 })
                 .collect()
         });
+        if let Some(f) = stop.filter(|_| stopped_now()) {
+            return Err(super::stopped(f));
+        }
         let mut states = vec![FlightState::zeroed(); batch.pairs()];
         for (sc, first, out) in results {
             for (i, st) in out.iter().enumerate() {

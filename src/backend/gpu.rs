@@ -208,6 +208,7 @@ pub struct GpuBackend {
     max_groups: u32,
     /// Largest storage binding, bytes.
     max_binding: u64,
+    stop: Option<std::sync::Arc<std::sync::atomic::AtomicUsize>>,
 }
 
 /// Realism terms a batch flies with, as bits of a pipeline index.
@@ -335,6 +336,7 @@ impl GpuBackend {
             chunk_steps: opts.chunk_steps,
             max_pairs,
             max_binding: binding,
+            stop: None,
             max_groups: opts
                 .max_workgroups_per_dimension
                 .unwrap_or(u32::MAX)
@@ -565,6 +567,11 @@ impl GpuBackend {
         );
         let mut first = 0;
         while first < pairs {
+            if let Some(f) = self.stop.as_deref() {
+                if f.load(std::sync::atomic::Ordering::SeqCst) != 0 {
+                    return Err(super::stopped(f));
+                }
+            }
             let n = chunk.min(pairs - first);
             out.extend(self.run_chunk(batch, first, n, n_steps, full)?);
             first += n;
@@ -574,6 +581,10 @@ impl GpuBackend {
 }
 
 impl Backend for GpuBackend {
+    fn set_stop(&mut self, flag: Option<std::sync::Arc<std::sync::atomic::AtomicUsize>>) {
+        self.stop = flag;
+    }
+
     fn describe(&self) -> String {
         format!(
             "gpu: {} ({}, {})",

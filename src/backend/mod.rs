@@ -14,6 +14,8 @@ pub mod gpu;
 use crate::kernel::flight::FlightState;
 use crate::kernel::params::{FlightParams, Gains};
 use anyhow::Result;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Arc;
 
 /// A batch: every particle's gains flown in every scenario. Pair index =
 /// particle × scenarios.len() + scenario.
@@ -69,4 +71,18 @@ pub trait Backend {
     fn run_results(&mut self, batch: &Batch) -> Result<Vec<FlightResult>> {
         Ok(self.run(batch)?.iter().map(FlightResult::from).collect())
     }
+    /// A flag a signal handler sets to a signal number: a batch in flight
+    /// then stops early with [`crate::error::Interrupted`] (whose message
+    /// the caller fills in). The CPU checks it per group of eight flights,
+    /// the GPU between pair chunks. `None` (the default) never stops.
+    fn set_stop(&mut self, _flag: Option<Arc<AtomicUsize>>) {}
+}
+
+/// The error a backend returns when its stop flag was set mid-batch.
+pub(crate) fn stopped(flag: &AtomicUsize) -> anyhow::Error {
+    crate::error::Interrupted {
+        signal: flag.load(Ordering::SeqCst) as i32,
+        message: String::new(),
+    }
+    .into()
 }

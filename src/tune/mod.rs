@@ -57,26 +57,34 @@ impl Observer<PsoState> for StopObserver<'_> {
         if signal == 0 {
             return Ok(());
         }
-        let name = match signal {
-            2 => "SIGINT",
-            15 => "SIGTERM",
-            _ => "a signal",
-        };
-        let how = match self.checkpoint {
-            Some(p) => format!(
-                "the checkpoint {} is complete: run the same command with --resume to continue",
-                p.display()
-            ),
-            None => "no checkpoint was kept".to_string(),
-        };
         Err(Interrupted {
             signal,
             message: format!(
-                "interrupted by {name} after iteration {}; {how}",
-                s.iteration
+                "interrupted by {} after iteration {}; {}",
+                signal_name(signal),
+                s.iteration,
+                resume_hint(self.checkpoint)
             ),
         }
         .into())
+    }
+}
+
+fn signal_name(signal: i32) -> &'static str {
+    match signal {
+        2 => "SIGINT",
+        15 => "SIGTERM",
+        _ => "a signal",
+    }
+}
+
+fn resume_hint(checkpoint: Option<&Path>) -> String {
+    match checkpoint {
+        Some(p) => format!(
+            "the checkpoint {} is complete: run the same command with --resume to continue",
+            p.display()
+        ),
+        None => "no checkpoint was kept".to_string(),
     }
 }
 
@@ -164,6 +172,7 @@ pub fn run(
     let training_s = t0.elapsed().as_secs_f64();
 
     let t1 = Instant::now();
+    backend.set_stop(opts.stop.clone());
     let mut problem = TuneProblem::new(cfg, &families, backend)?;
     let solver = Pso::new(cfg.pso.clone())?;
     let id = CheckpointId {
@@ -201,7 +210,23 @@ pub fn run(
     if let Some(s) = stop.as_mut() {
         exec = exec.observe(s);
     }
-    let state = exec.run(resume)?;
+    let state = exec
+        .run(resume)
+        .map_err(|e| match e.downcast_ref::<Interrupted>() {
+            // Stopped by the backend mid-batch: the last checkpoint is the
+            // previous iteration's, complete.
+            Some(i) if i.message.is_empty() => Interrupted {
+                signal: i.signal,
+                message: format!(
+                    "interrupted by {} during an iteration; {}",
+                    signal_name(i.signal),
+                    resume_hint(opts.checkpoint.as_deref())
+                ),
+            }
+            .into(),
+            _ => e,
+        })?;
+    problem.backend.set_stop(None);
     let evaluations = problem.evaluations;
     let steps_flown = problem.steps_flown;
     let swarm_s = t1.elapsed().as_secs_f64();
