@@ -627,11 +627,13 @@ fn step(fp: ptr<function, FlightParams>, g0: u32, st: ptr<function, FlightState>
     let omega_sq = omega_sq_command(fp, thrust, tau_phi, tau_theta, tau_psi);
     let lag = LAG && (*fp).inv_motor_tau != 0.0f;
     // Without lag the rotors are at their command; with it, at their state.
-    var u = forces(fp, omega_sq);
+    var u: vec4<f32>;
     var omega_cmd = omega_sq;
     if (lag) {
         omega_cmd = vec4<f32>(fsqrt(omega_sq.x), fsqrt(omega_sq.y), fsqrt(omega_sq.z), fsqrt(omega_sq.w));
         u = forces(fp, square4((*st).rotor));
+    } else {
+        u = forces(fp, omega_sq);
     }
     let pay = t >= (*fp).t_payload;
     let inv_m = select((*fp).inv_m, (*fp).inv_m_pay, pay);

@@ -10,6 +10,10 @@ pub const CHANNELS: [&str; 6] = ["x", "y", "z", "phi", "theta", "psi"];
 /// φ and θ are pooled into att.
 pub const FAMILIES: [&str; 4] = ["xy", "z", "att", "yaw"];
 
+/// Scaling gains (Ge, Gd, Gu) per family: the dimension of the paper's
+/// search space.
+pub const SCALING_GAINS: usize = 3 * FAMILIES.len();
+
 /// Family of each channel (index into [`FAMILIES`]). Twin of `family()` in
 /// shaders/flight.wgsl (keep in sync).
 pub const CHANNEL_FAMILY: [usize; 6] = [0, 0, 1, 2, 2, 3];

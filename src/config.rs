@@ -764,8 +764,7 @@ impl Config {
             "pso.particles (--particles)",
             self.pso.particles,
             self.tune.scenarios.len(),
-            // (Ge, Gd, Gu) per family: the scaling search space.
-            3 * FAMILIES.len(),
+            crate::channels::SCALING_GAINS,
         )?;
         let t = &self.tune;
         finite("tune.lower", t.lower)?;

@@ -3,7 +3,7 @@
 //! Each leaves a clear message and exit status, and loses nothing.
 
 mod common;
-use common::{assert_bad_input, assert_ok, read, stderr, tune_cmd, write_config};
+use common::{assert_bad_input, assert_ok, read, small_config, stderr, tune_cmd, write_config};
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -11,8 +11,9 @@ use std::time::{Duration, Instant};
 
 /// Many short iterations: long enough to be interrupted mid-swarm, short
 /// enough to run whole in a test (~2 s on two cores).
-const SLOW: &str =
-    "[sim]\nhorizon = 1.0\n[payload]\nat = 0.5\n[pso]\nparticles = 40\niterations = 300\n";
+fn slow(dir: &Path) -> PathBuf {
+    small_config(dir, 1.0, 40, 300)
+}
 
 fn spawn_tune(cfg: &Path, out: &Path, extra: &[&str]) -> Child {
     Command::new(env!("CARGO_BIN_EXE_quadtune"))
@@ -62,7 +63,7 @@ fn signal(child: &Child, name: &str) {
 #[test]
 fn sigint_leaves_a_complete_checkpoint_and_resume_gives_the_identical_result() {
     let dir = tempfile::tempdir().unwrap();
-    let cfg = write_config(dir.path(), "slow.toml", SLOW);
+    let cfg = slow(dir.path());
     let whole = dir.path().join("whole");
     assert_ok(&tune(&cfg, &whole, &[]));
 
@@ -99,11 +100,7 @@ fn sigint_leaves_a_complete_checkpoint_and_resume_gives_the_identical_result() {
 #[test]
 fn a_signal_mid_iteration_stops_the_batch_and_resume_is_identical() {
     let dir = tempfile::tempdir().unwrap();
-    let cfg = write_config(
-        dir.path(),
-        "long.toml",
-        "[sim]\nhorizon = 20.0\n[payload]\nat = 10.0\n[pso]\nparticles = 400\niterations = 3\n",
-    );
+    let cfg = small_config(dir.path(), 20.0, 400, 3);
     let out = dir.path().join("out");
     let child = spawn_tune(&cfg, &out, &[]);
     wait_for(&out.join("checkpoint.json"));
@@ -131,7 +128,7 @@ fn a_signal_mid_iteration_stops_the_batch_and_resume_is_identical() {
 #[test]
 fn sigterm_exits_143_and_a_second_run_into_the_same_directory_is_refused() {
     let dir = tempfile::tempdir().unwrap();
-    let cfg = write_config(dir.path(), "slow.toml", SLOW);
+    let cfg = slow(dir.path());
     let out = dir.path().join("out");
     let first = spawn_tune(&cfg, &out, &[]);
     wait_for(&out.join("checkpoint.json"));
@@ -157,11 +154,7 @@ fn sigterm_exits_143_and_a_second_run_into_the_same_directory_is_refused() {
 #[test]
 fn foreign_checkpoints_are_refused_saying_which_way_they_differ() {
     let dir = tempfile::tempdir().unwrap();
-    let cfg = write_config(
-        dir.path(),
-        "small.toml",
-        "[sim]\nhorizon = 1.0\n[payload]\nat = 0.5\n[pso]\nparticles = 4\niterations = 2\n",
-    );
+    let cfg = small_config(dir.path(), 1.0, 4, 2);
     let out = dir.path().join("out");
     assert_ok(&tune(&cfg, &out, &[]));
     let ck = out.join("checkpoint.json");
@@ -205,11 +198,7 @@ fn foreign_checkpoints_are_refused_saying_which_way_they_differ() {
 fn an_unwritable_output_is_a_clear_error() {
     let dir = tempfile::tempdir().unwrap();
     let file = write_config(dir.path(), "a-file", "x");
-    let cfg = write_config(
-        dir.path(),
-        "small.toml",
-        "[sim]\nhorizon = 1.0\n[payload]\nat = 0.5\n[pso]\nparticles = 4\niterations = 1\n",
-    );
+    let cfg = small_config(dir.path(), 1.0, 4, 1);
     let o = tune(&cfg, &file.join("out"), &[]);
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     assert!(
@@ -262,11 +251,7 @@ fn a_full_disk_loses_nothing() {
         eprintln!("skipping the full-disk test: cannot mount a tmpfs here (not root?)");
         return;
     };
-    let cfg = write_config(
-        dir.path(),
-        "small.toml",
-        "[sim]\nhorizon = 1.0\n[payload]\nat = 0.5\n[pso]\nparticles = 8\niterations = 3\n",
-    );
+    let cfg = small_config(dir.path(), 1.0, 8, 3);
     let out = fs.0.join("out");
     assert_ok(&tune(&cfg, &out, &[]));
     let (results, checkpoint) = (

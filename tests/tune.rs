@@ -2,7 +2,9 @@
 //! resume after a kill, the paper's claim, and the command line.
 
 mod common;
-use common::{assert_bad_input, assert_ok, quadtune, stderr, stdout, tune_cmd, write_config};
+use common::{
+    assert_bad_input, assert_ok, quadtune, small_config, stderr, stdout, tune_cmd, write_config,
+};
 
 use quadtune::backend::cpu::CpuBackend;
 use quadtune::backend::{Backend, Batch};
@@ -130,23 +132,6 @@ fn killed_during_iteration_3_then_resumed_gives_the_same_gains() {
         results::Results::new(&cfg, &whole).to_json().unwrap(),
     );
     assert!(r == w, "results differ after resume");
-}
-
-/// A small tuning config in `dir`: `horizon` s flights, `particles` × `iterations`.
-fn small_config(
-    dir: &std::path::Path,
-    horizon: f64,
-    particles: usize,
-    iterations: usize,
-) -> std::path::PathBuf {
-    write_config(
-        dir,
-        "small.toml",
-        &format!(
-            "[sim]\nhorizon = {horizon:?}\n[payload]\nat = {:?}\n[pso]\nparticles = {particles}\niterations = {iterations}\n",
-            horizon / 2.0
-        ),
-    )
 }
 
 #[test]

@@ -43,7 +43,8 @@ pub fn run(a: BenchArgs) -> Result<()> {
         return Err(bad("--particles: give at least one count"));
     }
     for &n in &a.particles {
-        crate::limits::admit_swarm("--particles", n, 1, 12).map_err(bad_input)?;
+        crate::limits::admit_swarm("--particles", n, 1, crate::channels::SCALING_GAINS)
+            .map_err(bad_input)?;
     }
     crate::limits::admit_steps("--steps", a.steps as u64).map_err(bad_input)?;
     let fam = Families::train(&cfg)?;

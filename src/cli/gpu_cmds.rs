@@ -72,8 +72,13 @@ struct VerifyReport<'a> {
 
 pub fn verify_cmd(a: VerifyArgs) -> Result<()> {
     let cfg = a.config.load()?;
-    crate::limits::admit_swarm("--particles", a.particles, cfg.tune.scenarios.len(), 12)
-        .map_err(bad_input)?;
+    crate::limits::admit_swarm(
+        "--particles",
+        a.particles,
+        cfg.tune.scenarios.len(),
+        crate::channels::SCALING_GAINS,
+    )
+    .map_err(bad_input)?;
     let opts = a.gpu.options()?;
     let mut g =
         GpuBackend::new(&opts).map_err(|e| bad(format!("verify needs a GPU adapter: {e:#}")))?;

@@ -639,11 +639,12 @@ pub fn advance_lanes<L: Lane, O: StepObserver>(
     let end = st.step.saturating_add(steps).min(fp.n_steps);
     // The paper's plant gets a step compiled without the realism terms (the
     // twin of the shader's `override` flags), so it runs the code it always ran.
-    let realism = fp.air != 0 || fp.noise != 0 || fp.inv_motor_tau != 0.0;
-    while st.flying.any() && st.step < end {
-        if realism {
+    if fp.air != 0 || fp.noise != 0 || fp.inv_motor_tau != 0.0 {
+        while st.flying.any() && st.step < end {
             step::<L, O, true>(fp, g, st, obs);
-        } else {
+        }
+    } else {
+        while st.flying.any() && st.step < end {
             step::<L, O, false>(fp, g, st, obs);
         }
     }

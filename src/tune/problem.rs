@@ -11,7 +11,7 @@ use crate::swarm::problem::BatchProblem;
 use anyhow::{bail, Result};
 
 /// Dimensions of the search: (Ge, Gd, Gu) × 4 families.
-pub const DIMENSIONS: usize = 12;
+pub const DIMENSIONS: usize = crate::channels::SCALING_GAINS;
 
 pub struct TuneProblem<'a> {
     pub scenarios: Vec<FlightParams>,

@@ -62,3 +62,15 @@ pub fn tune_cmd(cfg: &Path, out: &Path, extra: &[&str]) -> Output {
     args.extend_from_slice(extra);
     quadtune(&args)
 }
+
+/// A small tuning config in `dir`: `horizon` s flights, `particles` × `iterations`.
+pub fn small_config(dir: &Path, horizon: f64, particles: usize, iterations: usize) -> PathBuf {
+    write_config(
+        dir,
+        "small.toml",
+        &format!(
+            "[sim]\nhorizon = {horizon:?}\n[payload]\nat = {:?}\n[pso]\nparticles = {particles}\niterations = {iterations}\n",
+            horizon / 2.0
+        ),
+    )
+}
