@@ -12,8 +12,9 @@
 //!    quadrotors — a Sugeno ANFIS with Jang's hybrid learning and MATLAB
 //!    `.fis` files; PSO as solver + state + executor + observers + checkpoints.
 //! 3. [`config`]: the one validated configuration (embeds the swarm's settings).
-//! 4. [`kernel`] (the CPU twin of `shaders/flight.wgsl`) and [`model`] (the
-//!    independent f64 ground truth); neither imports the other.
+//! 4. [`kernel`] (the CPU twin of `shaders/flight.wgsl`), [`model`] (the
+//!    independent f64 ground truth) and [`ensemble`] (scenarios drawn from
+//!    the config, the stress set); none imports another.
 //! 5. [`sim`] (recorded flights, step metrics) and [`backend`] (CPU and GPU
 //!    batch flight, comparison, throughput measurement).
 //! 6. [`controllers`] (the paper's four controllers and their training) and
@@ -26,6 +27,7 @@ pub mod channels;
 pub mod cli;
 pub mod config;
 pub mod controllers;
+pub mod ensemble;
 pub mod error;
 pub mod fsutil;
 pub mod kernel;

@@ -11,7 +11,7 @@ const LAYERS: &[&[&str]] = &[
     &["fsutil", "rng", "channels", "limits"],
     &["anfis", "swarm"],
     &["config"],
-    &["kernel", "model"],
+    &["kernel", "model", "ensemble"],
     &["sim", "backend"],
     &["controllers", "report"],
     &["tune"],

@@ -102,7 +102,10 @@ impl Backend for CpuBackend {
     fn run(&mut self, batch: &Batch) -> Result<Vec<FlightState>> {
         let n_scenarios = batch.scenarios.len();
         let n_particles = batch.gains.len();
-        if self.width == Width::Scalar {
+        // With fewer than three particles most of a group of eight would fly
+        // copies (validation flies one controller over many scenarios): one
+        // flight at a time is then faster, with the same bits.
+        if self.width == Width::Scalar || n_particles < 3 {
             return Ok(self.pool.install(|| {
                 (0..batch.pairs())
                     .into_par_iter()

@@ -10,16 +10,42 @@ use std::path::PathBuf;
 #[derive(Debug, Clone, clap::Args)]
 pub struct ConfigOpt {
     /// A TOML file merged over the embedded defaults (see `quadtune config`).
-    #[arg(long, value_name = "FILE")]
+    #[arg(long, value_name = "FILE", conflicts_with = "preset")]
     pub config: Option<PathBuf>,
+    /// A configuration shipped with quadtune instead of a file: `robust`
+    /// (config/robust.toml: 64 training and 256 held-out scenarios, the stress set).
+    #[arg(long, value_enum, value_name = "NAME")]
+    pub preset: Option<Preset>,
+}
+
+/// The configurations shipped in the binary.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Preset {
+    /// config/robust.toml: robust tuning on a scenario ensemble (SPEC §11).
+    Robust,
+}
+
+impl Preset {
+    pub fn toml(self) -> (&'static str, &'static str) {
+        match self {
+            Preset::Robust => (
+                "preset robust",
+                include_str!("../../config/robust.toml"),
+            ),
+        }
+    }
 }
 
 impl ConfigOpt {
     /// The embedded defaults, or the user's file merged over them (validated).
     pub fn load(&self) -> Result<Config> {
-        match &self.config {
-            Some(p) => Config::load(p).map_err(bad_input),
-            None => Ok(Config::default()),
+        match (&self.config, self.preset) {
+            (Some(p), _) => Config::load(p).map_err(bad_input),
+            (None, Some(preset)) => {
+                let (name, text) = preset.toml();
+                Config::from_toml_str(text, name).map_err(bad_input)
+            }
+            (None, None) => Ok(Config::default()),
         }
     }
 

@@ -33,7 +33,14 @@ pub struct TuneArgs {
     /// Overrides pso.seed.
     #[arg(long)]
     pub seed: Option<u64>,
-    /// Checkpoint written after every iteration (default OUT/checkpoint.json).
+    /// Overrides ensemble.training: tune on N drawn scenarios (SPEC §11).
+    #[arg(long, value_name = "N")]
+    pub ensemble: Option<usize>,
+    /// Overrides ensemble.holdout: validate every controller on M held-out scenarios.
+    #[arg(long, value_name = "M")]
+    pub holdout: Option<usize>,
+    /// Checkpoint written after every iteration (default OUT/checkpoint.json;
+    /// the robust swarm's beside it, OUT/checkpoint_robust.json).
     #[arg(long, value_name = "FILE")]
     pub checkpoint: Option<PathBuf>,
     /// Continue from the checkpoint to the same result a whole run gives.
@@ -52,6 +59,13 @@ struct RunInfo {
     training_s: f64,
     swarm_s: f64,
     comparison_s: f64,
+    /// The robust swarm (0 without an ensemble).
+    robust_swarm_s: f64,
+    /// Held-out and stress flights.
+    validation_s: f64,
+    /// Flights the robust swarm flew, and its particle-steps.
+    robust_flights: usize,
+    robust_particle_steps: u64,
     /// Flights the swarm flew.
     flights: usize,
     /// Steps of a flight that reaches the horizon.
@@ -89,12 +103,28 @@ pub fn run(a: TuneArgs) -> Result<()> {
         if let Some(s) = a.seed {
             cfg.pso.seed = s;
         }
+        if let Some(n) = a.ensemble {
+            cfg.ensemble.training = n;
+        }
+        if let Some(m) = a.holdout {
+            cfg.ensemble.holdout = m;
+        }
     })?;
     ensure_dir(&a.out)?;
     // One run per output directory: a second one is refused, naming the first.
     let _lock = lock_dir(&a.out, "tune")?;
     let mut backend = a.device.backend()?;
     out(&format!("device: {}\n", backend.describe()));
+    let e = &cfg.ensemble;
+    if e.is_on() {
+        out(&format!(
+            "ensemble: the nominal swarm, then {} on {} training scenarios; {} held-out scenarios{}\n",
+            if e.training > 0 { "a robust swarm" } else { "no robust swarm" },
+            e.training,
+            e.holdout,
+            if e.stress { " and the stress set" } else { "" }
+        ));
+    }
     let checkpoint = a
         .checkpoint
         .clone()
@@ -138,6 +168,10 @@ pub fn run(a: TuneArgs) -> Result<()> {
         training_s: t.training_s,
         swarm_s: t.swarm_s,
         comparison_s: t.comparison_s,
+        robust_swarm_s: t.robust_swarm_s,
+        validation_s: t.validation_s,
+        robust_flights: run.robust.as_ref().map_or(0, |r| r.evaluations),
+        robust_particle_steps: run.robust.as_ref().map_or(0, |r| r.steps_flown),
         flights: run.evaluations,
         steps_per_flight: cfg.steps(),
         particle_steps: run.steps_flown,
@@ -156,5 +190,15 @@ pub fn run(a: TuneArgs) -> Result<()> {
         total,
         a.out.display()
     ));
+    if let Some(r) = run.robust.as_ref().filter(|r| r.evaluations > 0) {
+        out(&format!(
+            "robust swarm: {} flights, {} particle-steps in {:.2} s ({:.2} M particle-steps/s); validation {:.2} s\n",
+            r.evaluations,
+            r.steps_flown,
+            t.robust_swarm_s,
+            r.steps_flown as f64 / t.robust_swarm_s.max(1e-9) / 1e6,
+            t.validation_s
+        ));
+    }
     Ok(())
 }

@@ -124,3 +124,108 @@ pub fn line_chart(
         Ok(())
     })
 }
+
+/// One box of a box plot: a name and its values (non-finite ones are left out).
+pub struct BoxGroup<'a> {
+    pub name: String,
+    pub values: &'a [f64],
+}
+
+/// q-quantile by nearest rank (the ⌈q·n⌉-th smallest) of sorted values.
+pub fn nearest_rank(sorted: &[f64], q: f64) -> f64 {
+    let n = sorted.len();
+    sorted[((q * n as f64).ceil() as usize).clamp(1, n) - 1]
+}
+
+/// A box plot on a log₁₀ axis: boxes from the 25th to the 75th percentile,
+/// the median, whiskers to the 10th and 90th, dots for the min and max.
+/// Values must be positive to appear (costs are).
+pub fn box_plot(path: &Path, title: &str, y_label: &str, groups: &[BoxGroup]) -> Result<()> {
+    register_font();
+    let logs: Vec<Vec<f64>> = groups
+        .iter()
+        .map(|g| {
+            let mut v: Vec<f64> = g
+                .values
+                .iter()
+                .filter(|v| v.is_finite() && **v > 0.0)
+                .map(|v| v.log10())
+                .collect();
+            v.sort_by(f64::total_cmp);
+            v
+        })
+        .collect();
+    let all = logs.iter().flatten();
+    let (mut y0, mut y1) = all.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+        (a.min(v), b.max(v))
+    });
+    if !(y0 < y1) {
+        let c = if y0.is_finite() { y0 } else { 0.0 };
+        (y0, y1) = (c - 0.5, c + 0.5);
+    }
+    let pad = 0.08 * (y1 - y0);
+    let (y0, y1) = (y0 - pad, y1 + pad);
+    let n = groups.len().max(1) as f64;
+    crate::fsutil::write_atomic_with(path, |tmp| {
+        let root = BitMapBackend::new(tmp, (1000, 560)).into_drawing_area();
+        let err = |e: &dyn std::fmt::Display| anyhow!("drawing {}: {e}", path.display());
+        root.fill(&WHITE).map_err(|e| err(&e))?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 22))
+            .margin(12)
+            .x_label_area_size(46)
+            .y_label_area_size(70)
+            .build_cartesian_2d(0.0..n, y0..y1)
+            .map_err(|e| err(&e))?;
+        let names: Vec<String> = groups.iter().map(|g| g.name.clone()).collect();
+        chart
+            .configure_mesh()
+            .disable_x_mesh()
+            .x_labels(groups.len() * 2 + 1)
+            .x_label_formatter(&|x| {
+                let k = x.floor() as usize;
+                if (x - k as f64 - 0.5).abs() < 0.26 && k < names.len() {
+                    names[k].clone()
+                } else {
+                    String::new()
+                }
+            })
+            .y_desc(y_label)
+            .y_label_formatter(&|v| format!("1e{v:.1}"))
+            .label_style(("sans-serif", 13))
+            .draw()
+            .map_err(|e| err(&e))?;
+        for (k, v) in logs.iter().enumerate() {
+            if v.is_empty() {
+                continue;
+            }
+            let color = PALETTE[(k + 1) % PALETTE.len()];
+            let x = k as f64 + 0.5;
+            let q = |p| nearest_rank(v, p);
+            let (lo, q1, med, q3, hi) = (q(0.1), q(0.25), q(0.5), q(0.75), q(0.9));
+            let elems: Vec<PathElement<(f64, f64)>> = vec![
+                PathElement::new(vec![(x, lo), (x, q1)], color.stroke_width(2)),
+                PathElement::new(vec![(x, q3), (x, hi)], color.stroke_width(2)),
+                PathElement::new(vec![(x - 0.1, lo), (x + 0.1, lo)], color.stroke_width(2)),
+                PathElement::new(vec![(x - 0.1, hi), (x + 0.1, hi)], color.stroke_width(2)),
+                PathElement::new(vec![(x - 0.3, med), (x + 0.3, med)], BLACK.stroke_width(3)),
+            ];
+            chart
+                .draw_series(std::iter::once(Rectangle::new(
+                    [(x - 0.3, q1), (x + 0.3, q3)],
+                    color.mix(0.35).filled(),
+                )))
+                .map_err(|e| err(&e))?;
+            chart.draw_series(elems).map_err(|e| err(&e))?;
+            chart
+                .draw_series(
+                    [v[0], v[v.len() - 1]]
+                        .into_iter()
+                        .map(|y| Circle::new((x, y), 3, color.filled())),
+                )
+                .map_err(|e| err(&e))?;
+        }
+        root.present().map_err(|e| err(&e))?;
+        Ok(())
+    })
+}

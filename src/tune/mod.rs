@@ -5,11 +5,18 @@
 //!
 //! - [`problem`]: the tuning problem the swarm minimises.
 //! - [`results`]: what a run writes (typed, computed once).
+//! - [`validate`]: held-out and stress flights of every controller.
 //! - [`verify`], [`bench`]: the workloads `quadtune verify` and `bench` fly.
+//!
+//! With `[ensemble]` on (SPEC §11) a second swarm tunes the same gains on
+//! the training scenarios (the robust tuning), and every controller is then
+//! flown on the held-out scenarios and the stress set; Table 6 and the
+//! payload test stay the paper's nominal ones.
 
 pub mod bench;
 pub mod problem;
 pub mod results;
+pub mod validate;
 pub mod verify;
 
 use crate::backend::Backend;
@@ -94,6 +101,26 @@ pub struct Timings {
     pub training_s: f64,
     pub swarm_s: f64,
     pub comparison_s: f64,
+    /// The robust swarm (0 without an ensemble).
+    pub robust_swarm_s: f64,
+    /// Held-out and stress flights.
+    pub validation_s: f64,
+}
+
+/// The robust swarm's outcome and the flights on held-out and stress scenarios.
+pub struct RobustRun {
+    /// The drawn scenarios (ensemble.json).
+    pub ensemble: crate::ensemble::Ensemble,
+    /// The swarm on the training scenarios (None when `ensemble.training` is 0).
+    pub state: Option<PsoState>,
+    pub gains: Option<Gains>,
+    /// Per contender, on the held-out set (with per-channel ITAE).
+    pub holdout: Vec<validate::SetFlights>,
+    /// Per contender, on the stress set.
+    pub stress: Vec<validate::SetFlights>,
+    /// Particle-steps the robust swarm flew.
+    pub steps_flown: u64,
+    pub evaluations: usize,
 }
 
 /// One controller's recorded flight and its Table 6 metrics, computed once.
@@ -119,6 +146,8 @@ pub struct TuneRun {
     /// Particle-steps the swarm actually flew (a diverged flight stops early).
     pub steps_flown: u64,
     pub timings: Timings,
+    /// With `[ensemble]` on.
+    pub robust: Option<RobustRun>,
 }
 
 /// Identifies the problem a checkpoint belongs to: the whole config (training
@@ -159,59 +188,62 @@ pub fn fly_all(cfg: &Config, fam: &Families, best: &Gains) -> Result<Vec<Control
         .collect()
 }
 
-/// Runs the whole paper on `backend`. `observers` see the swarm after every
-/// iteration; the checkpoint (if any) is written after them.
-pub fn run(
+/// The checkpoint of the robust swarm beside the nominal one's:
+/// `checkpoint.json` → `checkpoint_robust.json`.
+pub fn robust_checkpoint(path: &Path) -> PathBuf {
+    let stem = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let ext = path
+        .extension()
+        .map(|e| format!(".{}", e.to_string_lossy()))
+        .unwrap_or_default();
+    path.with_file_name(format!("{stem}_robust{ext}"))
+}
+
+/// One swarm to the end: from its checkpoint when resuming and it exists.
+fn swarm(
     cfg: &Config,
-    backend: &mut dyn Backend,
+    problem: &mut TuneProblem,
+    space: &str,
+    checkpoint: Option<&Path>,
     opts: &RunOptions,
     observers: &mut [&mut dyn Observer<PsoState>],
-) -> Result<TuneRun> {
-    let t0 = Instant::now();
-    let families = Families::train(cfg)?;
-    let training_s = t0.elapsed().as_secs_f64();
-
-    let t1 = Instant::now();
-    backend.set_stop(opts.stop.clone());
-    let mut problem = TuneProblem::new(cfg, &families, backend)?;
+) -> Result<PsoState> {
     let solver = Pso::new(cfg.pso.clone())?;
     let id = CheckpointId {
         producer: format!("quadtune {}", env!("CARGO_PKG_VERSION")),
-        space: format!("scaling ({} dimensions)", problem::DIMENSIONS),
+        space: space.to_string(),
         fingerprint: fingerprint(cfg),
     };
-    let resume = match (&opts.checkpoint, opts.resume) {
-        (Some(path), true) if path.exists() => {
+    let resume = match checkpoint {
+        Some(path) if opts.resume && path.exists() => {
             let st: PsoState = checkpoint::load(path, &id, &cfg.pso).map_err(bad_input)?;
             solver
-                .check_state(&problem, &st)
+                .check_state(problem, &st)
                 .map_err(|e| bad(format!("checkpoint {}: {e:#}", path.display())))?;
             Some(st)
         }
-        (None, true) => return Err(bad("--resume needs a checkpoint file (--checkpoint)")),
         _ => None,
     };
-    let mut checkpointer = opts.checkpoint.as_ref().map(|path| Checkpointer {
-        path: path.clone(),
+    let mut checkpointer = checkpoint.map(|path| Checkpointer {
+        path: path.to_path_buf(),
         id: id.clone(),
         settings: cfg.pso.clone(),
     });
-    let mut exec = Executor::new(&solver, &mut problem);
+    let mut exec = Executor::new(&solver, problem);
     for o in observers.iter_mut() {
         exec = exec.observe(&mut **o);
     }
     if let Some(c) = checkpointer.as_mut() {
         exec = exec.observe(c);
     }
-    let mut stop = opts.stop.as_deref().map(|flag| StopObserver {
-        flag,
-        checkpoint: opts.checkpoint.as_deref(),
-    });
+    let mut stop = opts.stop.as_deref().map(|flag| StopObserver { flag, checkpoint });
     if let Some(s) = stop.as_mut() {
         exec = exec.observe(s);
     }
-    let state = exec
-        .run(resume)
+    exec.run(resume)
         .map_err(|e| match e.downcast_ref::<Interrupted>() {
             // Stopped by the backend mid-batch: the last checkpoint is the
             // previous iteration's, complete.
@@ -220,19 +252,86 @@ pub fn run(
                 message: format!(
                     "interrupted by {} during an iteration; {}",
                     signal_name(i.signal),
-                    resume_hint(opts.checkpoint.as_deref())
+                    resume_hint(checkpoint)
                 ),
             }
             .into(),
             _ => e,
-        })?;
-    problem.backend.set_stop(None);
+        })
+}
+
+/// Runs the whole paper on `backend`. `observers` see the swarm after every
+/// iteration; the checkpoint (if any) is written after them. With
+/// `[ensemble]` on, the robust swarm follows (its checkpoint beside the
+/// nominal one, see [`robust_checkpoint`]) and then the validation flights.
+pub fn run(
+    cfg: &Config,
+    backend: &mut dyn Backend,
+    opts: &RunOptions,
+    observers: &mut [&mut dyn Observer<PsoState>],
+) -> Result<TuneRun> {
+    if opts.resume && opts.checkpoint.is_none() {
+        return Err(bad("--resume needs a checkpoint file (--checkpoint)"));
+    }
+    let t0 = Instant::now();
+    let families = Families::train(cfg)?;
+    let training_s = t0.elapsed().as_secs_f64();
+
+    let t1 = Instant::now();
+    backend.set_stop(opts.stop.clone());
+    let space = format!("scaling ({} dimensions)", problem::DIMENSIONS);
+    let mut problem = TuneProblem::new(cfg, &families, backend)?;
+    let state = swarm(
+        cfg,
+        &mut problem,
+        &space,
+        opts.checkpoint.as_deref(),
+        opts,
+        observers,
+    )?;
     let evaluations = problem.evaluations;
     let steps_flown = problem.steps_flown;
     let swarm_s = t1.elapsed().as_secs_f64();
+    let best_gains: Gains = std::array::from_fn(|i| state.best[i] as f32);
+
+    let t_robust = Instant::now();
+    let mut robust = None;
+    if cfg.ensemble.is_on() {
+        let ensemble = crate::ensemble::sample::ensemble(cfg)?;
+        let mut r = RobustRun {
+            ensemble,
+            state: None,
+            gains: None,
+            holdout: Vec::new(),
+            stress: Vec::new(),
+            steps_flown: 0,
+            evaluations: 0,
+        };
+        let training = r.ensemble.of_split(crate::ensemble::Split::Training);
+        if !training.is_empty() {
+            let params =
+                problem::scenario_params(cfg, &families, Controller::AnfisI, &training)?;
+            let mut p = TuneProblem::on(params, cfg, &mut *backend);
+            let checkpoint = opts.checkpoint.as_deref().map(robust_checkpoint);
+            let st = swarm(
+                cfg,
+                &mut p,
+                &format!("{space} on {} ensemble scenarios", training.len()),
+                checkpoint.as_deref(),
+                opts,
+                observers,
+            )?;
+            r.steps_flown = p.steps_flown;
+            r.evaluations = p.evaluations;
+            r.gains = Some(std::array::from_fn(|i| st.best[i] as f32));
+            r.state = Some(st);
+        }
+        robust = Some(r);
+    }
+    backend.set_stop(None);
+    let robust_swarm_s = t_robust.elapsed().as_secs_f64();
 
     let t2 = Instant::now();
-    let best_gains: Gains = std::array::from_fn(|i| state.best[i] as f32);
     let flights = fly_all(cfg, &families, &best_gains)?;
     let mut payload = Vec::new();
     for &delta in &cfg.tune.payload_test {
@@ -241,6 +340,16 @@ pub fn run(
         payload.push((delta, fly_all(&c, &families, &best_gains)?));
     }
     let comparison_s = t2.elapsed().as_secs_f64();
+
+    let t3 = Instant::now();
+    if let Some(r) = robust.as_mut() {
+        let who = validate::contenders(&best_gains, r.gains.as_ref());
+        let holdout = r.ensemble.of_split(crate::ensemble::Split::Holdout);
+        r.holdout = validate::fly_set(cfg, &families, &mut *backend, &who, &holdout, true)?.0;
+        let stress = r.ensemble.of_split(crate::ensemble::Split::Stress);
+        r.stress = validate::fly_set(cfg, &families, &mut *backend, &who, &stress, false)?.0;
+    }
+    let validation_s = t3.elapsed().as_secs_f64();
     Ok(TuneRun {
         families,
         state,
@@ -253,7 +362,10 @@ pub fn run(
             training_s,
             swarm_s,
             comparison_s,
+            robust_swarm_s,
+            validation_s,
         },
+        robust,
     })
 }
 

@@ -5,6 +5,7 @@
 use crate::backend::{Backend, Batch, FlightResult};
 use crate::config::{Aggregate, Config};
 use crate::controllers::{flight_params, Controller, Families};
+use crate::ensemble::Scenario;
 use crate::kernel::flight::Status;
 use crate::kernel::params::{FlightParams, Gains, PENALTY};
 use crate::swarm::problem::BatchProblem;
@@ -25,7 +26,22 @@ pub struct TuneProblem<'a> {
     pub steps_flown: u64,
 }
 
-/// The flight constants of each tuning scenario (ANFIS+I, payload per scenario).
+/// The flight constants of `controller` in each of `scenarios` (applied
+/// over `cfg`).
+pub fn scenario_params(
+    cfg: &Config,
+    fam: &Families,
+    controller: Controller,
+    scenarios: &[&Scenario],
+) -> Result<Vec<FlightParams>> {
+    scenarios
+        .iter()
+        .map(|s| flight_params(&s.apply(cfg)?, controller, Some(fam)))
+        .collect()
+}
+
+/// The flight constants of each `[tune] scenarios` entry (ANFIS+I, payload
+/// per scenario): what the paper's swarm flies.
 pub fn tuning_scenarios(cfg: &Config, fam: &Families) -> Result<Vec<FlightParams>> {
     cfg.tune
         .scenarios
@@ -79,20 +95,30 @@ pub fn aggregate(agg: Aggregate, per_particle: &[FlightResult]) -> f64 {
 }
 
 impl<'a> TuneProblem<'a> {
+    /// The paper's problem: ANFIS+I on `[tune] scenarios`.
     pub fn new(
         cfg: &Config,
         fam: &Families,
         backend: &'a mut dyn Backend,
     ) -> Result<TuneProblem<'a>> {
-        Ok(TuneProblem {
-            scenarios: tuning_scenarios(cfg, fam)?,
+        Ok(TuneProblem::on(tuning_scenarios(cfg, fam)?, cfg, backend))
+    }
+
+    /// The problem on the given scenarios' flight constants.
+    pub fn on(
+        scenarios: Vec<FlightParams>,
+        cfg: &Config,
+        backend: &'a mut dyn Backend,
+    ) -> TuneProblem<'a> {
+        TuneProblem {
+            scenarios,
             aggregate: cfg.cost.aggregate,
             lower: cfg.tune.lower,
             upper: cfg.tune.upper,
             backend,
             evaluations: 0,
             steps_flown: 0,
-        })
+        }
     }
 }
 

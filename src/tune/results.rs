@@ -10,7 +10,10 @@ use crate::config::Config;
 use crate::controllers::{Controller, FamilyReport};
 use crate::fsutil::{canonical_json, nonfinite, write_atomic};
 use crate::report::figures::response_figures;
-use crate::report::plots::{decimate, line_chart, Series};
+use crate::ensemble::Split;
+use crate::kernel::flight::Status;
+use crate::report::plots::{box_plot, decimate, line_chart, nearest_rank, BoxGroup, Series};
+use super::validate::SetFlights;
 use crate::report::table::comparison_markdown;
 use crate::sim::metrics::StepMetrics;
 use crate::sim::record::Recorded;
@@ -151,6 +154,114 @@ pub struct Results {
     pub payload_at_s: f64,
     pub training: Vec<TrainingSummary>,
     pub swarm: SwarmSummary,
+    /// The robust swarm on the ensemble's training scenarios (SPEC §11).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub robust: Option<RobustSummary>,
+    /// Controller → held-out spread (SPEC §11).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub holdout: Option<BTreeMap<&'static str, HoldoutSummary>>,
+    /// Stress case → controller → outcome (SPEC §11).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stress: Option<BTreeMap<String, BTreeMap<&'static str, StressSummary>>>,
+}
+
+/// Median, 90th percentile (both nearest rank) and maximum of a cost over
+/// the held-out scenarios; a diverged flight counts with its penalty
+/// (≥ 10³⁰), so a p90 at that scale says more than 10 % diverged.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct Spread {
+    #[serde(serialize_with = "nonfinite::serialize")]
+    pub median: f64,
+    #[serde(serialize_with = "nonfinite::serialize")]
+    pub p90: f64,
+    #[serde(serialize_with = "nonfinite::serialize")]
+    pub max: f64,
+}
+
+impl Spread {
+    pub fn of(values: impl Iterator<Item = f64>) -> Spread {
+        let mut v: Vec<f64> = values.collect();
+        if v.is_empty() {
+            return Spread {
+                median: f64::NAN,
+                p90: f64::NAN,
+                max: f64::NAN,
+            };
+        }
+        v.sort_by(f64::total_cmp);
+        Spread {
+            median: nearest_rank(&v, 0.5),
+            p90: nearest_rank(&v, 0.9),
+            max: v[v.len() - 1],
+        }
+    }
+}
+
+/// One controller on the held-out set: ITAE per channel, the weighted cost,
+/// and how many of the flights diverged.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct HoldoutSummary {
+    pub x: Spread,
+    pub y: Spread,
+    pub z: Spread,
+    pub psi: Spread,
+    pub cost: Spread,
+    pub diverged: usize,
+    pub scenarios: usize,
+}
+
+impl HoldoutSummary {
+    pub fn of(f: &SetFlights) -> HoldoutSummary {
+        let ch = |i: usize| Spread::of(f.channels.iter().map(|c| c[i] as f64));
+        HoldoutSummary {
+            x: ch(0),
+            y: ch(1),
+            z: ch(2),
+            psi: ch(3),
+            cost: Spread::of(f.weighted.iter().map(|r| r.cost as f64)),
+            diverged: f.diverged(),
+            scenarios: f.weighted.len(),
+        }
+    }
+}
+
+/// One controller in one stress case.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct StressSummary {
+    /// Weighted ITAE, or the divergence penalty.
+    #[serde(serialize_with = "nonfinite::f32::serialize")]
+    pub cost: f32,
+    pub diverged: bool,
+}
+
+/// The robust swarm, reported beside the nominal one.
+#[derive(Debug, Clone, Serialize)]
+pub struct RobustSummary {
+    pub gains: BTreeMap<&'static str, TunedGains>,
+    #[serde(serialize_with = "nonfinite::serialize")]
+    pub best_cost: f64,
+    pub history: Vec<HistoryEntry>,
+    /// Training scenarios every particle flew.
+    pub scenarios: usize,
+    /// `cost.aggregate` over them.
+    pub aggregate: String,
+    pub flights: usize,
+}
+
+fn tuned_gains(g: &crate::kernel::params::Gains) -> BTreeMap<&'static str, TunedGains> {
+    gains_by_family(g)
+        .into_iter()
+        .map(|(fam, g)| {
+            (
+                fam,
+                TunedGains {
+                    ge: g[0],
+                    gd: g[1],
+                    gu: g[2],
+                },
+            )
+        })
+        .collect()
 }
 
 fn metrics_table(
@@ -184,19 +295,7 @@ impl Results {
         Results {
             paper: "Housny, Chater & El Fadil, ASTESJ 5(5):526-535, 2020",
             table: metrics_table(&run.flights),
-            gains: gains_by_family(&run.best_gains)
-                .into_iter()
-                .map(|(fam, g)| {
-                    (
-                        fam,
-                        TunedGains {
-                            ge: g[0],
-                            gd: g[1],
-                            gu: g[2],
-                        },
-                    )
-                })
-                .collect(),
+            gains: tuned_gains(&run.best_gains),
             best_cost: run.state.best_cost,
             history: run.state.history.clone(),
             payload,
@@ -208,6 +307,46 @@ impl Results {
                 scenarios: cfg.tune.scenarios.len(),
                 flights: run.state.iteration * cfg.pso.particles * cfg.tune.scenarios.len(),
             },
+            robust: run.robust.as_ref().and_then(|r| {
+                let (st, g) = (r.state.as_ref()?, r.gains.as_ref()?);
+                let n = r.ensemble.of_split(Split::Training).len();
+                Some(RobustSummary {
+                    gains: tuned_gains(g),
+                    best_cost: st.best_cost,
+                    history: st.history.clone(),
+                    scenarios: n,
+                    aggregate: cfg.cost.aggregate.to_string(),
+                    flights: st.iteration * cfg.pso.particles * n,
+                })
+            }),
+            holdout: run
+                .robust
+                .as_ref()
+                .filter(|r| !r.holdout.is_empty())
+                .map(|r| r.holdout.iter().map(|f| (f.name, HoldoutSummary::of(f))).collect()),
+            stress: run.robust.as_ref().filter(|r| !r.stress.is_empty()).map(|r| {
+                let cases = r.ensemble.of_split(Split::Stress);
+                cases
+                    .iter()
+                    .enumerate()
+                    .map(|(k, case)| {
+                        let per = r
+                            .stress
+                            .iter()
+                            .map(|f| {
+                                (
+                                    f.name,
+                                    StressSummary {
+                                        cost: f.weighted[k].cost,
+                                        diverged: f.weighted[k].status == Status::Diverged,
+                                    },
+                                )
+                            })
+                            .collect();
+                        (case.name.clone(), per)
+                    })
+                    .collect()
+            }),
         }
     }
 
@@ -260,7 +399,87 @@ pub fn table_markdown(cfg: &Config, run: &TuneRun, results: &Results) -> String 
             }
         }
     }
+    s += &robust_markdown(results);
     s
+}
+
+fn sci(v: f64) -> String {
+    if v >= crate::kernel::params::PENALTY as f64 {
+        "diverged".into()
+    } else {
+        format!("{v:.4}")
+    }
+}
+
+/// table.md's robust-tuning sections: the robust gains, the held-out
+/// spread, the stress set.
+fn robust_markdown(results: &Results) -> String {
+    let mut s = String::new();
+    if let Some(r) = &results.robust {
+        s += &format!(
+            "\n## Robust tuning ({} training scenarios, cost.aggregate = {})\n\n| family | Ge | Gd | Gu |\n|---|---|---|---|\n",
+            r.scenarios, r.aggregate
+        );
+        for (fam, g) in &r.gains {
+            s += &format!("| {fam} | {:.4} | {:.4} | {:.4} |\n", g.ge, g.gd, g.gu);
+        }
+        s += &format!("\nBest robust cost: {}\n", sci(r.best_cost));
+    }
+    if let Some(h) = &results.holdout {
+        let m = h.values().next().map(|v| v.scenarios).unwrap_or(0);
+        s += &format!("\n## Held-out validation ({m} scenarios never seen by the tuner)\n\nWeighted ITAE (a diverged flight counts as its penalty, shown as \"diverged\"); per channel the p90 ITAE.\n\n| controller | median | p90 | max | diverged | x p90 | y p90 | z p90 | ψ p90 |\n|---|---|---|---|---|---|---|---|---|\n");
+        for (name, v) in sorted_contenders(h) {
+            s += &format!(
+                "| {name} | {} | {} | {} | {} / {} | {} | {} | {} | {} |\n",
+                sci(v.cost.median),
+                sci(v.cost.p90),
+                sci(v.cost.max),
+                v.diverged,
+                v.scenarios,
+                sci(v.x.p90),
+                sci(v.y.p90),
+                sci(v.z.p90),
+                sci(v.psi.p90)
+            );
+        }
+    }
+    if let Some(st) = &results.stress {
+        let names: Vec<&str> = st
+            .values()
+            .next()
+            .map(|per| sorted_contenders(per).into_iter().map(|(n, _)| n).collect())
+            .unwrap_or_default();
+        s += &format!(
+            "\n## Stress set (weighted ITAE)\n\n| case | {} |\n|---|{}\n",
+            names.join(" | "),
+            "---|".repeat(names.len())
+        );
+        for case in crate::ensemble::stress::STRESS_CASES.iter().map(|c| c.name) {
+            if let Some(per) = st.get(case) {
+                let cells: Vec<String> = names
+                    .iter()
+                    .map(|n| per.get(n).map(|v| sci(v.cost as f64)).unwrap_or_default())
+                    .collect();
+                s += &format!("| {case} | {} |\n", cells.join(" | "));
+            }
+        }
+    }
+    s
+}
+
+/// Contenders in `validate::contenders` order (the map sorts by name).
+fn sorted_contenders<'a, V>(m: &'a BTreeMap<&'static str, V>) -> Vec<(&'static str, &'a V)> {
+    let order = [
+        "PID",
+        "ANFIS",
+        "ANFIS+I",
+        "PSO-ANFIS+I (nominal)",
+        "PSO-ANFIS+I (robust)",
+    ];
+    order
+        .iter()
+        .filter_map(|n| m.get_key_value(n).map(|(k, v)| (*k, v)))
+        .collect()
 }
 
 /// Writes everything into `dir`; returns the results it wrote.
@@ -340,6 +559,40 @@ pub fn write_all(dir: &Path, cfg: &Config, o: &TuneRun) -> Result<Results> {
         "cost (weighted ITAE)",
         &conv,
     )?;
+    if let Some(r) = &o.robust {
+        write_atomic(&dir.join("ensemble.json"), r.ensemble.to_json()?.as_bytes())?;
+        if !r.holdout.is_empty() {
+            let costs: Vec<Vec<f64>> = r
+                .holdout
+                .iter()
+                .map(|f| {
+                    f.weighted
+                        .iter()
+                        .filter(|x| x.status != Status::Diverged)
+                        .map(|x| x.cost as f64)
+                        .collect()
+                })
+                .collect();
+            let groups: Vec<BoxGroup> = r
+                .holdout
+                .iter()
+                .zip(&costs)
+                .map(|(f, c)| BoxGroup {
+                    name: format!("{} ({} div.)", f.name, f.diverged()),
+                    values: c,
+                })
+                .collect();
+            box_plot(
+                &dir.join("holdout_cost.png"),
+                &format!(
+                    "Held-out weighted ITAE ({} scenarios; diverged flights left out)",
+                    r.holdout[0].weighted.len()
+                ),
+                "weighted ITAE",
+                &groups,
+            )?;
+        }
+    }
     o.families.write_dir(dir)?;
     for (f, fis) in o.families.fis.iter().enumerate() {
         let g = &o.best_gains[3 * f..3 * f + 3];

@@ -5,13 +5,16 @@
 //! line and name the field. Every field's doc gives its meaning, unit,
 //! default and source; SI units throughout (m, s, rad, kg, N).
 
+pub mod ensemble;
+
 use crate::channels::{CHANNELS, FAMILIES, REFERENCE_AXES};
+pub use ensemble::EnsembleConfig;
 use anyhow::{anyhow, bail, Result};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
 /// The embedded default configuration (TOML), printed by `quadtune config`.
-pub const DEFAULT_TOML: &str = include_str!("../config/default.toml");
+pub const DEFAULT_TOML: &str = include_str!("../../config/default.toml");
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -45,6 +48,8 @@ pub struct Config {
     pub pso: crate::swarm::pso::PsoSettings,
     /// The tuning box and scenarios.
     pub tune: TuneConfig,
+    /// Scenario ensembles: training, held-out, stress (SPEC §11; off by default).
+    pub ensemble: EnsembleConfig,
 }
 
 /// One tuning scenario: a payload of relative mass `payload` added at `at` s.
@@ -760,10 +765,12 @@ impl Config {
                 crate::limits::MAX_EPOCHS
             );
         }
+        self.ensemble
+            .validate(std::f64::consts::FRAC_PI_2 - self.envelope.tilt_margin)?;
         crate::limits::admit_swarm(
             "pso.particles (--particles)",
             self.pso.particles,
-            self.tune.scenarios.len(),
+            self.tuning_scenario_count(),
             crate::channels::SCALING_GAINS,
         )?;
         let t = &self.tune;
@@ -803,27 +810,37 @@ impl Config {
         Ok(())
     }
 
+    /// Scenarios every particle flies: the ensemble's training set when
+    /// there is one, else `[tune] scenarios`.
+    pub fn tuning_scenario_count(&self) -> usize {
+        if self.ensemble.training > 0 {
+            self.ensemble.training
+        } else {
+            self.tune.scenarios.len()
+        }
+    }
+
     /// Number of RK4 steps in one flight.
     pub fn steps(&self) -> u32 {
         (self.sim.horizon / self.sim.dt).round() as u32
     }
 }
 
-fn finite(name: &str, v: f64) -> Result<()> {
+pub(crate) fn finite(name: &str, v: f64) -> Result<()> {
     if !v.is_finite() {
         bail!("{name} must be a finite number, got {v}");
     }
     Ok(())
 }
 
-fn positive(name: &str, v: f64) -> Result<()> {
+pub(crate) fn positive(name: &str, v: f64) -> Result<()> {
     if !(v.is_finite() && v > 0.0) {
         bail!("{name} must be a finite positive number, got {v}");
     }
     Ok(())
 }
 
-fn non_negative(name: &str, v: f64) -> Result<()> {
+pub(crate) fn non_negative(name: &str, v: f64) -> Result<()> {
     if !(v.is_finite() && v >= 0.0) {
         bail!("{name} must be a finite number ≥ 0, got {v}");
     }
@@ -831,14 +848,33 @@ fn non_negative(name: &str, v: f64) -> Result<()> {
 }
 
 /// Arrays that are fixed-size vectors in the config structs.
-const FIXED_ARRAYS: [&str; 7] = [
+const FIXED_ARRAYS: &[&str] = &[
+    "ensemble.mass",
+    "ensemble.inertia",
+    "ensemble.thrust_coeff",
+    "ensemble.drag_coeff",
+    "ensemble.motor_tau",
+    "ensemble.drag_translational",
+    "ensemble.wind_speed",
+    "ensemble.gust_amplitude",
+    "ensemble.gust_length",
+    "ensemble.gust_start",
+    "ensemble.noise",
+    "ensemble.payload",
+    "ensemble.payload_at",
+    "ensemble.step_x",
+    "ensemble.step_y",
+    "ensemble.step_z",
+    "ensemble.step_psi",
+    "ensemble.step_at",
+    "ensemble.prefilter_tau",
+    "truth.inertia_scale",
     "wind.mean",
     "wind.gust_direction",
     "reference.initial",
     "reference.initial_attitude",
     "reference.initial_velocity",
     "reference.initial_body_rates",
-    "truth.inertia_scale",
 ];
 
 /// Checks a user's value against the default's shape, naming the field on a
