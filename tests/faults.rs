@@ -94,6 +94,44 @@ fn sigint_leaves_a_complete_checkpoint_and_resume_gives_the_identical_result() {
     );
 }
 
+/// kill -9 (no handler runs) during the robust swarm of an ensemble run:
+/// `--resume` picks up both swarms' checkpoints and ends where a whole run ends.
+#[cfg(unix)]
+#[test]
+fn kill_9_during_a_robust_run_and_resume_gives_the_identical_result() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = write_config(
+        dir.path(),
+        "robust.toml",
+        "[sim]\nhorizon = 1.0\n[payload]\nat = 0.5\n[pso]\nparticles = 16\niterations = 120\n\
+         [ensemble]\ntraining = 3\nholdout = 2\nstress = true\nmass = [0.8, 1.3]\nmotor_tau = [0.0, 0.05]\n\
+         drag_translational = [0.1, 0.3]\nwind_speed = [0.0, 3.0]\nnoise = [0.0, 1.0]\nstep_x = [-1.0, 1.0]\n",
+    );
+    let whole = dir.path().join("whole");
+    assert_ok(&tune(&cfg, &whole, &[]));
+    assert!(whole.join("ensemble.json").exists());
+
+    let out = dir.path().join("out");
+    let child = spawn_tune(&cfg, &out, &[]);
+    wait_for(&out.join("checkpoint_robust.json"));
+    signal(&child, "KILL");
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(o.status.code(), None, "killed by a signal");
+    assert!(!out.join("results.json").exists(), "killed mid-swarm");
+    let ck: serde_json::Value =
+        serde_json::from_slice(&read(&out.join("checkpoint_robust.json"))).unwrap();
+    let done = ck["state"]["iteration"].as_u64().unwrap();
+    assert!((1..120).contains(&done), "robust iteration {done}");
+
+    assert_ok(&tune(&cfg, &out, &["--resume"]));
+    for f in ["results.json", "ensemble.json", "table.md"] {
+        assert!(
+            read(&out.join(f)) == read(&whole.join(f)),
+            "resumed {f} differs from the uninterrupted run's"
+        );
+    }
+}
+
 /// Long iterations (~1 s each): a signal during one stops the CPU backend
 /// mid-batch; the checkpoint on disk is the previous iteration's.
 #[cfg(unix)]

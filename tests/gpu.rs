@@ -387,3 +387,58 @@ fn a_truncated_dispatch_is_an_error_not_a_result() {
     let cpu = CpuBackend::new(1).unwrap().run(&batch).unwrap();
     assert_identical(&cpu, &ok, "80 s flight in chunks");
 }
+
+/// A robust run (the robust preset's ensemble, every realism term on, cut
+/// small): the same results.json and ensemble.json on both backends.
+#[test]
+fn a_robust_ensemble_run_is_identical_on_both_backends() {
+    let Some(mut g) = gpu(GpuOptions::default()) else {
+        return;
+    };
+    let mut cfg = Config::from_toml_str(include_str!("../config/robust.toml"), "robust").unwrap();
+    cfg.sim.horizon = 4.0;
+    cfg.payload.at = 2.0;
+    cfg.ensemble.training = 3;
+    cfg.ensemble.holdout = 4;
+    cfg.ensemble.payload_at = [0.0, 4.0];
+    cfg.ensemble.gust_start = [0.0, 4.0];
+    cfg.pso.particles = 12;
+    cfg.pso.iterations = 2;
+    let none = RunOptions::default();
+    let texts = |run: &tune::TuneRun| {
+        (
+            results::Results::new(&cfg, run).to_json().unwrap(),
+            run.robust.as_ref().unwrap().ensemble.to_json().unwrap(),
+        )
+    };
+    let a = tune::run(&cfg, &mut CpuBackend::new(2).unwrap(), &none, &mut []).unwrap();
+    let b = tune::run(&cfg, &mut g, &none, &mut []).unwrap();
+    let (ra, ea) = texts(&a);
+    let (rb, eb) = texts(&b);
+    assert!(ea == eb, "ensemble.json differs");
+    assert!(ra == rb, "results.json differs between CPU and GPU");
+    assert!(ra.contains("\"holdout\"") && ra.contains("\"stress\""));
+}
+
+/// `verify --ensemble N`: drawn scenarios with every realism term on.
+#[test]
+fn verify_on_drawn_ensemble_scenarios_is_bit_identical() {
+    let Some(mut g) = gpu(GpuOptions::default()) else {
+        return;
+    };
+    let mut cfg = Config::from_toml_str(include_str!("../config/robust.toml"), "robust").unwrap();
+    cfg.sim.horizon = 6.0;
+    cfg.ensemble.payload_at = [0.0, 6.0];
+    cfg.ensemble.gust_start = [0.0, 6.0];
+    let c = quadtune::tune::verify::verify(
+        &cfg,
+        40,
+        3,
+        Some(4),
+        &mut CpuBackend::new(2).unwrap(),
+        &mut g,
+    )
+    .unwrap();
+    assert_eq!(c.scenarios, 4);
+    assert_eq!(c.bit_identical, c.pairs, "{c:?}");
+}

@@ -16,8 +16,12 @@ pub struct Record {
     pub device: String,
     pub threads: usize,
     pub particles: usize,
+    /// Scenarios every particle flies (1 unless an ensemble batch).
+    pub scenarios: usize,
     pub steps: u32,
     pub seconds: f64,
+    /// particles × scenarios / seconds.
+    pub flights_per_s: f64,
     /// Steps actually flown (diverged flights stop early).
     pub particle_steps: u64,
     pub particle_steps_per_s: f64,
@@ -38,22 +42,22 @@ pub fn bench_swarm(n: usize, seed: u64) -> Vec<Gains> {
         .collect()
 }
 
-/// Times one batch (after one small warm-up batch).
+/// Times one batch of every particle in every scenario (after one small
+/// warm-up batch).
 pub fn measure(
     backend: &mut dyn Backend,
     threads: usize,
-    params: &FlightParams,
+    scenarios: &[FlightParams],
     particles: usize,
 ) -> Result<Record> {
     let gains = bench_swarm(particles, 7);
-    let scenarios = [*params];
     backend.run(&Batch {
-        scenarios: &scenarios,
+        scenarios: &scenarios[..1],
         gains: &gains[..particles.min(64)],
     })?;
     let t = Instant::now();
     let results = backend.run_results(&Batch {
-        scenarios: &scenarios,
+        scenarios,
         gains: &gains,
     })?;
     let seconds = t.elapsed().as_secs_f64();
@@ -62,8 +66,10 @@ pub fn measure(
         device: backend.describe(),
         threads,
         particles,
-        steps: params.n_steps,
+        scenarios: scenarios.len(),
+        steps: scenarios[0].n_steps,
         seconds,
+        flights_per_s: results.len() as f64 / seconds.max(1e-12),
         particle_steps: flown,
         particle_steps_per_s: flown as f64 / seconds.max(1e-12),
     })

@@ -9,7 +9,7 @@ use crate::backend::device::Device;
 use crate::backend::gpu::GpuBackend;
 use crate::controllers::Families;
 use crate::error::{bad, bad_input};
-use crate::tune::bench::bench_params;
+use crate::tune::bench::{bench_params, ensemble_bench_params};
 use anyhow::Result;
 
 #[derive(Debug, clap::Args)]
@@ -19,6 +19,10 @@ pub struct BenchArgs {
     /// Particle counts, comma-separated.
     #[arg(long, default_value = "500,5000,50000", value_delimiter = ',')]
     pub particles: Vec<usize>,
+    /// Fly every particle in N scenarios drawn from `[ensemble]` (e.g. with
+    /// `--preset robust`: every realism term on) instead of the one default flight.
+    #[arg(long, value_name = "N")]
+    pub ensemble: Option<usize>,
     /// Steps per flight.
     #[arg(long, default_value_t = 1000)]
     pub steps: u32,
@@ -42,13 +46,25 @@ pub fn run(a: BenchArgs) -> Result<()> {
     if a.particles.is_empty() {
         return Err(bad("--particles: give at least one count"));
     }
+    let n_scenarios = a.ensemble.unwrap_or(1);
+    if n_scenarios == 0 {
+        return Err(bad("--ensemble must be at least 1"));
+    }
     for &n in &a.particles {
-        crate::limits::admit_swarm("--particles", n, 1, crate::channels::SCALING_GAINS)
-            .map_err(bad_input)?;
+        crate::limits::admit_swarm(
+            "--particles",
+            n,
+            n_scenarios,
+            crate::channels::SCALING_GAINS,
+        )
+        .map_err(bad_input)?;
     }
     crate::limits::admit_steps("--steps", a.steps as u64).map_err(bad_input)?;
     let fam = Families::train(&cfg)?;
-    let params = bench_params(&cfg, &fam, a.steps)?;
+    let params = match a.ensemble {
+        Some(n) => ensemble_bench_params(&cfg, &fam, n, a.steps).map_err(bad_input)?,
+        None => vec![bench_params(&cfg, &fam, a.steps)?],
+    };
     let mut gpu = match a.device {
         Device::Cpu => None,
         _ => {
@@ -69,8 +85,8 @@ pub fn run(a: BenchArgs) -> Result<()> {
     let mut records: Vec<Record> = Vec::new();
     if !a.json {
         out(&format!(
-            "{:<48}{:>9}{:>8}{:>12}{:>16}\n",
-            "device", "threads", "steps", "particles", "M steps/s"
+            "{:<48}{:>9}{:>8}{:>12}{:>10}{:>16}{:>12}\n",
+            "device", "threads", "steps", "particles", "scenarios", "M steps/s", "flights/s"
         ));
     }
     for &n in &a.particles {
@@ -87,12 +103,14 @@ pub fn run(a: BenchArgs) -> Result<()> {
         if !a.json {
             for r in &row {
                 out(&format!(
-                    "{:<48}{:>9}{:>8}{:>12}{:>16.2}\n",
+                    "{:<48}{:>9}{:>8}{:>12}{:>10}{:>16.2}{:>12.0}\n",
                     r.device,
                     r.threads,
                     r.steps,
                     r.particles,
-                    r.particle_steps_per_s / 1e6
+                    r.scenarios,
+                    r.particle_steps_per_s / 1e6,
+                    r.flights_per_s
                 ));
             }
             let cpu = row
@@ -109,7 +127,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
         }
         records.extend(row);
     }
-    let ops = crate::backend::bench::ops_per_step(&params, 1000);
+    let ops = crate::backend::bench::ops_per_step(&params[0], 1000);
     let flops = ops[0] + ops[1] + ops[2];
     if a.json {
         out(&(serde_json::to_string_pretty(&records)? + "\n"));

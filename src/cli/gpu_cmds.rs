@@ -58,6 +58,10 @@ pub struct VerifyArgs {
     pub seed: u64,
     #[arg(long)]
     pub json: bool,
+    /// Fly the first N training scenarios `[ensemble]` draws instead of the
+    /// tuning scenarios (with `--preset robust`: every realism term on).
+    #[arg(long, value_name = "N")]
+    pub ensemble: Option<usize>,
     #[command(flatten)]
     pub gpu: super::options::GpuOpt,
 }
@@ -75,15 +79,18 @@ pub fn verify_cmd(a: VerifyArgs) -> Result<()> {
     crate::limits::admit_swarm(
         "--particles",
         a.particles,
-        cfg.tune.scenarios.len(),
+        a.ensemble.unwrap_or(cfg.tune.scenarios.len()),
         crate::channels::SCALING_GAINS,
     )
     .map_err(bad_input)?;
+    if a.ensemble == Some(0) {
+        return Err(bad("--ensemble must be at least 1"));
+    }
     let opts = a.gpu.options()?;
     let mut g =
         GpuBackend::new(&opts).map_err(|e| bad(format!("verify needs a GPU adapter: {e:#}")))?;
     let mut cpu = CpuBackend::new(0)?;
-    let c = verify::verify(&cfg, a.particles, a.seed, &mut cpu, &mut g)?;
+    let c = verify::verify(&cfg, a.particles, a.seed, a.ensemble, &mut cpu, &mut g)?;
     if a.json {
         let report = VerifyReport {
             comparison: &c,

@@ -28,10 +28,7 @@ pub enum Preset {
 impl Preset {
     pub fn toml(self) -> (&'static str, &'static str) {
         match self {
-            Preset::Robust => (
-                "preset robust",
-                include_str!("../../config/robust.toml"),
-            ),
+            Preset::Robust => ("preset robust", include_str!("../../config/robust.toml")),
         }
     }
 }
@@ -52,11 +49,15 @@ impl ConfigOpt {
     /// Loads the config, applies a command's option overrides, and validates
     /// the result (an override can make a valid file invalid).
     pub fn load_with(&self, overrides: impl FnOnce(&mut Config)) -> Result<Config> {
-        let mut cfg = self.load()?;
-        overrides(&mut cfg);
-        cfg.validate().map_err(bad_input)?;
-        Ok(cfg)
+        with_overrides(self.load()?, overrides)
     }
+}
+
+/// A command's option overrides applied to `cfg`, validated again.
+pub fn with_overrides(mut cfg: Config, overrides: impl FnOnce(&mut Config)) -> Result<Config> {
+    overrides(&mut cfg);
+    cfg.validate().map_err(bad_input)?;
+    Ok(cfg)
 }
 
 /// How the GPU adapter is picked and driven: shared by `tune`, `verify` and `bench`.

@@ -46,6 +46,11 @@ pub struct SimulateArgs {
     /// Time the payload is added, s; overrides payload.at.
     #[arg(long, value_name = "SECONDS")]
     pub payload_at: Option<f64>,
+    /// Fly scenario K of an ensemble.json (`tune` writes OUT/ensemble.json):
+    /// its true plant, wind, noise, initial offsets, payload and reference
+    /// over the config (use the config the ensemble was drawn with).
+    #[arg(long, value_name = "FILE:K")]
+    pub scenario: Option<String>,
     /// Output directory for metrics.json, trajectory.csv and the figures.
     #[arg(long, default_value = "out/simulate")]
     pub out: PathBuf,
@@ -67,7 +72,13 @@ struct MetricsJson<'a> {
 }
 
 pub fn run(a: SimulateArgs) -> Result<()> {
-    let cfg = a.config.load_with(|cfg| {
+    let mut cfg = a.config.load()?;
+    if let Some(spec) = &a.scenario {
+        let s = crate::ensemble::Ensemble::pick(spec)?;
+        cfg = s.apply(&cfg).map_err(bad_input)?;
+        super::output::out(&format!("scenario {}\n", s.name));
+    }
+    let cfg = super::options::with_overrides(cfg, |cfg| {
         if let Some(d) = a.payload {
             cfg.payload.delta = d;
         }

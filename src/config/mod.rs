@@ -8,8 +8,8 @@
 pub mod ensemble;
 
 use crate::channels::{CHANNELS, FAMILIES, REFERENCE_AXES};
-pub use ensemble::EnsembleConfig;
 use anyhow::{anyhow, bail, Result};
+pub use ensemble::EnsembleConfig;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 

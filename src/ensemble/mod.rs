@@ -14,9 +14,7 @@
 pub mod sample;
 pub mod stress;
 
-use crate::config::{
-    Config, NoiseConfig, PayloadConfig, ReferenceConfig, TruthConfig, WindConfig,
-};
+use crate::config::{Config, NoiseConfig, PayloadConfig, ReferenceConfig, TruthConfig, WindConfig};
 use crate::error::bad;
 use anyhow::{Context, Result};
 use serde::{Deserialize, Serialize};
@@ -120,7 +118,8 @@ impl Ensemble {
 
     /// Reads an ensemble.json.
     pub fn load(path: &Path) -> Result<Ensemble> {
-        let text = crate::fsutil::read_text(path, 1 << 30, "ensemble file")?;
+        let text = crate::fsutil::read_text(path, 1 << 30, "ensemble file")
+            .map_err(crate::error::bad_input)?;
         serde_json::from_str(&text).map_err(|e| {
             bad(format!(
                 "ensemble file {}: not an ensemble.json ({e})",
@@ -131,12 +130,16 @@ impl Ensemble {
 
     /// Scenario K of `FILE:K` (the `simulate --scenario` argument).
     pub fn pick(spec: &str) -> Result<Scenario> {
-        let (file, k) = spec
-            .rsplit_once(':')
-            .ok_or_else(|| bad(format!("--scenario {spec:?}: expected FILE:K (e.g. out/ensemble.json:3)")))?;
-        let k: usize = k
-            .parse()
-            .map_err(|_| bad(format!("--scenario {spec:?}: K must be a whole number ≥ 0, got {k:?}")))?;
+        let (file, k) = spec.rsplit_once(':').ok_or_else(|| {
+            bad(format!(
+                "--scenario {spec:?}: expected FILE:K (e.g. out/ensemble.json:3)"
+            ))
+        })?;
+        let k: usize = k.parse().map_err(|_| {
+            bad(format!(
+                "--scenario {spec:?}: K must be a whole number ≥ 0, got {k:?}"
+            ))
+        })?;
         let e = Ensemble::load(Path::new(file))?;
         let n = e.scenarios.len();
         e.scenarios.into_iter().nth(k).ok_or_else(|| {

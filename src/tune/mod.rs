@@ -239,7 +239,10 @@ fn swarm(
     if let Some(c) = checkpointer.as_mut() {
         exec = exec.observe(c);
     }
-    let mut stop = opts.stop.as_deref().map(|flag| StopObserver { flag, checkpoint });
+    let mut stop = opts
+        .stop
+        .as_deref()
+        .map(|flag| StopObserver { flag, checkpoint });
     if let Some(s) = stop.as_mut() {
         exec = exec.observe(s);
     }
@@ -309,8 +312,7 @@ pub fn run(
         };
         let training = r.ensemble.of_split(crate::ensemble::Split::Training);
         if !training.is_empty() {
-            let params =
-                problem::scenario_params(cfg, &families, Controller::AnfisI, &training)?;
+            let params = problem::scenario_params(cfg, &families, Controller::AnfisI, &training)?;
             let mut p = TuneProblem::on(params, cfg, &mut *backend);
             let checkpoint = opts.checkpoint.as_deref().map(robust_checkpoint);
             let st = swarm(

@@ -3,17 +3,17 @@
 //! number is computed once, into [`Results`], which both results.json and
 //! table.md are made from.
 
+use super::validate::SetFlights;
 use super::{gains_by_family, ControllerFlight, TuneRun};
 use crate::anfis::fis_file;
 use crate::channels::{CHANNELS, FAMILIES};
 use crate::config::Config;
 use crate::controllers::{Controller, FamilyReport};
-use crate::fsutil::{canonical_json, nonfinite, write_atomic};
-use crate::report::figures::response_figures;
 use crate::ensemble::Split;
+use crate::fsutil::{canonical_json, nonfinite, write_atomic};
 use crate::kernel::flight::Status;
+use crate::report::figures::response_figures;
 use crate::report::plots::{box_plot, decimate, line_chart, nearest_rank, BoxGroup, Series};
-use super::validate::SetFlights;
 use crate::report::table::comparison_markdown;
 use crate::sim::metrics::StepMetrics;
 use crate::sim::record::Recorded;
@@ -323,30 +323,39 @@ impl Results {
                 .robust
                 .as_ref()
                 .filter(|r| !r.holdout.is_empty())
-                .map(|r| r.holdout.iter().map(|f| (f.name, HoldoutSummary::of(f))).collect()),
-            stress: run.robust.as_ref().filter(|r| !r.stress.is_empty()).map(|r| {
-                let cases = r.ensemble.of_split(Split::Stress);
-                cases
-                    .iter()
-                    .enumerate()
-                    .map(|(k, case)| {
-                        let per = r
-                            .stress
-                            .iter()
-                            .map(|f| {
-                                (
-                                    f.name,
-                                    StressSummary {
-                                        cost: f.weighted[k].cost,
-                                        diverged: f.weighted[k].status == Status::Diverged,
-                                    },
-                                )
-                            })
-                            .collect();
-                        (case.name.clone(), per)
-                    })
-                    .collect()
-            }),
+                .map(|r| {
+                    r.holdout
+                        .iter()
+                        .map(|f| (f.name, HoldoutSummary::of(f)))
+                        .collect()
+                }),
+            stress: run
+                .robust
+                .as_ref()
+                .filter(|r| !r.stress.is_empty())
+                .map(|r| {
+                    let cases = r.ensemble.of_split(Split::Stress);
+                    cases
+                        .iter()
+                        .enumerate()
+                        .map(|(k, case)| {
+                            let per = r
+                                .stress
+                                .iter()
+                                .map(|f| {
+                                    (
+                                        f.name,
+                                        StressSummary {
+                                            cost: f.weighted[k].cost,
+                                            diverged: f.weighted[k].status == Status::Diverged,
+                                        },
+                                    )
+                                })
+                                .collect();
+                            (case.name.clone(), per)
+                        })
+                        .collect()
+                }),
         }
     }
 
