@@ -1,5 +1,6 @@
 //! Throughput benchmarks (criterion): the CPU kernel (scalar and 8 lanes),
-//! a GPU batch including submit and readback, and ANFIS training.
+//! a GPU batch including submit and readback, an ensemble batch (every
+//! realism term on) on both, and ANFIS training.
 //! Elements are particle-steps (or sample-epochs for training).
 //! `cargo bench`; `quadtune bench` gives the same rates side by side.
 
@@ -11,7 +12,7 @@ use quadtune::backend::gpu::{GpuBackend, GpuOptions};
 use quadtune::backend::{Backend, Batch};
 use quadtune::config::Config;
 use quadtune::controllers::{training_data, Families};
-use quadtune::tune::bench::bench_params;
+use quadtune::tune::bench::{bench_params, ensemble_bench_params};
 use std::time::Duration;
 
 const STEPS: u32 = 1000;
@@ -60,6 +61,32 @@ fn flights(c: &mut Criterion) {
     g.finish();
 }
 
+/// An ensemble batch: 64 particles in each of 16 robust-preset scenarios
+/// (every realism term on), both backends.
+fn ensemble_batch(c: &mut Criterion) {
+    let cfg = Config::from_toml_str(include_str!("../config/robust.toml"), "robust").unwrap();
+    let fam = Families::train(&cfg).unwrap();
+    let params = ensemble_bench_params(&cfg, &fam, 16, STEPS).unwrap();
+    let gains = bench_swarm(64, 7);
+    let mut g = c.benchmark_group("ensemble");
+    g.sample_size(10).measurement_time(Duration::from_secs(5));
+    g.throughput(Throughput::Elements((64 * 16) as u64 * STEPS as u64));
+    let batch = Batch {
+        scenarios: &params,
+        gains: &gains,
+    };
+    let mut cpu = CpuBackend::new(0).unwrap();
+    g.bench_function("cpu_64x16_realism", |b| {
+        b.iter(|| cpu.run_results(&batch).unwrap())
+    });
+    if let Ok(mut gpu) = GpuBackend::new(&GpuOptions::default()) {
+        g.bench_function("gpu_64x16_realism", |b| {
+            b.iter(|| gpu.run_results(&batch).unwrap())
+        });
+    }
+    g.finish();
+}
+
 fn anfis_training(c: &mut Criterion) {
     let cfg = Config::default();
     let data = &training_data(&cfg)[0];
@@ -75,5 +102,5 @@ fn anfis_training(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, flights, anfis_training);
+criterion_group!(benches, flights, ensemble_batch, anfis_training);
 criterion_main!(benches);

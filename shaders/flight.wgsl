@@ -78,10 +78,12 @@ struct FlightState {
 }
 
 // Keep in sync with `Dispatch` in src/backend/gpu.rs (size 16 bytes).
+// Slots are scenario-major (slot = scenario × particles + particle), so the
+// invocations of a SIMD group share a scenario; the host reorders results.
 struct Dispatch {
-    first_pair: u32,
-    pairs: u32,
-    scenarios: u32,
+    first_slot: u32,
+    slots: u32,
+    particles: u32,
     steps: u32,
 }
 
@@ -708,12 +710,12 @@ fn step(fp: ptr<function, FlightParams>, g0: u32, st: ptr<function, FlightState>
 @compute @workgroup_size(64)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let local = gid.x + gid.y * nwg.x * 64u;
-    if (local >= dispatch.pairs) {
+    if (local >= dispatch.slots) {
         return;
     }
-    let pair = dispatch.first_pair + local;
-    var fp = params[pair % dispatch.scenarios];
-    let g0 = (pair / dispatch.scenarios) * 12u;
+    let slot = dispatch.first_slot + local;
+    var fp = params[slot / dispatch.particles];
+    let g0 = (slot % dispatch.particles) * 12u;
     var st = states[local];
     // The host clears the states; a flight at step 0 starts from rest
     // (idempotent: a flight that diverges at step 0 stays at step 0).

@@ -73,7 +73,7 @@ fn shader_structs_match_the_rust_structs() {
     let state = rust_layout!(FlightState; rel_state, integ, filt, pref, itae, block, step, status, diverged_at, cost, rotor);
     assert_eq!(wgsl_layout(&m, "FlightState"), state);
     let dispatch =
-        rust_layout!(quadtune::backend::gpu::Dispatch; first_pair, pairs, scenarios, steps);
+        rust_layout!(quadtune::backend::gpu::Dispatch; first_slot, slots, particles, steps);
     assert_eq!(wgsl_layout(&m, "Dispatch"), dispatch);
 }
 

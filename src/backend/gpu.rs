@@ -21,13 +21,27 @@ pub const FLIGHT_WGSL: &str = include_str!("../../shaders/flight.wgsl");
 pub const WORKGROUP: u32 = 64;
 
 /// Per-dispatch uniform. Keep in sync with `Dispatch` in shaders/flight.wgsl.
+///
+/// Invocations fly *slots* in scenario-major order (slot = scenario ×
+/// particles + particle): neighbouring invocations, which share a SIMD
+/// group, fly one scenario, so its branches (payload, gust, realism) and its
+/// divergences are shared. The host puts the results back in the batch's
+/// particle-major pair order.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Pod, Zeroable)]
 pub struct Dispatch {
-    pub first_pair: u32,
-    pub pairs: u32,
-    pub scenarios: u32,
+    pub first_slot: u32,
+    pub slots: u32,
+    pub particles: u32,
     pub steps: u32,
+}
+
+/// Slot-ordered results (scenario-major) → the batch's pair order
+/// (particle-major: pair = particle × scenarios + scenario).
+fn slots_to_pairs<T: Copy>(slots: &[T], particles: usize, scenarios: usize) -> Vec<T> {
+    (0..particles * scenarios)
+        .map(|pair| slots[(pair % scenarios) * particles + pair / scenarios])
+        .collect()
 }
 
 const _: () = assert!(std::mem::size_of::<Dispatch>() == 16);
@@ -425,7 +439,7 @@ impl GpuBackend {
         });
     }
 
-    /// Flies pairs [first, first + n) and reads back their final states
+    /// Flies slots [first, first + n) and reads back their final states
     /// (`full`) or only their results, as raw bytes.
     fn run_chunk(
         &mut self,
@@ -435,7 +449,6 @@ impl GpuBackend {
         n_steps: u32,
         full: bool,
     ) -> Result<Vec<u8>> {
-        let n_scenarios = batch.scenarios.len();
         let t = terms(batch.scenarios);
         if self.pipelines[t].is_none() {
             let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
@@ -451,9 +464,9 @@ impl GpuBackend {
             .as_ref()
             .expect("buffers are allocated before a chunk");
         let d = Dispatch {
-            first_pair: first as u32,
-            pairs: n as u32,
-            scenarios: n_scenarios as u32,
+            first_slot: first as u32,
+            slots: n as u32,
+            particles: batch.gains.len() as u32,
             steps: self.chunk_steps,
         };
         self.queue
@@ -594,14 +607,16 @@ impl Backend for GpuBackend {
 
     fn run(&mut self, batch: &Batch) -> Result<Vec<FlightState>> {
         let bytes = self.fly(batch, true)?;
-        let states: Vec<FlightState> = bytemuck::pod_collect_to_vec(&bytes);
+        let slots: Vec<FlightState> = bytemuck::pod_collect_to_vec(&bytes);
+        let states = slots_to_pairs(&slots, batch.gains.len(), batch.scenarios.len());
         check_complete(batch, states.iter().map(|s| (s.status, s.step)))?;
         Ok(states)
     }
 
     fn run_results(&mut self, batch: &Batch) -> Result<Vec<FlightResult>> {
         let bytes = self.fly(batch, false)?;
-        let out: Vec<FlightResult> = bytemuck::pod_collect_to_vec(&bytes);
+        let slots: Vec<FlightResult> = bytemuck::pod_collect_to_vec(&bytes);
+        let out = slots_to_pairs(&slots, batch.gains.len(), batch.scenarios.len());
         check_complete(batch, out.iter().map(|o| (o.status, o.step)))?;
         Ok(out)
     }

@@ -199,7 +199,7 @@ impl Spread {
 
 /// One controller on the held-out set: ITAE per channel, the weighted cost,
 /// and how many of the flights diverged.
-#[derive(Debug, Clone, Copy, Serialize)]
+#[derive(Debug, Clone, Serialize)]
 pub struct HoldoutSummary {
     pub x: Spread,
     pub y: Spread,
@@ -207,11 +207,14 @@ pub struct HoldoutSummary {
     pub psi: Spread,
     pub cost: Spread,
     pub diverged: usize,
+    /// Names of the held-out scenarios it diverged in (replay one with
+    /// `simulate --scenario OUT/ensemble.json:K`).
+    pub diverged_in: Vec<String>,
     pub scenarios: usize,
 }
 
 impl HoldoutSummary {
-    pub fn of(f: &SetFlights) -> HoldoutSummary {
+    pub fn of(f: &SetFlights, scenarios: &[&crate::ensemble::Scenario]) -> HoldoutSummary {
         let ch = |i: usize| Spread::of(f.channels.iter().map(|c| c[i] as f64));
         HoldoutSummary {
             x: ch(0),
@@ -220,6 +223,13 @@ impl HoldoutSummary {
             psi: ch(3),
             cost: Spread::of(f.weighted.iter().map(|r| r.cost as f64)),
             diverged: f.diverged(),
+            diverged_in: f
+                .weighted
+                .iter()
+                .zip(scenarios)
+                .filter(|(r, _)| r.status == Status::Diverged)
+                .map(|(_, s)| s.name.clone())
+                .collect(),
             scenarios: f.weighted.len(),
         }
     }
@@ -324,9 +334,10 @@ impl Results {
                 .as_ref()
                 .filter(|r| !r.holdout.is_empty())
                 .map(|r| {
+                    let held = r.ensemble.of_split(Split::Holdout);
                     r.holdout
                         .iter()
-                        .map(|f| (f.name, HoldoutSummary::of(f)))
+                        .map(|f| (f.name, HoldoutSummary::of(f, &held)))
                         .collect()
                 }),
             stress: run
@@ -449,6 +460,24 @@ fn robust_markdown(results: &Results) -> String {
                 sci(v.y.p90),
                 sci(v.z.p90),
                 sci(v.psi.p90)
+            );
+        }
+        s += "\nDiverged in (replay with `simulate --scenario OUT/ensemble.json:K`; K is the scenario's place in ensemble.json):\n\n";
+        for (name, v) in sorted_contenders(h) {
+            let shown: Vec<&str> = v.diverged_in.iter().take(12).map(|n| n.as_str()).collect();
+            let more = v.diverged_in.len().saturating_sub(shown.len());
+            s += &format!(
+                "- {name}: {}{}\n",
+                if shown.is_empty() {
+                    "none".to_string()
+                } else {
+                    shown.join(", ")
+                },
+                if more > 0 {
+                    format!(" and {more} more")
+                } else {
+                    String::new()
+                }
             );
         }
     }
