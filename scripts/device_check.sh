@@ -14,5 +14,7 @@ mkdir -p "$OUT"
 "$BIN" adapters > "$OUT/adapters.txt" 2>&1
 timeout 150 "$BIN" verify --json > "$OUT/verify.json" 2> "$OUT/verify.err"
 timeout 200 "$BIN" bench --particles 500,50000,1000000 --steps 1000 --single-thread-max 50000 --json > "$OUT/bench.json" 2> "$OUT/bench.err"
+timeout 150 "$BIN" verify --preset robust --ensemble 16 --json > "$OUT/verify_ensemble.json" 2> "$OUT/verify_ensemble.err"
+timeout 200 "$BIN" bench --preset robust --ensemble 64 --particles 500 --steps 30000 --single-thread-max 0 --json > "$OUT/bench_ensemble.json" 2> "$OUT/bench_ensemble.err"
 timeout 120 "$BIN" tune --device gpu --out "$OUT/tune" -q > "$OUT/tune.txt" 2>&1
 echo "done: $(ls "$OUT")"
