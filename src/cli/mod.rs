@@ -5,6 +5,7 @@
 mod bench;
 mod config_cmd;
 mod gpu_cmds;
+mod optimize;
 pub mod options;
 pub mod output;
 pub mod simulate;
@@ -44,6 +45,8 @@ pub enum Command {
     Verify(gpu_cmds::VerifyArgs),
     /// Train the paper's four controller ANFIS (xy, z, att, yaw) on the PID flight.
     TrainControllers(train::TrainControllersArgs),
+    /// An optimiser (PSO or CMA-ES) on a standard test function: best value, evaluations.
+    Optimize(optimize::OptimizeArgs),
 }
 
 pub fn run(cli: Cli) -> Result<()> {
@@ -56,6 +59,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Bench(a) => bench::run(a),
         Command::Verify(a) => gpu_cmds::verify_cmd(a),
         Command::TrainControllers(a) => train::run_train_controllers(a),
+        Command::Optimize(a) => optimize::run(a),
     }
 }
 

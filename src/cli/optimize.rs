@@ -1,0 +1,200 @@
+//! `quadtune optimize`: an optimiser on a standard test function (CPU, no
+//! flight) — how a user sees the optimiser is right before trusting it with
+//! a controller.
+
+use super::output::out;
+use crate::error::{bad, bad_input};
+use crate::swarm::cmaes::{Cmaes, CmaesSettings};
+use crate::swarm::functions::TestFunction;
+use crate::swarm::problem::BatchProblem;
+use crate::swarm::pso::{Pso, PsoSettings};
+use crate::swarm::solver::Solver;
+use crate::swarm::state::SolverState;
+use anyhow::Result;
+use serde::Serialize;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Optimizer {
+    /// The particle swarm (SPSO-2011 constants, as `tune`).
+    Pso,
+    /// Hansen's (μ/μ_w, λ)-CMA-ES.
+    Cmaes,
+}
+
+#[derive(Debug, clap::Args)]
+pub struct OptimizeArgs {
+    #[arg(long, value_enum)]
+    pub function: TestFunction,
+    /// Dimensions.
+    #[arg(long, default_value_t = 10)]
+    pub dim: usize,
+    #[arg(long, value_enum, default_value = "cmaes")]
+    pub optimizer: Optimizer,
+    /// Budget: evaluations at most (whole generations/iterations only).
+    #[arg(long, default_value_t = 10_000)]
+    pub evals: usize,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Stop once the best value reaches this, and report the evaluations it took.
+    #[arg(long, allow_negative_numbers = true)]
+    pub target: Option<f64>,
+    /// Box per coordinate (default: the function's usual one).
+    #[arg(long, allow_negative_numbers = true)]
+    pub lower: Option<f64>,
+    #[arg(long, allow_negative_numbers = true)]
+    pub upper: Option<f64>,
+    /// CMA-ES: initial mean, the same for every coordinate (default: the box centre).
+    #[arg(long, allow_negative_numbers = true)]
+    pub x0: Option<f64>,
+    /// CMA-ES: initial step size in the function's units (default 0.3 × the box width).
+    #[arg(long)]
+    pub sigma0: Option<f64>,
+    /// CMA-ES: offspring per generation (default 4 + ⌊3 ln n⌋).
+    #[arg(long, default_value_t = 0)]
+    pub lambda: usize,
+    /// CMA-ES: IPOP restarts (λ doubled each time).
+    #[arg(long, default_value_t = 0)]
+    pub restarts: usize,
+    /// PSO: swarm size.
+    #[arg(long, default_value_t = 40)]
+    pub particles: usize,
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// The function as a batch problem that counts evaluations and notes when
+/// the target was first reached.
+struct Counted {
+    f: TestFunction,
+    lo: Vec<f64>,
+    hi: Vec<f64>,
+    evals: usize,
+    target: Option<f64>,
+    evals_to_target: Option<usize>,
+}
+
+impl BatchProblem for Counted {
+    fn bounds(&self) -> (Vec<f64>, Vec<f64>) {
+        (self.lo.clone(), self.hi.clone())
+    }
+    fn evaluate(&mut self, xs: &[Vec<f64>]) -> Result<Vec<f64>> {
+        Ok(xs
+            .iter()
+            .map(|x| {
+                self.evals += 1;
+                let v = self.f.eval(x);
+                if self.evals_to_target.is_none() && self.target.is_some_and(|t| v <= t) {
+                    self.evals_to_target = Some(self.evals);
+                }
+                v
+            })
+            .collect())
+    }
+}
+
+#[derive(Serialize)]
+struct Report {
+    function: TestFunction,
+    dim: usize,
+    optimizer: Optimizer,
+    seed: u64,
+    best_f: f64,
+    evals: usize,
+    evals_to_target: Option<usize>,
+    target: Option<f64>,
+    best_x: Vec<f64>,
+}
+
+/// Steps `solver` while the next batch fits the budget and the target is not reached.
+fn run_budget<S: Solver>(
+    solver: &S,
+    p: &mut Counted,
+    budget: usize,
+    batch: impl Fn(&S::State) -> usize,
+) -> Result<S::State> {
+    let mut st = solver.init(p)?;
+    while p.evals + batch(&st) <= budget && p.evals_to_target.is_none() && !solver.done(&st) {
+        solver.step(p, &mut st)?;
+    }
+    Ok(st)
+}
+
+pub fn run(a: OptimizeArgs) -> Result<()> {
+    if a.dim == 0 || a.dim > 10_000 {
+        return Err(bad(format!("--dim must be in 1..=10000, got {}", a.dim)));
+    }
+    let (dl, du) = a.function.default_bounds();
+    let (lo, hi) = (a.lower.unwrap_or(dl), a.upper.unwrap_or(du));
+    if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+        return Err(bad(format!(
+            "--lower ({lo}) must be below --upper ({hi}), both finite"
+        )));
+    }
+    let mut p = Counted {
+        f: a.function,
+        lo: vec![lo; a.dim],
+        hi: vec![hi; a.dim],
+        evals: 0,
+        target: a.target,
+        evals_to_target: None,
+    };
+    let width = hi - lo;
+    let (best_f, best_x) = match a.optimizer {
+        Optimizer::Cmaes => {
+            let settings = CmaesSettings {
+                lambda: a.lambda,
+                sigma0: a.sigma0.map_or(0.3, |s| s / width),
+                x0: a.x0.map(|x| vec![(x - lo) / width]).unwrap_or_default(),
+                iterations: a.evals.max(1),
+                restarts: a.restarts,
+                seed: a.seed,
+                ..CmaesSettings::default()
+            };
+            let solver = Cmaes::new(settings).map_err(bad_input)?;
+            let st = run_budget(&solver, &mut p, a.evals, |s| s.lambda)?;
+            (st.best_cost(), st.best().to_vec())
+        }
+        Optimizer::Pso => {
+            let settings = PsoSettings {
+                particles: a.particles,
+                iterations: (a.evals / a.particles.max(1)).max(1),
+                seed: a.seed,
+                ..PsoSettings::default()
+            };
+            settings.validate().map_err(bad_input)?;
+            let solver = Pso::new(settings)?;
+            let st = run_budget(&solver, &mut p, a.evals, |_| a.particles)?;
+            (st.best_cost(), st.best().to_vec())
+        }
+    };
+    let r = Report {
+        function: a.function,
+        dim: a.dim,
+        optimizer: a.optimizer,
+        seed: a.seed,
+        best_f,
+        evals: p.evals,
+        evals_to_target: p.evals_to_target,
+        target: a.target,
+        best_x,
+    };
+    if a.json {
+        out(&(crate::fsutil::canonical_json(&r)? + "\n"));
+    } else {
+        out(&format!(
+            "{:?} {}-D, {:?}: best_f {:e} after {} evaluations{}\n",
+            r.function,
+            r.dim,
+            r.optimizer,
+            r.best_f,
+            r.evals,
+            match (r.target, r.evals_to_target) {
+                (Some(t), Some(e)) => format!("; target {t:e} reached after {e}"),
+                (Some(t), None) => format!("; target {t:e} not reached"),
+                _ => String::new(),
+            }
+        ));
+    }
+    Ok(())
+}
