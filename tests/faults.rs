@@ -132,6 +132,45 @@ fn kill_9_during_a_robust_run_and_resume_gives_the_identical_result() {
     }
 }
 
+/// kill -9 during a CMA-ES tune (`--optimizer cmaes`): `--resume` continues
+/// its checkpointed state (mean, σ, C, paths) to the same result.
+#[cfg(unix)]
+#[test]
+fn kill_9_during_a_cmaes_tune_and_resume_gives_the_identical_result() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = write_config(
+        dir.path(),
+        "cmaes.toml",
+        "[sim]\nhorizon = 1.0\n[payload]\nat = 0.5\n[tune]\noptimizer = \"cmaes\"\n[cmaes]\niterations = 400\nrestarts = 1\n",
+    );
+    let whole = dir.path().join("whole");
+    assert_ok(&tune(&cfg, &whole, &[]));
+    let out = dir.path().join("out");
+    let child = spawn_tune(&cfg, &out, &[]);
+    wait_for(&out.join("checkpoint.json"));
+    std::thread::sleep(Duration::from_millis(50));
+    signal(&child, "KILL");
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(o.status.code(), None, "killed by a signal");
+    let ck: serde_json::Value =
+        serde_json::from_slice(&read(&out.join("checkpoint.json"))).unwrap();
+    assert!(
+        ck["space"].as_str().unwrap().ends_with("with cmaes"),
+        "{}",
+        ck["space"]
+    );
+    let done = ck["state"]["iteration"].as_u64().unwrap();
+    assert!((1..400).contains(&done), "generation {done}");
+    assert_ok(&tune(&cfg, &out, &["--resume"]));
+    assert!(
+        read(&out.join("results.json")) == read(&whole.join("results.json")),
+        "resumed results.json differs from the uninterrupted run's"
+    );
+    let v: serde_json::Value = serde_json::from_slice(&read(&out.join("results.json"))).unwrap();
+    assert_eq!(v["swarm"]["optimizer"], "cmaes");
+    assert_eq!(v["history"].as_array().unwrap().len(), 400);
+}
+
 /// Long iterations (~1 s each): a signal during one stops the CPU backend
 /// mid-batch; the checkpoint on disk is the previous iteration's.
 #[cfg(unix)]

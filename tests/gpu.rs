@@ -442,3 +442,25 @@ fn verify_on_drawn_ensemble_scenarios_is_bit_identical() {
     assert_eq!(c.scenarios, 4);
     assert_eq!(c.bit_identical, c.pairs, "{c:?}");
 }
+
+/// A CMA-ES tune gives the same results.json on both backends.
+#[test]
+fn a_cmaes_tune_is_identical_on_both_backends() {
+    let Some(mut g) = gpu(GpuOptions::default()) else {
+        return;
+    };
+    let mut cfg = Config::default();
+    cfg.sim.horizon = 4.0;
+    cfg.payload.at = 2.0;
+    cfg.tune.optimizer = quadtune::config::OptimizerKind::Cmaes;
+    cfg.cmaes.iterations = 12;
+    let none = RunOptions::default();
+    let a = tune::run(&cfg, &mut CpuBackend::new(2).unwrap(), &none, &mut []).unwrap();
+    let b = tune::run(&cfg, &mut g, &none, &mut []).unwrap();
+    let ra = results::Results::new(&cfg, &a).to_json().unwrap();
+    assert!(
+        ra == results::Results::new(&cfg, &b).to_json().unwrap(),
+        "results.json differs"
+    );
+    assert!(ra.contains("\"optimizer\": \"cmaes\""));
+}

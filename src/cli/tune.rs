@@ -5,7 +5,7 @@ use super::output::out;
 use crate::error::bad;
 use crate::fsutil::{canonical_json, ensure_dir, lock_dir, write_atomic};
 use crate::swarm::observer::{LogObserver, Observer, ProgressObserver};
-use crate::swarm::state::PsoState;
+use crate::swarm::state::SolverState;
 use crate::tune::{self, results, RunOptions};
 use anyhow::Result;
 use serde::Serialize;
@@ -30,9 +30,12 @@ pub struct TuneArgs {
     /// Overrides pso.iterations.
     #[arg(long)]
     pub iterations: Option<usize>,
-    /// Overrides pso.seed.
+    /// Overrides pso.seed (and cmaes.seed).
     #[arg(long)]
     pub seed: Option<u64>,
+    /// Overrides tune.optimizer: pso (the paper's) or cmaes.
+    #[arg(long, value_enum)]
+    pub optimizer: Option<crate::config::OptimizerKind>,
     /// Overrides ensemble.training: tune on N drawn scenarios (SPEC §11).
     #[arg(long, value_name = "N")]
     pub ensemble: Option<usize>,
@@ -102,6 +105,10 @@ pub fn run(a: TuneArgs) -> Result<()> {
         }
         if let Some(s) = a.seed {
             cfg.pso.seed = s;
+            cfg.cmaes.seed = s;
+        }
+        if let Some(o) = a.optimizer {
+            cfg.tune.optimizer = o;
         }
         if let Some(n) = a.ensemble {
             cfg.ensemble.training = n;
@@ -139,8 +146,14 @@ pub fn run(a: TuneArgs) -> Result<()> {
     let mut log = LogObserver {
         out: std::io::stdout(),
     };
-    let mut progress = ProgressObserver::new(cfg.pso.iterations, 0);
-    let mut observers: Vec<&mut dyn Observer<PsoState>> = Vec::new();
+    let mut progress = ProgressObserver::new(
+        match cfg.tune.optimizer {
+            crate::config::OptimizerKind::Pso => cfg.pso.iterations,
+            crate::config::OptimizerKind::Cmaes => cfg.cmaes.iterations,
+        },
+        0,
+    );
+    let mut observers: Vec<&mut dyn Observer<dyn SolverState>> = Vec::new();
     if !a.quiet {
         observers.push(&mut log);
     }

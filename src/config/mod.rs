@@ -46,6 +46,8 @@ pub struct Config {
     pub scaling: ScalingConfig,
     /// The particle swarm (paper §3.6; SPSO-2011 constants).
     pub pso: crate::swarm::pso::PsoSettings,
+    /// CMA-ES, when `tune.optimizer = "cmaes"` (Hansen's defaults).
+    pub cmaes: crate::swarm::cmaes::CmaesSettings,
     /// The tuning box and scenarios.
     pub tune: TuneConfig,
     /// Scenario ensembles: training, held-out, stress (SPEC §11; off by default).
@@ -76,6 +78,18 @@ pub struct TuneConfig {
     /// Relative payloads of the test after tuning, added at `payload.at`
     /// (default 0.10 and 0.15, paper Fig. 12).
     pub payload_test: Vec<f64>,
+    /// Which optimiser tunes (default `pso`, the paper's; `cmaes` reads `[cmaes]`).
+    pub optimizer: OptimizerKind,
+}
+
+/// The optimiser `tune` runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum OptimizerKind {
+    /// The particle swarm (`[pso]`; paper §3.6).
+    Pso,
+    /// Hansen's CMA-ES (`[cmaes]`; SPEC §12).
+    Cmaes,
 }
 
 /// ANFIS training of the four controller families (paper Table 2).
@@ -747,9 +761,22 @@ impl Config {
             bail!("anfis.sample_every must be at least 1");
         }
         self.pso.validate()?;
+        self.cmaes.validate()?;
+        if self.cmaes.x0.len() > 1 && self.cmaes.x0.len() != crate::channels::SCALING_GAINS {
+            bail!(
+                "cmaes.x0 has {} values; give one, or one per gain ({})",
+                self.cmaes.x0.len(),
+                crate::channels::SCALING_GAINS
+            );
+        }
+
         // TOML integers are signed 64-bit: a larger seed could not be
         // written into a checkpoint's fingerprint or `quadtune config`.
-        for (name, seed) in [("pso.seed (--seed)", self.pso.seed), ("anfis.seed", a.seed)] {
+        for (name, seed) in [
+            ("pso.seed (--seed)", self.pso.seed),
+            ("anfis.seed", a.seed),
+            ("cmaes.seed", self.cmaes.seed),
+        ] {
             if seed > i64::MAX as u64 {
                 bail!(
                     "{name} is {seed}; at most {} (2^63 − 1) is allowed",

@@ -144,6 +144,9 @@ impl SolverState for CmaesState {
     fn history(&self) -> &[HistoryEntry] {
         &self.history
     }
+    fn evaluations(&self) -> usize {
+        self.evaluations
+    }
 }
 
 /// Random-stream tags.

@@ -4,7 +4,7 @@
 use super::state::SolverState;
 use anyhow::Result;
 
-pub trait Observer<S> {
+pub trait Observer<S: ?Sized> {
     fn observe(&mut self, state: &S) -> Result<()>;
     /// Called once when the run ends.
     fn finish(&mut self, _state: &S) -> Result<()> {
@@ -31,7 +31,7 @@ impl ProgressObserver {
     }
 }
 
-impl<S: SolverState> Observer<S> for ProgressObserver {
+impl<S: SolverState + ?Sized> Observer<S> for ProgressObserver {
     fn observe(&mut self, s: &S) -> Result<()> {
         self.bar.set_position(s.iteration() as u64);
         self.bar.set_message(format!("{:.6}", s.best_cost()));
@@ -49,7 +49,7 @@ pub struct LogObserver<W: std::io::Write> {
     pub out: W,
 }
 
-impl<W: std::io::Write, S: SolverState> Observer<S> for LogObserver<W> {
+impl<W: std::io::Write, S: SolverState + ?Sized> Observer<S> for LogObserver<W> {
     fn observe(&mut self, s: &S) -> Result<()> {
         if let Some(h) = s.history().last() {
             let _ = writeln!(
@@ -57,6 +57,25 @@ impl<W: std::io::Write, S: SolverState> Observer<S> for LogObserver<W> {
                 "iteration {:>3}: best {:.6}  mean {:.6}  diverged {}",
                 h.iteration, h.best_cost, h.mean_cost, h.diverged
             );
+        }
+        Ok(())
+    }
+}
+
+/// Observers written for any solver (`dyn SolverState`: progress, logs)
+/// watching a concrete one, in order.
+pub struct AnySolver<'a, 'b>(pub &'a mut [&'b mut dyn Observer<dyn SolverState>]);
+
+impl<St: SolverState + 'static> Observer<St> for AnySolver<'_, '_> {
+    fn observe(&mut self, s: &St) -> Result<()> {
+        for o in self.0.iter_mut() {
+            o.observe(s)?;
+        }
+        Ok(())
+    }
+    fn finish(&mut self, s: &St) -> Result<()> {
+        for o in self.0.iter_mut() {
+            o.finish(s)?;
         }
         Ok(())
     }

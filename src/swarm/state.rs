@@ -13,6 +13,8 @@ pub trait SolverState {
     fn best(&self) -> &[f64];
     /// One entry per completed iteration.
     fn history(&self) -> &[HistoryEntry];
+    /// Points evaluated so far, over the whole run (resumed parts included).
+    fn evaluations(&self) -> usize;
 }
 
 /// One iteration's summary.
@@ -57,6 +59,9 @@ impl SolverState for PsoState {
     }
     fn history(&self) -> &[HistoryEntry] {
         &self.history
+    }
+    fn evaluations(&self) -> usize {
+        self.iteration * self.positions.len()
     }
 }
 

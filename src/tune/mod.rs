@@ -22,17 +22,20 @@ pub mod verify;
 use crate::backend::Backend;
 use crate::channels::FAMILIES;
 use crate::config::Config;
+use crate::config::OptimizerKind;
 use crate::controllers::{flight_params, Controller, Families};
 use crate::error::{bad, bad_input, Interrupted};
 use crate::kernel::params::{Gains, UNIT_GAINS};
 use crate::sim::metrics::StepMetrics;
 use crate::sim::record::{fly_recorded, Recorded};
 use crate::swarm::checkpoint::{self, CheckpointId, Checkpointer};
+use crate::swarm::cmaes::Cmaes;
 use crate::swarm::executor::Executor;
+use crate::swarm::observer::AnySolver;
 use crate::swarm::observer::Observer;
 use crate::swarm::pso::Pso;
 use crate::swarm::solver::Solver;
-use crate::swarm::state::PsoState;
+use crate::swarm::state::{HistoryEntry, SolverState};
 use anyhow::Result;
 use problem::TuneProblem;
 use std::path::{Path, PathBuf};
@@ -58,8 +61,8 @@ struct StopObserver<'a> {
     checkpoint: Option<&'a Path>,
 }
 
-impl Observer<PsoState> for StopObserver<'_> {
-    fn observe(&mut self, s: &PsoState) -> Result<()> {
+impl<St: SolverState> Observer<St> for StopObserver<'_> {
+    fn observe(&mut self, s: &St) -> Result<()> {
         let signal = self.flag.load(Ordering::SeqCst) as i32;
         if signal == 0 {
             return Ok(());
@@ -69,7 +72,7 @@ impl Observer<PsoState> for StopObserver<'_> {
             message: format!(
                 "interrupted by {} after iteration {}; {}",
                 signal_name(signal),
-                s.iteration,
+                s.iteration(),
                 resume_hint(self.checkpoint)
             ),
         }
@@ -112,7 +115,7 @@ pub struct RobustRun {
     /// The drawn scenarios (ensemble.json).
     pub ensemble: crate::ensemble::Ensemble,
     /// The swarm on the training scenarios (None when `ensemble.training` is 0).
-    pub state: Option<PsoState>,
+    pub state: Option<Tuned>,
     pub gains: Option<Gains>,
     /// Per contender, on the held-out set (with per-channel ITAE).
     pub holdout: Vec<validate::SetFlights>,
@@ -135,7 +138,7 @@ pub struct ControllerFlight {
 /// Everything a tuning run produces.
 pub struct TuneRun {
     pub families: Families,
-    pub state: PsoState,
+    pub state: Tuned,
     pub best_gains: Gains,
     /// The four controllers' nominal flights, in `Controller::ALL` order.
     pub flights: Vec<ControllerFlight>,
@@ -202,16 +205,65 @@ pub fn robust_checkpoint(path: &Path) -> PathBuf {
     path.with_file_name(format!("{stem}_robust{ext}"))
 }
 
-/// One swarm to the end: from its checkpoint when resuming and it exists.
+/// What a tuning run keeps of its optimiser's final state, whichever it was.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Tuned {
+    /// Completed iterations (PSO) or generations (CMA-ES).
+    pub iteration: usize,
+    pub best: Vec<f64>,
+    pub best_cost: f64,
+    pub history: Vec<HistoryEntry>,
+    /// Points the optimiser evaluated over the whole run (each flies every scenario).
+    pub points: usize,
+}
+
+impl Tuned {
+    fn of(s: &dyn SolverState) -> Tuned {
+        Tuned {
+            iteration: s.iteration(),
+            best: s.best().to_vec(),
+            best_cost: s.best_cost(),
+            history: s.history().to_vec(),
+            points: s.evaluations(),
+        }
+    }
+}
+
+/// One optimiser run to the end (`tune.optimizer`), from its checkpoint
+/// when resuming and it exists.
 fn swarm(
     cfg: &Config,
     problem: &mut TuneProblem,
     space: &str,
     checkpoint: Option<&Path>,
     opts: &RunOptions,
-    observers: &mut [&mut dyn Observer<PsoState>],
-) -> Result<PsoState> {
-    let solver = Pso::new(cfg.pso.clone())?;
+    observers: &mut [&mut dyn Observer<dyn SolverState>],
+) -> Result<Tuned> {
+    match cfg.tune.optimizer {
+        OptimizerKind::Pso => {
+            let solver = Pso::new(cfg.pso.clone())?;
+            run_solver(&solver, cfg, problem, space, checkpoint, opts, observers)
+        }
+        OptimizerKind::Cmaes => {
+            let solver = Cmaes::new(cfg.cmaes.clone()).map_err(bad_input)?;
+            let space = format!("{space} with cmaes");
+            run_solver(&solver, cfg, problem, &space, checkpoint, opts, observers)
+        }
+    }
+}
+
+fn run_solver<S: Solver>(
+    solver: &S,
+    cfg: &Config,
+    problem: &mut TuneProblem,
+    space: &str,
+    checkpoint: Option<&Path>,
+    opts: &RunOptions,
+    observers: &mut [&mut dyn Observer<dyn SolverState>],
+) -> Result<Tuned>
+where
+    S::State: 'static,
+{
     let id = CheckpointId {
         producer: format!("quadtune {}", env!("CARGO_PKG_VERSION")),
         space: space.to_string(),
@@ -219,7 +271,7 @@ fn swarm(
     };
     let resume = match checkpoint {
         Some(path) if opts.resume && path.exists() => {
-            let st: PsoState = checkpoint::load(path, &id, &cfg.pso).map_err(bad_input)?;
+            let st: S::State = checkpoint::load(path, &id, solver.settings()).map_err(bad_input)?;
             solver
                 .check_state(problem, &st)
                 .map_err(|e| bad(format!("checkpoint {}: {e:#}", path.display())))?;
@@ -230,12 +282,10 @@ fn swarm(
     let mut checkpointer = checkpoint.map(|path| Checkpointer {
         path: path.to_path_buf(),
         id: id.clone(),
-        settings: cfg.pso.clone(),
+        settings: solver.settings().clone(),
     });
-    let mut exec = Executor::new(&solver, problem);
-    for o in observers.iter_mut() {
-        exec = exec.observe(&mut **o);
-    }
+    let mut shown = AnySolver(observers);
+    let mut exec = Executor::new(solver, problem).observe(&mut shown);
     if let Some(c) = checkpointer.as_mut() {
         exec = exec.observe(c);
     }
@@ -246,7 +296,8 @@ fn swarm(
     if let Some(s) = stop.as_mut() {
         exec = exec.observe(s);
     }
-    exec.run(resume)
+    let st = exec
+        .run(resume)
         .map_err(|e| match e.downcast_ref::<Interrupted>() {
             // Stopped by the backend mid-batch: the last checkpoint is the
             // previous iteration's, complete.
@@ -260,7 +311,8 @@ fn swarm(
             }
             .into(),
             _ => e,
-        })
+        })?;
+    Ok(Tuned::of(&st))
 }
 
 /// Runs the whole paper on `backend`. `observers` see the swarm after every
@@ -271,7 +323,7 @@ pub fn run(
     cfg: &Config,
     backend: &mut dyn Backend,
     opts: &RunOptions,
-    observers: &mut [&mut dyn Observer<PsoState>],
+    observers: &mut [&mut dyn Observer<dyn SolverState>],
 ) -> Result<TuneRun> {
     if opts.resume && opts.checkpoint.is_none() {
         return Err(bad("--resume needs a checkpoint file (--checkpoint)"));

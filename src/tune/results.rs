@@ -7,7 +7,7 @@ use super::validate::SetFlights;
 use super::{gains_by_family, ControllerFlight, TuneRun};
 use crate::anfis::fis_file;
 use crate::channels::{CHANNELS, FAMILIES};
-use crate::config::Config;
+use crate::config::{Config, OptimizerKind};
 use crate::controllers::{Controller, FamilyReport};
 use crate::ensemble::Split;
 use crate::fsutil::{canonical_json, nonfinite, write_atomic};
@@ -129,11 +129,15 @@ impl From<&FamilyReport> for TrainingSummary {
 /// The swarm's size and work.
 #[derive(Debug, Clone, Copy, Serialize)]
 pub struct SwarmSummary {
+    /// Particles (PSO) or offspring per generation λ (CMA-ES).
     pub particles: usize,
     pub iterations: usize,
     pub scenarios: usize,
-    /// Flights evaluated: completed iterations × particles × scenarios.
+    /// Flights evaluated: points evaluated × scenarios.
     pub flights: usize,
+    /// "cmaes" when it tuned (absent for the paper's PSO).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub optimizer: Option<&'static str>,
 }
 
 /// results.json: deterministic (no timings, no device), so runs can be
@@ -312,10 +316,17 @@ impl Results {
             payload_at_s: cfg.payload.at,
             training: run.families.reports.iter().map(Into::into).collect(),
             swarm: SwarmSummary {
-                particles: cfg.pso.particles,
-                iterations: cfg.pso.iterations,
+                particles: match cfg.tune.optimizer {
+                    OptimizerKind::Pso => cfg.pso.particles,
+                    OptimizerKind::Cmaes => cfg.cmaes.lambda_for(super::problem::DIMENSIONS),
+                },
+                iterations: match cfg.tune.optimizer {
+                    OptimizerKind::Pso => cfg.pso.iterations,
+                    OptimizerKind::Cmaes => cfg.cmaes.iterations,
+                },
                 scenarios: cfg.tune.scenarios.len(),
-                flights: run.state.iteration * cfg.pso.particles * cfg.tune.scenarios.len(),
+                flights: run.state.points * cfg.tune.scenarios.len(),
+                optimizer: (cfg.tune.optimizer == OptimizerKind::Cmaes).then_some("cmaes"),
             },
             robust: run.robust.as_ref().and_then(|r| {
                 let (st, g) = (r.state.as_ref()?, r.gains.as_ref()?);
@@ -326,7 +337,7 @@ impl Results {
                     history: st.history.clone(),
                     scenarios: n,
                     aggregate: cfg.cost.aggregate.to_string(),
-                    flights: st.iteration * cfg.pso.particles * n,
+                    flights: st.points * n,
                 })
             }),
             holdout: run
