@@ -94,6 +94,28 @@ fn sigint_leaves_a_complete_checkpoint_and_resume_gives_the_identical_result() {
     );
 }
 
+/// A whole run of `cfg` into `dir/whole`, then the same run into `dir/out`
+/// killed with SIGKILL (no handler runs) `settle` after `checkpoint` first
+/// appears there. Returns both directories and the checkpoint left on disk.
+fn killed_run(
+    dir: &Path,
+    cfg: &Path,
+    checkpoint: &str,
+    settle: Duration,
+) -> (PathBuf, PathBuf, serde_json::Value) {
+    let whole = dir.join("whole");
+    assert_ok(&tune(cfg, &whole, &[]));
+    let out = dir.join("out");
+    let child = spawn_tune(cfg, &out, &[]);
+    wait_for(&out.join(checkpoint));
+    std::thread::sleep(settle);
+    signal(&child, "KILL");
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(o.status.code(), None, "killed by a signal");
+    let ck = serde_json::from_slice(&read(&out.join(checkpoint))).unwrap();
+    (whole, out, ck)
+}
+
 /// kill -9 (no handler runs) during the robust swarm of an ensemble run:
 /// `--resume` picks up both swarms' checkpoints and ends where a whole run ends.
 #[cfg(unix)]
@@ -107,19 +129,9 @@ fn kill_9_during_a_robust_run_and_resume_gives_the_identical_result() {
          [ensemble]\ntraining = 3\nholdout = 2\nstress = true\nmass = [0.8, 1.3]\nmotor_tau = [0.0, 0.05]\n\
          drag_translational = [0.1, 0.3]\nwind_speed = [0.0, 3.0]\nnoise = [0.0, 1.0]\nstep_x = [-1.0, 1.0]\n",
     );
-    let whole = dir.path().join("whole");
-    assert_ok(&tune(&cfg, &whole, &[]));
+    let (whole, out, ck) = killed_run(dir.path(), &cfg, "checkpoint_robust.json", Duration::ZERO);
     assert!(whole.join("ensemble.json").exists());
-
-    let out = dir.path().join("out");
-    let child = spawn_tune(&cfg, &out, &[]);
-    wait_for(&out.join("checkpoint_robust.json"));
-    signal(&child, "KILL");
-    let o = child.wait_with_output().unwrap();
-    assert_eq!(o.status.code(), None, "killed by a signal");
     assert!(!out.join("results.json").exists(), "killed mid-swarm");
-    let ck: serde_json::Value =
-        serde_json::from_slice(&read(&out.join("checkpoint_robust.json"))).unwrap();
     let done = ck["state"]["iteration"].as_u64().unwrap();
     assert!((1..120).contains(&done), "robust iteration {done}");
 
@@ -143,17 +155,12 @@ fn kill_9_during_a_cmaes_tune_and_resume_gives_the_identical_result() {
         "cmaes.toml",
         "[sim]\nhorizon = 1.0\n[payload]\nat = 0.5\n[tune]\noptimizer = \"cmaes\"\n[cmaes]\niterations = 400\nrestarts = 1\n",
     );
-    let whole = dir.path().join("whole");
-    assert_ok(&tune(&cfg, &whole, &[]));
-    let out = dir.path().join("out");
-    let child = spawn_tune(&cfg, &out, &[]);
-    wait_for(&out.join("checkpoint.json"));
-    std::thread::sleep(Duration::from_millis(50));
-    signal(&child, "KILL");
-    let o = child.wait_with_output().unwrap();
-    assert_eq!(o.status.code(), None, "killed by a signal");
-    let ck: serde_json::Value =
-        serde_json::from_slice(&read(&out.join("checkpoint.json"))).unwrap();
+    let (whole, out, ck) = killed_run(
+        dir.path(),
+        &cfg,
+        "checkpoint.json",
+        Duration::from_millis(50),
+    );
     assert!(
         ck["space"].as_str().unwrap().ends_with("with cmaes"),
         "{}",

@@ -146,13 +146,7 @@ pub fn run(a: TuneArgs) -> Result<()> {
     let mut log = LogObserver {
         out: std::io::stdout(),
     };
-    let mut progress = ProgressObserver::new(
-        match cfg.tune.optimizer {
-            crate::config::OptimizerKind::Pso => cfg.pso.iterations,
-            crate::config::OptimizerKind::Cmaes => cfg.cmaes.iterations,
-        },
-        0,
-    );
+    let mut progress = ProgressObserver::new(cfg.optimizer_shape().1, 0);
     let mut observers: Vec<&mut dyn Observer<dyn SolverState>> = Vec::new();
     if !a.quiet {
         observers.push(&mut log);

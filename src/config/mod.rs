@@ -847,6 +847,18 @@ impl Config {
         }
     }
 
+    /// Points the tuning optimiser evaluates per iteration (PSO particles,
+    /// CMA-ES λ) and its iterations.
+    pub fn optimizer_shape(&self) -> (usize, usize) {
+        match self.tune.optimizer {
+            OptimizerKind::Pso => (self.pso.particles, self.pso.iterations),
+            OptimizerKind::Cmaes => (
+                self.cmaes.lambda_for(crate::channels::SCALING_GAINS),
+                self.cmaes.iterations,
+            ),
+        }
+    }
+
     /// Number of RK4 steps in one flight.
     pub fn steps(&self) -> u32 {
         (self.sim.horizon / self.sim.dt).round() as u32

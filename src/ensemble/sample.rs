@@ -120,14 +120,17 @@ pub fn draw(cfg: &Config, split: Split, k: usize) -> Scenario {
     s
 }
 
+/// Scenarios 0..n of `split` (what `verify --ensemble` and `bench --ensemble` fly).
+pub fn first(cfg: &Config, split: Split, n: usize) -> Vec<Scenario> {
+    (0..n).map(|k| draw(cfg, split, k)).collect()
+}
+
 /// The training and held-out sets `cfg.ensemble` asks for (and the stress
 /// set when `ensemble.stress`), each scenario checked by applying it.
 pub fn ensemble(cfg: &Config) -> Result<Ensemble> {
     let e = &cfg.ensemble;
-    let mut scenarios: Vec<Scenario> = (0..e.training)
-        .map(|k| draw(cfg, Split::Training, k))
-        .chain((0..e.holdout).map(|k| draw(cfg, Split::Holdout, k)))
-        .collect();
+    let mut scenarios = first(cfg, Split::Training, e.training);
+    scenarios.extend(first(cfg, Split::Holdout, e.holdout));
     if e.stress {
         scenarios.extend(super::stress::stress_set(cfg));
     }

@@ -21,7 +21,7 @@
 
 use super::problem::{checked_bounds, BatchProblem};
 use super::solver::Solver;
-use super::state::{HistoryEntry, SolverState};
+use super::state::{check_costs, HistoryEntry, SolverState};
 use crate::rng::uniform;
 use anyhow::{bail, Result};
 use nalgebra::{DMatrix, DVector};
@@ -341,21 +341,7 @@ impl Solver for Cmaes {
             })
             .collect();
         let costs = problem.evaluate(&positions)?;
-        if costs.len() != lambda {
-            bail!(
-                "the problem returned {} costs for {lambda} points",
-                costs.len()
-            );
-        }
-        if let Some(i) = costs
-            .iter()
-            .position(|c| c.is_nan() || *c == f64::NEG_INFINITY)
-        {
-            bail!(
-                "point {i} got cost {}: costs must be numbers or +∞",
-                costs[i]
-            );
-        }
+        check_costs(&costs, lambda)?;
         st.evaluations += lambda;
         let mut order: Vec<usize> = (0..lambda).collect();
         order.sort_by(|&a, &b| costs[a].total_cmp(&costs[b]).then(a.cmp(&b)));
@@ -363,21 +349,10 @@ impl Solver for Cmaes {
             st.best_cost = costs[order[0]];
             st.best = positions[order[0]].clone();
         }
-        let ok: Vec<f64> = costs
-            .iter()
-            .cloned()
-            .filter(|c| !problem.is_failure(*c))
-            .collect();
-        st.history.push(HistoryEntry {
-            iteration: st.iteration,
-            best_cost: st.best_cost,
-            mean_cost: if ok.is_empty() {
-                0.0
-            } else {
-                ok.iter().sum::<f64>() / ok.len() as f64
-            },
-            diverged: costs.len() - ok.len(),
-        });
+        st.history
+            .push(HistoryEntry::of(st.iteration, st.best_cost, &costs, |c| {
+                problem.is_failure(c)
+            }));
 
         // Recombination: the step of the mean, in units of σ.
         let mut y_w = DVector::zeros(n);

@@ -10,7 +10,7 @@
 
 use super::problem::{checked_bounds, BatchProblem};
 use super::solver::Solver;
-use super::state::{HistoryEntry, PsoState};
+use super::state::{check_costs, HistoryEntry, PsoState};
 use crate::rng::uniform;
 use anyhow::{bail, Result};
 use serde::{Deserialize, Serialize};
@@ -248,22 +248,7 @@ impl Solver for Pso {
     fn step(&self, problem: &mut dyn BatchProblem, st: &mut PsoState) -> Result<()> {
         let (lo, hi) = checked_bounds(problem)?;
         let costs = problem.evaluate(&st.positions)?;
-        if costs.len() != st.positions.len() {
-            bail!(
-                "the problem returned {} costs for {} particles",
-                costs.len(),
-                st.positions.len()
-            );
-        }
-        if let Some(i) = costs
-            .iter()
-            .position(|c| c.is_nan() || *c == f64::NEG_INFINITY)
-        {
-            bail!(
-                "particle {i} got cost {}: costs must be numbers or +∞",
-                costs[i]
-            );
-        }
+        check_costs(&costs, st.positions.len())?;
         for (i, &c) in costs.iter().enumerate() {
             if c < st.pbest_cost[i] {
                 st.pbest_cost[i] = c;
@@ -274,22 +259,10 @@ impl Solver for Pso {
                 st.best = st.positions[i].clone();
             }
         }
-        let ok: Vec<f64> = costs
-            .iter()
-            .cloned()
-            .filter(|c| !problem.is_failure(*c))
-            .collect();
-        let mean = if ok.is_empty() {
-            0.0
-        } else {
-            ok.iter().sum::<f64>() / ok.len() as f64
-        };
-        st.history.push(HistoryEntry {
-            iteration: st.iteration,
-            best_cost: st.best_cost,
-            mean_cost: mean,
-            diverged: costs.len() - ok.len(),
-        });
+        st.history
+            .push(HistoryEntry::of(st.iteration, st.best_cost, &costs, |c| {
+                problem.is_failure(c)
+            }));
         let k = st.iteration;
         st.iteration += 1;
         if st.iteration < self.settings.iterations {

@@ -31,6 +31,49 @@ pub struct HistoryEntry {
     pub diverged: usize,
 }
 
+impl HistoryEntry {
+    /// The summary of one bulk evaluation: `best_cost` so far, the mean of
+    /// the costs that are not failures (0 if all failed), the failures counted.
+    pub fn of(
+        iteration: usize,
+        best_cost: f64,
+        costs: &[f64],
+        is_failure: impl Fn(f64) -> bool,
+    ) -> HistoryEntry {
+        let ok: Vec<f64> = costs.iter().cloned().filter(|c| !is_failure(*c)).collect();
+        HistoryEntry {
+            iteration,
+            best_cost,
+            mean_cost: if ok.is_empty() {
+                0.0
+            } else {
+                ok.iter().sum::<f64>() / ok.len() as f64
+            },
+            diverged: costs.len() - ok.len(),
+        }
+    }
+}
+
+/// Checks a bulk evaluation's costs: one per point, numbers or +∞ (never NaN or −∞).
+pub fn check_costs(costs: &[f64], points: usize) -> anyhow::Result<()> {
+    if costs.len() != points {
+        anyhow::bail!(
+            "the problem returned {} costs for {points} points",
+            costs.len()
+        );
+    }
+    if let Some(i) = costs
+        .iter()
+        .position(|c| c.is_nan() || *c == f64::NEG_INFINITY)
+    {
+        anyhow::bail!(
+            "point {i} got cost {}: costs must be numbers or +∞",
+            costs[i]
+        );
+    }
+    Ok(())
+}
+
 /// Everything needed to continue a run.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PsoState {

@@ -21,10 +21,8 @@ pub fn ensemble_bench_params(
     n: usize,
     steps: u32,
 ) -> Result<Vec<FlightParams>> {
-    (0..n)
-        .map(|k| {
-            let s = crate::ensemble::sample::draw(cfg, crate::ensemble::Split::Training, k);
-            bench_params(&s.apply(cfg)?, fam, steps)
-        })
+    crate::ensemble::sample::first(cfg, crate::ensemble::Split::Training, n)
+        .iter()
+        .map(|s| bench_params(&s.apply(cfg)?, fam, steps))
         .collect()
 }

@@ -316,14 +316,8 @@ impl Results {
             payload_at_s: cfg.payload.at,
             training: run.families.reports.iter().map(Into::into).collect(),
             swarm: SwarmSummary {
-                particles: match cfg.tune.optimizer {
-                    OptimizerKind::Pso => cfg.pso.particles,
-                    OptimizerKind::Cmaes => cfg.cmaes.lambda_for(super::problem::DIMENSIONS),
-                },
-                iterations: match cfg.tune.optimizer {
-                    OptimizerKind::Pso => cfg.pso.iterations,
-                    OptimizerKind::Cmaes => cfg.cmaes.iterations,
-                },
+                particles: cfg.optimizer_shape().0,
+                iterations: cfg.optimizer_shape().1,
                 scenarios: cfg.tune.scenarios.len(),
                 flights: run.state.points * cfg.tune.scenarios.len(),
                 optimizer: (cfg.tune.optimizer == OptimizerKind::Cmaes).then_some("cmaes"),
@@ -518,14 +512,7 @@ fn robust_markdown(results: &Results) -> String {
 
 /// Contenders in `validate::contenders` order (the map sorts by name).
 fn sorted_contenders<'a, V>(m: &'a BTreeMap<&'static str, V>) -> Vec<(&'static str, &'a V)> {
-    let order = [
-        "PID",
-        "ANFIS",
-        "ANFIS+I",
-        "PSO-ANFIS+I (nominal)",
-        "PSO-ANFIS+I (robust)",
-    ];
-    order
+    super::validate::CONTENDERS
         .iter()
         .filter_map(|n| m.get_key_value(n).map(|(k, v)| (*k, v)))
         .collect()

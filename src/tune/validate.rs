@@ -17,6 +17,15 @@ use anyhow::{bail, Result};
 /// index (x, y, z, ψ).
 pub const HOLDOUT_CHANNELS: [(&str, usize); 4] = [("x", 0), ("y", 1), ("z", 2), ("psi", 5)];
 
+/// Validation's controllers, in report order (results.json keys).
+pub const CONTENDERS: [&str; 5] = [
+    "PID",
+    "ANFIS",
+    "ANFIS+I",
+    "PSO-ANFIS+I (nominal)",
+    "PSO-ANFIS+I (robust)",
+];
+
 /// A controller as validation flies it.
 #[derive(Debug, Clone)]
 pub struct Contender {
@@ -31,29 +40,29 @@ pub struct Contender {
 pub fn contenders(nominal: &Gains, robust: Option<&Gains>) -> Vec<Contender> {
     let mut v = vec![
         Contender {
-            name: "PID",
+            name: CONTENDERS[0],
             controller: Controller::Pid,
             gains: UNIT_GAINS,
         },
         Contender {
-            name: "ANFIS",
+            name: CONTENDERS[1],
             controller: Controller::Anfis,
             gains: UNIT_GAINS,
         },
         Contender {
-            name: "ANFIS+I",
+            name: CONTENDERS[2],
             controller: Controller::AnfisI,
             gains: UNIT_GAINS,
         },
         Contender {
-            name: "PSO-ANFIS+I (nominal)",
+            name: CONTENDERS[3],
             controller: Controller::PsoAnfisI,
             gains: *nominal,
         },
     ];
     if let Some(g) = robust {
         v.push(Contender {
-            name: "PSO-ANFIS+I (robust)",
+            name: CONTENDERS[4],
             controller: Controller::PsoAnfisI,
             gains: *g,
         });

@@ -27,9 +27,7 @@ pub fn verify(
     let scenarios = match ensemble {
         None => tuning_scenarios(cfg, &fam)?,
         Some(k) => {
-            let drawn: Vec<Scenario> = (0..k)
-                .map(|i| crate::ensemble::sample::draw(cfg, Split::Training, i))
-                .collect();
+            let drawn = crate::ensemble::sample::first(cfg, Split::Training, k);
             let refs: Vec<&Scenario> = drawn.iter().collect();
             scenario_params(cfg, &fam, Controller::AnfisI, &refs)?
         }
