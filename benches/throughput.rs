@@ -34,6 +34,7 @@ fn flights(c: &mut Criterion) {
         g.bench_function(name, |bch| {
             bch.iter(|| {
                 b.run(&Batch {
+                    controllers: &[],
                     scenarios: &params,
                     gains: &gains,
                 })
@@ -49,6 +50,7 @@ fn flights(c: &mut Criterion) {
             g.bench_function("gpu_batch_with_readback", |bch| {
                 bch.iter(|| {
                     gpu.run(&Batch {
+                        controllers: &[],
                         scenarios: &params,
                         gains: &gains,
                     })
@@ -72,6 +74,7 @@ fn ensemble_batch(c: &mut Criterion) {
     g.sample_size(10).measurement_time(Duration::from_secs(5));
     g.throughput(Throughput::Elements((64 * 16) as u64 * STEPS as u64));
     let batch = Batch {
+        controllers: &[],
         scenarios: &params,
         gains: &gains,
     };

@@ -60,6 +60,14 @@ struct FlightParams {
     noise_sigma: array<f32, 8>,
 }
 
+// Keep in sync with `ParticleController` in src/kernel/controller.rs (size
+// 736 bytes): one particle's PID gains per channel and its four ANFIS, flown
+// in place of the scenario's (the `pid` and `anfis` search spaces).
+struct ParticleController {
+    pid: array<array<f32, 4>, 6>,
+    anfis: array<array<f32, ANFIS_FLOATS>, 4>,
+}
+
 // Keep in sync with `FlightState` in src/kernel/flight.rs (size 192 bytes).
 // rel_state: the plant state in error coordinates (x̃ ỹ z̃ = position minus
 // the raw reference).
@@ -94,6 +102,9 @@ struct Dispatch {
 // What the swarm reads back: cost bits, status, step, diverged_at per flight
 // (keep in sync with `FlightResult` in src/backend/mod.rs).
 @group(0) @binding(4) var<storage, read_write> results: array<vec4<u32>>;
+// One controller per particle, read when PER_PARTICLE is on (else a
+// one-element placeholder).
+@group(0) @binding(5) var<storage, read> controllers: array<ParticleController>;
 
 // Realism terms compiled in (pipeline-overridable; the host sets them from
 // the batch's scenarios, so the paper's plant runs without their code). The
@@ -101,6 +112,8 @@ struct Dispatch {
 override AIR: bool = true;
 override NOISE: bool = true;
 override LAG: bool = true;
+// Each particle flies its own controller (`controllers`), not the scenario's.
+override PER_PARTICLE: bool = false;
 
 // `Status` codes (src/kernel/flight.rs).
 const FLYING: u32 = 0u;
@@ -715,7 +728,13 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     }
     let slot = dispatch.first_slot + local;
     var fp = params[slot / dispatch.particles];
-    let g0 = (slot % dispatch.particles) * 12u;
+    let particle = slot % dispatch.particles;
+    if (PER_PARTICLE) {
+        // The twin of `ParticleController::apply` (and of `PerLane` on the CPU).
+        fp.pid = controllers[particle].pid;
+        fp.anfis = controllers[particle].anfis;
+    }
+    let g0 = particle * 12u;
     var st = states[local];
     // The host clears the states; a flight at step 0 starts from rest
     // (idempotent: a flight that diverges at step 0 stays at step 0).

@@ -109,6 +109,36 @@ pub mod nonfinite {
         }
     }
 
+    /// For `Vec<f64>` fields: each element as [`serialize`] writes it.
+    pub mod vec {
+        use serde::ser::SerializeSeq;
+        use serde::{Deserialize, Serializer};
+
+        #[derive(Deserialize)]
+        struct Elem(#[serde(with = "super")] f64);
+
+        pub fn serialize<S: Serializer>(v: &[f64], s: S) -> Result<S::Ok, S::Error> {
+            struct Elem<'a>(&'a f64);
+            impl serde::Serialize for Elem<'_> {
+                fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+                    super::serialize(self.0, s)
+                }
+            }
+            let mut seq = s.serialize_seq(Some(v.len()))?;
+            for x in v {
+                seq.serialize_element(&Elem(x))?;
+            }
+            seq.end()
+        }
+
+        pub fn deserialize<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Vec<f64>, D::Error> {
+            Ok(Vec::<Elem>::deserialize(d)?
+                .into_iter()
+                .map(|e| e.0)
+                .collect())
+        }
+    }
+
     /// For `Option<f64>` fields: `None` stays `null` (no value), a
     /// non-finite value becomes its name.
     pub mod option {

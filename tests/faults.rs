@@ -377,3 +377,51 @@ fn a_full_disk_loses_nothing() {
     assert_ok(&tune(&cfg, &out, &["--resume"]));
     assert!(read(&out.join("results.json")) == results);
 }
+
+/// kill -9 during the `pid` and the `anfis` swarms (SPEC §12), with either
+/// optimiser: `--resume` continues each space's own checkpoint
+/// (checkpoint_pid.json, checkpoint_anfis.json) to the same beyond.json,
+/// results.json and tuned .fis files as an uninterrupted run.
+#[cfg(unix)]
+#[test]
+fn kill_9_during_the_pid_and_anfis_swarms_and_resume_gives_the_identical_result() {
+    for (optimizer, space, length) in [
+        ("pso", "pid", "[pso]\nparticles = 16\niterations = 150\n"),
+        ("pso", "anfis", "[pso]\nparticles = 16\niterations = 150\n"),
+        ("cmaes", "pid", "[cmaes]\niterations = 300\n"),
+        ("cmaes", "anfis", "[cmaes]\niterations = 300\n"),
+    ] {
+        let dir = tempfile::tempdir().unwrap();
+        let cfg = write_config(
+            dir.path(),
+            "spaces.toml",
+            &format!(
+                "[sim]\nhorizon = 1.0\n[payload]\nat = 0.5\n[tune]\noptimizer = \"{optimizer}\"\nspaces = [\"scaling\", \"{space}\"]\n{length}"
+            ),
+        );
+        let file = format!("checkpoint_{space}.json");
+        let (whole, out, ck) = killed_run(dir.path(), &cfg, &file, Duration::from_millis(30));
+        assert!(
+            !out.join("beyond.json").exists(),
+            "{optimizer} {space}: killed mid-swarm"
+        );
+        assert!(
+            ck["space"].as_str().unwrap().starts_with(space),
+            "{}",
+            ck["space"]
+        );
+        let done = ck["state"]["iteration"].as_u64().unwrap();
+        assert!(done >= 1, "{optimizer} {space}: iteration {done}");
+        assert_ok(&tune(&cfg, &out, &["--resume"]));
+        let mut files = vec!["results.json".to_string(), "beyond.json".to_string()];
+        if space == "anfis" {
+            files.extend(["xy", "z", "att", "yaw"].map(|f| format!("pso_anfis_{f}.fis")));
+        }
+        for f in &files {
+            assert!(
+                read(&out.join(f)) == read(&whole.join(f)),
+                "{optimizer} {space}: resumed {f} differs from the uninterrupted run's"
+            );
+        }
+    }
+}

@@ -72,6 +72,8 @@ fn shader_structs_match_the_rust_structs() {
     assert_eq!(wgsl_layout(&m, "FlightParams"), params);
     let state = rust_layout!(FlightState; rel_state, integ, filt, pref, itae, block, step, status, diverged_at, cost, rotor);
     assert_eq!(wgsl_layout(&m, "FlightState"), state);
+    let ctl = rust_layout!(quadtune::kernel::controller::ParticleController; pid, anfis);
+    assert_eq!(wgsl_layout(&m, "ParticleController"), ctl);
     let dispatch =
         rust_layout!(quadtune::backend::gpu::Dispatch; first_slot, slots, particles, steps);
     assert_eq!(wgsl_layout(&m, "Dispatch"), dispatch);
@@ -175,6 +177,7 @@ fn five_hundred_particles_are_bit_identical_over_the_full_flight() {
     let cfg = Config::default();
     let (sc, gains) = swarm_batch(&cfg, 500);
     let batch = Batch {
+        controllers: &[],
         scenarios: &sc,
         gains: &gains,
     };
@@ -238,6 +241,7 @@ fn a_true_plant_and_a_disturbed_start_are_bit_identical() {
     let sc = tuning_scenarios(&cfg, &fam).unwrap();
     let gains = random_swarm(200, 1, cfg.tune.lower, cfg.tune.upper);
     let batch = Batch {
+        controllers: &[],
         scenarios: &sc,
         gains: &gains,
     };
@@ -286,6 +290,7 @@ fn chunked_pairs_and_payload_scenarios_are_bit_identical() {
     ];
     let (sc, gains) = swarm_batch(&cfg, 200);
     let batch = Batch {
+        controllers: &[],
         scenarios: &sc,
         gains: &gains,
     };
@@ -307,6 +312,7 @@ fn a_two_dimensional_grid_flies_every_pair_once() {
     cfg.sim.horizon = 3.0;
     let (sc, gains) = swarm_batch(&cfg, 500);
     let batch = Batch {
+        controllers: &[],
         scenarios: &sc,
         gains: &gains,
     };
@@ -362,6 +368,7 @@ fn a_truncated_dispatch_is_an_error_not_a_result() {
     cfg.sim.horizon = 80.0;
     let (sc, gains) = swarm_batch(&cfg, 3);
     let batch = Batch {
+        controllers: &[],
         scenarios: &sc,
         gains: &gains[..1],
     };
@@ -432,6 +439,7 @@ fn verify_on_drawn_ensemble_scenarios_is_bit_identical() {
     cfg.ensemble.gust_start = [0.0, 6.0];
     let c = quadtune::tune::verify::verify(
         &cfg,
+        quadtune::config::SpaceKind::Scaling,
         40,
         3,
         Some(4),
@@ -463,4 +471,41 @@ fn a_cmaes_tune_is_identical_on_both_backends() {
         "results.json differs"
     );
     assert!(ra.contains("\"optimizer\": \"cmaes\""));
+}
+
+/// SPEC §12's spaces on the GPU: every `pid` and `anfis` particle flies its
+/// own controller (the shader copies it over the scenario's), bit for bit
+/// the CPU's eight-lane twin — on the paper's flight and on drawn scenarios
+/// with every realism term on.
+#[test]
+fn pid_and_anfis_particles_fly_their_own_controllers_bit_identically() {
+    let Some(mut g) = gpu(GpuOptions::default()) else {
+        return;
+    };
+    let mut paper = Config::default();
+    paper.sim.horizon = 8.0;
+    let mut robust =
+        Config::from_toml_str(include_str!("../config/robust.toml"), "robust").unwrap();
+    robust.sim.horizon = 6.0;
+    robust.ensemble.payload_at = [0.0, 6.0];
+    robust.ensemble.gust_start = [0.0, 6.0];
+    for space in [
+        quadtune::config::SpaceKind::Pid,
+        quadtune::config::SpaceKind::Anfis,
+    ] {
+        for (cfg, ensemble) in [(&paper, None), (&robust, Some(3))] {
+            let c = quadtune::tune::verify::verify(
+                cfg,
+                space,
+                61,
+                9,
+                ensemble,
+                &mut CpuBackend::new(2).unwrap(),
+                &mut g,
+            )
+            .unwrap();
+            assert_eq!(c.bit_identical, c.pairs, "{space} {ensemble:?}: {c:?}");
+            assert!(c.diverged > 0 && c.diverged < c.pairs, "{space}: {c:?}");
+        }
+    }
 }

@@ -272,5 +272,5 @@ fn no_two_files_import_each_other_in_a_circle() {
     // finds nothing and so passes vacuously).
     let flight = src().join("kernel/flight.rs");
     assert!(t.edges[&flight].contains(&src().join("kernel/params.rs")));
-    assert!(t.edges[&src().join("tune/mod.rs")].contains(&src().join("swarm/executor.rs")));
+    assert!(t.edges[&src().join("tune/search.rs")].contains(&src().join("swarm/executor.rs")));
 }

@@ -337,6 +337,7 @@ fn robust_cost_aggregates_the_scenarios() {
             .collect();
         let st = backend
             .run(&Batch {
+                controllers: &[],
                 scenarios: &sc,
                 gains: &gains,
             })

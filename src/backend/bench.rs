@@ -52,11 +52,13 @@ pub fn measure(
 ) -> Result<Record> {
     let gains = bench_swarm(particles, 7);
     backend.run(&Batch {
+        controllers: &[],
         scenarios: &scenarios[..1],
         gains: &gains[..particles.min(64)],
     })?;
     let t = Instant::now();
     let results = backend.run_results(&Batch {
+        controllers: &[],
         scenarios,
         gains: &gains,
     })?;

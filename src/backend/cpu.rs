@@ -6,7 +6,10 @@
 //! nor on the thread count (tested).
 
 use super::{Backend, Batch};
-use crate::kernel::flight::{advance, advance_lanes, init_state, FlightLanes, FlightState};
+use crate::kernel::controller::{ParticleController, PerLane};
+use crate::kernel::flight::{
+    advance, advance_lanes, advance_lanes_with, init_state, FlightLanes, FlightState,
+};
 use crate::kernel::lane::{F32x8, Lane};
 use crate::kernel::params::{FlightParams, Gains};
 use anyhow::{Context, Result};
@@ -53,13 +56,25 @@ impl CpuBackend {
     }
 }
 
-/// Flies eight pairs of one scenario; `gains` and `out` have 8 entries.
+/// Flies eight pairs of one scenario; `gains` and `out` have 8 entries,
+/// `ctl` 8 or none (the scenario's controller).
 #[inline(always)]
-fn fly8(fp: &FlightParams, gains: &[Gains; 8], out: &mut [FlightState; 8]) {
+fn fly8(
+    fp: &FlightParams,
+    gains: &[Gains; 8],
+    ctl: Option<&[ParticleController; 8]>,
+    out: &mut [FlightState; 8],
+) {
     let g: [F32x8; 12] = std::array::from_fn(|d| F32x8::from_fn(|i| gains[i][d]));
     let init = init_state(fp);
     let mut l = FlightLanes::<F32x8>::pack(&[init; 8]);
-    advance_lanes(fp, &g, &mut l, fp.n_steps, &mut ());
+    match ctl {
+        None => advance_lanes(fp, &g, &mut l, fp.n_steps, &mut ()),
+        Some(c) => {
+            let per = PerLane::<F32x8>::pack(c);
+            advance_lanes_with(fp, &per, &g, &mut l, fp.n_steps, &mut ())
+        }
+    }
     for (i, o) in out.iter_mut().enumerate() {
         *o = l.unpack(i);
     }
@@ -67,18 +82,28 @@ fn fly8(fp: &FlightParams, gains: &[Gains; 8], out: &mut [FlightState; 8]) {
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn fly8_avx2(p: &FlightParams, gains: &[Gains; 8], out: &mut [FlightState; 8]) {
-    fly8(p, gains, out)
+unsafe fn fly8_avx2(
+    p: &FlightParams,
+    gains: &[Gains; 8],
+    ctl: Option<&[ParticleController; 8]>,
+    out: &mut [FlightState; 8],
+) {
+    fly8(p, gains, ctl, out)
 }
 
-fn fly8_dispatch(p: &FlightParams, gains: &[Gains; 8], out: &mut [FlightState; 8]) {
+fn fly8_dispatch(
+    p: &FlightParams,
+    gains: &[Gains; 8],
+    ctl: Option<&[ParticleController; 8]>,
+    out: &mut [FlightState; 8],
+) {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU supports AVX2 (checked just above).
-        unsafe { fly8_avx2(p, gains, out) };
+        unsafe { fly8_avx2(p, gains, ctl, out) };
         return;
     }
-    fly8(p, gains, out)
+    fly8(p, gains, ctl, out)
 }
 
 impl Backend for CpuBackend {
@@ -100,6 +125,7 @@ impl Backend for CpuBackend {
     }
 
     fn run(&mut self, batch: &Batch) -> Result<Vec<FlightState>> {
+        batch.check()?;
         let n_scenarios = batch.scenarios.len();
         let n_particles = batch.gains.len();
         // With fewer than three particles most of a group of eight would fly
@@ -110,10 +136,10 @@ impl Backend for CpuBackend {
                 (0..batch.pairs())
                     .into_par_iter()
                     .map(|pair| {
-                        let fp = &batch.scenarios[pair % n_scenarios];
-                        let mut st = init_state(fp);
-                        let gains = &batch.gains[pair / n_scenarios];
-                        advance(fp, gains, &mut st, fp.n_steps, &mut ());
+                        let p = pair / n_scenarios;
+                        let fp = batch.scenario_for(&batch.scenarios[pair % n_scenarios], p);
+                        let mut st = init_state(&fp);
+                        advance(&fp, &batch.gains[p], &mut st, fp.n_steps, &mut ());
                         st
                     })
                     .collect()
@@ -130,11 +156,13 @@ impl Backend for CpuBackend {
                 .map(|gi| {
                     let (sc, grp) = (gi / groups_per, gi % groups_per);
                     let first = grp * 8;
-                    let gains: [Gains; 8] =
-                        std::array::from_fn(|i| batch.gains[(first + i).min(n_particles - 1)]);
+                    let at = |i: usize| (first + i).min(n_particles - 1);
+                    let gains: [Gains; 8] = std::array::from_fn(|i| batch.gains[at(i)]);
+                    let ctl: Option<[ParticleController; 8]> = (!batch.controllers.is_empty())
+                        .then(|| std::array::from_fn(|i| batch.controllers[at(i)]));
                     let mut out = [FlightState::zeroed(); 8];
                     if !stopped_now() {
-                        fly8_dispatch(&batch.scenarios[sc], &gains, &mut out);
+                        fly8_dispatch(&batch.scenarios[sc], &gains, ctl.as_ref(), &mut out);
                     }
                     (sc, first, out)
                 })

@@ -9,6 +9,7 @@
 //! flight still flying means a dispatch was cut short, which is an error.
 
 use super::{Backend, Batch, FlightResult};
+use crate::kernel::controller::ParticleController;
 use crate::kernel::flight::{FlightState, Status};
 use crate::kernel::params::FlightParams;
 use anyhow::{anyhow, bail, Context, Result};
@@ -194,6 +195,7 @@ fn choose(opts: &GpuOptions) -> Result<wgpu::Adapter> {
 struct Buffers {
     params: wgpu::Buffer,
     gains: wgpu::Buffer,
+    controllers: wgpu::Buffer,
     states: wgpu::Buffer,
     results: wgpu::Buffer,
     readback: wgpu::Buffer,
@@ -210,10 +212,11 @@ pub struct GpuBackend {
     queue: wgpu::Queue,
     module: wgpu::ShaderModule,
     pipeline_layout: wgpu::PipelineLayout,
-    /// One pipeline per set of realism terms a batch uses (`Terms` bits),
-    /// built on first use: the shader's `override` flags turn the unused
-    /// terms' code off, so the paper's plant runs the code it always ran.
-    pipelines: [Option<wgpu::ComputePipeline>; 8],
+    /// One pipeline per set of realism terms a batch uses and whether its
+    /// particles bring their own controllers (`terms` bits), built on first
+    /// use: the shader's `override` flags turn the unused code off, so the
+    /// paper's plant runs the code it always ran.
+    pipelines: [Option<wgpu::ComputePipeline>; 16],
     layout: wgpu::BindGroupLayout,
     buffers: Option<Buffers>,
     chunk_steps: u32,
@@ -229,10 +232,17 @@ pub struct GpuBackend {
 const AIR: usize = 1;
 const NOISE: usize = 2;
 const LAG: usize = 4;
+/// Not a realism term: the particles fly their own controllers.
+const PER_PARTICLE: usize = 8;
 
-/// The terms any scenario of `scenarios` uses.
-fn terms(scenarios: &[FlightParams]) -> usize {
-    scenarios.iter().fold(0, |t, p| {
+/// The terms any scenario of `batch` uses, and its controllers.
+fn terms(batch: &Batch) -> usize {
+    let own = if batch.controllers.is_empty() {
+        0
+    } else {
+        PER_PARTICLE
+    };
+    batch.scenarios.iter().fold(own, |t, p| {
         t | if p.air != 0 { AIR } else { 0 }
             | if p.noise != 0 { NOISE } else { 0 }
             | if p.inv_motor_tau != 0.0 { LAG } else { 0 }
@@ -248,7 +258,12 @@ fn build_pipeline(
     terms: usize,
 ) -> wgpu::ComputePipeline {
     let on = |bit: usize| if terms & bit != 0 { 1.0 } else { 0.0 };
-    let constants = [("AIR", on(AIR)), ("NOISE", on(NOISE)), ("LAG", on(LAG))];
+    let constants = [
+        ("AIR", on(AIR)),
+        ("NOISE", on(NOISE)),
+        ("LAG", on(LAG)),
+        ("PER_PARTICLE", on(PER_PARTICLE)),
+    ];
     device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
         label: Some("flight"),
         layout: Some(layout),
@@ -265,6 +280,7 @@ fn build_pipeline(
 const STATE: u64 = std::mem::size_of::<FlightState>() as u64;
 const PARAMS: u64 = std::mem::size_of::<FlightParams>() as u64;
 const RESULT: u64 = std::mem::size_of::<FlightResult>() as u64;
+const CONTROLLER: u64 = std::mem::size_of::<ParticleController>() as u64;
 
 fn storage_entry(binding: u32, read_only: bool) -> wgpu::BindGroupLayoutEntry {
     wgpu::BindGroupLayoutEntry {
@@ -312,6 +328,7 @@ impl GpuBackend {
                 storage_entry(1, true),
                 storage_entry(2, false),
                 storage_entry(4, false),
+                storage_entry(5, true),
                 wgpu::BindGroupLayoutEntry {
                     binding: 3,
                     visibility: wgpu::ShaderStages::COMPUTE,
@@ -344,7 +361,7 @@ impl GpuBackend {
             queue,
             module,
             pipeline_layout: pl,
-            pipelines: [Some(pipeline), None, None, None, None, None, None, None],
+            pipelines: std::array::from_fn(|t| (t == 0).then(|| pipeline.clone())),
             layout,
             buffers: None,
             chunk_steps: opts.chunk_steps,
@@ -391,6 +408,12 @@ impl GpuBackend {
         use wgpu::BufferUsages as U;
         let params = buf("params", sc as u64 * PARAMS, U::STORAGE | U::COPY_DST);
         let gains = buf("gains", pc as u64 * 48, U::STORAGE | U::COPY_DST);
+        // At least one element: the binding is there even when unused.
+        let controllers = buf(
+            "controllers",
+            pc.max(1) as u64 * CONTROLLER,
+            U::STORAGE | U::COPY_DST,
+        );
         let states = buf(
             "states",
             qc as u64 * STATE,
@@ -423,11 +446,16 @@ impl GpuBackend {
                     binding: 4,
                     resource: results.as_entire_binding(),
                 },
+                wgpu::BindGroupEntry {
+                    binding: 5,
+                    resource: controllers.as_entire_binding(),
+                },
             ],
         });
         self.buffers = Some(Buffers {
             params,
             gains,
+            controllers,
             states,
             results,
             readback,
@@ -449,7 +477,7 @@ impl GpuBackend {
         n_steps: u32,
         full: bool,
     ) -> Result<Vec<u8>> {
-        let t = terms(batch.scenarios);
+        let t = terms(batch);
         if self.pipelines[t].is_none() {
             let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
             let p = build_pipeline(&self.device, &self.module, &self.pipeline_layout, t);
@@ -547,7 +575,14 @@ impl GpuBackend {
         if pairs == 0 {
             return Ok(Vec::new());
         }
-        let gains_bytes = batch.gains.len() as u64 * 48;
+        batch.check()?;
+        // The largest per-particle binding: the gains, or the controllers.
+        let per_particle = if batch.controllers.is_empty() {
+            48
+        } else {
+            CONTROLLER
+        };
+        let gains_bytes = batch.gains.len() as u64 * per_particle;
         let params_bytes = batch.scenarios.len() as u64 * PARAMS;
         if gains_bytes.max(params_bytes) > self.max_binding {
             return Err(crate::error::bad(format!(
@@ -556,7 +591,7 @@ impl GpuBackend {
                 batch.scenarios.len(),
                 self.info.name,
                 self.max_binding >> 20,
-                self.max_binding / 48
+                self.max_binding / per_particle
             )));
         }
         if pairs > u32::MAX as usize {
@@ -569,6 +604,10 @@ impl GpuBackend {
             .write_buffer(&b.params, 0, bytemuck::cast_slice(batch.scenarios));
         self.queue
             .write_buffer(&b.gains, 0, bytemuck::cast_slice(batch.gains));
+        if !batch.controllers.is_empty() {
+            self.queue
+                .write_buffer(&b.controllers, 0, bytemuck::cast_slice(batch.controllers));
+        }
         let n_steps = batch.scenarios.iter().map(|p| p.n_steps).max().unwrap_or(0);
         let mut out = Vec::with_capacity(
             pairs

@@ -11,6 +11,7 @@ pub mod cpu;
 pub mod device;
 pub mod gpu;
 
+use crate::kernel::controller::ParticleController;
 use crate::kernel::flight::FlightState;
 use crate::kernel::params::{FlightParams, Gains};
 use anyhow::Result;
@@ -22,9 +23,50 @@ use std::sync::Arc;
 pub struct Batch<'a> {
     pub scenarios: &'a [FlightParams],
     pub gains: &'a [Gains],
+    /// Empty: every particle flies the scenario's PID gains and ANFIS (the
+    /// paper's scaling space). Else one per particle, flown in place of the
+    /// scenario's (the `pid` and `anfis` spaces).
+    pub controllers: &'a [ParticleController],
 }
 
-impl Batch<'_> {
+impl<'a> Batch<'a> {
+    /// Every particle's gains in every scenario, with the scenarios' controllers.
+    pub fn new(scenarios: &'a [FlightParams], gains: &'a [Gains]) -> Batch<'a> {
+        Batch {
+            scenarios,
+            gains,
+            controllers: &[],
+        }
+    }
+
+    /// One controller per particle (there must be one per gain set).
+    pub fn with_controllers(self, controllers: &'a [ParticleController]) -> Batch<'a> {
+        Batch {
+            controllers,
+            ..self
+        }
+    }
+
+    /// The controller particle `p` flies in scenario `fp`.
+    pub fn scenario_for(&self, fp: &FlightParams, p: usize) -> FlightParams {
+        match self.controllers.get(p) {
+            Some(c) => c.apply(fp),
+            None => *fp,
+        }
+    }
+
+    /// The batch is well formed: one controller per particle, or none.
+    pub fn check(&self) -> Result<()> {
+        if !self.controllers.is_empty() && self.controllers.len() != self.gains.len() {
+            anyhow::bail!(
+                "{} controllers for {} particles (one each, or none)",
+                self.controllers.len(),
+                self.gains.len()
+            );
+        }
+        Ok(())
+    }
+
     pub fn pairs(&self) -> usize {
         self.scenarios.len() * self.gains.len()
     }

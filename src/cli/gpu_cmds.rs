@@ -62,6 +62,10 @@ pub struct VerifyArgs {
     /// tuning scenarios (with `--preset robust`: every realism term on).
     #[arg(long, value_name = "N")]
     pub ensemble: Option<usize>,
+    /// The search space the random particles come from: scaling (the
+    /// paper's gains), pid or anfis (each particle its own controller).
+    #[arg(long, value_enum, default_value = "scaling")]
+    pub space: crate::config::SpaceKind,
     #[command(flatten)]
     pub gpu: super::options::GpuOpt,
 }
@@ -90,7 +94,15 @@ pub fn verify_cmd(a: VerifyArgs) -> Result<()> {
     let mut g =
         GpuBackend::new(&opts).map_err(|e| bad(format!("verify needs a GPU adapter: {e:#}")))?;
     let mut cpu = CpuBackend::new(0)?;
-    let c = verify::verify(&cfg, a.particles, a.seed, a.ensemble, &mut cpu, &mut g)?;
+    let c = verify::verify(
+        &cfg,
+        a.space,
+        a.particles,
+        a.seed,
+        a.ensemble,
+        &mut cpu,
+        &mut g,
+    )?;
     if a.json {
         let report = VerifyReport {
             comparison: &c,
@@ -99,8 +111,8 @@ pub fn verify_cmd(a: VerifyArgs) -> Result<()> {
         out(&(canonical_json(&report)? + "\n"));
     } else {
         out(&format!(
-            "adapter: {}\n{}/{} flights bit-identical ({} particles × {} scenarios, {} diverged)\nmax ULP {}  max relative difference {:e}  divergence flags agree: {}\n",
-            g.info.name, c.bit_identical, c.pairs, c.particles, c.scenarios, c.diverged, c.max_ulp, c.max_rel_diff, c.divergence_agree
+            "adapter: {}\n{}/{} flights bit-identical ({} {} particles × {} scenarios, {} diverged)\nmax ULP {}  max relative difference {:e}  divergence flags agree: {}\n",
+            g.info.name, c.bit_identical, c.pairs, c.particles, a.space, c.scenarios, c.diverged, c.max_ulp, c.max_rel_diff, c.divergence_agree
         ));
     }
     Ok(())

@@ -9,6 +9,7 @@ mod optimize;
 pub mod options;
 pub mod output;
 pub mod simulate;
+mod study;
 pub mod train;
 pub mod tune;
 
@@ -47,6 +48,8 @@ pub enum Command {
     TrainControllers(train::TrainControllersArgs),
     /// An optimiser (PSO or CMA-ES) on a standard test function: best value, evaluations.
     Optimize(optimize::OptimizeArgs),
+    /// Every search space × optimiser, several seeds, the same flights for all (SPEC §12).
+    Study(study::StudyArgs),
 }
 
 pub fn run(cli: Cli) -> Result<()> {
@@ -60,6 +63,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Verify(a) => gpu_cmds::verify_cmd(a),
         Command::TrainControllers(a) => train::run_train_controllers(a),
         Command::Optimize(a) => optimize::run(a),
+        Command::Study(a) => study::run(a),
     }
 }
 

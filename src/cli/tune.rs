@@ -36,6 +36,12 @@ pub struct TuneArgs {
     /// Overrides tune.optimizer: pso (the paper's) or cmaes.
     #[arg(long, value_enum)]
     pub optimizer: Option<crate::config::OptimizerKind>,
+    /// Overrides tune.spaces (repeatable, or comma-separated): the search
+    /// spaces tuned. The paper's `scaling` always runs (Table 6); `pid` and
+    /// `anfis` are tuned beside it (beyond.json). `--space scaling` alone
+    /// runs only the paper's.
+    #[arg(long, value_enum, value_delimiter = ',', value_name = "SPACE")]
+    pub space: Vec<crate::config::SpaceKind>,
     /// Overrides ensemble.training: tune on N drawn scenarios (SPEC §11).
     #[arg(long, value_name = "N")]
     pub ensemble: Option<usize>,
@@ -83,7 +89,7 @@ struct RunInfo {
 /// SIGINT and SIGTERM set `flag` to their number (the swarm then stops
 /// after the iteration in flight, its checkpoint written); a second one
 /// ends the process at once with 128 + the signal.
-fn stop_on_signals() -> Result<Arc<AtomicUsize>> {
+pub(super) fn stop_on_signals() -> Result<Arc<AtomicUsize>> {
     use signal_hook::consts::{SIGINT, SIGTERM};
     let flag = Arc::new(AtomicUsize::new(0));
     let noted = Arc::new(std::sync::atomic::AtomicBool::new(false));
@@ -109,6 +115,15 @@ pub fn run(a: TuneArgs) -> Result<()> {
         }
         if let Some(o) = a.optimizer {
             cfg.tune.optimizer = o;
+        }
+        if !a.space.is_empty() {
+            let mut spaces = vec![crate::config::SpaceKind::Scaling];
+            for s in &a.space {
+                if !spaces.contains(s) {
+                    spaces.push(*s);
+                }
+            }
+            cfg.tune.spaces = spaces;
         }
         if let Some(n) = a.ensemble {
             cfg.ensemble.training = n;

@@ -6,11 +6,13 @@
 //! default and source; SI units throughout (m, s, rad, kg, N).
 
 pub mod ensemble;
+pub mod space;
 
 use crate::channels::{CHANNELS, FAMILIES, REFERENCE_AXES};
 use anyhow::{anyhow, bail, Result};
 pub use ensemble::EnsembleConfig;
 use serde::{Deserialize, Serialize};
+pub use space::{OptimizerKind, SpaceConfig, SpaceKind, StudyConfig};
 use std::path::Path;
 
 /// The embedded default configuration (TOML), printed by `quadtune config`.
@@ -52,6 +54,10 @@ pub struct Config {
     pub tune: TuneConfig,
     /// Scenario ensembles: training, held-out, stress (SPEC §11; off by default).
     pub ensemble: EnsembleConfig,
+    /// Bounds of the `pid` and `anfis` search spaces (SPEC §12).
+    pub space: SpaceConfig,
+    /// `quadtune study`: spaces × optimisers × seeds at equal budget.
+    pub study: StudyConfig,
 }
 
 /// One tuning scenario: a payload of relative mass `payload` added at `at` s.
@@ -80,16 +86,12 @@ pub struct TuneConfig {
     pub payload_test: Vec<f64>,
     /// Which optimiser tunes (default `pso`, the paper's; `cmaes` reads `[cmaes]`).
     pub optimizer: OptimizerKind,
-}
-
-/// The optimiser `tune` runs.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
-#[serde(rename_all = "lowercase")]
-pub enum OptimizerKind {
-    /// The particle swarm (`[pso]`; paper §3.6).
-    Pso,
-    /// Hansen's CMA-ES (`[cmaes]`; SPEC §12).
-    Cmaes,
+    /// The search spaces tuned (SPEC §12; default all three). `scaling` is
+    /// the paper's (Table 6's PSO-ANFIS+I, the payload test, the robust
+    /// swarm) and must be listed; `pid` and `anfis` are tuned after it with
+    /// the same optimiser and budget and reported beside Table 6 as
+    /// PSO-PID and PSO-ANFIS, beyond the paper.
+    pub spaces: Vec<SpaceKind>,
 }
 
 /// ANFIS training of the four controller families (paper Table 2).
@@ -829,6 +831,14 @@ impl Config {
                 bail!("tune.payload_test[{i}] must be greater than -1, got {d}");
             }
         }
+        if !t.spaces.contains(&SpaceKind::Scaling) {
+            bail!("tune.spaces must include \"scaling\": Table 6 and the payload test fly the paper's tuned scaling gains");
+        }
+        if space::has_duplicates(&t.spaces) {
+            bail!("tune.spaces must not repeat a space");
+        }
+        self.space.validate()?;
+        self.study.validate()?;
         for (name, fg) in FAMILIES.iter().zip(self.scaling.families()) {
             finite(&format!("scaling.{name}.ge"), fg.ge)?;
             finite(&format!("scaling.{name}.gd"), fg.gd)?;
@@ -850,12 +860,15 @@ impl Config {
     /// Points the tuning optimiser evaluates per iteration (PSO particles,
     /// CMA-ES λ) and its iterations.
     pub fn optimizer_shape(&self) -> (usize, usize) {
+        self.optimizer_shape_for(crate::channels::SCALING_GAINS)
+    }
+
+    /// [`Config::optimizer_shape`] in a `dim`-dimensional space (CMA-ES's
+    /// default λ grows with the dimension).
+    pub fn optimizer_shape_for(&self, dim: usize) -> (usize, usize) {
         match self.tune.optimizer {
             OptimizerKind::Pso => (self.pso.particles, self.pso.iterations),
-            OptimizerKind::Cmaes => (
-                self.cmaes.lambda_for(crate::channels::SCALING_GAINS),
-                self.cmaes.iterations,
-            ),
+            OptimizerKind::Cmaes => (self.cmaes.lambda_for(dim), self.cmaes.iterations),
         }
     }
 

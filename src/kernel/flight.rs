@@ -28,6 +28,7 @@
 //! 1e-3 from the f64 model; in error coordinates it keeps full precision.
 
 use super::anfis_layout::{AnfisBlock, CONSEQUENTS, DE_CENTRES, DE_WIDTHS, E_CENTRES, E_WIDTHS};
+use super::controller::{ControlSource, Shared};
 use super::fmath::{exp, o, select, sincos, sqrt};
 use super::lane::{Lane, Mask};
 use super::noise::irwin_hall;
@@ -530,15 +531,16 @@ pub fn rk4_lag<L: Lane>(
 
 /// Normalised membership values of one input's 3 Gaussian MFs, in the log
 /// domain: exp(lᵢ − max l), so the largest is exactly 1 and far-out inputs
-/// stay finite. `centres` and `widths` (1/(2σ²)) start at those offsets of `block`.
+/// stay finite. `k(i)` is coefficient i of the block; the centres and widths
+/// (1/(2σ²)) start at `centres` and `widths`.
 #[inline(always)]
-fn memberships<L: Lane>(x: L, block: &AnfisBlock, centres: usize, widths: usize) -> [L; 3] {
-    let d0 = x - c(block[centres]);
-    let d1 = x - c(block[centres + 1]);
-    let d2 = x - c(block[centres + 2]);
-    let l0 = -(o(d0 * d0) * c(block[widths]));
-    let l1 = -(o(d1 * d1) * c(block[widths + 1]));
-    let l2 = -(o(d2 * d2) * c(block[widths + 2]));
+fn memberships<L: Lane>(x: L, k: &impl Fn(usize) -> L, centres: usize, widths: usize) -> [L; 3] {
+    let d0 = x - k(centres);
+    let d1 = x - k(centres + 1);
+    let d2 = x - k(centres + 2);
+    let l0 = -(o(d0 * d0) * k(widths));
+    let l1 = -(o(d1 * d1) * k(widths + 1));
+    let l2 = -(o(d2 * d2) * k(widths + 2));
     let m = l0.max(l1).max(l2);
     [exp(l0 - m), exp(l1 - m), exp(l2 - m)]
 }
@@ -547,12 +549,19 @@ fn memberships<L: Lane>(x: L, block: &AnfisBlock, centres: usize, widths: usize)
 /// Weighted average Σ wᵢⱼ fᵢⱼ / Σ wᵢⱼ with wᵢⱼ = μᵢ(e)·νⱼ(ė), factored by rows.
 #[inline(always)]
 pub fn anfis<L: Lane>(block: &AnfisBlock, e: L, de: L) -> L {
-    let mu = memberships(e, block, E_CENTRES, E_WIDTHS);
-    let nu = memberships(de, block, DE_CENTRES, DE_WIDTHS);
+    anfis_of(&|i| c::<L>(block[i]), e, de)
+}
+
+/// [`anfis`] with coefficient i of the block given by `k(i)` (the same in
+/// every lane, or one particle's per lane).
+#[inline(always)]
+fn anfis_of<L: Lane>(k: &impl Fn(usize) -> L, e: L, de: L) -> L {
+    let mu = memberships(e, k, E_CENTRES, E_WIDTHS);
+    let nu = memberships(de, k, DE_CENTRES, DE_WIDTHS);
     // Rule r's consequent p·e + q·ė + r.
     let rule = |r: usize| {
         let at = CONSEQUENTS + 3 * r;
-        o(c::<L>(block[at]) * e + c::<L>(block[at + 1]) * de) + c(block[at + 2])
+        o(k(at) * e + k(at + 1) * de) + k(at + 2)
     };
     let row0 = o(o(nu[0] * rule(0) + nu[1] * rule(1)) + nu[2] * rule(2));
     let row1 = o(o(nu[0] * rule(3) + nu[1] * rule(4)) + nu[2] * rule(5));
@@ -562,21 +571,31 @@ pub fn anfis<L: Lane>(block: &AnfisBlock, e: L, de: L) -> L {
     num / den
 }
 
-/// Command of channel `ch` from its error, D signal and integral (SPEC §3 table).
+/// Command of channel `ch` from its error, D signal and integral (SPEC §3
+/// table), with the PID gains and ANFIS read through `ctl`.
 #[inline(always)]
-fn control<L: Lane>(fp: &FlightParams, g: &[L; 12], ch: usize, e: L, de: L, integ: L) -> L {
-    let [kp, ki, kd, _] = fp.pid[ch];
+#[allow(clippy::too_many_arguments)]
+fn control<L: Lane, P: ControlSource<L>>(
+    fp: &FlightParams,
+    ctl: &P,
+    g: &[L; 12],
+    ch: usize,
+    e: L,
+    de: L,
+    integ: L,
+) -> L {
+    let [kp, ki, kd] = ctl.pid(fp, ch);
     let mode = fp.mode[ch];
     if mode == Mode::Pid {
-        return o(c::<L>(kp) * e + c::<L>(ki) * integ) + c::<L>(kd) * de;
+        return o(kp * e + ki * integ) + kd * de;
     }
     let fam = CHANNEL_FAMILY[ch];
     let (ge, gd, gu) = (g[3 * fam], g[3 * fam + 1], g[3 * fam + 2]);
-    let out = anfis(&fp.anfis[fam], ge * e, gd * de);
+    let out = anfis_of(&|i| ctl.anfis(fp, fam, i), ge * e, gd * de);
     let u = c::<L>(CHANNEL_SIGN[ch]) * o(gu * out);
     // `mode` is the same for every lane: the shader's select(u, u + ki·∫e, mode == ANFIS_I).
     if mode == Mode::AnfisI {
-        u + c::<L>(ki) * integ
+        u + ki * integ
     } else {
         u
     }
@@ -636,16 +655,30 @@ pub fn advance_lanes<L: Lane, O: StepObserver>(
     steps: u32,
     obs: &mut O,
 ) {
+    advance_lanes_with(fp, &Shared, g, st, steps, obs)
+}
+
+/// [`advance_lanes`] with the PID gains and ANFIS read through `ctl`
+/// (one controller per lane: the `pid` and `anfis` search spaces).
+#[inline(always)]
+pub fn advance_lanes_with<L: Lane, O: StepObserver, P: ControlSource<L>>(
+    fp: &FlightParams,
+    ctl: &P,
+    g: &[L; 12],
+    st: &mut FlightLanes<L>,
+    steps: u32,
+    obs: &mut O,
+) {
     let end = st.step.saturating_add(steps).min(fp.n_steps);
     // The paper's plant gets a step compiled without the realism terms (the
     // twin of the shader's `override` flags), so it runs the code it always ran.
     if fp.air != 0 || fp.noise != 0 || fp.inv_motor_tau != 0.0 {
         while st.flying.any() && st.step < end {
-            step::<L, O, true>(fp, g, st, obs);
+            step::<L, O, P, true>(fp, ctl, g, st, obs);
         }
     } else {
         while st.flying.any() && st.step < end {
-            step::<L, O, false>(fp, g, st, obs);
+            step::<L, O, P, false>(fp, ctl, g, st, obs);
         }
     }
     if st.flying.any() && st.step == fp.n_steps {
@@ -673,8 +706,9 @@ fn finish<L: Lane>(fp: &FlightParams, st: &mut FlightLanes<L>) {
 }
 
 #[inline(always)]
-fn step<L: Lane, O: StepObserver, const REALISM: bool>(
+fn step<L: Lane, O: StepObserver, P: ControlSource<L>, const REALISM: bool>(
     fp: &FlightParams,
+    ctl: &P,
     g: &[L; 12],
     st: &mut FlightLanes<L>,
     obs: &mut O,
@@ -720,22 +754,22 @@ fn step<L: Lane, O: StepObserver, const REALISM: bool>(
     let n_filt = c::<L>(fp.n_filter);
     let ex = qx - sensed[0];
     let dex = n_filt * (ex - st.filt[0]);
-    let theta_d = control(fp, g, 0, ex, dex, st.integ[0]);
+    let theta_d = control(fp, ctl, g, 0, ex, dex, st.integ[0]);
     let ey = qy - sensed[1];
     let dey = n_filt * (ey - st.filt[1]);
-    let phi_d = control(fp, g, 1, ey, dey, st.integ[1]);
+    let phi_d = control(fp, ctl, g, 1, ey, dey, st.integ[1]);
     let ez = qz - sensed[2];
     let dez = -sensed[6];
-    let uz = control(fp, g, 2, ez, dez, st.integ[2]);
+    let uz = control(fp, ctl, g, 2, ez, dez, st.integ[2]);
     let ephi = phi_d - sensed[3];
     let dephi = n_filt * (ephi - st.filt[3]);
-    let tau_phi = control(fp, g, 3, ephi, dephi, st.integ[3]);
+    let tau_phi = control(fp, ctl, g, 3, ephi, dephi, st.integ[3]);
     let eth = theta_d - sensed[4];
     let deth = n_filt * (eth - st.filt[4]);
-    let tau_theta = control(fp, g, 4, eth, deth, st.integ[4]);
+    let tau_theta = control(fp, ctl, g, 4, eth, deth, st.integ[4]);
     let epsi = qpsi - psi_ctrl;
     let depsi = n_filt * (epsi - st.filt[5]);
-    let tau_psi = control(fp, g, 5, epsi, depsi, st.integ[5]);
+    let tau_psi = control(fp, ctl, g, 5, epsi, depsi, st.integ[5]);
     let thrust = c::<L>(o(fp.mass_ctrl * fp.g)) + uz;
 
     let omega_sq = omega_sq_command(fp, thrust, tau_phi, tau_theta, tau_psi);

@@ -16,6 +16,7 @@
 //! [`params::FlightParams`]) and the ANFIS library (to pack a trained FIS);
 //! nothing above it.
 pub mod anfis_layout;
+pub mod controller;
 pub mod flight;
 pub mod fmath;
 pub mod lane;

@@ -229,3 +229,100 @@ pub fn box_plot(path: &Path, title: &str, y_label: &str, groups: &[BoxGroup]) ->
         Ok(())
     })
 }
+
+/// One band of a band chart: a median line and an inter-quartile band over x.
+pub struct Band<'a> {
+    pub name: &'a str,
+    /// (x, q1, median, q3); the y values must be positive to appear.
+    pub points: Vec<(f64, f64, f64, f64)>,
+}
+
+/// Median lines with their inter-quartile bands on a log₁₀ y axis (the
+/// study's convergence figure: best cost over seeds against flights).
+pub fn band_chart(
+    path: &Path,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    bands: &[Band],
+) -> Result<()> {
+    register_font();
+    let ok = |v: f64| v.is_finite() && v > 0.0;
+    let (mut x0, mut x1, mut y0, mut y1) = (
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    );
+    for b in bands {
+        for &(x, q1, _, q3) in b.points.iter().filter(|p| ok(p.1) && ok(p.3)) {
+            (x0, x1) = (x0.min(x), x1.max(x));
+            (y0, y1) = (y0.min(q1.log10()), y1.max(q3.log10()));
+        }
+    }
+    if !(x0 < x1) {
+        (x0, x1) = (0.0, 1.0);
+    }
+    if !(y0 < y1) {
+        let c = if y0.is_finite() { y0 } else { 0.0 };
+        (y0, y1) = (c - 0.5, c + 0.5);
+    }
+    let pad = 0.06 * (y1 - y0);
+    let (y0, y1) = (y0 - pad, y1 + pad);
+    crate::fsutil::write_atomic_with(path, |tmp| {
+        let root = BitMapBackend::new(tmp, (960, 560)).into_drawing_area();
+        let err = |e: &dyn std::fmt::Display| anyhow!("drawing {}: {e}", path.display());
+        root.fill(&WHITE).map_err(|e| err(&e))?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 22))
+            .margin(12)
+            .x_label_area_size(42)
+            .y_label_area_size(70)
+            .build_cartesian_2d(x0..x1, y0..y1)
+            .map_err(|e| err(&e))?;
+        chart
+            .configure_mesh()
+            .x_desc(x_label)
+            .y_desc(y_label)
+            .y_label_formatter(&|v| format!("{:.3}", 10f64.powf(*v)))
+            .label_style(("sans-serif", 14))
+            .draw()
+            .map_err(|e| err(&e))?;
+        for (i, b) in bands.iter().enumerate() {
+            let color = PALETTE[(i + 1) % PALETTE.len()];
+            let pts: Vec<_> = b
+                .points
+                .iter()
+                .filter(|p| ok(p.1) && ok(p.2) && ok(p.3))
+                .collect();
+            let mut outline: Vec<(f64, f64)> = pts.iter().map(|p| (p.0, p.1.log10())).collect();
+            outline.extend(pts.iter().rev().map(|p| (p.0, p.3.log10())));
+            chart
+                .draw_series(std::iter::once(Polygon::new(
+                    outline,
+                    color.mix(0.18).filled(),
+                )))
+                .map_err(|e| err(&e))?;
+            chart
+                .draw_series(LineSeries::new(
+                    pts.iter().map(|p| (p.0, p.2.log10())),
+                    color.stroke_width(2),
+                ))
+                .map_err(|e| err(&e))?
+                .label(b.name)
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 22, y)], color.stroke_width(2))
+                });
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .border_style(BLACK)
+            .background_style(WHITE.mix(0.85))
+            .label_font(("sans-serif", 14))
+            .draw()
+            .map_err(|e| err(&e))?;
+        root.present().map_err(|e| err(&e))?;
+        Ok(())
+    })
+}

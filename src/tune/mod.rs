@@ -3,8 +3,11 @@
 //! one batch per iteration on the chosen backend) → the Table 6 comparison of
 //! PID, ANFIS, ANFIS+I and PSO-ANFIS+I → the payload test (Fig. 12).
 //!
-//! - [`problem`]: the tuning problem the swarm minimises.
-//! - [`results`]: what a run writes (typed, computed once).
+//! - [`problem`]: the tuning problem the swarm minimises; [`space`]: what it searches.
+//! - [`search`]: one optimiser run to the end (checkpoints, resume, signals).
+//! - [`beyond`]: the `pid` and `anfis` spaces tuned beside the paper's
+//!   ([`beyond_report`] reports them); [`study`]: the equal-budget study.
+//! - [`results`], [`summary`]: what a run writes (typed, computed once).
 //! - [`validate`]: held-out and stress flights of every controller.
 //! - [`verify`], [`bench`]: the workloads `quadtune verify` and `bench` fly.
 //!
@@ -14,89 +17,33 @@
 //! payload test stay the paper's nominal ones.
 
 pub mod bench;
+pub mod beyond;
+pub mod beyond_report;
 pub mod problem;
 pub mod results;
+pub mod search;
+pub mod space;
+pub mod study;
+pub mod summary;
 pub mod validate;
 pub mod verify;
 
+pub use search::{fingerprint, robust_checkpoint, sibling_checkpoint, RunOptions, Tuned};
+pub use summary::gains_by_family;
+
 use crate::backend::Backend;
-use crate::channels::FAMILIES;
-use crate::config::Config;
-use crate::config::OptimizerKind;
+use crate::config::{Config, SpaceKind};
 use crate::controllers::{flight_params, Controller, Families};
-use crate::error::{bad, bad_input, Interrupted};
+use crate::error::bad;
 use crate::kernel::params::{Gains, UNIT_GAINS};
 use crate::sim::metrics::StepMetrics;
 use crate::sim::record::{fly_recorded, Recorded};
-use crate::swarm::checkpoint::{self, CheckpointId, Checkpointer};
-use crate::swarm::cmaes::Cmaes;
-use crate::swarm::executor::Executor;
-use crate::swarm::observer::AnySolver;
 use crate::swarm::observer::Observer;
-use crate::swarm::pso::Pso;
-use crate::swarm::solver::Solver;
-use crate::swarm::state::{HistoryEntry, SolverState};
+use crate::swarm::state::SolverState;
 use anyhow::Result;
 use problem::TuneProblem;
-use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::Arc;
+use search::swarm;
 use std::time::Instant;
-
-/// How a tuning run is carried out (not what it computes).
-#[derive(Debug, Default)]
-pub struct RunOptions {
-    /// Written after every iteration; read back with `resume`.
-    pub checkpoint: Option<PathBuf>,
-    pub resume: bool,
-    /// Set to a signal number (by a SIGINT/SIGTERM handler): the swarm stops
-    /// after the iteration in flight, once its checkpoint is on disk.
-    pub stop: Option<Arc<AtomicUsize>>,
-}
-
-/// Stops the run with [`Interrupted`] once a signal has been noted; runs
-/// after the checkpointer, so the checkpoint of the last iteration is complete.
-struct StopObserver<'a> {
-    flag: &'a AtomicUsize,
-    checkpoint: Option<&'a Path>,
-}
-
-impl<St: SolverState> Observer<St> for StopObserver<'_> {
-    fn observe(&mut self, s: &St) -> Result<()> {
-        let signal = self.flag.load(Ordering::SeqCst) as i32;
-        if signal == 0 {
-            return Ok(());
-        }
-        Err(Interrupted {
-            signal,
-            message: format!(
-                "interrupted by {} after iteration {}; {}",
-                signal_name(signal),
-                s.iteration(),
-                resume_hint(self.checkpoint)
-            ),
-        }
-        .into())
-    }
-}
-
-fn signal_name(signal: i32) -> &'static str {
-    match signal {
-        2 => "SIGINT",
-        15 => "SIGTERM",
-        _ => "a signal",
-    }
-}
-
-fn resume_hint(checkpoint: Option<&Path>) -> String {
-    match checkpoint {
-        Some(p) => format!(
-            "the checkpoint {} is complete: run the same command with --resume to continue",
-            p.display()
-        ),
-        None => "no checkpoint was kept".to_string(),
-    }
-}
 
 /// Seconds spent per phase (reported, never part of results.json).
 #[derive(Debug, Clone, Default, serde::Serialize)]
@@ -151,19 +98,8 @@ pub struct TuneRun {
     pub timings: Timings,
     /// With `[ensemble]` on.
     pub robust: Option<RobustRun>,
-}
-
-/// Identifies the problem a checkpoint belongs to: the whole config (training
-/// and scenarios are deterministic functions of it).
-pub fn fingerprint(cfg: &Config) -> String {
-    let text = cfg.to_toml();
-    let mut h = 0u64;
-    for chunk in text.as_bytes().chunks(8) {
-        let mut w = [0u8; 8];
-        w[..chunk.len()].copy_from_slice(chunk);
-        h = crate::rng::mix64(h ^ u64::from_le_bytes(w));
-    }
-    format!("{h:016x}")
+    /// The other spaces of `tune.spaces`, tuned beside the paper's (SPEC §12).
+    pub beyond: Vec<beyond::SpaceRun>,
 }
 
 /// The gains a controller flies with in the comparison.
@@ -189,130 +125,6 @@ pub fn fly_all(cfg: &Config, fam: &Families, best: &Gains) -> Result<Vec<Control
             })
         })
         .collect()
-}
-
-/// The checkpoint of the robust swarm beside the nominal one's:
-/// `checkpoint.json` → `checkpoint_robust.json`.
-pub fn robust_checkpoint(path: &Path) -> PathBuf {
-    let stem = path
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let ext = path
-        .extension()
-        .map(|e| format!(".{}", e.to_string_lossy()))
-        .unwrap_or_default();
-    path.with_file_name(format!("{stem}_robust{ext}"))
-}
-
-/// What a tuning run keeps of its optimiser's final state, whichever it was.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Tuned {
-    /// Completed iterations (PSO) or generations (CMA-ES).
-    pub iteration: usize,
-    pub best: Vec<f64>,
-    pub best_cost: f64,
-    pub history: Vec<HistoryEntry>,
-    /// Points the optimiser evaluated over the whole run (each flies every scenario).
-    pub points: usize,
-}
-
-impl Tuned {
-    fn of(s: &dyn SolverState) -> Tuned {
-        Tuned {
-            iteration: s.iteration(),
-            best: s.best().to_vec(),
-            best_cost: s.best_cost(),
-            history: s.history().to_vec(),
-            points: s.evaluations(),
-        }
-    }
-}
-
-/// One optimiser run to the end (`tune.optimizer`), from its checkpoint
-/// when resuming and it exists.
-fn swarm(
-    cfg: &Config,
-    problem: &mut TuneProblem,
-    space: &str,
-    checkpoint: Option<&Path>,
-    opts: &RunOptions,
-    observers: &mut [&mut dyn Observer<dyn SolverState>],
-) -> Result<Tuned> {
-    match cfg.tune.optimizer {
-        OptimizerKind::Pso => {
-            let solver = Pso::new(cfg.pso.clone())?;
-            run_solver(&solver, cfg, problem, space, checkpoint, opts, observers)
-        }
-        OptimizerKind::Cmaes => {
-            let solver = Cmaes::new(cfg.cmaes.clone()).map_err(bad_input)?;
-            let space = format!("{space} with cmaes");
-            run_solver(&solver, cfg, problem, &space, checkpoint, opts, observers)
-        }
-    }
-}
-
-fn run_solver<S: Solver>(
-    solver: &S,
-    cfg: &Config,
-    problem: &mut TuneProblem,
-    space: &str,
-    checkpoint: Option<&Path>,
-    opts: &RunOptions,
-    observers: &mut [&mut dyn Observer<dyn SolverState>],
-) -> Result<Tuned>
-where
-    S::State: 'static,
-{
-    let id = CheckpointId {
-        producer: format!("quadtune {}", env!("CARGO_PKG_VERSION")),
-        space: space.to_string(),
-        fingerprint: fingerprint(cfg),
-    };
-    let resume = match checkpoint {
-        Some(path) if opts.resume && path.exists() => {
-            let st: S::State = checkpoint::load(path, &id, solver.settings()).map_err(bad_input)?;
-            solver
-                .check_state(problem, &st)
-                .map_err(|e| bad(format!("checkpoint {}: {e:#}", path.display())))?;
-            Some(st)
-        }
-        _ => None,
-    };
-    let mut checkpointer = checkpoint.map(|path| Checkpointer {
-        path: path.to_path_buf(),
-        id: id.clone(),
-        settings: solver.settings().clone(),
-    });
-    let mut shown = AnySolver(observers);
-    let mut exec = Executor::new(solver, problem).observe(&mut shown);
-    if let Some(c) = checkpointer.as_mut() {
-        exec = exec.observe(c);
-    }
-    let mut stop = opts
-        .stop
-        .as_deref()
-        .map(|flag| StopObserver { flag, checkpoint });
-    if let Some(s) = stop.as_mut() {
-        exec = exec.observe(s);
-    }
-    let st = exec
-        .run(resume)
-        .map_err(|e| match e.downcast_ref::<Interrupted>() {
-            // Stopped by the backend mid-batch: the last checkpoint is the
-            // previous iteration's, complete.
-            Some(i) if i.message.is_empty() => Interrupted {
-                signal: i.signal,
-                message: format!(
-                    "interrupted by {} during an iteration; {}",
-                    signal_name(i.signal),
-                    resume_hint(checkpoint)
-                ),
-            }
-            .into(),
-            _ => e,
-        })?;
-    Ok(Tuned::of(&st))
 }
 
 /// Runs the whole paper on `backend`. `observers` see the swarm after every
@@ -348,6 +160,18 @@ pub fn run(
     let steps_flown = problem.steps_flown;
     let swarm_s = t1.elapsed().as_secs_f64();
     let best_gains: Gains = std::array::from_fn(|i| state.best[i] as f32);
+
+    let mut extra = Vec::new();
+    for &kind in cfg.tune.spaces.iter().filter(|k| **k != SpaceKind::Scaling) {
+        extra.push(beyond::tune_space(
+            cfg,
+            &families,
+            kind,
+            &mut *backend,
+            opts,
+            observers,
+        )?);
+    }
 
     let t_robust = Instant::now();
     let mut robust = None;
@@ -420,14 +244,6 @@ pub fn run(
             validation_s,
         },
         robust,
+        beyond: extra,
     })
-}
-
-/// Family names with their tuned (Ge, Gd, Gu).
-pub fn gains_by_family(g: &Gains) -> Vec<(&'static str, [f32; 3])> {
-    FAMILIES
-        .iter()
-        .enumerate()
-        .map(|(f, n)| (*n, [g[3 * f], g[3 * f + 1], g[3 * f + 2]]))
-        .collect()
 }

@@ -1,24 +1,25 @@
-//! The tuning problem: 12 gains → every scenario flown with ANFIS+I scaled
-//! by them → the scenarios' costs aggregated (mean or max). One backend call
-//! per swarm evaluation.
+//! The tuning problem: a point of the search space (the paper's: 12 scaling
+//! gains of ANFIS+I; or a PID, or whole ANFIS, see [`super::space`]) → every
+//! scenario flown with its controller → the scenarios' costs aggregated
+//! (`cost.aggregate`). One backend call per swarm evaluation.
 
+use super::space::Space;
 use crate::backend::{Backend, Batch, FlightResult};
 use crate::config::{Aggregate, Config};
 use crate::controllers::{flight_params, Controller, Families};
 use crate::ensemble::Scenario;
 use crate::kernel::flight::Status;
-use crate::kernel::params::{FlightParams, Gains, PENALTY};
+use crate::kernel::params::{FlightParams, PENALTY};
 use crate::swarm::problem::BatchProblem;
 use anyhow::{bail, Result};
 
-/// Dimensions of the search: (Ge, Gd, Gu) × 4 families.
+/// Dimensions of the paper's search: (Ge, Gd, Gu) × 4 families.
 pub const DIMENSIONS: usize = crate::channels::SCALING_GAINS;
 
 pub struct TuneProblem<'a> {
     pub scenarios: Vec<FlightParams>,
     pub aggregate: Aggregate,
-    pub lower: f64,
-    pub upper: f64,
+    pub space: Space,
     pub backend: &'a mut dyn Backend,
     /// Flights flown so far.
     pub evaluations: usize,
@@ -43,6 +44,15 @@ pub fn scenario_params(
 /// The flight constants of each `[tune] scenarios` entry (ANFIS+I, payload
 /// per scenario): what the paper's swarm flies.
 pub fn tuning_scenarios(cfg: &Config, fam: &Families) -> Result<Vec<FlightParams>> {
+    tuning_scenarios_of(cfg, fam, Controller::AnfisI)
+}
+
+/// [`tuning_scenarios`] flown by `controller`.
+pub fn tuning_scenarios_of(
+    cfg: &Config,
+    fam: &Families,
+    controller: Controller,
+) -> Result<Vec<FlightParams>> {
     cfg.tune
         .scenarios
         .iter()
@@ -50,7 +60,7 @@ pub fn tuning_scenarios(cfg: &Config, fam: &Families) -> Result<Vec<FlightParams
             let mut c = cfg.clone();
             c.payload.delta = sc.payload;
             c.payload.at = sc.at;
-            flight_params(&c, Controller::AnfisI, Some(fam))
+            flight_params(&c, controller, Some(fam))
         })
         .collect()
 }
@@ -104,8 +114,19 @@ impl<'a> TuneProblem<'a> {
         Ok(TuneProblem::on(tuning_scenarios(cfg, fam)?, cfg, backend))
     }
 
-    /// The problem on the given scenarios' flight constants.
+    /// The paper's space on the given scenarios' flight constants.
     pub fn on(
+        scenarios: Vec<FlightParams>,
+        cfg: &Config,
+        backend: &'a mut dyn Backend,
+    ) -> TuneProblem<'a> {
+        TuneProblem::in_space(Space::scaling(cfg), scenarios, cfg, backend)
+    }
+
+    /// `space` on the given scenarios' flight constants (built for
+    /// `space.controller`).
+    pub fn in_space(
+        space: Space,
         scenarios: Vec<FlightParams>,
         cfg: &Config,
         backend: &'a mut dyn Backend,
@@ -113,8 +134,7 @@ impl<'a> TuneProblem<'a> {
         TuneProblem {
             scenarios,
             aggregate: cfg.cost.aggregate,
-            lower: cfg.tune.lower,
-            upper: cfg.tune.upper,
+            space,
             backend,
             evaluations: 0,
             steps_flown: 0,
@@ -124,18 +144,12 @@ impl<'a> TuneProblem<'a> {
 
 impl BatchProblem for TuneProblem<'_> {
     fn bounds(&self) -> (Vec<f64>, Vec<f64>) {
-        (vec![self.lower; DIMENSIONS], vec![self.upper; DIMENSIONS])
+        (self.space.lower.clone(), self.space.upper.clone())
     }
 
     fn evaluate(&mut self, positions: &[Vec<f64>]) -> Result<Vec<f64>> {
-        let gains: Vec<Gains> = positions
-            .iter()
-            .map(|p| std::array::from_fn(|i| p[i] as f32))
-            .collect();
-        let batch = Batch {
-            scenarios: &self.scenarios,
-            gains: &gains,
-        };
+        let (gains, controllers) = self.space.flown(positions)?;
+        let batch = Batch::new(&self.scenarios, &gains).with_controllers(&controllers);
         let results = self.backend.run_results(&batch)?;
         if results.len() != batch.pairs() {
             bail!(

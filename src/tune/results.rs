@@ -3,6 +3,7 @@
 //! number is computed once, into [`Results`], which both results.json and
 //! table.md are made from.
 
+pub use super::summary::{tuned_gains, PayloadSummary, TunedGains};
 use super::validate::SetFlights;
 use super::{gains_by_family, ControllerFlight, TuneRun};
 use crate::anfis::fis_file;
@@ -58,49 +59,6 @@ pub const PAPER_TABLE6: [(&str, [[f64; 4]; 3]); 4] = [
         ],
     ),
 ];
-
-/// Payload rejection of one z response.
-#[derive(Debug, Clone, Copy, Serialize)]
-pub struct PayloadSummary {
-    /// ITAE of z over the whole flight, s²·m.
-    #[serde(serialize_with = "nonfinite::serialize")]
-    pub itae_z: f64,
-    /// Largest |z − z_ref| from the payload on, m.
-    #[serde(serialize_with = "nonfinite::serialize")]
-    pub max_dev_after_payload_m: f64,
-    /// z − z_ref at the last step, m.
-    #[serde(serialize_with = "nonfinite::serialize")]
-    pub final_error_m: f64,
-    /// The flight's weighted ITAE (or penalty).
-    #[serde(serialize_with = "nonfinite::f32::serialize")]
-    pub cost: f32,
-}
-
-impl PayloadSummary {
-    pub fn of(f: &Recorded, at: f64) -> PayloadSummary {
-        let z_error = |s: &crate::kernel::flight::Sample| s.state[2] - s.raw[2];
-        let max_dev = f
-            .samples
-            .iter()
-            .filter(|s| s.t as f64 >= at)
-            .map(|s| z_error(s).abs() as f64)
-            .fold(0.0, f64::max);
-        PayloadSummary {
-            itae_z: f.itae()[2],
-            max_dev_after_payload_m: max_dev,
-            final_error_m: f.samples.last().map(|s| z_error(s) as f64).unwrap_or(0.0),
-            cost: f.last.cost,
-        }
-    }
-}
-
-/// Tuned (Ge, Gd, Gu) of one family.
-#[derive(Debug, Clone, Copy, Serialize)]
-pub struct TunedGains {
-    pub ge: f32,
-    pub gd: f32,
-    pub gu: f32,
-}
 
 /// One family's training, as results.json reports it.
 #[derive(Debug, Clone, Serialize)]
@@ -262,22 +220,6 @@ pub struct RobustSummary {
     pub flights: usize,
 }
 
-fn tuned_gains(g: &crate::kernel::params::Gains) -> BTreeMap<&'static str, TunedGains> {
-    gains_by_family(g)
-        .into_iter()
-        .map(|(fam, g)| {
-            (
-                fam,
-                TunedGains {
-                    ge: g[0],
-                    gd: g[1],
-                    gu: g[2],
-                },
-            )
-        })
-        .collect()
-}
-
 fn metrics_table(
     flights: &[ControllerFlight],
 ) -> BTreeMap<&'static str, BTreeMap<&'static str, StepMetrics>> {
@@ -424,6 +366,7 @@ pub fn table_markdown(cfg: &Config, run: &TuneRun, results: &Results) -> String 
             }
         }
     }
+    s += &super::beyond_report::markdown(&run.beyond, &run.flights);
     s += &robust_markdown(results);
     s
 }
@@ -629,6 +572,7 @@ pub fn write_all(dir: &Path, cfg: &Config, o: &TuneRun) -> Result<Results> {
             )?;
         }
     }
+    super::beyond_report::write(dir, cfg, &o.beyond)?;
     o.families.write_dir(dir)?;
     for (f, fis) in o.families.fis.iter().enumerate() {
         let g = &o.best_gains[3 * f..3 * f + 3];

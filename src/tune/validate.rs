@@ -115,6 +115,7 @@ pub fn fly_set(
             }
         }
         let batch = Batch {
+            controllers: &[],
             scenarios: &params,
             gains: std::slice::from_ref(&c.gains),
         };

@@ -3,20 +3,22 @@
 //! trained ANFIS, a random swarm (extreme and diverging gains included), flown
 //! on a reference backend and another one, compared bit for bit.
 
-use super::problem::{scenario_params, tuning_scenarios};
+use super::problem::{scenario_params, tuning_scenarios_of};
+use super::space::Space;
 use crate::backend::compare::{compare, random_swarm, Comparison};
 use crate::backend::{Backend, Batch};
-use crate::config::Config;
-use crate::controllers::Controller;
+use crate::config::{Config, SpaceKind};
 use crate::controllers::Families;
 use crate::ensemble::{Scenario, Split};
 use anyhow::Result;
 
-/// Flies `n` random particles on the config's tuning scenarios — or, with
-/// `ensemble = Some(k)`, on the first k training scenarios `[ensemble]`
-/// draws — on both backends.
+/// Flies `n` random particles of search space `space` on the config's
+/// tuning scenarios — or, with `ensemble = Some(k)`, on the first k training
+/// scenarios `[ensemble]` draws — on both backends. `pid` and `anfis`
+/// particles each fly their own controller.
 pub fn verify(
     cfg: &Config,
+    space: SpaceKind,
     n: usize,
     seed: u64,
     ensemble: Option<usize>,
@@ -24,19 +26,24 @@ pub fn verify(
     other: &mut dyn Backend,
 ) -> Result<Comparison> {
     let fam = Families::train(cfg)?;
+    let sp = Space::new(space, cfg, &fam)?;
     let scenarios = match ensemble {
-        None => tuning_scenarios(cfg, &fam)?,
+        None => tuning_scenarios_of(cfg, &fam, sp.controller)?,
         Some(k) => {
             let drawn = crate::ensemble::sample::first(cfg, Split::Training, k);
             let refs: Vec<&Scenario> = drawn.iter().collect();
-            scenario_params(cfg, &fam, Controller::AnfisI, &refs)?
+            scenario_params(cfg, &fam, sp.controller, &refs)?
         }
     };
-    let gains = random_swarm(n, seed, cfg.tune.lower, cfg.tune.upper);
-    let batch = Batch {
-        scenarios: &scenarios,
-        gains: &gains,
+    let (gains, controllers) = match space {
+        // The paper's swarm as it always was (extremes and divergences included).
+        SpaceKind::Scaling => (
+            random_swarm(n, seed, cfg.tune.lower, cfg.tune.upper),
+            Vec::new(),
+        ),
+        _ => sp.flown(&sp.random_points(n, seed))?,
     };
+    let batch = Batch::new(&scenarios, &gains).with_controllers(&controllers);
     let a = reference.run(&batch)?;
     let b = other.run(&batch)?;
     Ok(compare(&a, &b, n, scenarios.len()))

@@ -1,0 +1,163 @@
+//! What is searched and how (SPEC §12): the search spaces, the optimisers,
+//! `[space]` (the bounds of the `pid` and `anfis` spaces) and `[study]` (the
+//! fair comparison of spaces × optimisers at equal budget).
+
+use anyhow::{bail, Result};
+use serde::{Deserialize, Serialize};
+
+/// The optimiser `tune` runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum OptimizerKind {
+    /// The particle swarm (`[pso]`; paper §3.6).
+    Pso,
+    /// Hansen's CMA-ES (`[cmaes]`; SPEC §12).
+    Cmaes,
+}
+
+/// What a swarm searches (SPEC §12).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum SpaceKind {
+    /// The paper's: (Ge, Gd, Gu) per family of ANFIS+I, in `[tune] lower..upper`.
+    Scaling,
+    /// kp, ki, kd per family of the PID cascade, on a log scale around Table 4.
+    Pid,
+    /// The four ANFIS themselves: every MF centre and width and every rule
+    /// consequent, plus the scaling gains and ki per family.
+    Anfis,
+}
+
+impl SpaceKind {
+    pub const ALL: [SpaceKind; 3] = [SpaceKind::Scaling, SpaceKind::Pid, SpaceKind::Anfis];
+
+    /// The config and command-line spelling.
+    pub fn key(self) -> &'static str {
+        match self {
+            SpaceKind::Scaling => "scaling",
+            SpaceKind::Pid => "pid",
+            SpaceKind::Anfis => "anfis",
+        }
+    }
+
+    /// The tuned controller's name in tables (PSO-… whatever the optimiser:
+    /// the paper's naming).
+    pub fn controller_name(self) -> &'static str {
+        match self {
+            SpaceKind::Scaling => "PSO-ANFIS+I",
+            SpaceKind::Pid => "PSO-PID",
+            SpaceKind::Anfis => "PSO-ANFIS",
+        }
+    }
+}
+
+impl std::fmt::Display for SpaceKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.key())
+    }
+}
+
+/// Bounds of the `pid` and `anfis` spaces, around the paper's controllers.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SpaceConfig {
+    /// `pid`: each Table 4 gain k is searched on [k/F, k·F], log scale, its
+    /// sign kept; a gain Table 4 has at zero stays zero (default 25: the
+    /// reach of the scaling space, whose Ge·Gu spans [0.01, 25]).
+    pub pid_factor: f64,
+    /// `anfis`: each MF centre within ± this × its input's range (default 0.5).
+    pub centre_span: f64,
+    /// `anfis`: each MF σ on [σ/F, σ·F], log scale, so it stays positive (default 3).
+    pub width_factor: f64,
+    /// `anfis`: each rule's p (q) within ± this × the family's largest |p|
+    /// (|q|), and r within ± this × the output scale |p|·range(e) + |q|·range(ė)
+    /// (default 1).
+    pub consequent_span: f64,
+    /// `anfis`: ki per family on [ki/F, ki·F], log scale (default 25).
+    pub ki_factor: f64,
+}
+
+impl Default for SpaceConfig {
+    fn default() -> Self {
+        SpaceConfig {
+            pid_factor: 25.0,
+            centre_span: 0.5,
+            width_factor: 3.0,
+            consequent_span: 1.0,
+            ki_factor: 25.0,
+        }
+    }
+}
+
+impl SpaceConfig {
+    pub fn validate(&self) -> Result<()> {
+        for (name, v) in [
+            ("space.pid_factor", self.pid_factor),
+            ("space.width_factor", self.width_factor),
+            ("space.ki_factor", self.ki_factor),
+        ] {
+            if !(v.is_finite() && v >= 1.0) {
+                bail!("{name} must be a finite number of at least 1, got {v}");
+            }
+        }
+        for (name, v) in [
+            ("space.centre_span", self.centre_span),
+            ("space.consequent_span", self.consequent_span),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                bail!("{name} must be a finite non-negative number, got {v}");
+            }
+        }
+        Ok(())
+    }
+}
+
+/// `quadtune study`: every space × optimiser, `seeds` seeds each, the same
+/// flights for all (SPEC §12's fair comparison).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StudyConfig {
+    pub spaces: Vec<SpaceKind>,
+    pub optimizers: Vec<OptimizerKind>,
+    /// Seeds per combination: `seed`, `seed + 1`, … (default 5).
+    pub seeds: usize,
+    pub seed: u64,
+    /// Budget of every run in flights per tuning scenario (default 2500: the
+    /// paper's 500 particles × 5 iterations). PSO keeps `pso.particles` and
+    /// flies ⌊flights / particles⌋ iterations; CMA-ES ⌊flights / λ⌋ generations.
+    pub flights: usize,
+}
+
+impl Default for StudyConfig {
+    fn default() -> Self {
+        StudyConfig {
+            spaces: SpaceKind::ALL.to_vec(),
+            optimizers: vec![OptimizerKind::Pso, OptimizerKind::Cmaes],
+            seeds: 5,
+            seed: 2020,
+            flights: 2500,
+        }
+    }
+}
+
+impl StudyConfig {
+    pub fn validate(&self) -> Result<()> {
+        if self.spaces.is_empty() || self.optimizers.is_empty() {
+            bail!("study.spaces and study.optimizers must each list at least one");
+        }
+        if has_duplicates(&self.spaces) || has_duplicates(&self.optimizers) {
+            bail!("study.spaces and study.optimizers must not repeat an entry");
+        }
+        if self.seeds == 0 {
+            bail!("study.seeds must be at least 1");
+        }
+        if self.flights == 0 {
+            bail!("study.flights must be at least 1");
+        }
+        Ok(())
+    }
+}
+
+pub(crate) fn has_duplicates<T: PartialEq>(v: &[T]) -> bool {
+    v.iter().enumerate().any(|(i, a)| v[..i].contains(a))
+}

@@ -1,0 +1,147 @@
+//! beyond.json, the tuned full ANFIS as .fis files, and table.md's
+//! "beyond the paper" section (SPEC §12), from [`super::beyond`]'s runs.
+
+use super::beyond::SpaceRun;
+use super::summary::{tuned_gains, PayloadSummary, TunedGains};
+use super::ControllerFlight;
+use crate::config::{Config, OptimizerKind, SpaceKind};
+use crate::sim::metrics::StepMetrics;
+use anyhow::Result;
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// kp, ki, kd of one channel.
+#[derive(Debug, Clone, Copy, serde::Serialize)]
+pub struct PidGains {
+    pub kp: f64,
+    pub ki: f64,
+    pub kd: f64,
+}
+
+/// One space's entry in beyond.json.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct SpaceSummary {
+    /// PSO-PID or PSO-ANFIS (the paper's naming, whatever the optimiser).
+    pub controller: &'static str,
+    pub optimizer: &'static str,
+    pub dimensions: usize,
+    #[serde(serialize_with = "crate::fsutil::nonfinite::serialize")]
+    pub best_cost: f64,
+    /// Points evaluated × scenarios, as the paper's swarm counts them.
+    pub flights: usize,
+    pub history: Vec<crate::swarm::state::HistoryEntry>,
+    /// Channel → Table 6 metrics of the nominal flight.
+    pub table: BTreeMap<&'static str, StepMetrics>,
+    /// δ → payload test.
+    pub payload: BTreeMap<String, PayloadSummary>,
+    /// Channel → the gains flown (`pid`: tuned; `anfis`: ki tuned, kp and kd unused).
+    pub pid: BTreeMap<&'static str, PidGains>,
+    /// Family → tuned (Ge, Gd, Gu) (`anfis` only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gains: Option<BTreeMap<&'static str, TunedGains>>,
+    /// The best point, in the space's coordinates.
+    pub best: Vec<f64>,
+}
+
+impl SpaceSummary {
+    pub fn of(cfg: &Config, r: &SpaceRun) -> SpaceSummary {
+        let pid = r.space.pid_gains(&r.state.best);
+        SpaceSummary {
+            controller: r.space.kind.controller_name(),
+            optimizer: match cfg.tune.optimizer {
+                OptimizerKind::Pso => "pso",
+                OptimizerKind::Cmaes => "cmaes",
+            },
+            dimensions: r.space.dim(),
+            best_cost: r.state.best_cost,
+            flights: r.flights,
+            history: r.state.history.clone(),
+            table: r.metrics.iter().cloned().collect(),
+            payload: r
+                .payload
+                .iter()
+                .map(|(d, f)| (format!("{d}"), PayloadSummary::of(f, cfg.payload.at)))
+                .collect(),
+            pid: crate::channels::CHANNELS
+                .iter()
+                .zip(pid)
+                .map(|(ch, [kp, ki, kd])| (*ch, PidGains { kp, ki, kd }))
+                .collect(),
+            gains: (r.space.kind == SpaceKind::Anfis).then(|| tuned_gains(&r.gains)),
+            best: r.state.best.clone(),
+        }
+    }
+}
+
+/// Writes beyond.json and the tuned full ANFIS as MATLAB .fis files
+/// (`pso_anfis_{family}.fis`: Gu·A(Ge·e, Gd·ė), the scaling folded in, as
+/// `tuned_{family}.fis` is for PSO-ANFIS+I); nothing without other spaces.
+pub fn write(dir: &Path, cfg: &Config, runs: &[SpaceRun]) -> Result<()> {
+    if runs.is_empty() {
+        return Ok(());
+    }
+    let spaces: BTreeMap<&str, SpaceSummary> = runs
+        .iter()
+        .map(|r| (r.space.kind.key(), SpaceSummary::of(cfg, r)))
+        .collect();
+    crate::fsutil::write_atomic(
+        &dir.join("beyond.json"),
+        crate::fsutil::canonical_json(&serde_json::json!({
+            "note": "beyond the paper (SPEC §12): spaces tuned beside the paper's scaling gains, same optimiser, same flights",
+            "spaces": spaces,
+        }))?
+        .as_bytes(),
+    )?;
+    for r in runs.iter().filter(|r| r.space.kind == SpaceKind::Anfis) {
+        for (f, fis) in r.space.fis(&r.state.best).iter().enumerate() {
+            let g = &r.gains[3 * f..3 * f + 3];
+            let tuned = fis.scaled(&[g[0] as f64, g[1] as f64], g[2] as f64)?;
+            let name = crate::channels::FAMILIES[f];
+            crate::anfis::fis_file::save(&tuned, &dir.join(format!("pso_anfis_{name}.fis")))?;
+        }
+    }
+    Ok(())
+}
+
+/// table.md's section: Table 6's PID and PSO-ANFIS+I beside the spaces tuned here.
+pub fn markdown(runs: &[SpaceRun], paper: &[ControllerFlight]) -> String {
+    if runs.is_empty() {
+        return String::new();
+    }
+    let picked: Vec<(&str, &[(&'static str, StepMetrics)])> = paper
+        .iter()
+        .filter(|f| {
+            matches!(
+                f.controller,
+                crate::controllers::Controller::Pid | crate::controllers::Controller::PsoAnfisI
+            )
+        })
+        .map(|f| (f.controller.name(), f.metrics.as_slice()))
+        .chain(
+            runs.iter()
+                .map(|r| (r.space.kind.controller_name(), r.metrics.as_slice())),
+        )
+        .collect();
+    let names: Vec<&str> = picked.iter().map(|p| p.0).collect();
+    let mut s = String::from(
+        "\n## Beyond the paper: Table 6 with PSO-PID and PSO-ANFIS (SPEC §12)\n\n\
+         Same optimiser, same flights, same scenario as PSO-ANFIS+I; PSO-PID tunes the PID's kp, ki, kd per family, \
+         PSO-ANFIS every MF and consequent of the four ANFIS with the scaling gains and ki (beyond.json).\n\n",
+    );
+    s += &crate::report::table::comparison_markdown(
+        &names,
+        &crate::channels::CHANNELS[..3],
+        |k, ch| picked[k].1[ch].1,
+    );
+    s += "\n| controller | dimensions | best cost | flights |\n|---|---|---|---|\n";
+    for r in runs {
+        s += &format!(
+            "| {} | {} | {:.6} | {} |\n",
+            r.space.kind.controller_name(),
+            r.space.dim(),
+            r.state.best_cost,
+            r.flights
+        );
+    }
+    s
+}

@@ -1,0 +1,267 @@
+//! Search spaces (SPEC §12): how a point the optimiser proposes becomes the
+//! controller a particle flies.
+//!
+//! - `scaling` (12 dimensions, the paper's): (Ge, Gd, Gu) per family of
+//!   ANFIS+I, each in `[tune] lower..upper`.
+//! - `pid` (12): kp, ki, kd per family of the PID cascade, k = k₀·eˣ with
+//!   x ∈ [−ln F, ln F] around Table 4's k₀ (F = `space.pid_factor`), so the
+//!   sign is kept and the box's centre is Table 4; y's gains follow x's with
+//!   Table 4's mirrored sign, θ's follow φ's. A zero k₀ (x and y's ki) stays 0.
+//! - `anfis` (172): the 12 scaling gains as in `scaling`, then per family the
+//!   6 MF centres (c₀ ± span·range), the 6 MF widths (σ = σ₀·eˣ: always
+//!   positive), the 27 consequents p, q, r of the 9 rules (linear around the
+//!   trained ones) — 156 numbers, SPEC §12's "about 160" — and ki per family
+//!   (log scale like `pid`). The trained FIS is the box's centre. Keeping the
+//!   scaling gains makes `scaling` a subspace of `anfis`, so the full ANFIS
+//!   can always reach what the paper's tuning reaches.
+//!
+//! `scaling` flies the scenario's controller with per-particle gains; `pid`
+//! and `anfis` give each particle its own [`ParticleController`].
+
+use crate::anfis::{Fis, Mf};
+use crate::channels::{CHANNEL_FAMILY, FAMILIES, SCALING_GAINS};
+use crate::config::{Config, SpaceKind};
+use crate::controllers::{flight_params, Controller, Families};
+use crate::kernel::anfis_layout::{pack, MFS, RULES};
+use crate::kernel::controller::ParticleController;
+use crate::kernel::params::{Gains, UNIT_GAINS};
+use anyhow::Result;
+
+/// Numbers of one family's FIS in the `anfis` space: 2 inputs × 3 MFs ×
+/// (centre, width), then 9 rules × (p, q, r).
+pub const FIS_NUMBERS: usize = 2 * MFS * 2 + 3 * RULES;
+/// Dimensions of the `anfis` space.
+pub const ANFIS_DIMENSIONS: usize = SCALING_GAINS + FAMILIES.len() * FIS_NUMBERS + FAMILIES.len();
+
+/// A search space with its box and its base controller.
+#[derive(Debug, Clone)]
+pub struct Space {
+    pub kind: SpaceKind,
+    pub lower: Vec<f64>,
+    pub upper: Vec<f64>,
+    /// The controller the flights are built for (its kernel modes).
+    pub controller: Controller,
+    /// The scenario's controller: what `pid` scales and `anfis` reshapes.
+    base: ParticleController,
+    /// Table 4's kp, ki, kd per channel (f64).
+    pid0: [[f64; 3]; 6],
+    /// The trained FIS, the centre of the `anfis` box.
+    fis0: Option<[Fis; 4]>,
+    /// Per `anfis` FIS number, the scale of its offset from the trained value
+    /// (span·range for centres and consequents, ln F for widths).
+    fis_scale: Vec<f64>,
+}
+
+impl Space {
+    /// The paper's space (needs no trained controllers: its particles fly
+    /// the scenario's).
+    pub fn scaling(cfg: &Config) -> Space {
+        Space {
+            kind: SpaceKind::Scaling,
+            lower: vec![cfg.tune.lower; SCALING_GAINS],
+            upper: vec![cfg.tune.upper; SCALING_GAINS],
+            controller: Controller::AnfisI,
+            base: ParticleController::default(),
+            pid0: cfg.pid.channels().map(|g| [g.kp, g.ki, g.kd]),
+            fis0: None,
+            fis_scale: Vec::new(),
+        }
+    }
+
+    /// The space `kind` around `cfg`'s PID and the trained `fam`.
+    pub fn new(kind: SpaceKind, cfg: &Config, fam: &Families) -> Result<Space> {
+        if kind == SpaceKind::Scaling {
+            return Ok(Space::scaling(cfg));
+        }
+        let controller = match kind {
+            SpaceKind::Pid => Controller::Pid,
+            _ => Controller::AnfisI,
+        };
+        let base = ParticleController::of(&flight_params(cfg, controller, Some(fam))?);
+        let pid0 = cfg.pid.channels().map(|g| [g.kp, g.ki, g.kd]);
+        let sc = &cfg.space;
+        let (mut lower, mut upper) = (Vec::new(), Vec::new());
+        let mut push = |lo: f64, hi: f64| {
+            lower.push(lo);
+            upper.push(hi);
+        };
+        let mut fis_scale = Vec::new();
+        match kind {
+            SpaceKind::Scaling => unreachable!("built by Space::scaling"),
+            SpaceKind::Pid => {
+                let l = sc.pid_factor.ln();
+                (0..SCALING_GAINS).for_each(|_| push(-l, l));
+            }
+            SpaceKind::Anfis => {
+                (0..SCALING_GAINS).for_each(|_| push(cfg.tune.lower, cfg.tune.upper));
+                for fis in &fam.fis {
+                    fis_scale.extend(fis_scales(fis, sc));
+                }
+                // Every FIS number is searched as its offset from the trained
+                // value in units of its scale: the box is [−1, 1].
+                fis_scale.iter().for_each(|_| push(-1.0, 1.0));
+                let l = sc.ki_factor.ln();
+                (0..FAMILIES.len()).for_each(|_| push(-l, l));
+            }
+        }
+        Ok(Space {
+            kind,
+            lower,
+            upper,
+            controller,
+            base,
+            pid0,
+            fis0: (kind == SpaceKind::Anfis).then(|| fam.fis.clone()),
+            fis_scale,
+        })
+    }
+
+    pub fn dim(&self) -> usize {
+        self.lower.len()
+    }
+
+    /// "scaling (12 dimensions)": names the space in checkpoints and logs.
+    pub fn describe(&self) -> String {
+        format!("{} ({} dimensions)", self.kind, self.dim())
+    }
+
+    /// The gains and (for `pid`, `anfis`) the controller a point flies.
+    pub fn controller(&self, x: &[f64]) -> Result<(Gains, Option<ParticleController>)> {
+        match self.kind {
+            SpaceKind::Scaling => Ok((gains(x), None)),
+            SpaceKind::Pid => {
+                let mut c = self.base;
+                for ch in 0..6 {
+                    let f = CHANNEL_FAMILY[ch];
+                    for k in 0..3 {
+                        c.pid[ch][k] = (self.pid0[ch][k] * x[3 * f + k].exp()) as f32;
+                    }
+                }
+                Ok((UNIT_GAINS, Some(c)))
+            }
+            SpaceKind::Anfis => {
+                let mut c = self.base;
+                for (f, fis) in self.fis(x).iter().enumerate() {
+                    c.anfis[f] = pack(fis)?;
+                }
+                let ki = &x[SCALING_GAINS + FAMILIES.len() * FIS_NUMBERS..];
+                for ch in 0..6 {
+                    c.pid[ch][1] = (self.pid0[ch][1] * ki[CHANNEL_FAMILY[ch]].exp()) as f32;
+                }
+                Ok((gains(x), Some(c)))
+            }
+        }
+    }
+
+    /// The gains of every point and, for `pid` and `anfis`, their
+    /// controllers (one per point; empty for `scaling`): a backend batch.
+    pub fn flown(&self, points: &[Vec<f64>]) -> Result<(Vec<Gains>, Vec<ParticleController>)> {
+        let mut gains = Vec::with_capacity(points.len());
+        let mut controllers = Vec::new();
+        for p in points {
+            let (g, c) = self.controller(p)?;
+            gains.push(g);
+            controllers.extend(c);
+        }
+        Ok((gains, controllers))
+    }
+
+    /// `n` points uniform in the box (counter-based on (seed, point,
+    /// dimension)); every tenth, from the fourth, at the box's corners.
+    pub fn random_points(&self, n: usize, seed: u64) -> Vec<Vec<f64>> {
+        (0..n)
+            .map(|i| {
+                (0..self.dim())
+                    .map(|d| {
+                        let u = crate::rng::uniform(seed, 78, 0, i as u64, d as u64);
+                        let u = match i % 10 {
+                            3 => (u >= 0.5) as u8 as f64,
+                            _ => u,
+                        };
+                        self.lower[d] + u * (self.upper[d] - self.lower[d])
+                    })
+                    .collect()
+            })
+            .collect()
+    }
+
+    /// The four FIS of an `anfis` point (unscaled: the scaling gains are
+    /// the point's first 12 numbers). The trained FIS for other spaces.
+    pub fn fis(&self, x: &[f64]) -> Vec<Fis> {
+        let Some(fis0) = &self.fis0 else {
+            return Vec::new();
+        };
+        fis0.iter()
+            .enumerate()
+            .map(|(f, fis)| {
+                let at = SCALING_GAINS + f * FIS_NUMBERS;
+                let u = &x[at..at + FIS_NUMBERS];
+                let s = &self.fis_scale[f * FIS_NUMBERS..(f + 1) * FIS_NUMBERS];
+                let mut out = fis.clone();
+                out.name = format!("{}_tuned", fis.name);
+                let mut k = 0;
+                for inp in out.inputs.iter_mut() {
+                    for mf in inp.mfs.iter_mut() {
+                        if let Mf::Gauss { sigma, c } = mf {
+                            *c += u[k] * s[k];
+                            *sigma *= (u[k + 1] * s[k + 1]).exp();
+                        }
+                        k += 2;
+                    }
+                }
+                for rule in out.consequents.iter_mut() {
+                    for v in rule.iter_mut().take(3) {
+                        *v += u[k] * s[k];
+                        k += 1;
+                    }
+                }
+                out
+            })
+            .collect()
+    }
+
+    /// kp, ki, kd per channel of a `pid` point (Table 4's for other spaces).
+    pub fn pid_gains(&self, x: &[f64]) -> [[f64; 3]; 6] {
+        std::array::from_fn(|ch| {
+            std::array::from_fn(|k| match self.kind {
+                SpaceKind::Pid => self.pid0[ch][k] * x[3 * CHANNEL_FAMILY[ch] + k].exp(),
+                SpaceKind::Anfis if k == 1 => {
+                    let ki = &x[SCALING_GAINS + FAMILIES.len() * FIS_NUMBERS..];
+                    self.pid0[ch][1] * ki[CHANNEL_FAMILY[ch]].exp()
+                }
+                _ => self.pid0[ch][k],
+            })
+        })
+    }
+}
+
+fn gains(x: &[f64]) -> Gains {
+    std::array::from_fn(|i| x[i] as f32)
+}
+
+/// The scale of each number of `fis`, in `anfis`-space order: per input,
+/// per MF, centre (span × the input's range) and width (ln F); then per rule
+/// p, q (span × the family's largest |p|, |q|) and r (span × the output
+/// scale |p|·range(e) + |q|·range(ė)).
+fn fis_scales(fis: &Fis, sc: &crate::config::SpaceConfig) -> Vec<f64> {
+    let mut out = Vec::with_capacity(FIS_NUMBERS);
+    for inp in &fis.inputs {
+        let range = inp.range[1] - inp.range[0];
+        for _ in &inp.mfs {
+            out.extend([sc.centre_span * range, sc.width_factor.ln()]);
+        }
+    }
+    let max_abs = |k: usize| {
+        fis.consequents
+            .iter()
+            .map(|r| r[k].abs())
+            .fold(0.0f64, f64::max)
+    };
+    let (p, q) = (max_abs(0), max_abs(1));
+    let range = |i: usize| fis.inputs[i].range[1] - fis.inputs[i].range[0];
+    let r_scale = p * range(0) + q * range(1);
+    for _ in &fis.consequents {
+        out.extend([p, q, r_scale].map(|v| sc.consequent_span * v));
+    }
+    out
+}

@@ -1,0 +1,420 @@
+//! `quadtune study` (SPEC §12): is the fuzzy part worth it? Every (search
+//! space × optimiser) of `[study]`, `seeds` seeds each, the same budget in
+//! flights for all, on the paper's scenarios — or, with `[ensemble]` on, on
+//! its training scenarios with every best controller then flown on the
+//! held-out ones. Medians and inter-quartile ranges over seeds, not one
+//! lucky run.
+//!
+//! Each run is a whole tuning search through the same path as `tune`
+//! (`swarm()`, checkpoints every iteration). A finished run is kept as
+//! `runs/{space}-{optimizer}-{seed}.json`, so `--resume` skips it and
+//! continues the interrupted one from its checkpoint: a resumed study writes
+//! the same study.json as an uninterrupted one. Nothing in study.json
+//! depends on the machine (timings go to study_timing.json).
+//!
+//! Equal budget: PSO keeps `pso.particles` and flies ⌊flights/particles⌋
+//! iterations; CMA-ES keeps its λ for the space's dimension and flies
+//! ⌊flights/λ⌋ generations, without IPOP restarts (a restart doubles λ,
+//! which would break the budget). Both then evaluate at most `flights`
+//! points; the flights each actually flew are reported.
+
+use super::problem::{scenario_params, tuning_scenarios_of, TuneProblem};
+use super::search::{swarm, RunOptions};
+use super::space::Space;
+use crate::backend::{Backend, Batch};
+use crate::config::{Config, OptimizerKind, SpaceKind};
+use crate::controllers::Families;
+use crate::ensemble::{Scenario, Split};
+use crate::fsutil::{canonical_json, nonfinite, write_atomic};
+use crate::kernel::flight::Status;
+use crate::report::plots::{band_chart, nearest_rank, Band};
+use crate::swarm::observer::Observer;
+use crate::swarm::state::SolverState;
+use anyhow::{Context, Result};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// How one run did on the held-out scenarios.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct HeldOut {
+    /// Weighted ITAE over the held-out scenarios (a diverged flight counts
+    /// as its penalty ≥ 10³⁰), nearest rank.
+    #[serde(with = "nonfinite")]
+    pub median: f64,
+    #[serde(with = "nonfinite")]
+    pub p90: f64,
+    pub diverged: usize,
+    pub scenarios: usize,
+}
+
+/// One (space, optimiser, seed) run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StudyRun {
+    pub space: SpaceKind,
+    pub optimizer: OptimizerKind,
+    pub seed: u64,
+    #[serde(with = "nonfinite")]
+    pub best_cost: f64,
+    /// Points evaluated × tuning scenarios.
+    pub flights: usize,
+    /// Points evaluated per iteration (PSO particles, CMA-ES λ).
+    pub points_per_iteration: usize,
+    /// Best cost so far after each iteration.
+    #[serde(with = "nonfinite::vec")]
+    pub convergence: Vec<f64>,
+    pub best: Vec<f64>,
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub holdout: Option<HeldOut>,
+}
+
+/// Median and inter-quartile range (nearest rank) over seeds.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct OverSeeds {
+    #[serde(serialize_with = "nonfinite::serialize")]
+    pub median: f64,
+    #[serde(serialize_with = "nonfinite::serialize")]
+    pub q1: f64,
+    #[serde(serialize_with = "nonfinite::serialize")]
+    pub q3: f64,
+    #[serde(serialize_with = "nonfinite::serialize")]
+    pub iqr: f64,
+}
+
+impl OverSeeds {
+    pub fn of(values: impl Iterator<Item = f64>) -> OverSeeds {
+        let mut v: Vec<f64> = values.collect();
+        v.sort_by(f64::total_cmp);
+        if v.is_empty() {
+            return OverSeeds {
+                median: f64::NAN,
+                q1: f64::NAN,
+                q3: f64::NAN,
+                iqr: f64::NAN,
+            };
+        }
+        let (q1, q3) = (nearest_rank(&v, 0.25), nearest_rank(&v, 0.75));
+        OverSeeds {
+            median: nearest_rank(&v, 0.5),
+            q1,
+            q3,
+            iqr: q3 - q1,
+        }
+    }
+}
+
+/// One combination over its seeds.
+#[derive(Debug, Clone, Serialize)]
+pub struct Combination {
+    pub space: SpaceKind,
+    pub optimizer: OptimizerKind,
+    pub dimensions: usize,
+    /// The tuned controller's name (PSO-PID, …), whatever the optimiser.
+    pub controller: &'static str,
+    pub runs: Vec<StudyRun>,
+    pub best_cost: OverSeeds,
+    /// Median held-out cost of each seed, over seeds.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub holdout_median: Option<OverSeeds>,
+    /// Held-out flights diverged, summed over seeds.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub holdout_diverged: Option<usize>,
+}
+
+/// study.json.
+#[derive(Debug, Clone, Serialize)]
+pub struct Study {
+    pub note: &'static str,
+    /// Budget per run, in points (× scenarios = flights).
+    pub budget_points: usize,
+    /// Scenarios every point flies: the paper's, or the ensemble's training set.
+    pub scenarios: usize,
+    pub robust: bool,
+    pub combinations: Vec<Combination>,
+}
+
+/// Where a study writes its runs.
+fn run_file(dir: &Path, space: SpaceKind, opt: OptimizerKind, seed: u64) -> PathBuf {
+    dir.join("runs")
+        .join(format!("{space}-{}-{seed}.json", opt_key(opt)))
+}
+
+pub fn opt_key(o: OptimizerKind) -> &'static str {
+    match o {
+        OptimizerKind::Pso => "pso",
+        OptimizerKind::Cmaes => "cmaes",
+    }
+}
+
+/// `cfg` for one run: the optimiser, the seed, and the length that spends
+/// `budget` points in a `dim`-dimensional space.
+pub fn run_config(
+    cfg: &Config,
+    opt: OptimizerKind,
+    seed: u64,
+    dim: usize,
+    budget: usize,
+) -> Config {
+    let mut c = cfg.clone();
+    c.tune.optimizer = opt;
+    c.pso.seed = seed;
+    c.cmaes.seed = seed;
+    match opt {
+        OptimizerKind::Pso => c.pso.iterations = (budget / c.pso.particles).max(1),
+        OptimizerKind::Cmaes => {
+            c.cmaes.iterations = (budget / c.cmaes.lambda_for(dim)).max(1);
+            c.cmaes.restarts = 0;
+            if c.cmaes.x0.len() > 1 && c.cmaes.x0.len() != dim {
+                c.cmaes.x0.clear();
+            }
+        }
+    }
+    c
+}
+
+/// Seconds per run (study_timing.json; never part of study.json).
+#[derive(Debug, Default, Serialize)]
+pub struct Timing {
+    pub runs: Vec<(String, f64)>,
+    pub total_s: f64,
+}
+
+/// Runs (or, resuming, completes) the whole study into `dir`.
+pub fn run(
+    cfg: &Config,
+    backend: &mut dyn Backend,
+    dir: &Path,
+    opts: &RunOptions,
+    observers: &mut [&mut dyn Observer<dyn SolverState>],
+    progress: &mut dyn FnMut(&str),
+) -> Result<(Study, Timing)> {
+    let start = Instant::now();
+    let st = &cfg.study;
+    let fam = Families::train(cfg)?;
+    let robust = cfg.ensemble.training > 0;
+    let drawn = robust
+        .then(|| crate::ensemble::sample::ensemble(cfg))
+        .transpose()?;
+    let training: Vec<&Scenario> = drawn
+        .as_ref()
+        .map(|e| e.of_split(Split::Training))
+        .unwrap_or_default();
+    let holdout: Vec<&Scenario> = drawn
+        .as_ref()
+        .map(|e| e.of_split(Split::Holdout))
+        .unwrap_or_default();
+    crate::fsutil::ensure_dir(&dir.join("runs"))?;
+    backend.set_stop(opts.stop.clone());
+    let mut timing = Timing::default();
+    let mut combinations = Vec::new();
+    let mut scenarios_n = cfg.tune.scenarios.len();
+    for &kind in &st.spaces {
+        let space = Space::new(kind, cfg, &fam)?;
+        let scenarios = if robust {
+            scenario_params(cfg, &fam, space.controller, &training)?
+        } else {
+            tuning_scenarios_of(cfg, &fam, space.controller)?
+        };
+        scenarios_n = scenarios.len();
+        let held = scenario_params(cfg, &fam, space.controller, &holdout)?;
+        for &opt in &st.optimizers {
+            let mut runs = Vec::new();
+            for k in 0..st.seeds {
+                let seed = st.seed + k as u64;
+                let file = run_file(dir, kind, opt, seed);
+                let name = format!("{kind} × {} seed {seed}", opt_key(opt));
+                if opts.resume && file.exists() {
+                    let text = std::fs::read_to_string(&file)
+                        .with_context(|| format!("reading {}", file.display()))?;
+                    let r: StudyRun = serde_json::from_str(&text)
+                        .with_context(|| format!("{} is not a study run", file.display()))?;
+                    runs.push(r);
+                    progress(&format!("{name}: done before, kept\n"));
+                    continue;
+                }
+                let t = Instant::now();
+                let rc = run_config(cfg, opt, seed, space.dim(), st.flights);
+                let mut problem =
+                    TuneProblem::in_space(space.clone(), scenarios.clone(), &rc, &mut *backend);
+                let ck = file.with_extension("checkpoint.json");
+                let run_opts = RunOptions {
+                    checkpoint: Some(ck.clone()),
+                    resume: opts.resume,
+                    stop: opts.stop.clone(),
+                };
+                let tuned = swarm(
+                    &rc,
+                    &mut problem,
+                    &space.describe(),
+                    Some(&ck),
+                    &run_opts,
+                    observers,
+                )?;
+                let holdout = if held.is_empty() {
+                    None
+                } else {
+                    Some(fly_holdout(&mut *backend, &space, &held, &tuned.best)?)
+                };
+                let r = StudyRun {
+                    space: kind,
+                    optimizer: opt,
+                    seed,
+                    best_cost: tuned.best_cost,
+                    flights: tuned.points * scenarios.len(),
+                    points_per_iteration: rc.optimizer_shape_for(space.dim()).0,
+                    convergence: tuned.history.iter().map(|h| h.best_cost).collect(),
+                    best: tuned.best.clone(),
+                    holdout,
+                };
+                write_atomic(&file, canonical_json(&r)?.as_bytes())?;
+                let _ = std::fs::remove_file(&ck);
+                let secs = t.elapsed().as_secs_f64();
+                progress(&format!(
+                    "{name}: best {:.6} in {} flights, {secs:.1} s\n",
+                    r.best_cost, r.flights
+                ));
+                timing.runs.push((name, secs));
+                runs.push(r);
+            }
+            combinations.push(Combination {
+                space: kind,
+                optimizer: opt,
+                dimensions: space.dim(),
+                controller: kind.controller_name(),
+                best_cost: OverSeeds::of(runs.iter().map(|r| r.best_cost)),
+                holdout_median: robust.then(|| {
+                    OverSeeds::of(runs.iter().filter_map(|r| r.holdout.map(|h| h.median)))
+                }),
+                holdout_diverged: robust.then(|| {
+                    runs.iter()
+                        .filter_map(|r| r.holdout.map(|h| h.diverged))
+                        .sum()
+                }),
+                runs,
+            });
+        }
+    }
+    backend.set_stop(None);
+    timing.total_s = start.elapsed().as_secs_f64();
+    Ok((
+        Study {
+            note: "SPEC §12: every space × optimiser at the same budget; medians and IQR (nearest rank) over seeds",
+            budget_points: st.flights,
+            scenarios: scenarios_n,
+            robust,
+            combinations,
+        },
+        timing,
+    ))
+}
+
+/// The best point flown on every held-out scenario (one batch).
+fn fly_holdout(
+    backend: &mut dyn Backend,
+    space: &Space,
+    held: &[crate::kernel::params::FlightParams],
+    best: &[f64],
+) -> Result<HeldOut> {
+    let (gains, ctl) = space.flown(&[best.to_vec()])?;
+    let r = backend.run_results(&Batch::new(held, &gains).with_controllers(&ctl))?;
+    let mut costs: Vec<f64> = r.iter().map(|f| f.cost as f64).collect();
+    costs.sort_by(f64::total_cmp);
+    Ok(HeldOut {
+        median: nearest_rank(&costs, 0.5),
+        p90: nearest_rank(&costs, 0.9),
+        diverged: r.iter().filter(|f| f.status == Status::Diverged).count(),
+        scenarios: r.len(),
+    })
+}
+
+fn cost_cell(v: f64) -> String {
+    if v >= crate::kernel::params::PENALTY as f64 {
+        "diverged".into()
+    } else {
+        format!("{v:.4}")
+    }
+}
+
+/// study.md: one row per combination.
+pub fn markdown(s: &Study) -> String {
+    let mut out = format!(
+        "# quadtune study: search spaces × optimisers at equal budget (SPEC §12)\n\n\
+         Every run: at most {} points × {} scenario(s){}; best weighted ITAE, median [q1, q3] over seeds (nearest rank).\n\n",
+        s.budget_points,
+        s.scenarios,
+        if s.robust { " (ensemble training set), then flown on the held-out set" } else { "" }
+    );
+    out += "| controller | space | optimizer | dims | seeds | flights | best cost median | q1 | q3 | IQR |";
+    if s.robust {
+        out += " held-out median (median over seeds) | held-out diverged |";
+    }
+    out += "\n|---|---|---|---|---|---|---|---|---|---|";
+    if s.robust {
+        out += "---|---|";
+    }
+    out += "\n";
+    for c in &s.combinations {
+        let flights = c.runs.iter().map(|r| r.flights).max().unwrap_or(0);
+        out += &format!(
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            c.controller,
+            c.space,
+            opt_key(c.optimizer),
+            c.dimensions,
+            c.runs.len(),
+            flights,
+            cost_cell(c.best_cost.median),
+            cost_cell(c.best_cost.q1),
+            cost_cell(c.best_cost.q3),
+            cost_cell(c.best_cost.iqr),
+        );
+        if let (Some(h), Some(d)) = (c.holdout_median, c.holdout_diverged) {
+            out += &format!(" {} | {d} |", cost_cell(h.median));
+        }
+        out += "\n";
+    }
+    out
+}
+
+/// study.json, study.md and study_convergence.png (best cost so far against
+/// flights: median and inter-quartile band over seeds per combination).
+pub fn write(dir: &Path, s: &Study) -> Result<()> {
+    write_atomic(&dir.join("study.json"), canonical_json(s)?.as_bytes())?;
+    write_atomic(&dir.join("study.md"), markdown(s).as_bytes())?;
+    let names: Vec<String> = s
+        .combinations
+        .iter()
+        .map(|c| format!("{} ({})", c.space, opt_key(c.optimizer)))
+        .collect();
+    let bands: Vec<Band> = s
+        .combinations
+        .iter()
+        .zip(&names)
+        .map(|(c, name)| {
+            let iters = c
+                .runs
+                .iter()
+                .map(|r| r.convergence.len())
+                .min()
+                .unwrap_or(0);
+            let per = c.runs.first().map(|r| r.points_per_iteration).unwrap_or(0) * s.scenarios;
+            Band {
+                name,
+                points: (0..iters)
+                    .map(|i| {
+                        let o = OverSeeds::of(c.runs.iter().map(|r| r.convergence[i]));
+                        (((i + 1) * per) as f64, o.q1, o.median, o.q3)
+                    })
+                    .filter(|p| p.3 < crate::kernel::params::PENALTY as f64)
+                    .collect(),
+            }
+        })
+        .collect();
+    band_chart(
+        &dir.join("study_convergence.png"),
+        "Best cost against flights: median and IQR over seeds",
+        "flights",
+        "best weighted ITAE",
+        &bands,
+    )
+}

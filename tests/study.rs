@@ -1,0 +1,186 @@
+//! `quadtune study` (SPEC §12): every space × optimiser × seed at the same
+//! budget; the same study.json on the CPU and the GPU, and after kill -9 and
+//! `--resume`; held-out statistics with an ensemble; bad input refused.
+
+mod common;
+use common::{assert_bad_input, assert_ok, quadtune, read, stderr, write_config};
+use std::path::Path;
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+const SMALL: &str = "[sim]\nhorizon = 1.0\n[payload]\nat = 0.5\n[pso]\nparticles = 12\n\
+                     [study]\nseeds = 3\nflights = 48\n";
+
+fn study(cfg: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
+    let mut args = vec![
+        "study",
+        "--config",
+        cfg.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    quadtune(&args)
+}
+
+fn json(p: &Path) -> serde_json::Value {
+    serde_json::from_slice(&read(p)).unwrap()
+}
+
+#[test]
+fn a_study_spends_the_same_budget_everywhere_and_summarises_over_seeds() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = write_config(dir.path(), "small.toml", SMALL);
+    let out = dir.path().join("cpu");
+    assert_ok(&study(&cfg, &out, &["--device", "cpu"]));
+    let s = json(&out.join("study.json"));
+    let combos = s["combinations"].as_array().unwrap();
+    assert_eq!(combos.len(), 6, "3 spaces × 2 optimisers");
+    for c in combos {
+        let runs = c["runs"].as_array().unwrap();
+        assert_eq!(runs.len(), 3);
+        let per = runs[0]["points_per_iteration"].as_u64().unwrap();
+        let mut costs: Vec<f64> = Vec::new();
+        for r in runs {
+            let f = r["flights"].as_u64().unwrap();
+            // At most the budget, short of it by less than one iteration.
+            assert!(
+                f <= 48 && f + per > 48,
+                "{c}: {f} flights, {per} per iteration"
+            );
+            let conv: Vec<f64> = r["convergence"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|v| v.as_f64().unwrap())
+                .collect();
+            assert!(
+                conv.windows(2).all(|w| w[1] <= w[0]),
+                "best so far never rises"
+            );
+            assert_eq!(*conv.last().unwrap(), r["best_cost"].as_f64().unwrap());
+            costs.push(r["best_cost"].as_f64().unwrap());
+        }
+        costs.sort_by(f64::total_cmp);
+        assert_eq!(c["best_cost"]["median"].as_f64().unwrap(), costs[1]);
+        assert_eq!(c["best_cost"]["iqr"].as_f64().unwrap(), costs[2] - costs[0]);
+        let seeds: Vec<u64> = runs.iter().map(|r| r["seed"].as_u64().unwrap()).collect();
+        assert_eq!(seeds, [2020, 2021, 2022]);
+    }
+    assert_eq!(combos[4]["dimensions"], 172);
+    assert!(out.join("study_convergence.png").exists());
+    let md = String::from_utf8(read(&out.join("study.md"))).unwrap();
+    assert!(md.contains("| PSO-PID | pid | cmaes | 12 | 3 |"), "{md}");
+
+    // The GPU path writes the same study.json, bit for bit.
+    let gpu = dir.path().join("gpu");
+    let o = study(&cfg, &gpu, &["--device", "gpu", "--fallback-adapter"]);
+    if o.status.success() {
+        assert!(
+            read(&gpu.join("study.json")) == read(&out.join("study.json")),
+            "GPU study differs"
+        );
+    } else if std::env::var_os("QUADTUNE_REQUIRE_GPU").is_some_and(|v| v == "1") {
+        panic!(
+            "QUADTUNE_REQUIRE_GPU=1 but the GPU study failed: {}",
+            stderr(&o)
+        );
+    }
+}
+
+#[test]
+fn a_robust_study_reports_held_out_statistics() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = write_config(
+        dir.path(),
+        "robust.toml",
+        &format!("{SMALL}spaces = [\"pid\"]\noptimizers = [\"pso\"]\n[ensemble]\ntraining = 2\nholdout = 3\nmass = [0.8, 1.3]\nmotor_tau = [0.0, 0.04]\n"),
+    );
+    let out = dir.path().join("out");
+    assert_ok(&study(&cfg, &out, &["--device", "cpu"]));
+    let s = json(&out.join("study.json"));
+    assert_eq!(s["robust"], true);
+    assert_eq!(s["scenarios"], 2);
+    let c = &s["combinations"][0];
+    for r in c["runs"].as_array().unwrap() {
+        assert_eq!(
+            r["flights"],
+            48 * 2,
+            "every point flies both training scenarios"
+        );
+        assert_eq!(r["holdout"]["scenarios"], 3);
+    }
+    assert!(c["holdout_median"]["median"].as_f64().unwrap() > 0.0);
+}
+
+/// kill -9 mid-study: `--resume` keeps the finished runs, continues the
+/// interrupted one from its checkpoint and writes the same study.json.
+#[cfg(unix)]
+#[test]
+fn kill_9_mid_study_and_resume_gives_the_identical_study() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = write_config(
+        dir.path(),
+        "long.toml",
+        "[sim]\nhorizon = 1.0\n[payload]\nat = 0.5\n[pso]\nparticles = 12\n\
+         [study]\nseeds = 2\nflights = 1200\nspaces = [\"scaling\", \"anfis\"]\n",
+    );
+    let whole = dir.path().join("whole");
+    assert_ok(&study(&cfg, &whole, &["--device", "cpu"]));
+    let out = dir.path().join("out");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_quadtune"))
+        .args([
+            "study",
+            "--config",
+            cfg.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--device",
+            "cpu",
+        ])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    // Wait for the first finished run and a checkpoint of the next one.
+    let start = Instant::now();
+    let ck = out.join("runs/scaling-pso-2021.checkpoint.json");
+    while !(out.join("runs/scaling-pso-2020.json").exists() && ck.exists()) {
+        assert!(
+            start.elapsed() < Duration::from_secs(60),
+            "the study never got going"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    std::thread::sleep(Duration::from_millis(40));
+    child.kill().unwrap();
+    let _ = child.wait();
+    assert!(!out.join("study.json").exists(), "killed mid-study");
+    assert_ok(&study(&cfg, &out, &["--device", "cpu", "--resume"]));
+    assert!(
+        read(&out.join("study.json")) == read(&whole.join("study.json")),
+        "resumed study differs"
+    );
+}
+
+#[test]
+fn bad_study_input_is_refused_with_one_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = write_config(dir.path(), "small.toml", SMALL);
+    let out = dir.path().join("out");
+    assert_bad_input(
+        &study(&cfg, &out, &["--seeds", "0"]),
+        "study.seeds must be at least 1",
+    );
+    assert_bad_input(
+        &study(&cfg, &out, &["--flights", "0"]),
+        "study.flights must be at least 1",
+    );
+    let dup = write_config(
+        dir.path(),
+        "dup.toml",
+        "[study]\noptimizers = [\"pso\", \"pso\"]\n",
+    );
+    assert_bad_input(&study(&dup, &out, &[]), "must not repeat");
+    assert!(!out.join("study.json").exists());
+}
