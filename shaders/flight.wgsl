@@ -161,8 +161,13 @@ fn non_finite(x: f32) -> bool {
     return (bitcast<u32>(x) & 0x7f800000u) == 0x7f800000u;
 }
 
+fn is_nan(x: f32) -> bool {
+    return (bitcast<u32>(x) & 0x7fffffffu) > 0x7f800000u;
+}
+
+// A NaN input is taken as 0: min/max of NaN is the implementation's (SPEC §13).
 fn qexp(x_in: f32) -> f32 {
-    let x = min(max(x_in, -87.0f), 88.0f);
+    let x = select(min(max(x_in, -87.0f), 88.0f), 0.0f, is_nan(x_in));
     let n = floor(x * LOG2E + 0.5f);
     let r = (x - n * LN2_HI) - n * LN2_LO;
     let p = 1.0f
@@ -187,7 +192,10 @@ fn sincos(x: f32) -> vec2<f32> {
         + r2 * (-0.5f
             + r2 * (0.041666668f
                 + r2 * (-0.001388889f + r2 * (0.000024801587f + r2 * -0.0000002755732f))));
-    let q = i32(k) & 3;
+    // k mod 4 in float, then an integer in [0, 3]: never a float→int
+    // conversion of a huge or NaN k (SPEC §13; twin of fmath::sincos).
+    let m = k - o(4.0f * floor(k * 0.25f));
+    let q = i32(select(m, 0.0f, is_nan(m)));
     let sn = select(select(select(-c, -s, q == 2), c, q == 1), s, q == 0);
     let cs = select(select(select(s, -c, q == 2), -s, q == 1), c, q == 0);
     return vec2<f32>(sn, cs);
@@ -638,6 +646,13 @@ fn step(fp: ptr<function, FlightParams>, g0: u32, st: ptr<function, FlightState>
     let depsi = n_filt * (epsi - (*st).filt[5]);
     let tau_psi = control(fp, g0, 5u, epsi, depsi, (*st).integ[5]);
     let thrust = o((*fp).mass_ctrl * (*fp).g) + uz;
+    // A non-finite command ends the flight before the ω² clamp (min/max of
+    // NaN is the implementation's; twin of kernel::flight::step).
+    if (non_finite(theta_d) || non_finite(phi_d) || non_finite(uz) || non_finite(tau_phi)
+        || non_finite(tau_theta) || non_finite(tau_psi)) {
+        diverge(fp, st, k);
+        return;
+    }
 
     let omega_sq = omega_sq_command(fp, thrust, tau_phi, tau_theta, tau_psi);
     let lag = LAG && (*fp).inv_motor_tau != 0.0f;
@@ -662,10 +677,11 @@ fn step(fp: ptr<function, FlightParams>, g0: u32, st: ptr<function, FlightState>
         air = Air(true, vec3<f32>(wind(fp, 0u, t), wind(fp, 1u, t), wind(fp, 2u, t)), o((*fp).drag_translational * inv_m));
     }
     var next: array<f32, 12>;
+    var rotor_next = (*st).rotor;
     if (lag) {
         let both = rk4_lag(fp, state, (*st).rotor, omega_cmd, inv_m, inv_j, air);
         next = both.s;
-        (*st).rotor = both.w;
+        rotor_next = both.w;
     } else {
         next = rk4(fp, state, u, inv_m, inv_j, air);
     }
@@ -676,6 +692,20 @@ fn step(fp: ptr<function, FlightParams>, g0: u32, st: ptr<function, FlightState>
     next[0] = next[0] - dx;
     next[1] = next[1] - dy;
     next[2] = next[2] - dz;
+    // A step whose result is not finite is not taken: the flight freezes at
+    // its last finite state, diverged after this step (twin of the CPU's).
+    var bad_next = non_finite(rotor_next.x) || non_finite(rotor_next.y)
+        || non_finite(rotor_next.z) || non_finite(rotor_next.w);
+    bad_next = bad_next || non_finite(next[0]) || non_finite(next[1]) || non_finite(next[2]);
+    bad_next = bad_next || non_finite(next[3]) || non_finite(next[4]) || non_finite(next[5]);
+    bad_next = bad_next || non_finite(next[6]) || non_finite(next[7]) || non_finite(next[8]);
+    bad_next = bad_next || non_finite(next[9]) || non_finite(next[10]) || non_finite(next[11]);
+    if (bad_next) {
+        diverge(fp, st, k + 1u);
+        (*st).step = k + 1u;
+        return;
+    }
+    (*st).rotor = rotor_next;
     (*st).rel_state = next;
 
     let dt = (*fp).dt;

@@ -726,7 +726,6 @@ fn step<L: Lane, O: StepObserver, P: ControlSource<L>, const REALISM: bool>(
     if !st.flying.any() {
         return;
     }
-    let live = st.flying;
     // What the controller measures: the true x̃ ỹ z̃ φ θ ψ and ż, plus σ·n
     // when there is sensor noise (the same n for every lane: one scenario).
     let noise = REALISM && fp.noise != 0;
@@ -771,6 +770,23 @@ fn step<L: Lane, O: StepObserver, P: ControlSource<L>, const REALISM: bool>(
     let depsi = n_filt * (epsi - st.filt[5]);
     let tau_psi = control(fp, ctl, g, 5, epsi, depsi, st.integ[5]);
     let thrust = c::<L>(o(fp.mass_ctrl * fp.g)) + uz;
+    // A command that is not finite (an overflow in a flight about to leave
+    // the envelope) ends the flight here, before it reaches the ω² clamp:
+    // WGSL leaves min/max of NaN to the implementation (SPEC §13).
+    let bad_cmd = st.flying
+        & (theta_d.non_finite()
+            | phi_d.non_finite()
+            | uz.non_finite()
+            | tau_phi.non_finite()
+            | tau_theta.non_finite()
+            | tau_psi.non_finite());
+    if bad_cmd.any() {
+        diverge(fp, st, bad_cmd, k);
+        if !st.flying.any() {
+            return;
+        }
+    }
+    let live = st.flying;
 
     let omega_sq = omega_sq_command(fp, thrust, tau_phi, tau_theta, tau_psi);
     let lag = REALISM && fp.inv_motor_tau != 0.0;
@@ -840,7 +856,6 @@ fn step<L: Lane, O: StepObserver, P: ControlSource<L>, const REALISM: bool>(
     } else {
         (rk4(fp, &state, &u, inv_m, &inv_j, &air), st.rotor)
     };
-    st.rotor = std::array::from_fn(|i| select(st.rotor[i], rotor_next[i], live));
     let dx = reference_increment(fp, 0, k);
     let dy = reference_increment(fp, 1, k);
     let dz = reference_increment(fp, 2, k);
@@ -848,6 +863,20 @@ fn step<L: Lane, O: StepObserver, P: ControlSource<L>, const REALISM: bool>(
     next[0] = next[0] - c(dx);
     next[1] = next[1] - c(dy);
     next[2] = next[2] - c(dz);
+    // A step whose result is not finite is not taken: the flight freezes
+    // at its last finite state and counts as diverged after this step (the
+    // step at which the envelope check would have found it), identically on
+    // every backend.
+    let mut bad_next = L::M::splat(false);
+    for v in next.iter().chain(rotor_next.iter()) {
+        bad_next = bad_next | v.non_finite();
+    }
+    let bad_next = live & bad_next;
+    if bad_next.any() {
+        diverge(fp, st, bad_next, k + 1);
+    }
+    let live = st.flying;
+    st.rotor = std::array::from_fn(|i| select(st.rotor[i], rotor_next[i], live));
     let keep_if = |new: L, old: L| select(old, new, live);
     st.rel_state = std::array::from_fn(|i| keep_if(next[i], state[i]));
 

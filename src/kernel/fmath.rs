@@ -48,10 +48,12 @@ fn c<L: Lane>(v: f32) -> L {
 
 /// e^x for f32, from a range reduction x = n·ln2 + r and a degree-7 Taylor
 /// polynomial on |r| ≤ ln2/2. The input is clamped to [−87, 88] first, so the
-/// result is always finite and positive.
+/// result is always finite and positive; a NaN input is taken as 0 (WGSL
+/// leaves min/max of NaN to the implementation, SPEC §13: the select makes
+/// the result defined on every backend).
 #[inline(always)]
 pub fn exp<L: Lane>(x: L) -> L {
-    let x = x.max(c(-87.0)).min(c(88.0));
+    let x = select(x.max(c(-87.0)).min(c(88.0)), c(0.0), x.is_nan());
     let n = (x * c(LOG2E) + c(0.5)).floor();
     let r = (x - n * c(LN2_HI)) - n * c(LN2_LO);
     let p = c::<L>(1.0)
@@ -83,7 +85,13 @@ pub fn sincos<L: Lane>(x: L) -> (L, L) {
             + r2 * (c::<L>(0.041_666_668)
                 + r2 * (c::<L>(-0.001_388_889)
                     + r2 * (c::<L>(0.000_024_801_587) + r2 * c(-0.000_000_275_573_2)))));
-    let (q0, q1, q2) = L::quadrant(k);
+    // The quadrant k mod 4 in float (exact: k·0.25 and the floor are exact)
+    // and only then an integer: a float→int conversion of a huge or NaN k
+    // is left to the implementation in WGSL (SPEC §13); here it never
+    // happens (k = ±∞ gives NaN, taken as 0). For |k| < 2³¹ this is the
+    // old `(k as i32) & 3`, bit for bit.
+    let m = k - o(c::<L>(4.0) * (k * c(0.25)).floor());
+    let (q0, q1, q2) = L::quadrant(select(m, c(0.0), m.is_nan()));
     let sin = select(select(select(-co, -s, q2), co, q1), s, q0);
     let cos = select(select(select(s, -co, q2), -s, q1), co, q0);
     (sin, cos)

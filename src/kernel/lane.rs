@@ -38,9 +38,11 @@ pub trait Lane:
     fn select(f: Self, t: Self, cond: Self::M) -> Self;
     /// NaN or ±∞, on the bits.
     fn non_finite(self) -> Self::M;
+    /// NaN, on the bits (±∞ is not).
+    fn is_nan(self) -> Self::M;
     /// 2ⁿ for integral n in [−126, 127], built from the exponent bits.
     fn pow2i(n: Self) -> Self;
-    /// Masks of q = (n as i32) & 3 being 0, 1 and 2.
+    /// Masks of q = n as i32 being 0, 1 and 2, for n in {0, 1, 2, 3}.
     fn quadrant(n: Self) -> (Self::M, Self::M, Self::M);
     /// The bit-trick seed of 1/√x: from_bits(0x5f3759df − (bits(x) >> 1)).
     fn rsqrt_seed(x: Self) -> Self;
@@ -115,6 +117,10 @@ impl Lane for f32 {
     #[inline(always)]
     fn non_finite(self) -> bool {
         (self.to_bits() & 0x7f80_0000) == 0x7f80_0000
+    }
+    #[inline(always)]
+    fn is_nan(self) -> bool {
+        (self.to_bits() & 0x7fff_ffff) > 0x7f80_0000
     }
     #[inline(always)]
     fn pow2i(n: Self) -> Self {
@@ -269,6 +275,10 @@ impl Lane for F32x8 {
         )
     }
     #[inline(always)]
+    fn is_nan(self) -> Mask8 {
+        Mask8(self.0.map(|v| word(v.is_nan())))
+    }
+    #[inline(always)]
     fn pow2i(n: Self) -> Self {
         F32x8(n.0.map(|v| f32::from_bits(((v as i32 + 127) as u32) << 23)))
     }
@@ -390,6 +400,10 @@ impl Lane for Counted {
     fn non_finite(self) -> bool {
         count(3);
         self.0.non_finite()
+    }
+    fn is_nan(self) -> bool {
+        count(3);
+        f32::is_nan(self.0)
     }
     fn pow2i(n: Self) -> Self {
         count(3);
