@@ -114,6 +114,8 @@ override NOISE: bool = true;
 override LAG: bool = true;
 // Each particle flies its own controller (`controllers`), not the scenario's.
 override PER_PARTICLE: bool = false;
+// o() hides partial results from the optimiser (the exact kernel's default).
+override OPAQUE: bool = true;
 
 // `Status` codes (src/kernel/flight.rs).
 const FLYING: u32 = 0u;
@@ -146,8 +148,13 @@ const WIND_SINES: u32 = 3u;
 // CPU does not; it cannot look through a select on a runtime uniform, so
 // every partial result of a chain of three or more terms passes through o().
 // `dispatch.steps` is never 0. CPU twin: fmath::o, the identity.
+// With OPAQUE off (the `declared` kernel, exact by NoContraction alone, and
+// the `fast` one) o() is the plain identity (SPEC §13).
 fn o(x: f32) -> f32 {
-    return select(x, 0.0f, dispatch.steps == 0u);
+    if (OPAQUE) {
+        return select(x, 0.0f, dispatch.steps == 0u);
+    }
+    return x;
 }
 
 const LOG2E: f32 = 1.442695f;

@@ -509,3 +509,75 @@ fn pid_and_anfis_particles_fly_their_own_controllers_bit_identically() {
         }
     }
 }
+
+/// SPEC §13 on the software adapter: the SPIR-V passthrough path (every
+/// float result NoContraction, with `o()`), the WGSL path (`o()` alone) and
+/// the declared kernel (NoContraction alone, no `o()`) all give the CPU's
+/// bits, with every realism term on and diverging flights included — the
+/// measured answer to "is NoContraction enough on Mesa" (yes, here).
+#[test]
+fn both_shader_paths_and_the_declared_kernel_are_bit_identical() {
+    use quadtune::backend::gpu::{Kernel, ShaderChoice, ShaderPath};
+    let mut cfg = Config::from_toml_str(include_str!("../config/robust.toml"), "robust").unwrap();
+    cfg.sim.horizon = 6.0;
+    cfg.ensemble.payload_at = [0.0, 6.0];
+    cfg.ensemble.gust_start = [0.0, 6.0];
+    for (kernel, shader, want) in [
+        (
+            Kernel::Exact,
+            ShaderChoice::Auto,
+            ShaderPath::SpirvNoContraction,
+        ),
+        (Kernel::Exact, ShaderChoice::Wgsl, ShaderPath::Wgsl),
+        (
+            Kernel::Declared,
+            ShaderChoice::Auto,
+            ShaderPath::SpirvNoContraction,
+        ),
+    ] {
+        let Some(mut g) = gpu(GpuOptions {
+            kernel,
+            shader,
+            api: Some(quadtune::backend::gpu::GpuApi::Vulkan),
+            ..Default::default()
+        }) else {
+            return;
+        };
+        assert_eq!(g.shader_path(), want, "{kernel:?} {shader:?}");
+        let c = quadtune::tune::verify::verify(
+            &cfg,
+            quadtune::config::SpaceKind::Scaling,
+            60,
+            5,
+            Some(3),
+            &mut CpuBackend::new(2).unwrap(),
+            &mut g,
+        )
+        .unwrap();
+        assert_eq!(c.bit_identical, c.pairs, "{kernel:?} {shader:?}: {c:?}");
+        assert!(c.diverged > 0 && c.diverged < c.pairs);
+    }
+}
+
+/// The declared kernel needs the passthrough: on GL it is refused in one line.
+#[test]
+fn the_declared_kernel_is_refused_where_there_is_no_spirv_passthrough() {
+    let gl = GpuBackend::new(&GpuOptions {
+        kernel: quadtune::backend::gpu::Kernel::Declared,
+        api: Some(quadtune::backend::gpu::GpuApi::Gl),
+        fallback: true,
+        ..Default::default()
+    });
+    match gl {
+        Err(e) => {
+            let m = format!("{e:#}");
+            assert!(
+                m.contains("--kernel declared needs Vulkan with SPIR-V passthrough")
+                    || m.contains("no GPU adapter found")
+                    || m.contains("no software"),
+                "{m}"
+            );
+        }
+        Ok(_) => panic!("a GL adapter has no SPIR-V passthrough"),
+    }
+}

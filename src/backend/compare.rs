@@ -19,7 +19,12 @@ pub struct Comparison {
     pub max_rel_diff: f64,
     /// Every pair diverged on both or on neither, at the same step.
     pub divergence_agree: bool,
+    /// Pairs whose status or divergence step differ.
+    pub divergence_disagree: usize,
     pub diverged: usize,
+    /// Largest relative difference of the cost among pairs that finished on
+    /// both sides: the tolerance a non-exact kernel achieves.
+    pub max_cost_rel_diff_finished: f64,
 }
 
 /// The swarm verify flies: uniform in the tuning box, plus every 10th particle
@@ -90,7 +95,9 @@ pub fn compare(
         max_ulp: 0,
         max_rel_diff: 0.0,
         divergence_agree: a.len() == b.len(),
+        divergence_disagree: 0,
         diverged: 0,
+        max_cost_rel_diff_finished: 0.0,
     };
     for (x, y) in a.iter().zip(b) {
         if bytemuck::bytes_of(x) == bytemuck::bytes_of(y) {
@@ -102,6 +109,11 @@ pub fn compare(
         if x.status != y.status || (x.status == Status::Diverged && x.diverged_at != y.diverged_at)
         {
             c.divergence_agree = false;
+            c.divergence_disagree += 1;
+        }
+        if x.status == Status::Finished && y.status == Status::Finished && x.cost != y.cost {
+            let rel = ((x.cost - y.cost).abs() / x.cost.abs().max(y.cost.abs())) as f64;
+            c.max_cost_rel_diff_finished = c.max_cost_rel_diff_finished.max(rel);
         }
         let fx: &[f32] = bytemuck::cast_slice(bytemuck::bytes_of(x));
         let fy: &[f32] = bytemuck::cast_slice(bytemuck::bytes_of(y));

@@ -56,9 +56,61 @@ pub enum GpuApi {
     Dx12,
 }
 
+/// Which flight kernel the GPU runs (SPEC §13; `--kernel`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Kernel {
+    /// Bit-identical to the CPU: `o()` on every partial result, and on
+    /// Vulkan with SPIR-V passthrough every float result also declared
+    /// `NoContraction` (the default).
+    Exact,
+    /// `NoContraction` alone, no `o()` (Vulkan with passthrough only): the
+    /// declaration without the trick, to measure whether it is enough.
+    Declared,
+    /// Neither: the driver may reassociate and fuse; speed over bits.
+    Fast,
+}
+
+impl Kernel {
+    pub fn key(self) -> &'static str {
+        match self {
+            Kernel::Exact => "exact",
+            Kernel::Declared => "declared",
+            Kernel::Fast => "fast",
+        }
+    }
+}
+
+/// How the shader reaches the driver.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ShaderPath {
+    /// WGSL through wgpu's own naga → SPIR-V/GLSL/MSL/HLSL translation.
+    Wgsl,
+    /// naga's SPIR-V, every float result decorated NoContraction, through
+    /// wgpu's SPIR-V passthrough (`backend::spirv`).
+    SpirvNoContraction,
+}
+
+/// Which shader path to take (`--shader`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ShaderChoice {
+    /// SPIR-V passthrough with NoContraction wherever Vulkan has it (the
+    /// declaration hardware drivers need), WGSL elsewhere.
+    Auto,
+    /// WGSL through wgpu (exactness from `o()` alone).
+    Wgsl,
+}
+
 /// How to pick and drive the adapter.
 #[derive(Debug, Clone)]
 pub struct GpuOptions {
+    /// The kernel variant (default exact).
+    pub kernel: Kernel,
+    /// The shader path (default auto).
+    pub shader: ShaderChoice,
+    /// Exactly this adapter: its place in [`adapters`]`(api)` (`verify
+    /// --all-adapters`); the other choices then do not apply.
+    pub adapter_index: Option<usize>,
     /// Case-insensitive part of the adapter's name (`quadtune adapters` lists them).
     pub adapter: Option<String>,
     pub api: Option<GpuApi>,
@@ -77,6 +129,9 @@ pub struct GpuOptions {
 impl Default for GpuOptions {
     fn default() -> Self {
         GpuOptions {
+            kernel: Kernel::Exact,
+            shader: ShaderChoice::Auto,
+            adapter_index: None,
             adapter: None,
             api: None,
             fallback: false,
@@ -159,6 +214,12 @@ fn choose(opts: &GpuOptions) -> Result<wgpu::Adapter> {
     if all.is_empty() {
         bail!("no GPU adapter found (install a Vulkan driver, e.g. mesa-vulkan-drivers, or use --device cpu)");
     }
+    if let Some(i) = opts.adapter_index {
+        if i >= all.len() {
+            bail!("adapter {i} does not exist ({} found)", all.len());
+        }
+        return Ok(all.swap_remove(i));
+    }
     if opts.fallback {
         all.retain(|a| a.get_info().device_type == wgpu::DeviceType::Cpu);
         if all.is_empty() {
@@ -226,6 +287,8 @@ pub struct GpuBackend {
     /// Largest storage binding, bytes.
     max_binding: u64,
     stop: Option<std::sync::Arc<std::sync::atomic::AtomicUsize>>,
+    pub kernel: Kernel,
+    pub shader_path: ShaderPath,
 }
 
 /// Realism terms a batch flies with, as bits of a pipeline index.
@@ -249,32 +312,63 @@ fn terms(batch: &Batch) -> usize {
     })
 }
 
-/// The flight pipeline with the shader's `AIR`, `NOISE` and `LAG` overrides
-/// set from `terms`.
+/// The flight pipeline with the shader's overrides set from `terms` and the
+/// kernel variant; on the SPIR-V path a module of its own (the passthrough
+/// has no specialisation), its float results declared NoContraction.
 fn build_pipeline(
     device: &wgpu::Device,
     module: &wgpu::ShaderModule,
     layout: &wgpu::PipelineLayout,
     terms: usize,
-) -> wgpu::ComputePipeline {
+    kernel: Kernel,
+    path: ShaderPath,
+) -> Result<wgpu::ComputePipeline> {
     let on = |bit: usize| if terms & bit != 0 { 1.0 } else { 0.0 };
     let constants = [
         ("AIR", on(AIR)),
         ("NOISE", on(NOISE)),
         ("LAG", on(LAG)),
         ("PER_PARTICLE", on(PER_PARTICLE)),
+        ("OPAQUE", if kernel == Kernel::Exact { 1.0 } else { 0.0 }),
     ];
-    device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-        label: Some("flight"),
-        layout: Some(layout),
-        module,
-        entry_point: Some("main"),
-        compilation_options: wgpu::PipelineCompilationOptions {
-            constants: &constants,
-            ..Default::default()
-        },
-        cache: None,
-    })
+    let own;
+    let (module, constants): (&wgpu::ShaderModule, &[(&str, f64)]) = match path {
+        ShaderPath::Wgsl => (module, &constants),
+        ShaderPath::SpirvNoContraction => {
+            let (words, _) =
+                super::spirv::flight_spirv(FLIGHT_WGSL, &constants, kernel != Kernel::Fast)?;
+            let entry = [wgpu::PassthroughShaderEntryPoint {
+                name: Cow::Borrowed("main"),
+                workgroup_size: (WORKGROUP, 1, 1),
+            }];
+            // SAFETY: the words are naga's own SPIR-V output for a module it
+            // validated, plus NoContraction decorations (a valid SPIR-V
+            // annotation, `backend::spirv` tests its placement); its
+            // bindings are the ones the explicit layout declares.
+            own = unsafe {
+                device.create_shader_module_passthrough(wgpu::ShaderModuleDescriptorPassthrough {
+                    label: Some("flight.spv"),
+                    entry_points: Cow::Borrowed(&entry),
+                    spirv: Some(Cow::Owned(words)),
+                    ..Default::default()
+                })
+            };
+            (&own, &[])
+        }
+    };
+    Ok(
+        device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+            label: Some("flight"),
+            layout: Some(layout),
+            module,
+            entry_point: Some("main"),
+            compilation_options: wgpu::PipelineCompilationOptions {
+                constants,
+                ..Default::default()
+            },
+            cache: None,
+        }),
+    )
 }
 
 const STATE: u64 = std::mem::size_of::<FlightState>() as u64;
@@ -303,9 +397,34 @@ impl GpuBackend {
         let adapter = choose(opts)?;
         let info = summary(&adapter);
         let limits = adapter.limits();
+        let available = adapter.get_info().backend == wgpu::Backend::Vulkan
+            && adapter
+                .features()
+                .contains(wgpu::Features::PASSTHROUGH_SHADERS);
+        let passthrough = available
+            && match (opts.kernel, opts.shader) {
+                (Kernel::Declared, _) => true,
+                (Kernel::Fast, _) | (_, ShaderChoice::Wgsl) => false,
+                (Kernel::Exact, ShaderChoice::Auto) => true,
+            };
+        if opts.kernel == Kernel::Declared && !passthrough {
+            return Err(crate::error::bad(format!(
+                "--kernel declared needs Vulkan with SPIR-V passthrough; {} ({}) has none",
+                info.name, info.backend
+            )));
+        }
+        let shader_path = if passthrough {
+            ShaderPath::SpirvNoContraction
+        } else {
+            ShaderPath::Wgsl
+        };
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
             label: Some("quadtune"),
-            required_features: wgpu::Features::empty(),
+            required_features: if passthrough {
+                wgpu::Features::PASSTHROUGH_SHADERS
+            } else {
+                wgpu::Features::empty()
+            },
             required_limits: limits.clone(),
             experimental_features: wgpu::ExperimentalFeatures::disabled(),
             memory_hints: wgpu::MemoryHints::Performance,
@@ -346,7 +465,7 @@ impl GpuBackend {
             bind_group_layouts: &[Some(&layout)],
             immediate_size: 0,
         });
-        let pipeline = build_pipeline(&device, &module, &pl, 0);
+        let pipeline = build_pipeline(&device, &module, &pl, 0, opts.kernel, shader_path)?;
         if let Some(e) = pollster::block_on(scope.pop()) {
             bail!("the flight shader does not build on {}: {e}", info.name);
         }
@@ -368,12 +487,34 @@ impl GpuBackend {
             max_pairs,
             max_binding: binding,
             stop: None,
+            kernel: opts.kernel,
+            shader_path,
             max_groups: opts
                 .max_workgroups_per_dimension
                 .unwrap_or(u32::MAX)
                 .min(limits.max_compute_workgroups_per_dimension)
                 .max(1),
         })
+    }
+
+    /// How exactness is obtained here.
+    pub fn shader_path(&self) -> ShaderPath {
+        self.shader_path
+    }
+
+    /// "SPIR-V passthrough, NoContraction, o()" and the like.
+    pub fn shader_description(&self) -> String {
+        let path = match self.shader_path {
+            ShaderPath::Wgsl => "WGSL",
+            ShaderPath::SpirvNoContraction if self.kernel == Kernel::Fast => "SPIR-V passthrough",
+            ShaderPath::SpirvNoContraction => "SPIR-V passthrough with NoContraction",
+        };
+        let o = if self.kernel == Kernel::Exact {
+            " and o()"
+        } else {
+            ", no o()"
+        };
+        format!("{path}{o}")
     }
 
     /// Most pairs flown per dispatch (one state binding, one 2-D grid).
@@ -480,7 +621,14 @@ impl GpuBackend {
         let t = terms(batch);
         if self.pipelines[t].is_none() {
             let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
-            let p = build_pipeline(&self.device, &self.module, &self.pipeline_layout, t);
+            let p = build_pipeline(
+                &self.device,
+                &self.module,
+                &self.pipeline_layout,
+                t,
+                self.kernel,
+                self.shader_path,
+            )?;
             if let Some(e) = pollster::block_on(scope.pop()) {
                 bail!("the flight shader does not build with realism terms {t:#b}: {e}");
             }
@@ -639,8 +787,12 @@ impl Backend for GpuBackend {
 
     fn describe(&self) -> String {
         format!(
-            "gpu: {} ({}, {})",
-            self.info.name, self.info.backend, self.info.device_type
+            "gpu: {} ({}, {}; {} kernel, {})",
+            self.info.name,
+            self.info.backend,
+            self.info.device_type,
+            self.kernel.key(),
+            self.shader_description()
         )
     }
 

@@ -10,6 +10,7 @@ pub mod compare;
 pub mod cpu;
 pub mod device;
 pub mod gpu;
+pub mod spirv;
 
 use crate::kernel::controller::ParticleController;
 use crate::kernel::flight::FlightState;

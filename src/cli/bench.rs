@@ -65,27 +65,30 @@ pub fn run(a: BenchArgs) -> Result<()> {
         Some(n) => ensemble_bench_params(&cfg, &fam, n, a.steps).map_err(bad_input)?,
         None => vec![bench_params(&cfg, &fam, a.steps)?],
     };
-    let mut gpu = match a.device {
-        Device::Cpu => None,
-        _ => {
-            let opts = a.gpu.options()?;
+    // One GPU backend per `--kernel` variant, measured side by side.
+    let mut gpus: Vec<GpuBackend> = Vec::new();
+    if a.device != Device::Cpu {
+        for &k in &a.gpu.kernel {
+            let opts = a.gpu.options_for(k)?;
             match GpuBackend::new(&opts) {
-                Ok(g) => Some(g),
+                Ok(g) => gpus.push(g),
                 Err(e) if a.device == Device::Auto => {
-                    eprintln!("quadtune: no usable GPU ({e:#}); benchmarking the CPU only");
-                    None
+                    eprintln!(
+                        "quadtune: no usable GPU for the {} kernel ({e:#}); not benchmarked",
+                        k.key()
+                    );
                 }
                 Err(e) => return Err(bad(format!("--device gpu: {e:#}"))),
             }
         }
-    };
+    }
     let mut one = CpuBackend::new(1)?;
     let mut all = CpuBackend::new(0)?;
     let all_threads = all.threads();
     let mut records: Vec<Record> = Vec::new();
     if !a.json {
         out(&format!(
-            "{:<48}{:>9}{:>8}{:>12}{:>10}{:>16}{:>12}\n",
+            "{:<100}{:>9}{:>8}{:>12}{:>10}{:>16}{:>12}\n",
             "device", "threads", "steps", "particles", "scenarios", "M steps/s", "flights/s"
         ));
     }
@@ -97,13 +100,13 @@ pub fn run(a: BenchArgs) -> Result<()> {
             }
             row.push(measure(&mut all, all_threads, &params, n)?);
         }
-        if let Some(g) = gpu.as_mut() {
+        for g in gpus.iter_mut() {
             row.push(measure(g, 0, &params, n)?);
         }
         if !a.json {
             for r in &row {
                 out(&format!(
-                    "{:<48}{:>9}{:>8}{:>12}{:>10}{:>16.2}{:>12.0}\n",
+                    "{:<100}{:>9}{:>8}{:>12}{:>10}{:>16.2}{:>12.0}\n",
                     r.device,
                     r.threads,
                     r.steps,
@@ -116,13 +119,15 @@ pub fn run(a: BenchArgs) -> Result<()> {
             let cpu = row
                 .iter()
                 .find(|r| r.device.starts_with("cpu") && r.threads == all_threads);
-            let g = row.iter().find(|r| r.device.starts_with("gpu"));
-            if let (Some(c), Some(g)) = (cpu, g) {
-                out(&format!(
-                    "  GPU / CPU ({} threads) = {:.2}×\n",
-                    c.threads,
-                    g.particle_steps_per_s / c.particle_steps_per_s
-                ));
+            for g in row.iter().filter(|r| r.device.starts_with("gpu")) {
+                if let Some(c) = cpu {
+                    out(&format!(
+                        "  GPU / CPU ({} threads) = {:.2}×  ({})\n",
+                        c.threads,
+                        g.particle_steps_per_s / c.particle_steps_per_s,
+                        g.device
+                    ));
+                }
             }
         }
         records.extend(row);

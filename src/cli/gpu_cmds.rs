@@ -66,8 +66,108 @@ pub struct VerifyArgs {
     /// paper's gains), pid or anfis (each particle its own controller).
     #[arg(long, value_enum, default_value = "scaling")]
     pub space: crate::config::SpaceKind,
+    /// Every adapter wgpu finds, one after the other (a conformance report;
+    /// `--adapter`, `--backend` and `--fallback-adapter` then do not apply).
+    #[arg(long)]
+    pub all_adapters: bool,
     #[command(flatten)]
     pub gpu: super::options::GpuOpt,
+}
+
+/// One adapter's line of `verify --all-adapters`.
+#[derive(Serialize)]
+struct Conformance {
+    adapter: AdapterSummary,
+    kernel: &'static str,
+    /// How exactness was obtained (or "none" when the adapter failed).
+    shader: String,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    comparison: Option<Comparison>,
+    /// Why the adapter could not be verified.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    error: Option<String>,
+}
+
+fn all_adapters(a: &VerifyArgs, cfg: &crate::config::Config) -> Result<()> {
+    let list = crate::backend::gpu::adapters(None);
+    if list.is_empty() {
+        return Err(bad("verify --all-adapters: no GPU adapter found"));
+    }
+    let mut cpu = CpuBackend::new(0)?;
+    let mut rows = Vec::new();
+    for (i, adapter) in list.into_iter().enumerate() {
+        let mut opts = a.gpu.options()?;
+        opts.adapter_index = Some(i);
+        let kernel = opts.kernel.key();
+        let row = match GpuBackend::new(&opts) {
+            Ok(mut g) => match verify::verify(
+                cfg,
+                a.space,
+                a.particles,
+                a.seed,
+                a.ensemble,
+                &mut cpu,
+                &mut g,
+            ) {
+                Ok(c) => Conformance {
+                    adapter,
+                    kernel,
+                    shader: g.shader_description(),
+                    comparison: Some(c),
+                    error: None,
+                },
+                Err(e) => Conformance {
+                    adapter,
+                    kernel,
+                    shader: g.shader_description(),
+                    comparison: None,
+                    error: Some(format!("{e:#}")),
+                },
+            },
+            Err(e) => Conformance {
+                adapter,
+                kernel,
+                shader: "none".into(),
+                comparison: None,
+                error: Some(format!("{e:#}")),
+            },
+        };
+        rows.push(row);
+    }
+    if a.json {
+        out(&(canonical_json(&rows)? + "\n"));
+        return Ok(());
+    }
+    out("| adapter | driver | backend | kernel | shader | flights | bit-identical | max ULP | max rel. diff | divergence agrees |\n|---|---|---|---|---|---|---|---|---|---|\n");
+    for r in &rows {
+        let d = &r.adapter;
+        let driver = format!("{} {}", d.driver, d.driver_info).trim().to_string();
+        match (&r.comparison, &r.error) {
+            (Some(c), _) => out(&format!(
+                "| {} | {} | {} | {} | {} | {} | {} | {} | {:e} | {} |\n",
+                d.name,
+                driver,
+                d.backend,
+                r.kernel,
+                r.shader,
+                c.pairs,
+                c.bit_identical,
+                c.max_ulp,
+                c.max_rel_diff,
+                c.divergence_agree
+            )),
+            (None, e) => out(&format!(
+                "| {} | {} | {} | {} | {} | — | — | — | — | failed: {} |\n",
+                d.name,
+                driver,
+                d.backend,
+                r.kernel,
+                r.shader,
+                e.as_deref().unwrap_or("").replace('|', "/")
+            )),
+        }
+    }
+    Ok(())
 }
 
 /// `verify --json`: the comparison and the adapter it ran on.
@@ -90,6 +190,9 @@ pub fn verify_cmd(a: VerifyArgs) -> Result<()> {
     if a.ensemble == Some(0) {
         return Err(bad("--ensemble must be at least 1"));
     }
+    if a.all_adapters {
+        return all_adapters(&a, &cfg);
+    }
     let opts = a.gpu.options()?;
     let mut g =
         GpuBackend::new(&opts).map_err(|e| bad(format!("verify needs a GPU adapter: {e:#}")))?;
@@ -111,8 +214,8 @@ pub fn verify_cmd(a: VerifyArgs) -> Result<()> {
         out(&(canonical_json(&report)? + "\n"));
     } else {
         out(&format!(
-            "adapter: {}\n{}/{} flights bit-identical ({} {} particles × {} scenarios, {} diverged)\nmax ULP {}  max relative difference {:e}  divergence flags agree: {}\n",
-            g.info.name, c.bit_identical, c.pairs, c.particles, a.space, c.scenarios, c.diverged, c.max_ulp, c.max_rel_diff, c.divergence_agree
+            "adapter: {} ({})\n{}/{} flights bit-identical ({} {} particles × {} scenarios, {} diverged)\nmax ULP {}  max relative difference {:e}  divergence flags agree: {} ({} pairs differ)  max cost difference among flights finished on both: {:e}\n",
+            g.info.name, g.shader_description(), c.bit_identical, c.pairs, c.particles, a.space, c.scenarios, c.diverged, c.max_ulp, c.max_rel_diff, c.divergence_agree, c.divergence_disagree, c.max_cost_rel_diff_finished
         ));
     }
     Ok(())

@@ -75,14 +75,39 @@ pub struct GpuOpt {
     /// Steps per GPU dispatch.
     #[arg(long, default_value_t = 2000)]
     pub chunk_steps: u32,
+    /// The GPU kernel: exact (bit-identical to the CPU; the default),
+    /// declared (NoContraction alone, Vulkan passthrough only) or fast
+    /// (the driver may fuse and reassociate). `bench` takes a list.
+    #[arg(long, value_enum, value_delimiter = ',', default_value = "exact")]
+    pub kernel: Vec<crate::backend::gpu::Kernel>,
+    /// The shader path: auto (SPIR-V with NoContraction wherever Vulkan has
+    /// the passthrough, WGSL elsewhere) or wgsl.
+    #[arg(long, value_enum, default_value = "auto")]
+    pub shader: crate::backend::gpu::ShaderChoice,
 }
 
 impl GpuOpt {
     pub fn options(&self) -> Result<crate::backend::gpu::GpuOptions> {
+        if self.kernel.len() != 1 {
+            return Err(bad(
+                "--kernel takes one variant here (only bench compares several)",
+            ));
+        }
+        self.options_for(self.kernel[0])
+    }
+
+    /// [`GpuOpt::options`] with kernel variant `kernel`.
+    pub fn options_for(
+        &self,
+        kernel: crate::backend::gpu::Kernel,
+    ) -> Result<crate::backend::gpu::GpuOptions> {
         if self.chunk_steps == 0 {
             return Err(bad("--chunk-steps must be at least 1"));
         }
         Ok(crate::backend::gpu::GpuOptions {
+            kernel,
+            shader: self.shader,
+            adapter_index: None,
             adapter: self.adapter.clone(),
             api: self.backend,
             fallback: self.fallback_adapter,

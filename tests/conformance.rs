@@ -1,0 +1,84 @@
+//! `verify --all-adapters --json` (SPEC §13): one entry per adapter wgpu
+//! finds, with its shader path and the comparison; `bench --kernel
+//! exact,fast` measures both variants in one run.
+
+mod common;
+use common::{assert_ok, quadtune, stdout};
+
+fn require_gpu() -> bool {
+    std::env::var_os("QUADTUNE_REQUIRE_GPU").is_some_and(|v| v == "1")
+}
+
+#[test]
+fn verify_all_adapters_reports_every_adapter_with_its_shader_path() {
+    let o = quadtune(&[
+        "verify",
+        "--all-adapters",
+        "--json",
+        "--particles",
+        "40",
+        "--seed",
+        "3",
+    ]);
+    if !o.status.success() {
+        assert!(!require_gpu(), "{}", common::stderr(&o));
+        return;
+    }
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let rows = v.as_array().unwrap();
+    let listed = quadtune(&["adapters", "--json"]);
+    let adapters: serde_json::Value = serde_json::from_str(&stdout(&listed)).unwrap();
+    assert_eq!(
+        rows.len(),
+        adapters.as_array().unwrap().len(),
+        "one entry per adapter"
+    );
+    for r in rows {
+        assert_eq!(r["kernel"], "exact");
+        let c = &r["comparison"];
+        assert!(c.is_object(), "{r}");
+        assert_eq!(c["pairs"], 40);
+        // The exact kernel is exact on every adapter here (Mesa's software ones).
+        assert_eq!(c["bit_identical"], 40, "{r}");
+        let shader = r["shader"].as_str().unwrap();
+        if r["adapter"]["backend"] == "vulkan" {
+            assert_eq!(shader, "SPIR-V passthrough with NoContraction and o()");
+        } else {
+            assert_eq!(shader, "WGSL and o()");
+        }
+    }
+}
+
+#[test]
+fn bench_measures_each_kernel_variant_in_one_run() {
+    let o = quadtune(&[
+        "bench",
+        "--device",
+        "gpu",
+        "--fallback-adapter",
+        "--kernel",
+        "exact,fast",
+        "--particles",
+        "16",
+        "--steps",
+        "50",
+        "--json",
+    ]);
+    if !o.status.success() {
+        assert!(!require_gpu(), "{}", common::stderr(&o));
+        return;
+    }
+    assert_ok(&o);
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let devices: Vec<&str> = v
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["device"].as_str().unwrap())
+        .collect();
+    assert_eq!(devices.len(), 2, "{devices:?}");
+    assert!(
+        devices[0].contains("exact kernel") && devices[1].contains("fast kernel"),
+        "{devices:?}"
+    );
+}
