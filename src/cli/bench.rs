@@ -4,7 +4,7 @@
 use super::options::ConfigOpt;
 use super::output::out;
 use crate::backend::bench::{measure, Record};
-use crate::backend::cpu::CpuBackend;
+use crate::backend::cpu::{CpuBackend, Width};
 use crate::backend::device::Device;
 use crate::backend::gpu::GpuBackend;
 use crate::controllers::Families;
@@ -37,6 +37,15 @@ pub struct BenchArgs {
     /// Also draw throughput against particle count into this PNG.
     #[arg(long, value_name = "FILE.png")]
     pub plot: Option<std::path::PathBuf>,
+    /// CPU lane widths to measure, comma-separated: 8 (AVX2, the default
+    /// backend's) and/or 16 (AVX-512 where the CPU has it).
+    #[arg(long, value_delimiter = ',', default_value = "8")]
+    pub cpu_lanes: Vec<usize>,
+    /// Instead of a kernel batch, time the default `tune`'s whole swarm
+    /// phase (the config's PSO or CMA-ES, every flight it flies, steps
+    /// actually flown) on each path.
+    #[arg(long)]
+    pub tune: bool,
     #[command(flatten)]
     pub gpu: super::options::GpuOpt,
 }
@@ -82,9 +91,25 @@ pub fn run(a: BenchArgs) -> Result<()> {
             }
         }
     }
-    let mut one = CpuBackend::new(1)?;
-    let mut all = CpuBackend::new(0)?;
-    let all_threads = all.threads();
+    let mut widths = Vec::new();
+    for &l in &a.cpu_lanes {
+        match Width::of(l) {
+            Some(w) if l > 1 => widths.push(w),
+            _ => return Err(bad(format!("--cpu-lanes: {l} is not 8 or 16"))),
+        }
+    }
+    if a.tune {
+        return tune_phase(&cfg, &fam, &widths, &mut gpus, a.device, a.json);
+    }
+    let mut ones = widths
+        .iter()
+        .map(|w| CpuBackend::with_width(1, *w))
+        .collect::<Result<Vec<_>>>()?;
+    let mut alls = widths
+        .iter()
+        .map(|w| CpuBackend::with_width(0, *w))
+        .collect::<Result<Vec<_>>>()?;
+    let all_threads = alls[0].threads();
     let mut records: Vec<Record> = Vec::new();
     if !a.json {
         out(&format!(
@@ -95,10 +120,12 @@ pub fn run(a: BenchArgs) -> Result<()> {
     for &n in &a.particles {
         let mut row: Vec<Record> = Vec::new();
         if a.device != Device::Gpu {
-            if n <= a.single_thread_max {
-                row.push(measure(&mut one, 1, &params, n)?);
+            for (one, all) in ones.iter_mut().zip(alls.iter_mut()) {
+                if n <= a.single_thread_max {
+                    row.push(measure(one, 1, &params, n)?);
+                }
+                row.push(measure(all, all_threads, &params, n)?);
             }
-            row.push(measure(&mut all, all_threads, &params, n)?);
         }
         for g in gpus.iter_mut() {
             row.push(measure(g, 0, &params, n)?);
@@ -186,4 +213,70 @@ fn plot(path: &std::path::Path, records: &[Record]) -> Result<()> {
         "M particle-steps/s",
         &series,
     )
+}
+
+/// `bench --tune`: the default `tune`'s swarm phase — the config's
+/// optimiser over the paper's scaling gains, every flight it flies — timed
+/// on the CPU backend (each `--cpu-lanes` width, every core) and each GPU
+/// kernel, with the particle-steps actually flown.
+fn tune_phase(
+    cfg: &crate::config::Config,
+    fam: &Families,
+    widths: &[Width],
+    gpus: &mut [GpuBackend],
+    device: Device,
+    json: bool,
+) -> Result<()> {
+    use crate::backend::Backend;
+    let mut backends: Vec<Box<dyn Backend>> = Vec::new();
+    if device != Device::Gpu {
+        for w in widths {
+            backends.push(Box::new(CpuBackend::with_width(0, *w)?));
+        }
+    }
+    let mut rows = Vec::new();
+    let mut fly = |b: &mut dyn Backend| -> Result<()> {
+        let t = std::time::Instant::now();
+        let mut p = crate::tune::problem::TuneProblem::new(cfg, fam, b)?;
+        let st = crate::tune::search::swarm(
+            cfg,
+            &mut p,
+            "bench --tune",
+            None,
+            &crate::tune::RunOptions::default(),
+            &mut [],
+        )?;
+        let secs = t.elapsed().as_secs_f64();
+        let r = serde_json::json!({
+            "device": p.backend.describe(),
+            "seconds": secs,
+            "flights": p.evaluations,
+            "particle_steps": p.steps_flown,
+            "particle_steps_per_s": p.steps_flown as f64 / secs.max(1e-12),
+            "best_cost": st.best_cost,
+        });
+        if !json {
+            out(&format!(
+                "{:<100} {:>8.2} s {:>7} flights {:>12} steps flown {:>8.2} M/s  best {:.6}\n",
+                p.backend.describe(),
+                secs,
+                p.evaluations,
+                p.steps_flown,
+                p.steps_flown as f64 / secs.max(1e-12) / 1e6,
+                st.best_cost
+            ));
+        }
+        rows.push(r);
+        Ok(())
+    };
+    for b in backends.iter_mut() {
+        fly(b.as_mut())?;
+    }
+    for g in gpus.iter_mut() {
+        fly(g)?;
+    }
+    if json {
+        out(&(serde_json::to_string_pretty(&rows)? + "\n"));
+    }
+    Ok(())
 }

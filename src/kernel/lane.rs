@@ -137,9 +137,14 @@ impl Lane for f32 {
     }
 }
 
-/// Eight lanes' mask: all-ones or all-zeros words, so selects are bit blends.
+/// N lanes' mask: all-ones or all-zeros words, so selects are bit blends.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Mask8(pub [u32; 8]);
+pub struct MaskN<const N: usize>(pub [u32; N]);
+
+/// Eight lanes' mask (AVX2's width).
+pub type Mask8 = MaskN<8>;
+/// Sixteen lanes' mask (AVX-512's width).
+pub type Mask16 = MaskN<16>;
 
 #[inline(always)]
 fn word(b: bool) -> u32 {
@@ -150,34 +155,34 @@ fn word(b: bool) -> u32 {
     }
 }
 
-impl BitAnd for Mask8 {
-    type Output = Mask8;
+impl<const N: usize> BitAnd for MaskN<N> {
+    type Output = Self;
     #[inline(always)]
-    fn bitand(self, o: Mask8) -> Mask8 {
-        Mask8(std::array::from_fn(|i| self.0[i] & o.0[i]))
+    fn bitand(self, o: Self) -> Self {
+        MaskN(std::array::from_fn(|i| self.0[i] & o.0[i]))
     }
 }
 
-impl BitOr for Mask8 {
-    type Output = Mask8;
+impl<const N: usize> BitOr for MaskN<N> {
+    type Output = Self;
     #[inline(always)]
-    fn bitor(self, o: Mask8) -> Mask8 {
-        Mask8(std::array::from_fn(|i| self.0[i] | o.0[i]))
+    fn bitor(self, o: Self) -> Self {
+        MaskN(std::array::from_fn(|i| self.0[i] | o.0[i]))
     }
 }
 
-impl Not for Mask8 {
-    type Output = Mask8;
+impl<const N: usize> Not for MaskN<N> {
+    type Output = Self;
     #[inline(always)]
-    fn not(self) -> Mask8 {
-        Mask8(self.0.map(|b| !b))
+    fn not(self) -> Self {
+        MaskN(self.0.map(|b| !b))
     }
 }
 
-impl Mask for Mask8 {
+impl<const N: usize> Mask for MaskN<N> {
     #[inline(always)]
     fn splat(b: bool) -> Self {
-        Mask8([word(b); 8])
+        MaskN([word(b); N])
     }
     #[inline(always)]
     fn any(self) -> bool {
@@ -189,113 +194,138 @@ impl Mask for Mask8 {
     }
 }
 
-/// Eight f32 lanes; plain arrays that LLVM keeps in vector registers.
-#[derive(Debug, Clone, Copy, PartialEq)]
-#[repr(C, align(32))]
-pub struct F32x8(pub [f32; 8]);
+/// f32 lanes as plain arrays that LLVM keeps in vector registers: one
+/// type per width (its alignment is the register's), the same code for each.
+macro_rules! lanes {
+    ($name:ident, $n:literal, $align:literal, $doc:literal) => {
+        #[doc = $doc]
+        #[derive(Debug, Clone, Copy, PartialEq)]
+        #[repr(C, align($align))]
+        pub struct $name(pub [f32; $n]);
 
-macro_rules! binop {
-    ($tr:ident, $f:ident, $op:tt) => {
-        impl $tr for F32x8 {
-            type Output = F32x8;
+        impl Add for $name {
+            type Output = Self;
             #[inline(always)]
-            fn $f(self, o: F32x8) -> F32x8 {
-                F32x8(std::array::from_fn(|i| self.0[i] $op o.0[i]))
+            fn add(self, o: Self) -> Self {
+                $name(std::array::from_fn(|i| self.0[i] + o.0[i]))
+            }
+        }
+
+        impl Sub for $name {
+            type Output = Self;
+            #[inline(always)]
+            fn sub(self, o: Self) -> Self {
+                $name(std::array::from_fn(|i| self.0[i] - o.0[i]))
+            }
+        }
+
+        impl Mul for $name {
+            type Output = Self;
+            #[inline(always)]
+            fn mul(self, o: Self) -> Self {
+                $name(std::array::from_fn(|i| self.0[i] * o.0[i]))
+            }
+        }
+
+        impl Div for $name {
+            type Output = Self;
+            #[inline(always)]
+            fn div(self, o: Self) -> Self {
+                $name(std::array::from_fn(|i| self.0[i] / o.0[i]))
+            }
+        }
+
+        impl Neg for $name {
+            type Output = Self;
+            #[inline(always)]
+            fn neg(self) -> Self {
+                $name(self.0.map(|v| -v))
+            }
+        }
+
+        impl Lane for $name {
+            type M = MaskN<$n>;
+            const WIDTH: usize = $n;
+            #[inline(always)]
+            fn splat(v: f32) -> Self {
+                $name([v; $n])
+            }
+            #[inline(always)]
+            fn lane(self, i: usize) -> f32 {
+                self.0[i]
+            }
+            #[inline(always)]
+            fn from_fn(f: impl FnMut(usize) -> f32) -> Self {
+                $name(std::array::from_fn(f))
+            }
+            #[inline(always)]
+            fn min(self, o: Self) -> Self {
+                $name(std::array::from_fn(|i| f32::min(self.0[i], o.0[i])))
+            }
+            #[inline(always)]
+            fn max(self, o: Self) -> Self {
+                $name(std::array::from_fn(|i| f32::max(self.0[i], o.0[i])))
+            }
+            #[inline(always)]
+            fn abs(self) -> Self {
+                $name(self.0.map(f32::abs))
+            }
+            #[inline(always)]
+            fn floor(self) -> Self {
+                $name(self.0.map(f32::floor))
+            }
+            #[inline(always)]
+            fn lt(self, o: Self) -> MaskN<$n> {
+                MaskN(std::array::from_fn(|i| word(self.0[i] < o.0[i])))
+            }
+            #[inline(always)]
+            fn le(self, o: Self) -> MaskN<$n> {
+                MaskN(std::array::from_fn(|i| word(self.0[i] <= o.0[i])))
+            }
+            #[inline(always)]
+            fn ge(self, o: Self) -> MaskN<$n> {
+                MaskN(std::array::from_fn(|i| word(self.0[i] >= o.0[i])))
+            }
+            #[inline(always)]
+            fn select(f: Self, t: Self, cond: MaskN<$n>) -> Self {
+                $name(std::array::from_fn(|i| {
+                    f32::from_bits((t.0[i].to_bits() & cond.0[i]) | (f.0[i].to_bits() & !cond.0[i]))
+                }))
+            }
+            #[inline(always)]
+            fn non_finite(self) -> MaskN<$n> {
+                MaskN(
+                    self.0
+                        .map(|v| word((v.to_bits() & 0x7f80_0000) == 0x7f80_0000)),
+                )
+            }
+            #[inline(always)]
+            fn is_nan(self) -> MaskN<$n> {
+                MaskN(self.0.map(|v| word(v.is_nan())))
+            }
+            #[inline(always)]
+            fn pow2i(n: Self) -> Self {
+                $name(n.0.map(|v| f32::from_bits(((v as i32 + 127) as u32) << 23)))
+            }
+            #[inline(always)]
+            fn quadrant(n: Self) -> (MaskN<$n>, MaskN<$n>, MaskN<$n>) {
+                let q: [i32; $n] = n.0.map(|v| (v as i32) & 3);
+                (
+                    MaskN(q.map(|v| word(v == 0))),
+                    MaskN(q.map(|v| word(v == 1))),
+                    MaskN(q.map(|v| word(v == 2))),
+                )
+            }
+            #[inline(always)]
+            fn rsqrt_seed(x: Self) -> Self {
+                $name(x.0.map(f32::rsqrt_seed))
             }
         }
     };
 }
-binop!(Add, add, +);
-binop!(Sub, sub, -);
-binop!(Mul, mul, *);
-binop!(Div, div, /);
 
-impl Neg for F32x8 {
-    type Output = F32x8;
-    #[inline(always)]
-    fn neg(self) -> F32x8 {
-        F32x8(self.0.map(|v| -v))
-    }
-}
-
-impl Lane for F32x8 {
-    type M = Mask8;
-    const WIDTH: usize = 8;
-    #[inline(always)]
-    fn splat(v: f32) -> Self {
-        F32x8([v; 8])
-    }
-    #[inline(always)]
-    fn lane(self, i: usize) -> f32 {
-        self.0[i]
-    }
-    #[inline(always)]
-    fn from_fn(f: impl FnMut(usize) -> f32) -> Self {
-        F32x8(std::array::from_fn(f))
-    }
-    #[inline(always)]
-    fn min(self, o: Self) -> Self {
-        F32x8(std::array::from_fn(|i| f32::min(self.0[i], o.0[i])))
-    }
-    #[inline(always)]
-    fn max(self, o: Self) -> Self {
-        F32x8(std::array::from_fn(|i| f32::max(self.0[i], o.0[i])))
-    }
-    #[inline(always)]
-    fn abs(self) -> Self {
-        F32x8(self.0.map(f32::abs))
-    }
-    #[inline(always)]
-    fn floor(self) -> Self {
-        F32x8(self.0.map(f32::floor))
-    }
-    #[inline(always)]
-    fn lt(self, o: Self) -> Mask8 {
-        Mask8(std::array::from_fn(|i| word(self.0[i] < o.0[i])))
-    }
-    #[inline(always)]
-    fn le(self, o: Self) -> Mask8 {
-        Mask8(std::array::from_fn(|i| word(self.0[i] <= o.0[i])))
-    }
-    #[inline(always)]
-    fn ge(self, o: Self) -> Mask8 {
-        Mask8(std::array::from_fn(|i| word(self.0[i] >= o.0[i])))
-    }
-    #[inline(always)]
-    fn select(f: Self, t: Self, cond: Mask8) -> Self {
-        F32x8(std::array::from_fn(|i| {
-            f32::from_bits((t.0[i].to_bits() & cond.0[i]) | (f.0[i].to_bits() & !cond.0[i]))
-        }))
-    }
-    #[inline(always)]
-    fn non_finite(self) -> Mask8 {
-        Mask8(
-            self.0
-                .map(|v| word((v.to_bits() & 0x7f80_0000) == 0x7f80_0000)),
-        )
-    }
-    #[inline(always)]
-    fn is_nan(self) -> Mask8 {
-        Mask8(self.0.map(|v| word(v.is_nan())))
-    }
-    #[inline(always)]
-    fn pow2i(n: Self) -> Self {
-        F32x8(n.0.map(|v| f32::from_bits(((v as i32 + 127) as u32) << 23)))
-    }
-    #[inline(always)]
-    fn quadrant(n: Self) -> (Mask8, Mask8, Mask8) {
-        let q: [i32; 8] = n.0.map(|v| (v as i32) & 3);
-        (
-            Mask8(q.map(|v| word(v == 0))),
-            Mask8(q.map(|v| word(v == 1))),
-            Mask8(q.map(|v| word(v == 2))),
-        )
-    }
-    #[inline(always)]
-    fn rsqrt_seed(x: Self) -> Self {
-        F32x8(x.0.map(f32::rsqrt_seed))
-    }
-}
+lanes!(F32x8, 8, 32, "Eight f32 lanes: one AVX2 register.");
+lanes!(F32x16, 16, 64, "Sixteen f32 lanes: one AVX-512 register.");
 
 /// An f32 lane that counts its operations (one flight), to state the
 /// floating-point work of a particle-step (`quadtune bench` prints it).
