@@ -82,3 +82,31 @@ fn bench_measures_each_kernel_variant_in_one_run() {
         "{devices:?}"
     );
 }
+
+/// `bench --tune`: the default swarm phase timed per path, counting the
+/// flights the optimiser flies and the steps actually flown; both lane
+/// widths find the same best cost.
+#[test]
+fn bench_tune_times_the_swarm_phase_on_each_path() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = common::small_config(dir.path(), 1.0, 24, 3);
+    let o = quadtune(&[
+        "bench", "--tune", "--device", "cpu", "--cpu-lanes", "8,16", "--json", "--config",
+        cfg.to_str().unwrap(),
+    ]);
+    assert_ok(&o);
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let rows = v.as_array().unwrap();
+    assert_eq!(rows.len(), 2);
+    for r in rows {
+        assert_eq!(r["flights"], 72, "24 particles × 3 iterations");
+        let steps = r["particle_steps"].as_u64().unwrap();
+        assert!(steps > 0 && steps <= 72 * 1000, "{steps}");
+    }
+    assert_eq!(rows[0]["best_cost"], rows[1]["best_cost"]);
+    assert_eq!(rows[0]["particle_steps"], rows[1]["particle_steps"]);
+    common::assert_bad_input(
+        &quadtune(&["bench", "--tune", "--device", "cpu", "--cpu-lanes", "4"]),
+        "--cpu-lanes: 4 is not 8 or 16",
+    );
+}
