@@ -91,7 +91,14 @@ fn bench_tune_times_the_swarm_phase_on_each_path() {
     let dir = tempfile::tempdir().unwrap();
     let cfg = common::small_config(dir.path(), 1.0, 24, 3);
     let o = quadtune(&[
-        "bench", "--tune", "--device", "cpu", "--cpu-lanes", "8,16", "--json", "--config",
+        "bench",
+        "--tune",
+        "--device",
+        "cpu",
+        "--cpu-lanes",
+        "8,16",
+        "--json",
+        "--config",
         cfg.to_str().unwrap(),
     ]);
     assert_ok(&o);

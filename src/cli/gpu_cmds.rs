@@ -88,6 +88,16 @@ struct Conformance {
     error: Option<String>,
 }
 
+/// The verify workload of `a` on the CPU reference and `g`.
+fn fly(
+    a: &VerifyArgs,
+    cfg: &crate::config::Config,
+    cpu: &mut CpuBackend,
+    g: &mut GpuBackend,
+) -> Result<Comparison> {
+    verify::verify(cfg, a.space, a.particles, a.seed, a.ensemble, cpu, g)
+}
+
 fn all_adapters(a: &VerifyArgs, cfg: &crate::config::Config) -> Result<()> {
     let list = crate::backend::gpu::adapters(None);
     if list.is_empty() {
@@ -100,15 +110,7 @@ fn all_adapters(a: &VerifyArgs, cfg: &crate::config::Config) -> Result<()> {
         opts.adapter_index = Some(i);
         let kernel = opts.kernel.key();
         let row = match GpuBackend::new(&opts) {
-            Ok(mut g) => match verify::verify(
-                cfg,
-                a.space,
-                a.particles,
-                a.seed,
-                a.ensemble,
-                &mut cpu,
-                &mut g,
-            ) {
+            Ok(mut g) => match fly(a, cfg, &mut cpu, &mut g) {
                 Ok(c) => Conformance {
                     adapter,
                     kernel,
@@ -197,15 +199,7 @@ pub fn verify_cmd(a: VerifyArgs) -> Result<()> {
     let mut g =
         GpuBackend::new(&opts).map_err(|e| bad(format!("verify needs a GPU adapter: {e:#}")))?;
     let mut cpu = CpuBackend::new(0)?;
-    let c = verify::verify(
-        &cfg,
-        a.space,
-        a.particles,
-        a.seed,
-        a.ensemble,
-        &mut cpu,
-        &mut g,
-    )?;
+    let c = fly(&a, &cfg, &mut cpu, &mut g)?;
     if a.json {
         let report = VerifyReport {
             comparison: &c,

@@ -45,6 +45,20 @@ pub fn decimate(points: Vec<(f64, f64)>, max: usize) -> Vec<(f64, f64)> {
     out
 }
 
+/// The axes' ranges from the data's: an empty or single-valued x range
+/// becomes [0, 1], a y range the value ± `half`; y is padded by 6 %.
+fn drawable(x: (f64, f64), y: (f64, f64), half: f64) -> ((f64, f64), (f64, f64)) {
+    let x = if x.0 < x.1 { x } else { (0.0, 1.0) };
+    let (y0, y1) = if y.0 < y.1 {
+        y
+    } else {
+        let c = if y.0.is_finite() { y.0 } else { 0.0 };
+        (c - half, c + half)
+    };
+    let pad = 0.06 * (y1 - y0);
+    (x, (y0 - pad, y1 + pad))
+}
+
 /// Draws `series` against a shared x axis into a PNG at `path` (atomically).
 pub fn line_chart(
     path: &Path,
@@ -70,15 +84,7 @@ pub fn line_chart(
             }
         }
     }
-    if !(x0 < x1) {
-        (x0, x1) = (0.0, 1.0);
-    }
-    if !(y0 < y1) {
-        let c = if y0.is_finite() { y0 } else { 0.0 };
-        (y0, y1) = (c - 1e-3, c + 1e-3);
-    }
-    let pad = 0.06 * (y1 - y0);
-    let (y0, y1) = (y0 - pad, y1 + pad);
+    let ((x0, x1), (y0, y1)) = drawable((x0, x1), (y0, y1), 1e-3);
     crate::fsutil::write_atomic_with(path, |tmp| {
         let root = BitMapBackend::new(tmp, (900, 520)).into_drawing_area();
         let err = |e: &dyn std::fmt::Display| anyhow!("drawing {}: {e}", path.display());
@@ -260,15 +266,7 @@ pub fn band_chart(
             (y0, y1) = (y0.min(q1.log10()), y1.max(q3.log10()));
         }
     }
-    if !(x0 < x1) {
-        (x0, x1) = (0.0, 1.0);
-    }
-    if !(y0 < y1) {
-        let c = if y0.is_finite() { y0 } else { 0.0 };
-        (y0, y1) = (c - 0.5, c + 0.5);
-    }
-    let pad = 0.06 * (y1 - y0);
-    let (y0, y1) = (y0 - pad, y1 + pad);
+    let ((x0, x1), (y0, y1)) = drawable((x0, x1), (y0, y1), 0.5);
     crate::fsutil::write_atomic_with(path, |tmp| {
         let root = BitMapBackend::new(tmp, (960, 560)).into_drawing_area();
         let err = |e: &dyn std::fmt::Display| anyhow!("drawing {}: {e}", path.display());

@@ -50,13 +50,19 @@ pub fn equal_budget(cfg: &Config, dim: usize) -> Config {
     let mut c = cfg.clone();
     if cfg.tune.optimizer == OptimizerKind::Cmaes {
         let (lambda, iterations) = cfg.optimizer_shape();
-        let budget = lambda * iterations;
-        c.cmaes.iterations = (budget / cfg.cmaes.lambda_for(dim)).max(1);
-        if c.cmaes.x0.len() > 1 && c.cmaes.x0.len() != dim {
-            c.cmaes.x0.clear();
-        }
+        cmaes_budget(&mut c, dim, lambda * iterations);
     }
     c
+}
+
+/// CMA-ES in a `dim`-dimensional space spending at most `budget` points:
+/// ⌊budget / λ_dim⌋ generations (at least 1), and a per-gain `x0` that does
+/// not fit `dim` dropped (the mean then starts at the box's centre).
+pub fn cmaes_budget(c: &mut Config, dim: usize, budget: usize) {
+    c.cmaes.iterations = (budget / c.cmaes.lambda_for(dim)).max(1);
+    if c.cmaes.x0.len() > 1 && c.cmaes.x0.len() != dim {
+        c.cmaes.x0.clear();
+    }
 }
 
 /// The checkpoint of space `kind` beside the paper's: `checkpoint.json` →

@@ -131,12 +131,7 @@ impl Space {
             SpaceKind::Scaling => Ok((gains(x), None)),
             SpaceKind::Pid => {
                 let mut c = self.base;
-                for ch in 0..6 {
-                    let f = CHANNEL_FAMILY[ch];
-                    for k in 0..3 {
-                        c.pid[ch][k] = (self.pid0[ch][k] * x[3 * f + k].exp()) as f32;
-                    }
-                }
+                self.set_pid(&mut c, x);
                 Ok((UNIT_GAINS, Some(c)))
             }
             SpaceKind::Anfis => {
@@ -144,10 +139,7 @@ impl Space {
                 for (f, fis) in self.fis(x).iter().enumerate() {
                     c.anfis[f] = pack(fis)?;
                 }
-                let ki = &x[SCALING_GAINS + FAMILIES.len() * FIS_NUMBERS..];
-                for ch in 0..6 {
-                    c.pid[ch][1] = (self.pid0[ch][1] * ki[CHANNEL_FAMILY[ch]].exp()) as f32;
-                }
+                self.set_pid(&mut c, x);
                 Ok((gains(x), Some(c)))
             }
         }
@@ -220,7 +212,17 @@ impl Space {
             .collect()
     }
 
-    /// kp, ki, kd per channel of a `pid` point (Table 4's for other spaces).
+    /// Writes the point's kp, ki, kd into the controller (the kernel's f32).
+    fn set_pid(&self, c: &mut ParticleController, x: &[f64]) {
+        for (row, g) in c.pid.iter_mut().zip(self.pid_gains(x)) {
+            for (v, k) in row.iter_mut().zip(g) {
+                *v = k as f32;
+            }
+        }
+    }
+
+    /// kp, ki, kd per channel of a point: `pid` tunes all three, `anfis` ki;
+    /// the rest are Table 4's.
     pub fn pid_gains(&self, x: &[f64]) -> [[f64; 3]; 6] {
         std::array::from_fn(|ch| {
             std::array::from_fn(|k| match self.kind {

@@ -162,11 +162,8 @@ pub fn run_config(
     match opt {
         OptimizerKind::Pso => c.pso.iterations = (budget / c.pso.particles).max(1),
         OptimizerKind::Cmaes => {
-            c.cmaes.iterations = (budget / c.cmaes.lambda_for(dim)).max(1);
+            super::beyond::cmaes_budget(&mut c, dim, budget);
             c.cmaes.restarts = 0;
-            if c.cmaes.x0.len() > 1 && c.cmaes.x0.len() != dim {
-                c.cmaes.x0.clear();
-            }
         }
     }
     c
