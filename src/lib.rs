@@ -19,7 +19,8 @@
 //!    batch flight, comparison, throughput measurement).
 //! 6. [`controllers`] (the paper's four controllers and their training) and
 //!    [`report`] (tables, CSV, figures).
-//! 7. [`tune`]: the whole paper as a pipeline, and `verify`'s pipeline.
+//! 7. [`tune`]: the whole paper as a pipeline, and `verify`'s pipeline;
+//!    [`deploy`]: a tuned controller on its own, exported as C99 and JSON.
 //! 8. [`cli`]: the `quadtune` command line.
 pub mod anfis;
 pub mod backend;
@@ -27,6 +28,7 @@ pub mod channels;
 pub mod cli;
 pub mod config;
 pub mod controllers;
+pub mod deploy;
 pub mod ensemble;
 pub mod error;
 pub mod fsutil;

@@ -14,7 +14,7 @@
 //! ([`PerLane`], eight particles of one scenario in lockstep).
 
 use super::anfis_layout::{AnfisBlock, ANFIS_FLOATS, NO_ANFIS};
-use super::lane::Lane;
+use super::lane::{each, Lane};
 use super::params::FlightParams;
 use bytemuck::{Pod, Zeroable};
 
@@ -95,12 +95,8 @@ impl<L: Lane> PerLane<L> {
     pub fn pack(ctl: &[ParticleController]) -> PerLane<L> {
         assert!(ctl.len() == L::WIDTH, "one controller per lane");
         PerLane {
-            pid: std::array::from_fn(|ch| {
-                std::array::from_fn(|k| L::from_fn(|i| ctl[i].pid[ch][k]))
-            }),
-            anfis: std::array::from_fn(|f| {
-                std::array::from_fn(|j| L::from_fn(|i| ctl[i].anfis[f][j]))
-            }),
+            pid: each(|ch| each(|k| L::from_fn(|i| ctl[i].pid[ch][k]))),
+            anfis: each(|f| each(|j| L::from_fn(|i| ctl[i].anfis[f][j]))),
         }
     }
 }

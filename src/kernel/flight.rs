@@ -30,7 +30,7 @@
 use super::anfis_layout::{AnfisBlock, CONSEQUENTS, DE_CENTRES, DE_WIDTHS, E_CENTRES, E_WIDTHS};
 use super::controller::{ControlSource, Shared};
 use super::fmath::{exp, o, select, sincos, sqrt};
-use super::lane::{Lane, Mask};
+use super::lane::{each, each_of, Lane, Mask};
 use super::noise::irwin_hall;
 use super::params::{
     FlightParams, Gains, Mode, ITAE_BLOCK, PENALTY, WIND_GUST, WIND_GUST_TIMING, WIND_MEAN,
@@ -173,18 +173,18 @@ impl<L: Lane> FlightLanes<L> {
         let flying = one_if(Status::Flying).ge(L::splat(0.5));
         let diverged = one_if(Status::Diverged).ge(L::splat(0.5));
         FlightLanes {
-            rel_state: std::array::from_fn(|j| arr(&|s, j| s.rel_state[j], j)),
-            integ: std::array::from_fn(|j| arr(&|s, j| s.integ[j], j)),
-            filt: std::array::from_fn(|j| arr(&|s, j| s.filt[j], j)),
-            pref: std::array::from_fn(|j| arr(&|s, j| s.pref[j], j)),
-            itae: std::array::from_fn(|j| arr(&|s, j| s.itae[j], j)),
-            block: std::array::from_fn(|j| arr(&|s, j| s.block[j], j)),
+            rel_state: each(|j| arr(&|s, j| s.rel_state[j], j)),
+            integ: each(|j| arr(&|s, j| s.integ[j], j)),
+            filt: each(|j| arr(&|s, j| s.filt[j], j)),
+            pref: each(|j| arr(&|s, j| s.pref[j], j)),
+            itae: each(|j| arr(&|s, j| s.itae[j], j)),
+            block: each(|j| arr(&|s, j| s.block[j], j)),
             step,
             flying,
             diverged,
             diverged_at: f(&|s| s.diverged_at as f32),
             cost: f(&|s| s.cost),
-            rotor: std::array::from_fn(|j| arr(&|s, j| s.rotor[j], j)),
+            rotor: each(|j| arr(&|s, j| s.rotor[j], j)),
         }
     }
 
@@ -410,7 +410,7 @@ fn deriv<L: Lane>(
 /// state + h·k, component by component.
 #[inline(always)]
 fn axpy<L: Lane>(state: &[L; 12], h: L, k: &[L; 12]) -> [L; 12] {
-    std::array::from_fn(|i| state[i] + h * k[i])
+    each(|i| state[i] + h * k[i])
 }
 
 /// One classical RK4 step of the plant (eq. 15) with U and the air held;
@@ -430,7 +430,7 @@ pub fn rk4<L: Lane>(
     let k4 = deriv(fp, &axpy(state, c(fp.dt), &k3), u, inv_m, inv_j, air);
     let h6 = c::<L>(fp.sixth_dt);
     // x + dt/6·(k1 + 2(k2 + k3) + k4); the shader spells the 12 lines out.
-    std::array::from_fn(|i| state[i] + h6 * o(o(k1[i] + c::<L>(2.0) * o(k2[i] + k3[i])) + k4[i]))
+    each(|i| state[i] + h6 * o(o(k1[i] + c::<L>(2.0) * o(k2[i] + k3[i])) + k4[i]))
 }
 
 /// The controller's allocation (eq. 13–14): Ωs = Ma⁻¹U with the nominal
@@ -443,18 +443,34 @@ fn omega_sq_command<L: Lane>(
     tau_theta: L,
     tau_psi: L,
 ) -> [L; 4] {
-    // Each rotor's share of the demand, in ω² (rad²/s²).
+    let (zero, top) = (c::<L>(0.0), c::<L>(fp.omega_max_sq));
+    each_of(
+        omega_sq_demand(fp, thrust, tau_phi, tau_theta, tau_psi),
+        |w| w.max(zero).min(top),
+    )
+}
+
+/// Ma⁻¹U before the rotor limits: ω₁² … ω₄² (rad²/s²), rotors 1–4 of
+/// eq. (13). Shared with the deployable controller (`deploy`).
+#[inline(always)]
+pub fn omega_sq_demand<L: Lane>(
+    fp: &FlightParams,
+    thrust: L,
+    tau_phi: L,
+    tau_theta: L,
+    tau_psi: L,
+) -> [L; 4] {
+    // Each rotor's share of the demand, in ω².
     let lift = thrust * c(fp.inv_4k);
     let roll = tau_phi * c(fp.inv_2kl);
     let pitch = tau_theta * c(fp.inv_2kl);
     let yaw = tau_psi * c(fp.inv_4d);
-    let (zero, top) = (c::<L>(0.0), c::<L>(fp.omega_max_sq));
-    // ω₁² … ω₄², rotors 1–4 of eq. (13).
-    let w1 = (o(lift - pitch) - yaw).max(zero).min(top);
-    let w2 = (o(lift - roll) + yaw).max(zero).min(top);
-    let w3 = (o(lift + pitch) - yaw).max(zero).min(top);
-    let w4 = (o(lift + roll) + yaw).max(zero).min(top);
-    [w1, w2, w3, w4]
+    [
+        o(lift - pitch) - yaw,
+        o(lift - roll) + yaw,
+        o(lift + pitch) - yaw,
+        o(lift + roll) + yaw,
+    ]
 }
 
 /// What the true rotors produce (eq. 13, U = Ma·Ωs): T, τφ, τθ, τψ from ωᵢ².
@@ -482,11 +498,11 @@ fn deriv_lag<L: Lane>(
     inv_j: &[L; 3],
     air: &Air,
 ) -> ([L; 12], [L; 4]) {
-    let sq = rotor.map(|w| o(w * w));
+    let sq = each_of(*rotor, |w| o(w * w));
     let u = forces(fp, &sq);
     let d = deriv(fp, state, &u, inv_m, inv_j, air);
     let tau = c::<L>(fp.inv_motor_tau);
-    let dw = std::array::from_fn(|i| o(o(omega_cmd[i] - rotor[i]) * tau));
+    let dw = each(|i| o(o(omega_cmd[i] - rotor[i]) * tau));
     (d, dw)
 }
 
@@ -505,7 +521,7 @@ pub fn rk4_lag<L: Lane>(
 ) -> ([L; 12], [L; 4]) {
     let half = c::<L>(fp.half_dt);
     let full = c::<L>(fp.dt);
-    let w_at = |h: L, k: &[L; 4]| -> [L; 4] { std::array::from_fn(|i| rotor[i] + h * k[i]) };
+    let w_at = |h: L, k: &[L; 4]| -> [L; 4] { each(|i| rotor[i] + h * k[i]) };
     let (k1, r1) = deriv_lag(fp, state, rotor, omega_cmd, inv_m, inv_j, air);
     let stage = |h: L, k: &[L; 12], r: &[L; 4]| {
         deriv_lag(
@@ -524,8 +540,8 @@ pub fn rk4_lag<L: Lane>(
     let h6 = c::<L>(fp.sixth_dt);
     let comb = |x: L, a: L, b: L, cc: L, d: L| x + h6 * o(o(a + c::<L>(2.0) * o(b + cc)) + d);
     (
-        std::array::from_fn(|i| comb(state[i], k1[i], k2[i], k3[i], k4[i])),
-        std::array::from_fn(|i| comb(rotor[i], r1[i], r2[i], r3[i], r4[i])),
+        each(|i| comb(state[i], k1[i], k2[i], k3[i], k4[i])),
+        each(|i| comb(rotor[i], r1[i], r2[i], r3[i], r4[i])),
     )
 }
 
@@ -569,6 +585,19 @@ fn anfis_of<L: Lane>(k: &impl Fn(usize) -> L, e: L, de: L) -> L {
     let num = o(o(mu[0] * row0 + mu[1] * row1) + mu[2] * row2);
     let den = o(o(mu[0] + mu[1]) + mu[2]) * o(o(nu[0] + nu[1]) + nu[2]);
     num / den
+}
+
+/// Command of channel `ch` for one flight (the scenario's controller, scaling
+/// gains `g`): the kernel's own control law, for the deployable controller.
+pub fn channel_command(
+    fp: &FlightParams,
+    g: &Gains,
+    ch: usize,
+    e: f32,
+    de: f32,
+    integ: f32,
+) -> f32 {
+    control(fp, &Shared, g, ch, e, de, integ)
 }
 
 /// Command of channel `ch` from its error, D signal and integral (SPEC §3
@@ -736,7 +765,7 @@ fn step<L: Lane, O: StepObserver, P: ControlSource<L>, const REALISM: bool>(
             ))
         };
         let at = [0, 1, 2, 3, 4, 5, 8];
-        std::array::from_fn(|ch| o(state[at[ch]] + n(ch)))
+        each(|ch| o(state[at[ch]] + n(ch)))
     } else {
         [
             state[0], state[1], state[2], state[3], state[4], state[5], state[8],
@@ -792,8 +821,8 @@ fn step<L: Lane, O: StepObserver, P: ControlSource<L>, const REALISM: bool>(
     let lag = REALISM && fp.inv_motor_tau != 0.0;
     // Without lag the rotors are at their command; with it, at their state.
     let (u, omega_cmd) = if lag {
-        let cmd = omega_sq.map(sqrt);
-        (forces(fp, &st.rotor.map(|w| o(w * w))), cmd)
+        let cmd = each_of(omega_sq, sqrt);
+        (forces(fp, &each_of(st.rotor, |w| o(w * w))), cmd)
     } else {
         (forces(fp, &omega_sq), omega_sq)
     };
@@ -876,13 +905,13 @@ fn step<L: Lane, O: StepObserver, P: ControlSource<L>, const REALISM: bool>(
         diverge(fp, st, bad_next, k + 1);
     }
     let live = st.flying;
-    st.rotor = std::array::from_fn(|i| select(st.rotor[i], rotor_next[i], live));
+    st.rotor = each(|i| select(st.rotor[i], rotor_next[i], live));
     let keep_if = |new: L, old: L| select(old, new, live);
-    st.rel_state = std::array::from_fn(|i| keep_if(next[i], state[i]));
+    st.rel_state = each(|i| keep_if(next[i], state[i]));
 
     let dt = c::<L>(fp.dt);
     let es = [ex, ey, ez, ephi, eth, epsi];
-    st.integ = std::array::from_fn(|i| keep_if(st.integ[i] + dt * es[i], st.integ[i]));
+    st.integ = each(|i| keep_if(st.integ[i] + dt * es[i], st.integ[i]));
     // f ← f + dt·ė with ė = N·(e − f) from above: forward Euler of f' = N(e − f),
     // exact at DC. o(ė) keeps Mesa from seeing f + dt·N·(e − f), a lerp shape it
     // turns into flrp (rounded differently on llvmpipe). z has no filter.
@@ -891,7 +920,7 @@ fn step<L: Lane, O: StepObserver, P: ControlSource<L>, const REALISM: bool>(
         st.filt[i] = keep_if(st.filt[i] + dt * o(des[i]), st.filt[i]);
     }
     let prefs = [qx - c(dx), qy - c(dy), qz - c(dz), qpsi - c(dpsi)];
-    st.pref = std::array::from_fn(|i| keep_if(prefs[i], st.pref[i]));
+    st.pref = each(|i| keep_if(prefs[i], st.pref[i]));
 
     // ITAE against the raw reference (φ, θ against their commands), left rule.
     let t_dt = c::<L>(o(t * fp.dt));
@@ -903,7 +932,7 @@ fn step<L: Lane, O: StepObserver, P: ControlSource<L>, const REALISM: bool>(
         theta_d - state[4],
         psi_rel,
     ];
-    let block: [L; 6] = std::array::from_fn(|i| st.block[i] + t_dt * errs[i].abs());
+    let block: [L; 6] = each(|i| st.block[i] + t_dt * errs[i].abs());
     if (k + 1) % ITAE_BLOCK == 0 {
         for i in 0..6 {
             st.itae[i] = keep_if(st.itae[i] + block[i], st.itae[i]);

@@ -7,6 +7,25 @@
 
 use std::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
 
+/// `std::array::from_fn`, always inlined: the kernel's hot loops call it
+/// from inside the AVX2/AVX-512 entry points, where a call to the library's
+/// out-of-line copy (compiled without those features) cost about 5 % of a
+/// CPU flight (perf, issue 15). Same values, same order.
+#[inline(always)]
+pub fn each<T: Copy, const N: usize>(mut f: impl FnMut(usize) -> T) -> [T; N] {
+    let mut a = [f(0); N];
+    for (i, v) in a.iter_mut().enumerate().skip(1) {
+        *v = f(i);
+    }
+    a
+}
+
+/// `array.map(f)`, always inlined (see [`each`]).
+#[inline(always)]
+pub fn each_of<T: Copy, U: Copy, const N: usize>(a: [T; N], mut f: impl FnMut(T) -> U) -> [U; N] {
+    each(|i| f(a[i]))
+}
+
 pub trait Mask: Copy + BitAnd<Output = Self> + BitOr<Output = Self> + Not<Output = Self> {
     fn splat(b: bool) -> Self;
     fn any(self) -> bool;
@@ -305,15 +324,24 @@ macro_rules! lanes {
             }
             #[inline(always)]
             fn pow2i(n: Self) -> Self {
-                $name(n.0.map(|v| f32::from_bits(((v as i32 + 127) as u32) << 23)))
+                // No float→int conversion: Rust's saturating `as i32` does not
+                // vectorise (two compares and two cmovs per lane, a fifth of
+                // a CPU flight, perf in issue 15). n + 127 ∈ [1, 254] is
+                // integral, so adding 2²³ leaves it exactly in the low
+                // mantissa bits: the same bits as the scalar reference's
+                // cast for every n in the documented range (tested).
+                $name(n.0.map(|v| {
+                    f32::from_bits((((v + 127.0) + 8_388_608.0).to_bits() & 0x7f_ffff) << 23)
+                }))
             }
             #[inline(always)]
             fn quadrant(n: Self) -> (MaskN<$n>, MaskN<$n>, MaskN<$n>) {
-                let q: [i32; $n] = n.0.map(|v| (v as i32) & 3);
+                // n ∈ {0, 1, 2, 3} exactly (sincos makes it so), where
+                // `(n as i32) & 3 == q` is `n == q`: float compares vectorise.
                 (
-                    MaskN(q.map(|v| word(v == 0))),
-                    MaskN(q.map(|v| word(v == 1))),
-                    MaskN(q.map(|v| word(v == 2))),
+                    MaskN(n.0.map(|v| word(v == 0.0))),
+                    MaskN(n.0.map(|v| word(v == 1.0))),
+                    MaskN(n.0.map(|v| word(v == 2.0))),
                 )
             }
             #[inline(always)]
@@ -446,5 +474,30 @@ impl Lane for Counted {
     fn rsqrt_seed(x: Self) -> Self {
         count(3);
         Counted(f32::rsqrt_seed(x.0))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The vector lanes' conversion-free pow2i and quadrant give the scalar
+    /// reference's bits on every input the kernel can hand them.
+    fn agrees<L: Lane>() {
+        for n in -126..=127 {
+            let v = L::pow2i(L::splat(n as f32)).lane(L::WIDTH - 1);
+            assert_eq!(v.to_bits(), f32::pow2i(n as f32).to_bits(), "pow2i({n})");
+        }
+        for m in [0.0f32, -0.0, 1.0, 2.0, 3.0] {
+            let (a, b, c) = L::quadrant(L::splat(m));
+            let want = f32::quadrant(m);
+            assert_eq!((a.lane(0), b.lane(0), c.lane(0)), want, "quadrant({m})");
+        }
+    }
+
+    #[test]
+    fn vector_lanes_match_the_scalar_bit_tricks() {
+        agrees::<F32x8>();
+        agrees::<F32x16>();
     }
 }
