@@ -4,6 +4,7 @@
 
 mod bench;
 mod config_cmd;
+mod export;
 mod gpu_cmds;
 mod optimize;
 pub mod options;
@@ -50,6 +51,8 @@ pub enum Command {
     Optimize(optimize::OptimizeArgs),
     /// Every search space × optimiser, several seeds, the same flights for all (SPEC §12).
     Study(study::StudyArgs),
+    /// A tuned controller for firmware: C99 source, a JSON parameter file, or .fis files.
+    Export(export::ExportArgs),
 }
 
 pub fn run(cli: Cli) -> Result<()> {
@@ -64,6 +67,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::TrainControllers(a) => train::run_train_controllers(a),
         Command::Optimize(a) => optimize::run(a),
         Command::Study(a) => study::run(a),
+        Command::Export(a) => export::run(a),
     }
 }
 

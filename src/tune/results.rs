@@ -465,6 +465,9 @@ fn sorted_contenders<'a, V>(m: &'a BTreeMap<&'static str, V>) -> Vec<(&'static s
 pub fn write_all(dir: &Path, cfg: &Config, o: &TuneRun) -> Result<Results> {
     let results = Results::new(cfg, o);
     write_atomic(&dir.join("results.json"), results.to_json()?.as_bytes())?;
+    // The effective config: what `quadtune export --from` rebuilds the
+    // tuned controller with.
+    write_atomic(&dir.join("config.toml"), cfg.to_toml().as_bytes())?;
     write_atomic(
         &dir.join("table.md"),
         table_markdown(cfg, o, &results).as_bytes(),

@@ -1,0 +1,98 @@
+//! `quadtune export`: a tuned controller as C99 source, a JSON parameter
+//! file or MATLAB .fis files (see `deploy`).
+
+use crate::deploy::{c_source, from_config, from_tune_output, params_file, Deployable, Selected};
+use crate::error::bad;
+use crate::fsutil::{ensure_dir, write_atomic};
+use anyhow::Result;
+use std::path::PathBuf;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Format {
+    /// quadtune_controller.h and .c (C99, no allocation, no libm).
+    C,
+    /// quadtune_controller.json: the parameter block with a version and checksum.
+    Json,
+    /// The four ANFIS as MATLAB .fis files, the tuned scaling folded in.
+    Fis,
+}
+
+#[derive(Debug, clap::Args)]
+pub struct ExportArgs {
+    /// A `tune` output directory (its config.toml, ANFIS, results.json, beyond.json).
+    #[arg(long, value_name = "OUT", conflicts_with = "fis_dir")]
+    pub from: Option<PathBuf>,
+    /// The config: without --from, the controller's (the embedded defaults
+    /// when absent); with --from, instead of OUT/config.toml.
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    /// Without --from: the trained ANFIS (`train-controllers --out`); none:
+    /// trained here on the config's PID flight.
+    #[arg(long, value_name = "DIR")]
+    pub fis_dir: Option<PathBuf>,
+    /// Which controller.
+    #[arg(long, value_enum, default_value = "pso-anfis-i")]
+    pub controller: Deployable,
+    #[arg(long, value_enum, default_value = "c")]
+    pub format: Format,
+    /// Directory for the files (created if missing).
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+}
+
+pub fn run(a: ExportArgs) -> Result<()> {
+    let cfg = match &a.config {
+        Some(p) => Some(crate::config::Config::load(p).map_err(crate::error::bad_input)?),
+        None => None,
+    };
+    let sel = match &a.from {
+        Some(dir) => from_tune_output(dir, a.controller, cfg)?,
+        None => from_config(cfg.unwrap_or_default(), a.fis_dir.as_deref(), a.controller)?,
+    };
+    ensure_dir(&a.out)?;
+    let written = write(&sel, a.format, &a.out)?;
+    for f in written {
+        super::output::out(&format!("{}\n", a.out.join(f).display()));
+    }
+    Ok(())
+}
+
+fn write(sel: &Selected, format: Format, out: &std::path::Path) -> Result<Vec<String>> {
+    match format {
+        Format::C => {
+            let about = c_source::About {
+                title: format!("the {} controller tuned by quadtune", sel.which.name()),
+                lines: sel.about.clone(),
+            };
+            let (h, c) = c_source::render(&sel.params, &about)?;
+            // The header last: a reader that finds it finds the source too.
+            write_atomic(&out.join("quadtune_controller.c"), c.as_bytes())?;
+            write_atomic(&out.join("quadtune_controller.h"), h.as_bytes())?;
+            Ok(vec![
+                "quadtune_controller.h".into(),
+                "quadtune_controller.c".into(),
+            ])
+        }
+        Format::Json => {
+            let text = params_file::to_json(&sel.params, sel.which.name(), &sel.about)?;
+            write_atomic(&out.join("quadtune_controller.json"), text.as_bytes())?;
+            Ok(vec!["quadtune_controller.json".into()])
+        }
+        Format::Fis => {
+            let fis = crate::deploy::source::scaled_fis(sel)?;
+            let mut names = Vec::new();
+            for (fam, f) in crate::channels::FAMILIES.iter().zip(fis) {
+                let name = format!("{fam}.fis");
+                crate::anfis::fis_file::save(&f, &out.join(&name))?;
+                names.push(name);
+            }
+            if names.is_empty() {
+                return Err(bad(format!(
+                    "{} has no ANFIS to write as .fis",
+                    sel.which.name()
+                )));
+            }
+            Ok(names)
+        }
+    }
+}

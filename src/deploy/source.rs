@@ -1,0 +1,308 @@
+//! Where an exported controller comes from: a `tune` output directory
+//! (its config.toml, the four trained ANFIS, results.json's tuned scaling
+//! gains, beyond.json's tuned PID and full ANFIS), or a config and a
+//! directory of trained ANFIS for the paper's untuned controllers.
+//! Before anything is written, the controller is flown in the kernel and
+//! its ITAE compared with what the directory's results say it flew, so a
+//! directory that does not hold what it claims is refused.
+
+use super::cascade::Params;
+use crate::anfis::Fis;
+use crate::channels::{CHANNELS, FAMILIES};
+use crate::config::{Config, SpaceKind};
+use crate::controllers::{config_gains, flight_params, Controller, Families};
+use crate::error::bad;
+use crate::kernel::params::{FlightParams, Gains, UNIT_GAINS};
+use crate::sim::record::fly_recorded;
+use crate::tune::space::Space;
+use anyhow::{Context, Result};
+use serde_json::Value;
+use std::path::Path;
+
+/// The controllers quadtune can export.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Deployable {
+    /// The paper's PID cascade (Table 4).
+    Pid,
+    /// The trained ANFIS (the config's [scaling], 1 = unscaled).
+    Anfis,
+    /// ANFIS plus the PID's integral (the config's [scaling]).
+    AnfisI,
+    /// ANFIS+I with the tuned scaling gains (results.json).
+    PsoAnfisI,
+    /// The tuned PID (beyond.json, `tune.spaces` with "pid").
+    PsoPid,
+    /// The tuned full ANFIS (beyond.json, `tune.spaces` with "anfis").
+    PsoAnfis,
+}
+
+impl Deployable {
+    /// The name in tables and results.
+    pub fn name(self) -> &'static str {
+        match self {
+            Deployable::Pid => "PID",
+            Deployable::Anfis => "ANFIS",
+            Deployable::AnfisI => "ANFIS+I",
+            Deployable::PsoAnfisI => "PSO-ANFIS+I",
+            Deployable::PsoPid => "PSO-PID",
+            Deployable::PsoAnfis => "PSO-ANFIS",
+        }
+    }
+
+    fn paper(self) -> Option<Controller> {
+        match self {
+            Deployable::Pid => Some(Controller::Pid),
+            Deployable::Anfis => Some(Controller::Anfis),
+            Deployable::AnfisI => Some(Controller::AnfisI),
+            Deployable::PsoAnfisI => Some(Controller::PsoAnfisI),
+            _ => None,
+        }
+    }
+}
+
+/// A controller ready to export, with the kernel flight it came from.
+pub struct Selected {
+    pub which: Deployable,
+    pub cfg: Config,
+    pub fp: FlightParams,
+    pub gains: Gains,
+    pub params: Params,
+    /// The four ANFIS flown, before scaling (none for the PID ones).
+    pub fis: Option<Vec<Fis>>,
+    /// Where it came from and what it is, one line each (the files' comments).
+    pub about: Vec<String>,
+}
+
+fn read_json(dir: &Path, name: &str) -> Result<Value> {
+    let path = dir.join(name);
+    let text = std::fs::read_to_string(&path).map_err(|e| {
+        bad(format!(
+            "{}: not a quadtune tune output ({name}: {e})",
+            dir.display()
+        ))
+    })?;
+    serde_json::from_str(&text).map_err(|e| {
+        bad(format!(
+            "{}: {name} is not quadtune's ({e})",
+            path.display()
+        ))
+    })
+}
+
+fn number(v: &Value, path: &[&str], file: &str) -> Result<f64> {
+    path.iter()
+        .try_fold(v, |v, k| v.get(k))
+        .and_then(Value::as_f64)
+        .ok_or_else(|| bad(format!("{file} has no number at {}", path.join("."))))
+}
+
+fn select(
+    cfg: Config,
+    which: Deployable,
+    fp: FlightParams,
+    gains: Gains,
+    fis: Option<Vec<Fis>>,
+    about: Vec<String>,
+) -> Selected {
+    let tau = cfg.reference.prefilter_tau as f32;
+    Selected {
+        which,
+        params: Params::from_flight(&fp, &gains, tau),
+        cfg,
+        fp,
+        gains,
+        fis,
+        about,
+    }
+}
+
+/// The selected controller's four ANFIS with its scaling folded in
+/// (Gu·A(Ge·e, Gd·ė)), as MATLAB can load them.
+pub fn scaled_fis(sel: &Selected) -> Result<Vec<Fis>> {
+    let Some(fis) = &sel.fis else {
+        return Err(bad(format!(
+            "{} has no ANFIS to write as .fis",
+            sel.which.name()
+        )));
+    };
+    let g = &sel.gains;
+    fis.iter()
+        .enumerate()
+        .map(|(f, fis)| fis.scaled(&[g[3 * f] as f64, g[3 * f + 1] as f64], g[3 * f + 2] as f64))
+        .collect()
+}
+
+fn gains_lines(gains: &Gains) -> Vec<String> {
+    FAMILIES
+        .iter()
+        .enumerate()
+        .map(|(f, name)| {
+            format!(
+                "scaling {name}: Ge {} Gd {} Gu {}",
+                gains[3 * f],
+                gains[3 * f + 1],
+                gains[3 * f + 2]
+            )
+        })
+        .collect()
+}
+
+fn pid_lines(fp: &FlightParams) -> Vec<String> {
+    CHANNELS
+        .iter()
+        .enumerate()
+        .map(|(ch, name)| {
+            let [kp, ki, kd, _] = fp.pid[ch];
+            format!("pid {name}: kp {kp} ki {ki} kd {kd} (mode {})", fp.mode[ch])
+        })
+        .collect()
+}
+
+/// The controller `which` from a config and, for the ANFIS ones, a
+/// directory of trained families (`train-controllers --out`; none: trained
+/// here on the config's PID flight). Scaling gains: the config's [scaling].
+pub fn from_config(cfg: Config, fis_dir: Option<&Path>, which: Deployable) -> Result<Selected> {
+    let Some(c) = which.paper().filter(|c| *c != Controller::PsoAnfisI) else {
+        return Err(bad(format!(
+            "{} is a tuned controller: export it with --from a tune output directory",
+            which.name()
+        )));
+    };
+    let fam = match (c, fis_dir) {
+        (Controller::Pid, _) => None,
+        (_, Some(d)) => Some(
+            Families::load_dir(d)
+                .with_context(|| format!("loading the ANFIS from {}", d.display()))?,
+        ),
+        (_, None) => Some(Families::train(&cfg)?),
+    };
+    let fp = flight_params(&cfg, c, fam.as_ref())?;
+    let gains = config_gains(&cfg, c);
+    let mut about = vec![format!(
+        "controller {} from the config{}",
+        which.name(),
+        fis_dir
+            .map(|d| format!(" and the ANFIS in {}", d.display()))
+            .unwrap_or_default()
+    )];
+    about.extend(pid_lines(&fp));
+    about.extend(gains_lines(&gains));
+    let fis = fam.map(|f| f.fis.to_vec());
+    Ok(select(cfg, which, fp, gains, fis, about))
+}
+
+/// The controller `which` as `tune` left it in `dir`; `config` replaces
+/// the directory's config.toml (for outputs written before it was saved).
+pub fn from_tune_output(dir: &Path, which: Deployable, config: Option<Config>) -> Result<Selected> {
+    if !dir.is_dir() {
+        return Err(bad(format!("{}: no such directory", dir.display())));
+    }
+    let results = read_json(dir, "results.json")?;
+    if results.get("paper").is_none() || results.get("gains").is_none() {
+        return Err(bad(format!(
+            "{}: results.json is not a quadtune tune result",
+            dir.display()
+        )));
+    }
+    let cfg = match config {
+        Some(c) => c,
+        None => {
+            let path = dir.join("config.toml");
+            if !path.is_file() {
+                return Err(bad(format!(
+                    "{}: no config.toml (tune writes it); pass --config with the config it was tuned with",
+                    dir.display()
+                )));
+            }
+            Config::load(&path)?
+        }
+    };
+    let fam = Families::load_dir(dir).map_err(|e| bad(format!("{}: {e:#}", dir.display())))?;
+    let (fp, gains, recorded_table, fis) = match which.paper() {
+        Some(c) => {
+            let gains = if c == Controller::PsoAnfisI {
+                collect(std::array::from_fn(|i| {
+                    let key = ["ge", "gd", "gu"][i % 3];
+                    number(&results, &["gains", FAMILIES[i / 3], key], "results.json")
+                        .map(|v| v as f32)
+                }))?
+            } else {
+                // The comparison flies the untuned ones unscaled.
+                UNIT_GAINS
+            };
+            let fis = (c != Controller::Pid).then(|| fam.fis.to_vec());
+            (
+                flight_params(&cfg, c, Some(&fam))?,
+                gains,
+                results["table"][c.name()].clone(),
+                fis,
+            )
+        }
+        None => {
+            let kind = if which == Deployable::PsoPid {
+                SpaceKind::Pid
+            } else {
+                SpaceKind::Anfis
+            };
+            let beyond = read_json(dir, "beyond.json")?;
+            let entry = &beyond["spaces"][kind.key()];
+            let best: Vec<f64> = entry["best"]
+                .as_array()
+                .and_then(|a| a.iter().map(Value::as_f64).collect())
+                .ok_or_else(|| {
+                    bad(format!(
+                        "{}: beyond.json has no tuned {} (tune.spaces without \"{}\"?)",
+                        dir.display(),
+                        which.name(),
+                        kind.key()
+                    ))
+                })?;
+            let space = Space::new(kind, &cfg, &fam)?;
+            if best.len() != space.dim() {
+                return Err(bad(format!(
+                    "{}: beyond.json's {} has {} numbers, its space {}",
+                    dir.display(),
+                    which.name(),
+                    best.len(),
+                    space.dim()
+                )));
+            }
+            let (gains, ctl) = space.controller(&best)?;
+            let mut fp = flight_params(&cfg, space.controller, Some(&fam))?;
+            if let Some(c) = ctl {
+                fp = c.apply(&fp);
+            }
+            let fis = (kind == SpaceKind::Anfis).then(|| space.fis(&best));
+            (fp, gains, entry["table"].clone(), fis)
+        }
+    };
+    // The kernel flight of what we are about to export must be the one the
+    // directory recorded, bit for bit (both are the kernel's f32 ITAE).
+    let flown = fly_recorded(&fp, &gains).itae();
+    for (ch, name) in CHANNELS.iter().enumerate() {
+        let want = number(&recorded_table, &[name, "itae"], "the recorded table")?;
+        if flown[ch].to_bits() != want.to_bits() && !(want.is_nan() && flown[ch].is_nan()) {
+            return Err(bad(format!(
+                "{}: {} flies {name} ITAE {} here, the directory recorded {want}: its config.toml or ANFIS are not the ones it was tuned with",
+                dir.display(),
+                which.name(),
+                flown[ch]
+            )));
+        }
+    }
+    let mut about = vec![
+        format!("controller {} from the tune output {}", which.name(), dir.display()),
+        format!(
+            "tuned flight ITAE x {:.6} y {:.6} z {:.6} (s^2 m), psi {:.3e} (s^2 rad); kernel dt {} s",
+            flown[0], flown[1], flown[2], flown[5], cfg.sim.dt
+        ),
+    ];
+    about.extend(pid_lines(&fp));
+    about.extend(gains_lines(&gains));
+    Ok(select(cfg, which, fp, gains, fis, about))
+}
+
+fn collect<const N: usize>(a: [Result<f32>; N]) -> Result<[f32; N]> {
+    let v: Result<Vec<f32>> = a.into_iter().collect();
+    Ok(v?.try_into().expect("N values"))
+}
