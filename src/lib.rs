@@ -19,9 +19,9 @@
 //!    batch flight, comparison, throughput measurement).
 //! 6. [`controllers`] (the paper's four controllers and their training) and
 //!    [`report`] (tables, CSV, figures).
-//! 7. [`tune`]: the whole paper as a pipeline, and `verify`'s pipeline;
-//!    [`deploy`]: a tuned controller on its own, exported as C99 and JSON.
-//! 8. [`cli`]: the `quadtune` command line.
+//! 7. [`tune`]: the whole paper as a pipeline, and `verify`'s pipeline.
+//! 8. [`deploy`]: a tuned controller on its own, exported as C99 and JSON.
+//! 9. [`cli`]: the `quadtune` command line.
 pub mod anfis;
 pub mod backend;
 pub mod channels;

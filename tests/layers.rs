@@ -14,7 +14,8 @@ const LAYERS: &[&[&str]] = &[
     &["kernel", "model", "ensemble"],
     &["sim", "backend"],
     &["controllers", "report"],
-    &["tune", "deploy"],
+    &["tune"],
+    &["deploy"],
     &["cli"],
 ];
 
