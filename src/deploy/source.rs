@@ -153,7 +153,10 @@ fn pid_lines(fp: &FlightParams) -> Vec<String> {
         .enumerate()
         .map(|(ch, name)| {
             let [kp, ki, kd, _] = fp.pid[ch];
-            format!("pid {name}: kp {kp} ki {ki} kd {kd} (mode {})", fp.mode[ch])
+            let mode = ["PID", "ANFIS", "ANFIS+I"]
+                .get(fp.mode[ch] as usize)
+                .unwrap_or(&"?");
+            format!("channel {name}: {mode}; kp {kp} ki {ki} kd {kd}")
         })
         .collect()
 }
