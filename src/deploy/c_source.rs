@@ -79,7 +79,7 @@ mod tests {
     #[test]
     fn c_literals_round_trip_to_the_same_bits() {
         for v in [
-            1.0f32, 0.1, -3.0e-7, 1.442_695, 3.4e38, 1e-30, 160000.0, -0.0,
+            1.0f32, 0.1, -3.0e-7, LOG2E, LN2_LO, 3.4e38, 1e-30, 160000.0, -0.0,
         ] {
             let s = c_float(v).unwrap();
             let back: f32 = s.trim_end_matches('f').parse().unwrap();

@@ -89,8 +89,8 @@ impl Params {
         let mut fp = FlightParams::zeroed();
         for ch in 0..6 {
             fp.mode[ch] = match p[MODE + ch] {
-                v if v == 0.0 => Mode::Pid as u32,
-                v if v == 1.0 => Mode::Anfis as u32,
+                0.0 => Mode::Pid as u32,
+                1.0 => Mode::Anfis as u32,
                 _ => Mode::AnfisI as u32,
             };
             fp.pid[ch] = [

@@ -62,7 +62,7 @@ pub fn fly(cfg: &Config, controller: &mut Step) -> Result<LoopFlight> {
     for k in 0..n {
         let t = k as f64 * dt;
         let a = s.to_array();
-        let raw: [f64; 4] = std::array::from_fn(|i| reference64(&refs[i], t));
+        let raw: [f64; 4] = std::array::from_fn(|i| reference64(refs[i], t));
         let mut meas: [f32; 12] = a.map(|v| v as f32);
         for (ch, at) in [0, 1, 2, 3, 4, 5, 8].into_iter().enumerate() {
             if sigma[ch] != 0.0 {
