@@ -2,7 +2,6 @@
 //! file or MATLAB .fis files (see `deploy`).
 
 use crate::deploy::{c_source, from_config, from_tune_output, params_file, Deployable, Selected};
-use crate::error::bad;
 use crate::fsutil::{ensure_dir, write_atomic};
 use anyhow::Result;
 use std::path::PathBuf;
@@ -85,12 +84,6 @@ fn write(sel: &Selected, format: Format, out: &std::path::Path) -> Result<Vec<St
                 let name = format!("{fam}.fis");
                 crate::anfis::fis_file::save(&f, &out.join(&name))?;
                 names.push(name);
-            }
-            if names.is_empty() {
-                return Err(bad(format!(
-                    "{} has no ANFIS to write as .fis",
-                    sel.which.name()
-                )));
             }
             Ok(names)
         }

@@ -66,9 +66,9 @@ pub fn render(params: &Params, about: &About) -> Result<(String, String)> {
         .replace("@CHECKSUM@", &format!("0x{:08x}", checksum(&params.0)));
     let source = fill(SOURCE)
         .replace("@PARAMS@", &rows.join("\n"))
-        .replace("@LOG2E@", c_float(LOG2E)?.trim_end_matches('f'))
-        .replace("@LN2_HI@", c_float(LN2_HI)?.trim_end_matches('f'))
-        .replace("@LN2_LO@", c_float(LN2_LO)?.trim_end_matches('f'));
+        .replace("@LOG2E@", &c_float(LOG2E)?)
+        .replace("@LN2_HI@", &c_float(LN2_HI)?)
+        .replace("@LN2_LO@", &c_float(LN2_LO)?);
     Ok((header, source))
 }
 

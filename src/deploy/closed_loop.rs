@@ -7,8 +7,7 @@
 use super::cascade::Command;
 use crate::config::Config;
 use crate::kernel::noise::irwin_hall;
-use crate::model::cascade_f64::{reference64, wind64};
-use crate::model::plant_f64::{Plant64, State64};
+use crate::model::cascade_f64::{initial_state64, reference64, wind64, Plants64};
 use anyhow::Result;
 use nalgebra::Vector4;
 
@@ -38,25 +37,14 @@ pub type Step<'a> = dyn FnMut(&[f32; 12], &[f32; 4], f32) -> Result<Command> + '
 /// Flies `cfg`'s scenario (true plant, payload, wind, sensor noise, motor
 /// lag) for its whole horizon under `controller`.
 pub fn fly(cfg: &Config, controller: &mut Step) -> Result<LoopFlight> {
-    let unloaded = Plant64::controlled(&cfg.plant, &cfg.plant.true_plant(&cfg.truth));
-    let loaded = unloaded.with_payload(cfg.payload.delta, cfg.payload.scale_inertia);
+    let plants = Plants64::of(cfg);
     let dt = cfg.sim.dt;
     let n = cfg.steps();
     let sigma = cfg.noise.sigma.as_array();
     let seed = cfg.noise.seed as u32;
     let refs = cfg.reference.axes();
-    let r = &cfg.reference;
-    let (init, att, vel, rates) = (
-        r.initial,
-        r.initial_attitude,
-        r.initial_velocity,
-        r.initial_body_rates,
-    );
-    let mut s = State64::from_array(&[
-        init[0], init[1], init[2], att[0], att[1], init[3], vel[0], vel[1], vel[2], rates[0],
-        rates[1], rates[2],
-    ]);
-    let mut rotor = Vector4::from_element(unloaded.hover_speed());
+    let mut s = initial_state64(cfg);
+    let mut rotor = Vector4::from_element(plants.unloaded.hover_speed());
     let mut itae = [0.0f64; 4];
     let mut steps = Vec::with_capacity(n as usize);
     for k in 0..n {
@@ -77,11 +65,7 @@ pub fn fly(cfg: &Config, controller: &mut Step) -> Result<LoopFlight> {
             dt: dt as f32,
             out,
         });
-        let plant = if cfg.payload.delta != 0.0 && t >= cfg.payload.at {
-            &loaded
-        } else {
-            &unloaded
-        };
+        let plant = plants.at(cfg, t);
         let wind = wind64(&cfg.wind, t);
         let w_cmd = Vector4::from(out.omega.map(|w| w as f64));
         if plant.motor_tau > 0.0 {

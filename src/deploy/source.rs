@@ -12,8 +12,8 @@ use crate::channels::{CHANNELS, FAMILIES};
 use crate::config::{Config, SpaceKind};
 use crate::controllers::{config_gains, flight_params, Controller, Families};
 use crate::error::bad;
+use crate::kernel::flight::{advance, init_state};
 use crate::kernel::params::{FlightParams, Gains, UNIT_GAINS};
-use crate::sim::record::fly_recorded;
 use crate::tune::space::Space;
 use anyhow::{Context, Result};
 use serde_json::Value;
@@ -281,7 +281,9 @@ pub fn from_tune_output(dir: &Path, which: Deployable, config: Option<Config>) -
     };
     // The kernel flight of what we are about to export must be the one the
     // directory recorded, bit for bit (both are the kernel's f32 ITAE).
-    let flown = fly_recorded(&fp, &gains).itae();
+    let mut st = init_state(&fp);
+    advance(&fp, &gains, &mut st, fp.n_steps, &mut ());
+    let flown = st.itae();
     for (ch, name) in CHANNELS.iter().enumerate() {
         let want = number(&recorded_table, &[name, "itae"], "the recorded table")?;
         if flown[ch].to_bits() != want.to_bits() && !(want.is_nan() && flown[ch].is_nan()) {

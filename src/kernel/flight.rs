@@ -122,6 +122,11 @@ impl FlightState {
     pub fn steps_flown(&self) -> u32 {
         steps_flown(self.status, self.step, self.diverged_at)
     }
+
+    /// ITAE per channel x y z φ θ ψ so far (the closed blocks plus the open one).
+    pub fn itae(&self) -> [f64; 6] {
+        std::array::from_fn(|c| (self.itae[c] + self.block[c]) as f64)
+    }
 }
 
 /// Steps a flight actually flew, from its status code, next step and

@@ -37,6 +37,46 @@ pub fn wind64(w: &WindConfig, t: f64) -> Vector3<f64> {
     v
 }
 
+/// The true plant a scenario flies (the controller's allocation inverting
+/// the nominal Ma), before and after its payload.
+#[derive(Debug, Clone)]
+pub struct Plants64 {
+    pub unloaded: Plant64,
+    pub loaded: Plant64,
+}
+
+impl Plants64 {
+    pub fn of(cfg: &Config) -> Plants64 {
+        let unloaded = Plant64::controlled(&cfg.plant, &cfg.plant.true_plant(&cfg.truth));
+        let loaded = unloaded.with_payload(cfg.payload.delta, cfg.payload.scale_inertia);
+        Plants64 { unloaded, loaded }
+    }
+
+    /// The plant at time t (s): loaded from `payload.at` on, when there is a payload.
+    pub fn at(&self, cfg: &Config, t: f64) -> &Plant64 {
+        if cfg.payload.delta != 0.0 && t >= cfg.payload.at {
+            &self.loaded
+        } else {
+            &self.unloaded
+        }
+    }
+}
+
+/// The configured start: position and ψ, attitude, velocity, body rates.
+pub fn initial_state64(cfg: &Config) -> State64 {
+    let r = &cfg.reference;
+    let (init, att, vel, rates) = (
+        r.initial,
+        r.initial_attitude,
+        r.initial_velocity,
+        r.initial_body_rates,
+    );
+    State64::from_array(&[
+        init[0], init[1], init[2], att[0], att[1], init[3], vel[0], vel[1], vel[2], rates[0],
+        rates[1], rates[2],
+    ])
+}
+
 /// Result of an f64 PID flight.
 #[derive(Debug, Clone)]
 pub struct Flight64 {
@@ -58,8 +98,7 @@ pub fn fly_pid64(cfg: &Config) -> Flight64 {
 /// so that it is fed the same values as the kernel without sharing its code.
 pub fn fly_pid64_with_noise(cfg: &Config, noise: &dyn Fn(u32, usize) -> f64) -> Flight64 {
     let sigma = cfg.noise.sigma.as_array();
-    let unloaded = Plant64::controlled(&cfg.plant, &cfg.plant.true_plant(&cfg.truth));
-    let loaded = unloaded.with_payload(cfg.payload.delta, cfg.payload.scale_inertia);
+    let plants = Plants64::of(cfg);
     let dt = cfg.sim.dt;
     let n = cfg.steps() as usize;
     let nf = cfg.pid.derivative_filter;
@@ -70,20 +109,10 @@ pub fn fly_pid64_with_noise(cfg: &Config, noise: &dyn Fn(u32, usize) -> f64) -> 
     };
     let g = cfg.pid.channels();
     let refs = cfg.reference.axes();
-    let r = &cfg.reference;
-    let (init, att, vel, rates) = (
-        r.initial,
-        r.initial_attitude,
-        r.initial_velocity,
-        r.initial_body_rates,
-    );
-    let mut s = State64::from_array(&[
-        init[0], init[1], init[2], att[0], att[1], init[3], vel[0], vel[1], vel[2], rates[0],
-        rates[1], rates[2],
-    ]);
-    let mut pref = init;
+    let mut s = initial_state64(cfg);
+    let mut pref = cfg.reference.initial;
     // With motor lag the rotors are states, starting at the true hover speed.
-    let mut rotor = Vector4::from_element(unloaded.hover_speed());
+    let mut rotor = Vector4::from_element(plants.unloaded.hover_speed());
     let mut integ = [0.0f64; 6];
     let mut filt = [0.0f64; 6];
     let mut itae = [0.0f64; 6];
@@ -127,11 +156,7 @@ pub fn fly_pid64_with_noise(cfg: &Config, noise: &dyn Fn(u32, usize) -> f64) -> 
             pd(4, e[4], de[4], &integ),
             pd(5, e[5], de[5], &integ),
         );
-        let plant = if cfg.payload.delta != 0.0 && t >= cfg.payload.at {
-            &loaded
-        } else {
-            &unloaded
-        };
+        let plant = plants.at(cfg, t);
         let wind = wind64(&cfg.wind, t);
         if plant.motor_tau > 0.0 {
             let w_cmd = plant.commanded_omega_sq(&u).map(f64::sqrt);

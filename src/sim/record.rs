@@ -32,8 +32,7 @@ fn is_step(r: &AxisReference) -> bool {
 impl Recorded {
     /// ITAE per channel, exactly as the kernel accumulated it.
     pub fn itae(&self) -> [f64; 6] {
-        let st = &self.last;
-        std::array::from_fn(|c| (st.itae[c] + st.block[c]) as f64)
+        self.last.itae()
     }
 
     /// Table 6 metrics per channel (x, y, z, φ, θ, ψ). φ and θ follow their
