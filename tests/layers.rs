@@ -15,7 +15,7 @@ const LAYERS: &[&[&str]] = &[
     &["sim", "backend"],
     &["controllers", "report"],
     &["tune"],
-    &["deploy"],
+    &["deploy", "engine"],
     &["cli"],
 ];
 

@@ -27,9 +27,10 @@ pub enum Preset {
 
 impl Preset {
     pub fn toml(self) -> (&'static str, &'static str) {
-        match self {
-            Preset::Robust => ("preset robust", include_str!("../../config/robust.toml")),
-        }
+        let name = match self {
+            Preset::Robust => "robust",
+        };
+        crate::config::preset(name).expect("every Preset is shipped")
     }
 }
 
@@ -132,7 +133,7 @@ pub struct DeviceOpt {
 }
 
 impl DeviceOpt {
-    pub fn backend(&self) -> Result<Box<dyn crate::backend::Backend>> {
+    pub fn backend(&self) -> Result<Box<dyn crate::backend::Backend + Send>> {
         crate::backend::device::select(self.device, self.threads, &self.gpu.options()?)
     }
 }

@@ -3,12 +3,11 @@
 use super::options::ConfigOpt;
 use super::output::out;
 use crate::error::bad;
-use crate::fsutil::{canonical_json, ensure_dir, lock_dir, write_atomic};
+use crate::fsutil::{ensure_dir, lock_dir};
 use crate::swarm::observer::{LogObserver, Observer, ProgressObserver};
 use crate::swarm::state::SolverState;
 use crate::tune::{self, results, RunOptions};
 use anyhow::Result;
-use serde::Serialize;
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::sync::atomic::AtomicUsize;
@@ -60,32 +59,6 @@ pub struct TuneArgs {
     pub quiet: bool,
 }
 
-/// run.json: how the run went on this machine (never part of results.json).
-#[derive(Debug, Serialize)]
-struct RunInfo {
-    device: String,
-    total_s: f64,
-    training_s: f64,
-    swarm_s: f64,
-    comparison_s: f64,
-    /// The robust swarm (0 without an ensemble).
-    robust_swarm_s: f64,
-    /// Held-out and stress flights.
-    validation_s: f64,
-    /// Flights the robust swarm flew, and its particle-steps.
-    robust_flights: usize,
-    robust_particle_steps: u64,
-    /// Flights the swarm flew.
-    flights: usize,
-    /// Steps of a flight that reaches the horizon.
-    steps_per_flight: u32,
-    /// Particle-steps actually flown by the swarm: a diverged flight counts
-    /// only the steps up to its divergence.
-    particle_steps: u64,
-    /// `particle_steps` / `swarm_s`.
-    particle_steps_per_s: f64,
-}
-
 /// SIGINT and SIGTERM set `flag` to their number (the swarm then stops
 /// after the iteration in flight, its checkpoint written); a second one
 /// ends the process at once with 128 + the signal.
@@ -102,36 +75,16 @@ pub(super) fn stop_on_signals() -> Result<Arc<AtomicUsize>> {
 }
 
 pub fn run(a: TuneArgs) -> Result<()> {
-    let cfg = a.config.load_with(|cfg| {
-        if let Some(p) = a.particles {
-            cfg.pso.particles = p;
-        }
-        if let Some(i) = a.iterations {
-            cfg.pso.iterations = i;
-        }
-        if let Some(s) = a.seed {
-            cfg.pso.seed = s;
-            cfg.cmaes.seed = s;
-        }
-        if let Some(o) = a.optimizer {
-            cfg.tune.optimizer = o;
-        }
-        if !a.space.is_empty() {
-            let mut spaces = vec![crate::config::SpaceKind::Scaling];
-            for s in &a.space {
-                if !spaces.contains(s) {
-                    spaces.push(*s);
-                }
-            }
-            cfg.tune.spaces = spaces;
-        }
-        if let Some(n) = a.ensemble {
-            cfg.ensemble.training = n;
-        }
-        if let Some(m) = a.holdout {
-            cfg.ensemble.holdout = m;
-        }
-    })?;
+    let overrides = tune::overrides::TuneOverrides {
+        particles: a.particles,
+        iterations: a.iterations,
+        seed: a.seed,
+        optimizer: a.optimizer,
+        spaces: a.space.clone(),
+        ensemble: a.ensemble,
+        holdout: a.holdout,
+    };
+    let cfg = a.config.load_with(|cfg| overrides.apply(cfg))?;
     ensure_dir(&a.out)?;
     // One run per output directory: a second one is refused, naming the first.
     let _lock = lock_dir(&a.out, "tune")?;
@@ -181,33 +134,17 @@ pub fn run(a: TuneArgs) -> Result<()> {
             e.context("tuning failed")
         }
     })?;
-    let results = results::write_all(&a.out, &cfg, &run)?;
-    let total = start.elapsed().as_secs_f64();
+    let info = tune::run_info::write(&a.out, &cfg, &run, &backend.describe(), start)?;
+    let (results, total) = (&info.results, info.run.total_s);
     let t = &run.timings;
-    let info = RunInfo {
-        device: backend.describe(),
-        total_s: total,
-        training_s: t.training_s,
-        swarm_s: t.swarm_s,
-        comparison_s: t.comparison_s,
-        robust_swarm_s: t.robust_swarm_s,
-        validation_s: t.validation_s,
-        robust_flights: run.robust.as_ref().map_or(0, |r| r.evaluations),
-        robust_particle_steps: run.robust.as_ref().map_or(0, |r| r.steps_flown),
-        flights: run.evaluations,
-        steps_per_flight: cfg.steps(),
-        particle_steps: run.steps_flown,
-        particle_steps_per_s: run.steps_flown as f64 / t.swarm_s.max(1e-9),
-    };
-    write_atomic(&a.out.join("run.json"), canonical_json(&info)?.as_bytes())?;
-    out(&results::table_markdown(&cfg, &run, &results));
+    out(&results::table_markdown(&cfg, &run, results));
     out(&format!(
         "\nswarm: {} flights of up to {} steps, {} particle-steps actually flown in {:.2} s ({:.2} M particle-steps/s); training {:.2} s; total {:.2} s\nwrote {}\n",
         run.evaluations,
         cfg.steps(),
         run.steps_flown,
         t.swarm_s,
-        info.particle_steps_per_s / 1e6,
+        info.run.particle_steps_per_s / 1e6,
         t.training_s,
         total,
         a.out.display()

@@ -553,6 +553,15 @@ pub struct CostConfig {
     pub aggregate: Aggregate,
 }
 
+/// The configurations shipped in the binary, by name: (origin for
+/// messages, TOML text). `robust`: config/robust.toml.
+pub fn preset(name: &str) -> Option<(&'static str, &'static str)> {
+    match name {
+        "robust" => Some(("preset robust", include_str!("../../config/robust.toml"))),
+        _ => None,
+    }
+}
+
 impl Default for Config {
     fn default() -> Self {
         Config::from_toml_str(DEFAULT_TOML, "embedded default")
@@ -569,8 +578,23 @@ impl Config {
 
     /// Parses TOML text merged over the defaults; `origin` names it in errors.
     pub fn from_toml_str(text: &str, origin: &str) -> Result<Config> {
-        let mut base: toml::Value = toml::from_str(DEFAULT_TOML).expect("embedded default parses");
         let user: toml::Value = toml::from_str(text).map_err(|e| toml_error(origin, text, &e))?;
+        Config::from_value(user, origin)
+    }
+
+    /// The same tables written as JSON (a Python dict through `json.dumps`),
+    /// merged over the embedded defaults exactly like a TOML file.
+    pub fn from_json_str(text: &str, origin: &str) -> Result<Config> {
+        let user: toml::Value = serde_json::from_str(text)
+            .map_err(|e| anyhow!("config {origin}: {}", one_line(&e.to_string())))?;
+        if !user.is_table() {
+            bail!("config {origin}: expected a table of sections");
+        }
+        Config::from_value(user, origin)
+    }
+
+    fn from_value(user: toml::Value, origin: &str) -> Result<Config> {
+        let mut base: toml::Value = toml::from_str(DEFAULT_TOML).expect("embedded default parses");
         let user = conform(&base, user, "").map_err(|e| anyhow!("config {origin}: {e}"))?;
         merge(&mut base, user);
         let cfg: Config = base

@@ -7,7 +7,8 @@
 //! - [`search`]: one optimiser run to the end (checkpoints, resume, signals).
 //! - [`beyond`]: the `pid` and `anfis` spaces tuned beside the paper's
 //!   ([`beyond_report`] reports them); [`study`]: the equal-budget study.
-//! - [`results`], [`summary`]: what a run writes (typed, computed once).
+//! - [`results`], [`summary`]: what a run writes (typed, computed once);
+//!   [`run_info`]: run.json, and the whole output directory written at once.
 //! - [`validate`]: held-out and stress flights of every controller.
 //! - [`verify`], [`bench`]: the workloads `quadtune verify` and `bench` fly.
 //!
@@ -20,7 +21,9 @@ pub mod bench;
 pub mod beyond;
 pub mod beyond_report;
 pub mod problem;
+pub mod overrides;
 pub mod results;
+pub mod run_info;
 pub mod search;
 pub mod space;
 pub mod study;

@@ -104,6 +104,44 @@ pub fn aggregate(agg: Aggregate, per_particle: &[FlightResult]) -> f64 {
     }
 }
 
+/// Every point of `space` flown in every scenario, in one backend batch:
+/// the flights' outcomes in pair order (point × scenarios + scenario). The
+/// swarm, `study` and the Python `Problem` all fly their points through here.
+pub fn fly_points(
+    backend: &mut dyn Backend,
+    space: &Space,
+    scenarios: &[FlightParams],
+    positions: &[Vec<f64>],
+) -> Result<Vec<FlightResult>> {
+    let (gains, controllers) = space.flown(positions)?;
+    let batch = Batch::new(scenarios, &gains).with_controllers(&controllers);
+    let results = backend.run_results(&batch)?;
+    check_len(results.len(), batch.pairs())?;
+    Ok(results)
+}
+
+/// [`fly_points`] with every flight's whole final state (its per-channel
+/// ITAE included): the GPU reads back 192 bytes a flight instead of 16.
+pub fn fly_points_full(
+    backend: &mut dyn Backend,
+    space: &Space,
+    scenarios: &[FlightParams],
+    positions: &[Vec<f64>],
+) -> Result<Vec<crate::kernel::flight::FlightState>> {
+    let (gains, controllers) = space.flown(positions)?;
+    let batch = Batch::new(scenarios, &gains).with_controllers(&controllers);
+    let states = backend.run(&batch)?;
+    check_len(states.len(), batch.pairs())?;
+    Ok(states)
+}
+
+fn check_len(got: usize, pairs: usize) -> Result<()> {
+    if got != pairs {
+        bail!("backend returned {got} results for {pairs} flights");
+    }
+    Ok(())
+}
+
 impl<'a> TuneProblem<'a> {
     /// The paper's problem: ANFIS+I on `[tune] scenarios`.
     pub fn new(
@@ -148,16 +186,7 @@ impl BatchProblem for TuneProblem<'_> {
     }
 
     fn evaluate(&mut self, positions: &[Vec<f64>]) -> Result<Vec<f64>> {
-        let (gains, controllers) = self.space.flown(positions)?;
-        let batch = Batch::new(&self.scenarios, &gains).with_controllers(&controllers);
-        let results = self.backend.run_results(&batch)?;
-        if results.len() != batch.pairs() {
-            bail!(
-                "backend returned {} results for {} flights",
-                results.len(),
-                batch.pairs()
-            );
-        }
+        let results = fly_points(&mut *self.backend, &self.space, &self.scenarios, positions)?;
         self.evaluations += results.len();
         self.steps_flown += results.iter().map(|r| r.steps_flown() as u64).sum::<u64>();
         let n_scenarios = self.scenarios.len();

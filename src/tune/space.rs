@@ -120,6 +120,77 @@ impl Space {
         self.lower.len()
     }
 
+    /// The paper's controller in this space's coordinates: the unscaled
+    /// ANFIS+I (every gain 1) for `scaling`, Table 4 (every ln-factor 0) for
+    /// `pid`, the trained ANFIS+I (gains 1, offsets 0) for `anfis`.
+    pub fn x0(&self) -> Vec<f64> {
+        (0..self.dim())
+            .map(|d| match self.kind {
+                SpaceKind::Pid => 0.0,
+                SpaceKind::Anfis if d >= SCALING_GAINS => 0.0,
+                _ => 1.0,
+            })
+            .collect()
+    }
+
+    /// One name per coordinate, `"<family>.<name>"`: `xy.ge`, `xy.gd`,
+    /// `xy.gu`, … (scaling); `xy.kp`, `xy.ki`, `xy.kd`, … (pid); for
+    /// `anfis` the gains, then per family `xy.e.mf1.c`, `xy.e.mf1.sigma`, …,
+    /// `xy.de.mf3.sigma`, `xy.rule1.p`, `.q`, `.r`, …, then `xy.ki`, ….
+    pub fn names(&self) -> Vec<String> {
+        let per_family = |suffixes: &[&str]| -> Vec<String> {
+            FAMILIES
+                .iter()
+                .flat_map(|f| suffixes.iter().map(move |s| format!("{f}.{s}")))
+                .collect()
+        };
+        match self.kind {
+            SpaceKind::Scaling => per_family(&["ge", "gd", "gu"]),
+            SpaceKind::Pid => per_family(&["kp", "ki", "kd"]),
+            SpaceKind::Anfis => {
+                let mut out = per_family(&["ge", "gd", "gu"]);
+                for f in FAMILIES {
+                    for input in ["e", "de"] {
+                        for m in 1..=MFS {
+                            out.push(format!("{f}.{input}.mf{m}.c"));
+                            out.push(format!("{f}.{input}.mf{m}.sigma"));
+                        }
+                    }
+                    for r in 1..=RULES {
+                        for k in ["p", "q", "r"] {
+                            out.push(format!("{f}.rule{r}.{k}"));
+                        }
+                    }
+                }
+                out.extend(per_family(&["ki"]));
+                out
+            }
+        }
+    }
+
+    /// Per coordinate, whether it cannot change any flight: a gain that
+    /// multiplies a Table 4 zero (x and y's ki, so `pid`'s and `anfis`'s
+    /// `xy.ki`), or an `anfis` offset whose scale is 0.
+    pub fn inert(&self) -> Vec<bool> {
+        let zero_family = |f: usize, k: usize| {
+            (0..6)
+                .filter(|&ch| CHANNEL_FAMILY[ch] == f)
+                .all(|ch| self.pid0[ch][k] == 0.0)
+        };
+        match self.kind {
+            SpaceKind::Scaling => vec![false; self.dim()],
+            SpaceKind::Pid => (0..self.dim())
+                .map(|d| zero_family(d / 3, d % 3))
+                .collect(),
+            SpaceKind::Anfis => {
+                let mut out = vec![false; SCALING_GAINS];
+                out.extend(self.fis_scale.iter().map(|s| *s == 0.0));
+                out.extend((0..FAMILIES.len()).map(|f| zero_family(f, 1)));
+                out
+            }
+        }
+    }
+
     /// "scaling (12 dimensions)": names the space in checkpoints and logs.
     pub fn describe(&self) -> String {
         format!("{} ({} dimensions)", self.kind, self.dim())

@@ -1,0 +1,157 @@
+//! More of the command line as functions: `simulate`, `tune`,
+//! `default_config` — the same library code paths as `quadtune simulate`,
+//! `quadtune tune` and `quadtune config`.
+
+use crate::config;
+use crate::errors::{guard, Failure};
+use numpy::{IntoPyArray, PyArray1};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use quadtune::config::OptimizerKind;
+use quadtune::engine::spec::{space_kind, DeviceSpec, Overrides};
+use quadtune::error::bad;
+use quadtune::tune::overrides::TuneOverrides;
+use std::path::PathBuf;
+
+/// The embedded defaults, commented: every key with its unit and source.
+#[pyfunction]
+pub fn default_config() -> &'static str {
+    quadtune::config::DEFAULT_TOML
+}
+
+fn column<'py>(py: Python<'py>, v: impl Iterator<Item = f32>) -> Bound<'py, PyArray1<f64>> {
+    v.map(|x| x as f64).collect::<Vec<f64>>().into_pyarray(py)
+}
+
+/// One recorded flight: the columns `t` (s), the absolute state `x y z`
+/// (m), `phi theta psi` (rad), `vx vy vz` (m/s), `p q r` (rad/s), rotor
+/// speeds `omega1`…`omega4` (rad/s), the references `x_ref y_ref z_ref
+/// psi_ref` and their prefiltered values `x_filt`…, plus `metrics` per
+/// channel, `cost`, `status`, `controller`, `scenario`.
+#[pyfunction]
+#[pyo3(signature = (config=None, controller=None, point=None, space="scaling", scenario=None, *, preset=None))]
+pub fn simulate<'py>(
+    py: Python<'py>,
+    config: Option<&Bound<'py, PyAny>>,
+    controller: Option<String>,
+    point: Option<&Bound<'py, PyAny>>,
+    space: &str,
+    scenario: Option<String>,
+    preset: Option<String>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let source = config::source(config, preset)?;
+    let space = space_kind(space).map_err(Failure::from)?;
+    let point = match point {
+        Some(p) if !p.is_none() => {
+            let v: Vec<f64> = py
+                .import("numpy")?
+                .call_method1("asarray", (p, "float64"))?
+                .call_method0("ravel")?
+                .call_method0("tolist")?
+                .extract()?;
+            Some(v)
+        }
+        _ => None,
+    };
+    let sim = py.detach(|| {
+        guard(|| {
+            let cfg = config::load(&source, &Overrides::default())?;
+            Ok(quadtune::engine::simulate::simulate(
+                &cfg,
+                controller.as_deref(),
+                point.as_deref(),
+                space,
+                scenario.as_deref(),
+            )?)
+        })
+    })?;
+    let s = &sim.flight.samples;
+    let out = PyDict::new(py);
+    out.set_item("t", column(py, s.iter().map(|x| x.t)))?;
+    for (i, name) in ["x", "y", "z", "phi", "theta", "psi", "vx", "vy", "vz", "p", "q", "r"].iter().enumerate() {
+        out.set_item(*name, column(py, s.iter().map(|x| x.state[i])))?;
+    }
+    for i in 0..4 {
+        out.set_item(format!("omega{}", i + 1), column(py, s.iter().map(|x| x.rotor[i])))?;
+    }
+    for (i, axis) in quadtune::channels::REFERENCE_AXES.iter().enumerate() {
+        out.set_item(format!("{axis}_ref"), column(py, s.iter().map(|x| x.raw[i])))?;
+        out.set_item(format!("{axis}_filt"), column(py, s.iter().map(|x| x.pref[i])))?;
+    }
+    let metrics = PyDict::new(py);
+    for (ch, m) in &sim.metrics {
+        let d = PyDict::new(py);
+        d.set_item("overshoot_pct", m.overshoot_pct)?;
+        d.set_item("rise_time_s", m.rise_time_s)?;
+        d.set_item("settling_time_s", m.settling_time_s)?;
+        d.set_item("itae", m.itae)?;
+        metrics.set_item(*ch, d)?;
+    }
+    out.set_item("metrics", metrics)?;
+    out.set_item("cost", sim.flight.last.cost as f64)?;
+    out.set_item("status", sim.status())?;
+    out.set_item("controller", &sim.controller)?;
+    out.set_item("scenario", &sim.scenario)?;
+    Ok(out)
+}
+
+fn optimizer(s: &str) -> Result<OptimizerKind, Failure> {
+    match s {
+        "pso" => Ok(OptimizerKind::Pso),
+        "cmaes" => Ok(OptimizerKind::Cmaes),
+        _ => Err(bad(format!("unknown optimizer '{s}' (expected: pso, cmaes)")).into()),
+    }
+}
+
+/// The whole paper (`quadtune tune`): returns results.json's contents as a
+/// dict; writes the CLI's whole output into `out` when given.
+#[pyfunction]
+#[pyo3(signature = (config=None, out=None, *, preset=None, device="auto", threads=None, adapter=None, log=false, particles=None, iterations=None, seed=None, optimizer=None, space=None, ensemble=None, holdout=None))]
+#[allow(clippy::too_many_arguments)]
+pub fn tune<'py>(
+    py: Python<'py>,
+    config: Option<&Bound<'py, PyAny>>,
+    out: Option<PathBuf>,
+    preset: Option<String>,
+    device: &str,
+    threads: Option<usize>,
+    adapter: Option<String>,
+    log: bool,
+    particles: Option<usize>,
+    iterations: Option<usize>,
+    seed: Option<u64>,
+    optimizer: Option<String>,
+    space: Option<Vec<String>>,
+    ensemble: Option<usize>,
+    holdout: Option<usize>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let source = config::source(config, preset)?;
+    let overrides = TuneOverrides {
+        particles,
+        iterations,
+        seed,
+        optimizer: optimizer.as_deref().map(self::optimizer).transpose()?,
+        spaces: space
+            .unwrap_or_default()
+            .iter()
+            .map(|s| space_kind(s))
+            .collect::<anyhow::Result<Vec<_>>>()
+            .map_err(Failure::from)?,
+        ensemble,
+        holdout,
+    };
+    let device = DeviceSpec {
+        device: device.to_string(),
+        threads: threads.unwrap_or(0),
+        adapter,
+    };
+    let json = py.detach(|| {
+        guard(|| {
+            let mut cfg = config::load(&source, &Overrides::default())?;
+            overrides.apply(&mut cfg);
+            cfg.validate().map_err(Failure::config)?;
+            Ok(quadtune::engine::run_tune::run_tune(&cfg, &device, out.as_deref(), log)?)
+        })
+    })?;
+    py.import("json")?.call_method1("loads", (json,))
+}

@@ -1,0 +1,27 @@
+//! `quadtune._quadtune`: the compiled half of the `quadtune` Python package.
+//! A thin layer over the library's [`quadtune::engine`]: arguments in,
+//! numpy arrays out (moved, not copied), the GIL released around every
+//! flight, the library's errors raised as Python exceptions with their own
+//! messages, and no Rust panic let through (see [`errors`]).
+
+mod config;
+mod errors;
+mod functions;
+mod points;
+mod problem;
+
+use pyo3::prelude::*;
+
+#[pymodule]
+fn _quadtune(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    let py = m.py();
+    m.add("ConfigError", py.get_type::<errors::ConfigError>())?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add_class::<problem::Problem>()?;
+    m.add_function(wrap_pyfunction!(problem::_rebuild_problem, m)?)?;
+    m.add_function(wrap_pyfunction!(functions::simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(functions::tune, m)?)?;
+    m.add_function(wrap_pyfunction!(functions::default_config, m)?)?;
+    m.add_function(wrap_pyfunction!(errors::_panic_for_test, m)?)?;
+    Ok(())
+}

@@ -1,0 +1,72 @@
+"""The examples in python/examples run, at a small budget, and improve on
+the paper's unscaled ANFIS+I (x0)."""
+
+import importlib.util
+import json
+import os
+import pathlib
+import statistics
+
+import numpy as np
+import pytest
+
+import quadtune
+
+EXAMPLES = pathlib.Path(__file__).resolve().parent.parent / "examples"
+
+
+def example(name):
+    spec = importlib.util.spec_from_file_location(name, EXAMPLES / f"{name}.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+@pytest.fixture(scope="module")
+def x0_cost():
+    with quadtune.Problem(device="cpu") as p:
+        return p.evaluate(p.x0)
+
+
+def test_pycma(x0_cost):
+    cost, best, flights = example("pycma_example").main(budget=110, device="cpu")
+    assert flights == 110 and best.shape == (12,) and cost < x0_cost
+
+
+def test_nevergrad(x0_cost):
+    cost, best = example("nevergrad_example").main(budget=100, batch=20, device="cpu")
+    assert best.shape == (12,) and cost < x0_cost
+
+
+def test_optuna(x0_cost):
+    cost, params = example("optuna_example").main(budget=60, batch=20, device="cpu")
+    assert len(params) == 12 and cost < x0_cost
+
+
+def test_numpy_pso(x0_cost):
+    cost, best = example("numpy_pso").main(budget=100, n=20, device="cpu")
+    assert best.shape == (12,) and cost < x0_cost
+
+
+def test_pycma_matches_quadtunes_own_cmaes_at_the_papers_budget(cli, tmp_path):
+    """pycma on Problem(space="scaling") for 2,500 flights against `tune
+    --optimizer cmaes --space scaling` on the same scenario, 3 seeds each
+    (both rank failures by the same penalty): pycma's median within 10 % of
+    the CLI's, or better."""
+    seeds = [1, 2, 3]
+    ours = []
+    for s in seeds:
+        out = tmp_path / f"cli{s}"
+        cli("tune", "--optimizer", "cmaes", "--space", "scaling", "--seed", s, "--device", "cpu",
+            "--out", out, "--quiet")
+        ours.append(json.loads((out / "results.json").read_text())["best_cost"])
+    theirs = [example("pycma_example").main(budget=2500, seed=s, device="cpu")[0] for s in seeds]
+    report = {"cli_cmaes": ours, "pycma": theirs,
+              "median_cli": statistics.median(ours), "median_pycma": statistics.median(theirs)}
+    where = os.environ.get("QUADTUNE_REPORT_DIR")
+    if where:
+        pathlib.Path(where).mkdir(parents=True, exist_ok=True)
+        (pathlib.Path(where) / "pycma_vs_cli.json").write_text(json.dumps(report, indent=2))
+    print("pycma vs tune --optimizer cmaes:", report)
+    assert report["median_pycma"] <= 1.10 * report["median_cli"], report
+    assert np.all(np.isfinite(theirs))

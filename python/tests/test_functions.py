@@ -1,0 +1,48 @@
+"""simulate, tune and default_config: the CLI's commands as functions."""
+
+import json
+
+import numpy as np
+
+import quadtune
+from conftest import gains_point
+
+
+def test_default_config_is_what_the_cli_prints(cli):
+    assert quadtune.default_config() == cli("config").stdout
+
+
+def test_simulate_gives_the_clis_flight(cli, tmp_path):
+    cli("simulate", "--controller", "pid", "--out", tmp_path, "--csv-every", 1)
+    m = json.loads((tmp_path / "metrics.json").read_text())
+    s = quadtune.simulate(controller="pid")
+    assert s["status"] == m["status"] == "finished" and s["controller"] == "pid"
+    assert np.float32(s["cost"]) == np.float32(m["cost"])
+    for ch, metrics in m["channels"].items():
+        assert s["metrics"][ch] == metrics, ch
+    csv = np.genfromtxt(tmp_path / "trajectory.csv", delimiter=",", skip_header=1)
+    assert len(s["t"]) == len(csv) == 30000
+    np.testing.assert_array_equal(np.float32(s["x"]), np.float32(csv[:, 1]))
+    np.testing.assert_array_equal(np.float32(s["omega1"]), np.float32(csv[:, 27]))
+    assert s["x_ref"][-1] == np.float32(0.1)
+
+
+def test_simulate_a_point_flies_its_spaces_controller(small_tune):
+    _, results, _ = small_tune
+    s = quadtune.simulate(point=gains_point(results))
+    assert s["controller"] == "pso-anfis-i"
+    for ch in ("x", "y", "z", "psi"):
+        assert s["metrics"][ch]["itae"] == results["table"]["PSO-ANFIS+I"][ch]["itae"]
+    pid = quadtune.simulate(point=np.zeros(12), space="pid")
+    assert pid["controller"] == "pso-pid"
+    assert pid["metrics"]["x"] == quadtune.simulate(controller="pid")["metrics"]["x"]
+
+
+def test_tune_writes_the_clis_results(cli, tmp_path):
+    args = dict(particles=10, iterations=2, space=["scaling"], device="cpu")
+    r = quadtune.tune(out=tmp_path / "py", **args)
+    cli("tune", "--particles", 10, "--iterations", 2, "--space", "scaling", "--device", "cpu",
+        "--out", tmp_path / "cli", "--quiet")
+    assert (tmp_path / "py" / "results.json").read_bytes() == (tmp_path / "cli" / "results.json").read_bytes()
+    assert r == json.loads((tmp_path / "cli" / "results.json").read_text())
+    assert quadtune.tune(**args) == r  # without out: nothing written, same results
