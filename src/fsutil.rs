@@ -162,8 +162,14 @@ pub struct DirLock {
 
 /// Takes the lock of `dir` for `what` (e.g. "tune"), or says who holds it.
 pub fn lock_dir(dir: &Path, what: &str) -> Result<DirLock> {
+    lock_named(dir, ".quadtune.lock", what)
+}
+
+/// [`lock_dir`] with a lock file of its own name: processes that share a
+/// directory but not its files (the shards of a study) lock apart.
+pub fn lock_named(dir: &Path, name: &str, what: &str) -> Result<DirLock> {
     use std::io::{Read, Seek};
-    let path = dir.join(".quadtune.lock");
+    let path = dir.join(name);
     let mut file = std::fs::OpenOptions::new()
         .read(true)
         .write(true)

@@ -7,6 +7,12 @@
 //! requirements from the package index, then the wheel built from this
 //! checkout). Without python3 it is skipped with a message — except under
 //! CI, where that is a failure.
+//!
+//! The Ray tests (python/tests/test_ray.py) talk over loopback only: they
+//! run in a network namespace this test makes (`unshare -n`, then `ip link
+//! set lo up`), where 127.0.0.1 is the only address, so Ray cannot bind the
+//! machine's interfaces. That needs root (CI runs as root); elsewhere they
+//! are skipped with a message, and under CI that is a failure.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -83,13 +89,32 @@ fn python_package_tests() {
     };
     let py = venv.join("bin/python");
     assert!(py.exists(), "no interpreter at {}", py.display());
-    run(
-        Command::new(&py)
-            .args(["-m", "pytest", "-q", "-p", "no:cacheprovider"])
-            .arg(root().join("python/tests"))
-            .current_dir(root().join("python/tests"))
+    let pytest = |cmd: &mut Command| {
+        cmd.current_dir(root().join("python/tests"))
             .env("QUADTUNE_BIN", env!("CARGO_BIN_EXE_quadtune"))
-            .env("PYTHONDONTWRITEBYTECODE", "1"),
-        "pytest python/tests",
-    );
+            .env("PYTHONDONTWRITEBYTECODE", "1");
+    };
+    let mut c = Command::new(&py);
+    c.args(["-m", "pytest", "-q", "-p", "no:cacheprovider", "--ignore=test_ray.py"]);
+    pytest(&mut c);
+    run(&mut c, "pytest python/tests");
+
+    // Ray, inside a loopback-only network namespace of its own.
+    let netns = Command::new("unshare")
+        .args(["-n", "sh", "-c", "ip link set lo up"])
+        .status()
+        .is_ok_and(|s| s.success());
+    if !netns {
+        assert!(!ci, "the Ray tests need `unshare -n` and `ip` (root, iproute2) under CI");
+        eprintln!("skipped: python/tests/test_ray.py needs a network namespace (unshare -n, as root)");
+        return;
+    }
+    let mut c = Command::new("unshare");
+    c.args(["-n", "sh", "-c", "ip link set lo up && exec \"$0\" \"$@\""])
+        .arg(&py)
+        .args(["-m", "pytest", "-q", "-p", "no:cacheprovider", "test_ray.py"])
+        .env("QUADTUNE_RAY_NETNS", "1")
+        .env("RAY_USAGE_STATS_ENABLED", "0");
+    pytest(&mut c);
+    run(&mut c, "pytest python/tests/test_ray.py (in a network namespace)");
 }

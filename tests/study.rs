@@ -184,3 +184,91 @@ fn bad_study_input_is_refused_with_one_line() {
     assert_bad_input(&study(&dup, &out, &[]), "must not repeat");
     assert!(!out.join("study.json").exists());
 }
+
+/// Three `--shard I/3` processes, then `--merge`: study.json, study.md and
+/// the figure byte for byte those of the unsharded study; a shard re-run
+/// rewrites only its own runs; a missing or foreign run is refused by name.
+#[test]
+fn shards_merge_into_the_unsharded_study_byte_for_byte() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = write_config(dir.path(), "small.toml", SMALL);
+    let whole = dir.path().join("whole");
+    assert_ok(&study(&cfg, &whole, &["--device", "cpu"]));
+    let mut shards = Vec::new();
+    for i in 0..3 {
+        let out = dir.path().join(format!("shard{i}"));
+        let o = study(&cfg, &out, &["--device", "cpu", "--shard", &format!("{i}/3")]);
+        assert_ok(&o);
+        assert!(!out.join("study.json").exists(), "a shard writes runs only");
+        // 3 spaces × 2 optimisers × 3 seeds = 18 runs: 6 per shard.
+        assert_eq!(std::fs::read_dir(out.join("runs")).unwrap().count(), 6);
+        shards.push(out);
+    }
+    let merged = dir.path().join("merged");
+    let mut args: Vec<&str> = vec!["--merge"];
+    args.extend(shards.iter().map(|p| p.to_str().unwrap()));
+    assert_ok(&study(&cfg, &merged, &args));
+    for f in ["study.json", "study.md", "study_convergence.png"] {
+        assert!(read(&whole.join(f)) == read(&merged.join(f)), "{f} differs");
+    }
+    // Slurm's array variables pick the same shard as --shard 1/3.
+    let auto = dir.path().join("auto");
+    let o = Command::new(env!("CARGO_BIN_EXE_quadtune"))
+        .args(["study", "--config", cfg.to_str().unwrap(), "--out", auto.to_str().unwrap()])
+        .args(["--device", "cpu", "--shard", "auto"])
+        .env("SLURM_ARRAY_TASK_ID", "11")
+        .env("SLURM_ARRAY_TASK_MIN", "10")
+        .env("SLURM_ARRAY_TASK_COUNT", "3")
+        .output()
+        .unwrap();
+    assert_ok(&o);
+    let names = |d: &Path| {
+        let mut v: Vec<_> = std::fs::read_dir(d.join("runs")).unwrap().map(|e| e.unwrap().file_name()).collect();
+        v.sort();
+        v
+    };
+    assert_eq!(names(&auto), names(&shards[1]));
+    for e in std::fs::read_dir(auto.join("runs")).unwrap() {
+        let name = e.unwrap().file_name();
+        assert!(read(&auto.join("runs").join(&name)) == read(&shards[1].join("runs").join(&name)));
+    }
+    // Shard 2 holds runs 2, 5, 8, …: the third seed of the first combination.
+    assert!(shards[2].join("runs/scaling-pso-2022.json").exists());
+}
+
+#[test]
+fn a_merge_refuses_missing_and_foreign_runs_and_resume_checks_them_too() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = write_config(dir.path(), "small.toml", "[sim]\nhorizon = 1.0\n[payload]\nat = 0.5\n[pso]\nparticles = 12\n[study]\nseeds = 2\nflights = 24\nspaces = [\"scaling\"]\noptimizers = [\"pso\"]\n");
+    let other = write_config(dir.path(), "other.toml", "[sim]\nhorizon = 1.5\n[payload]\nat = 0.5\n[pso]\nparticles = 12\n[study]\nseeds = 2\nflights = 24\nspaces = [\"scaling\"]\noptimizers = [\"pso\"]\n");
+    let a = dir.path().join("a");
+    assert_ok(&study(&cfg, &a, &["--device", "cpu", "--shard", "0/2"]));
+    let merged = dir.path().join("m");
+    let o = study(&cfg, &merged, &["--merge", a.to_str().unwrap()]);
+    assert_bad_input(&o);
+    let e = stderr(&o);
+    assert!(e.contains("is missing") && e.contains("scaling × pso seed"), "{e}");
+    // The other shard, flown with another config: refused by fingerprint.
+    let b = dir.path().join("b");
+    assert_ok(&study(&other, &b, &["--device", "cpu", "--shard", "1/2"]));
+    let o = study(&cfg, &merged, &["--merge", a.to_str().unwrap(), b.to_str().unwrap()]);
+    assert_bad_input(&o);
+    assert!(stderr(&o).contains("another study configuration"), "{}", stderr(&o));
+    // --resume does not trust it either.
+    for e in std::fs::read_dir(b.join("runs")).unwrap() {
+        let p = e.unwrap().path();
+        std::fs::copy(&p, a.join("runs").join(p.file_name().unwrap())).unwrap();
+    }
+    let o = study(&cfg, &a, &["--device", "cpu", "--resume"]);
+    assert_bad_input(&o);
+    assert!(stderr(&o).contains("another study configuration"), "{}", stderr(&o));
+    // Bad --shard values.
+    for bad in ["3/3", "1", "a/b", "0/0"] {
+        let o = study(&cfg, &a, &["--device", "cpu", "--shard", bad]);
+        assert_bad_input(&o);
+        assert!(stderr(&o).contains("expected I/N"), "{bad}: {}", stderr(&o));
+    }
+    let o = study(&cfg, &a, &["--device", "cpu", "--shard", "auto"]);
+    assert_bad_input(&o);
+    assert!(stderr(&o).contains("not in a job array"), "{}", stderr(&o));
+}

@@ -106,7 +106,7 @@ fn optimizer(s: &str) -> Result<OptimizerKind, Failure> {
 /// The whole paper (`quadtune tune`): returns results.json's contents as a
 /// dict; writes the CLI's whole output into `out` when given.
 #[pyfunction]
-#[pyo3(signature = (config=None, out=None, *, preset=None, device="auto", threads=None, adapter=None, log=false, particles=None, iterations=None, seed=None, optimizer=None, space=None, ensemble=None, holdout=None))]
+#[pyo3(signature = (config=None, out=None, *, preset=None, device="auto", threads=None, adapter=None, log=false, particles=None, iterations=None, seed=None, optimizer=None, space=None, ensemble=None, holdout=None, _fan_out=None, _backend_name=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn tune<'py>(
     py: Python<'py>,
@@ -124,6 +124,8 @@ pub fn tune<'py>(
     space: Option<Vec<String>>,
     ensemble: Option<usize>,
     holdout: Option<usize>,
+    _fan_out: Option<Py<PyAny>>,
+    _backend_name: Option<String>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let source = config::source(config, preset)?;
     let overrides = TuneOverrides {
@@ -144,14 +146,118 @@ pub fn tune<'py>(
         device: device.to_string(),
         threads: threads.unwrap_or(0),
         adapter,
+        adapter_index: None,
     };
     let json = py.detach(|| {
         guard(|| {
             let mut cfg = config::load(&source, &Overrides::default())?;
             overrides.apply(&mut cfg);
             cfg.validate().map_err(Failure::config)?;
-            Ok(quadtune::engine::run_tune::run_tune(&cfg, &device, out.as_deref(), log)?)
+            let backend = match _fan_out {
+                Some(f) => remote_backend(f, _backend_name.unwrap_or_else(|| "remote".into())),
+                None => device.open()?,
+            };
+            Ok(quadtune::engine::run_tune::run_tune_on(&cfg, backend, out.as_deref(), log)?)
         })
     })?;
     py.import("json")?.call_method1("loads", (json,))
+}
+
+/// The gains `quadtune bench` flies for `n` particles, as an (n, 12) block
+/// of the scaling space (for python/benches/boundary.py: the same batch).
+#[pyfunction]
+pub fn _bench_points<'py>(py: Python<'py>, n: usize) -> PyResult<Bound<'py, numpy::PyArray2<f64>>> {
+    let flat: Vec<f64> = quadtune::backend::bench::bench_swarm(n, 7)
+        .iter()
+        .flatten()
+        .map(|g| *g as f64)
+        .collect();
+    let a = numpy::ndarray::Array2::from_shape_vec((n, quadtune::channels::SCALING_GAINS), flat)
+        .map_err(|e| pyo3::exceptions::PyValueError::new_err(e.to_string()))?;
+    Ok(a.into_pyarray(py))
+}
+
+/// A backend whose batches go to the Python callable `fan_out(scenarios:
+/// bytes, gains: bytes, controllers: bytes, full: bool) -> bytes` (the Ray
+/// driver), called with the GIL held.
+fn remote_backend(fan_out: Py<PyAny>, name: String) -> Box<dyn quadtune::backend::Backend + Send> {
+    use pyo3::types::PyBytes;
+    Box::new(quadtune::engine::remote::RemoteBackend::new(
+        name,
+        Box::new(move |b| {
+            Python::attach(|py| -> PyResult<Vec<u8>> {
+                let r = fan_out.call1(
+                    py,
+                    (
+                        PyBytes::new(py, b.scenarios),
+                        PyBytes::new(py, b.gains),
+                        PyBytes::new(py, b.controllers),
+                        b.full,
+                    ),
+                )?;
+                Ok(r.extract::<Vec<u8>>(py)?)
+            })
+            .map_err(|e| anyhow::anyhow!("{e}"))
+        }),
+    ))
+}
+
+/// A bare backend a worker flies encoded batches on (`quadtune.ray`).
+#[pyclass(module = "quadtune", frozen)]
+pub struct Backend {
+    inner: std::sync::Mutex<Option<Box<dyn quadtune::backend::Backend + Send>>>,
+    name: String,
+}
+
+#[pymethods]
+impl Backend {
+    #[new]
+    #[pyo3(signature = (device="auto", threads=None, adapter=None, adapter_index=None))]
+    fn new(py: Python<'_>, device: &str, threads: Option<usize>, adapter: Option<String>, adapter_index: Option<usize>) -> PyResult<Backend> {
+        let spec = DeviceSpec {
+            device: device.to_string(),
+            threads: threads.unwrap_or(0),
+            adapter,
+            adapter_index,
+        };
+        let b = py.detach(|| guard(|| Ok(spec.open()?)))?;
+        Ok(Backend {
+            name: b.describe(),
+            inner: std::sync::Mutex::new(Some(b)),
+        })
+    }
+
+    #[getter]
+    fn device(&self) -> String {
+        self.name.clone()
+    }
+
+    /// Flies an encoded batch; returns its outcomes' bytes in pair order.
+    fn fly<'py>(&self, py: Python<'py>, scenarios: Vec<u8>, gains: Vec<u8>, controllers: Vec<u8>, full: bool) -> PyResult<Bound<'py, pyo3::types::PyBytes>> {
+        let out = py.detach(|| {
+            guard(|| {
+                let mut g = self.inner.lock().unwrap_or_else(|e| e.into_inner());
+                let b = g.as_mut().ok_or_else(|| Failure::Input("this Backend is closed".into()))?;
+                let batch = quadtune::engine::remote::EncodedBatch {
+                    scenarios: &scenarios,
+                    gains: &gains,
+                    controllers: &controllers,
+                    full,
+                };
+                Ok(quadtune::engine::remote::fly_encoded(b.as_mut(), &batch)?)
+            })
+        })?;
+        Ok(pyo3::types::PyBytes::new(py, &out))
+    }
+
+    fn close(&self, py: Python<'_>) {
+        let b = py.detach(|| self.inner.lock().unwrap_or_else(|e| e.into_inner()).take());
+        drop(b);
+    }
+}
+
+/// (bytes of one particle's gains, bytes of one particle's controller).
+#[pyfunction]
+pub fn _record_sizes() -> (usize, usize) {
+    quadtune::engine::remote::record_sizes()
 }

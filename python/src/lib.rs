@@ -18,10 +18,15 @@ fn _quadtune(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("ConfigError", py.get_type::<errors::ConfigError>())?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add_class::<problem::Problem>()?;
+    m.add_class::<functions::Backend>()?;
+    m.add_function(wrap_pyfunction!(functions::_record_sizes, m)?)?;
     m.add_function(wrap_pyfunction!(problem::_rebuild_problem, m)?)?;
+    m.add_function(wrap_pyfunction!(problem::_aggregate, m)?)?;
+    m.add_function(wrap_pyfunction!(problem::_adapters, m)?)?;
     m.add_function(wrap_pyfunction!(functions::simulate, m)?)?;
     m.add_function(wrap_pyfunction!(functions::tune, m)?)?;
     m.add_function(wrap_pyfunction!(functions::default_config, m)?)?;
+    m.add_function(wrap_pyfunction!(functions::_bench_points, m)?)?;
     m.add_function(wrap_pyfunction!(errors::_panic_for_test, m)?)?;
     Ok(())
 }

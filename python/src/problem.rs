@@ -137,6 +137,7 @@ impl Problem {
             device: device.to_string(),
             threads: threads.unwrap_or(0),
             adapter,
+            adapter_index: None,
         };
         let spec = py.detach(|| {
             guard(|| {
@@ -272,6 +273,64 @@ impl Problem {
         Ok(out)
     }
 
+    /// Flies X on scenarios start..stop only and returns the raw flights:
+    /// (flight_cost (n, k) float64, diverged (n, k) bool, steps_flown (n, k)
+    /// uint32). For `quadtune.ray`, whose driver aggregates blocks of
+    /// (rows × scenarios) flown on several workers with `_aggregate`.
+    #[pyo3(signature = (x, start, stop, *, clip=false))]
+    fn _fly_block<'py>(
+        &self,
+        py: Python<'py>,
+        x: &Bound<'py, PyAny>,
+        start: usize,
+        stop: usize,
+        clip: bool,
+    ) -> PyResult<Bound<'py, PyTuple>> {
+        let rows = points::extract(x, self.meta.dim)?;
+        let flights = py.detach(|| {
+            guard(|| {
+                let mut g = self.lock();
+                let p = g.as_mut().ok_or_else(closed)?;
+                let pts = p.points(&rows.data, clip)?;
+                Ok(p.fly_scenarios(&pts, start..stop, false)?)
+            })
+        })?;
+        let k = stop.saturating_sub(start);
+        let r = &flights.results;
+        let cost: Vec<f64> = r.iter().map(|f| f.cost as f64).collect();
+        let div: Vec<bool> = r.iter().map(is_diverged).collect();
+        let steps: Vec<u32> = r.iter().map(|f| f.steps_flown()).collect();
+        let n = rows.n;
+        PyTuple::new(
+            py,
+            [
+                Array2::from_shape_vec((n, k), cost).map_err(shape_error)?.into_pyarray(py).into_any(),
+                Array2::from_shape_vec((n, k), div).map_err(shape_error)?.into_pyarray(py).into_any(),
+                Array2::from_shape_vec((n, k), steps).map_err(shape_error)?.into_pyarray(py).into_any(),
+            ],
+        )
+    }
+
+    /// X checked against the box (clip=True: clamped onto it) without
+    /// flying it: (n, dim) float64, so a driver reports a bad row by its
+    /// place in the whole X before splitting it.
+    #[pyo3(signature = (x, *, clip=false))]
+    fn _check<'py>(&self, py: Python<'py>, x: &Bound<'py, PyAny>, clip: bool) -> PyResult<Bound<'py, numpy::PyArray2<f64>>> {
+        let rows = points::extract(x, self.meta.dim)?;
+        let checked = guard(|| {
+            let g = self.lock();
+            let p = g.as_ref().ok_or_else(closed)?;
+            Ok(p.points(&rows.data, clip)?)
+        })?;
+        let flat: Vec<f64> = checked.into_iter().flatten().collect();
+        Ok(Array2::from_shape_vec((rows.n, self.meta.dim), flat).map_err(shape_error)?.into_pyarray(py))
+    }
+
+    /// The spec (settings and trained ANFIS) as JSON, as a pickle carries it.
+    fn _spec(&self) -> String {
+        self.meta.spec_json.clone()
+    }
+
     /// Frees the backend (device, buffers); later calls raise ValueError.
     fn close(&self, py: Python<'_>) {
         let taken = py.detach(|| self.lock().take());
@@ -312,9 +371,87 @@ fn shape_error(e: numpy::ndarray::ShapeError) -> PyErr {
     PyValueError::new_err(format!("internal shape error: {e}"))
 }
 
-/// Unpickles a [`Problem`] from its spec.
+/// Unpickles a [`Problem`] from its spec; a worker may fly it on its own
+/// device (`device`, `threads`, `adapter`, `adapter_index`: where given,
+/// they replace the pickled ones).
 #[pyfunction]
-pub fn _rebuild_problem(py: Python<'_>, spec: &str) -> PyResult<Problem> {
-    let spec = ProblemSpec::from_json(spec).map_err(Failure::from)?;
+#[pyo3(signature = (spec, *, device=None, threads=None, adapter=None, adapter_index=None))]
+pub fn _rebuild_problem(
+    py: Python<'_>,
+    spec: &str,
+    device: Option<String>,
+    threads: Option<usize>,
+    adapter: Option<String>,
+    adapter_index: Option<usize>,
+) -> PyResult<Problem> {
+    let mut spec = ProblemSpec::from_json(spec).map_err(Failure::from)?;
+    if let Some(d) = device {
+        spec.device.device = d;
+    }
+    if let Some(t) = threads {
+        spec.device.threads = t;
+    }
+    if adapter.is_some() {
+        spec.device.adapter = adapter;
+    }
+    if adapter_index.is_some() {
+        spec.device.adapter_index = adapter_index;
+    }
     Problem::from_spec(py, spec)
+}
+
+/// Each point's cost from its flights' costs and divergences, (n, S)
+/// blocks gathered from several workers: the library's aggregation (the
+/// swarm's), never a numpy re-sum.
+#[pyfunction]
+#[pyo3(signature = (aggregate, flight_cost, diverged, diverged_value=None))]
+pub fn _aggregate<'py>(
+    py: Python<'py>,
+    aggregate: &str,
+    flight_cost: numpy::PyReadonlyArray2<'py, f64>,
+    diverged: numpy::PyReadonlyArray2<'py, bool>,
+    diverged_value: Option<f64>,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let agg: quadtune::config::Aggregate = aggregate
+        .parse()
+        .map_err(|e| Failure::Input(format!("aggregate: {e}")))?;
+    let (c, d) = (flight_cost.as_array(), diverged.as_array());
+    if c.shape() != d.shape() {
+        return Err(PyValueError::new_err("flight_cost and diverged differ in shape"));
+    }
+    let s = c.shape()[1];
+    let flights: Vec<quadtune::backend::FlightResult> = c
+        .iter()
+        .zip(d.iter())
+        .map(|(&cost, &div)| quadtune::backend::FlightResult {
+            cost: cost as f32,
+            status: if div {
+                quadtune::kernel::flight::Status::Diverged as u32
+            } else {
+                quadtune::kernel::flight::Status::Finished as u32
+            },
+            step: 0,
+            diverged_at: 0,
+        })
+        .collect();
+    Ok(quadtune::engine::problem::costs(agg, s, &flights, diverged_value).into_pyarray(py))
+}
+
+/// Every GPU adapter wgpu sees, in `quadtune adapters`' order: index,
+/// name, backend, device_type, pci_bus_id.
+#[pyfunction]
+pub fn _adapters(py: Python<'_>) -> PyResult<Vec<Bound<'_, PyDict>>> {
+    let list = py.detach(|| quadtune::backend::gpu::adapters(None));
+    list.iter()
+        .enumerate()
+        .map(|(i, a)| {
+            let d = PyDict::new(py);
+            d.set_item("index", i)?;
+            d.set_item("name", &a.name)?;
+            d.set_item("backend", &a.backend)?;
+            d.set_item("device_type", &a.device_type)?;
+            d.set_item("pci_bus_id", &a.pci_bus_id)?;
+            Ok(d)
+        })
+        .collect()
 }

@@ -173,6 +173,10 @@ fn rank(t: wgpu::DeviceType) -> u32 {
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct AdapterSummary {
     pub name: String,
+    /// The PCI bus id the driver reports ("0000:3b:00.0"; empty where it has
+    /// none, e.g. a software adapter): the one safe key to a physical GPU
+    /// (identical cards share a name; CUDA's indices are not Vulkan's).
+    pub pci_bus_id: String,
     pub backend: String,
     pub device_type: String,
     pub driver: String,
@@ -187,6 +191,7 @@ fn summary(a: &wgpu::Adapter) -> AdapterSummary {
     let i = a.get_info();
     let l = a.limits();
     AdapterSummary {
+        pci_bus_id: i.device_pci_bus_id.clone(),
         name: i.name,
         backend: format!("{:?}", i.backend).to_lowercase(),
         device_type: format!("{:?}", i.device_type),

@@ -41,6 +41,20 @@ pub struct StudyArgs {
     /// Print every iteration (default: one line per run).
     #[arg(long, short)]
     pub verbose: bool,
+    /// Fly only the runs whose place in the study's order (spaces ×
+    /// optimizers × seeds) is ≡ I mod N, into OUT/runs (a job array's
+    /// task); `auto` reads SLURM_ARRAY_TASK_ID/SLURM_ARRAY_TASK_COUNT or
+    /// JOB_COMPLETION_INDEX with --shards. Then `--merge` writes the study.
+    #[arg(long, value_name = "I/N|auto", conflicts_with = "merge")]
+    pub shard: Option<String>,
+    /// The shard count for `--shard auto` (a Kubernetes Indexed Job's completions).
+    #[arg(long, value_name = "N", requires = "shard")]
+    pub shards: Option<usize>,
+    /// Write study.json, study.md and the figure into --out from the runs
+    /// of these directories (the shards' --out, or a shared runs/): every
+    /// run once, from the same config and quadtune version. Flies nothing.
+    #[arg(long, value_name = "DIR", num_args = 1..)]
+    pub merge: Vec<PathBuf>,
 }
 
 pub fn run(a: StudyArgs) -> Result<()> {
@@ -62,7 +76,35 @@ pub fn run(a: StudyArgs) -> Result<()> {
         }
     })?;
     ensure_dir(&a.out)?;
-    let _lock = lock_dir(&a.out, "study")?;
+    if !a.merge.is_empty() {
+        let _lock = lock_dir(&a.out, "study --merge")?;
+        let runs = study::gather(&cfg, &a.merge)?;
+        let s = study::assemble(&cfg, &runs)?;
+        study::write(&a.out, &s)?;
+        out(&study::markdown(&s));
+        out(&format!(
+            "\nmerged {} runs from {} directories; wrote {}\n",
+            runs.len(),
+            a.merge.len(),
+            a.out.display()
+        ));
+        return Ok(());
+    }
+    let shard = match a.shard.as_deref() {
+        None => study::Shard::ALL,
+        Some("auto") => study::Shard::from_env(&|k| std::env::var(k).ok(), a.shards)?,
+        Some(s) => study::Shard::parse(s)?,
+    };
+    // Shards may share one OUT (a shared runs/): each locks its own share.
+    let _lock = if shard == study::Shard::ALL {
+        lock_dir(&a.out, "study")?
+    } else {
+        crate::fsutil::lock_named(
+            &a.out,
+            &format!(".quadtune-shard-{}-of-{}.lock", shard.index, shard.count),
+            &format!("study --shard {}/{}", shard.index, shard.count),
+        )?
+    };
     let mut backend = a.device.backend()?;
     let st = &cfg.study;
     out(&format!(
@@ -93,29 +135,48 @@ pub fn run(a: StudyArgs) -> Result<()> {
         resume: a.resume,
         stop: Some(super::tune::stop_on_signals()?),
     };
-    let (s, timing) = study::run(
+    let (runs, timing) = study::run(
         &cfg,
         backend.as_mut(),
         &a.out,
+        shard,
         &opts,
         &mut observers,
         &mut |line| out(line),
     )?;
-    study::write(&a.out, &s)?;
     #[derive(serde::Serialize)]
     struct TimingFile<'a> {
         device: String,
         #[serde(flatten)]
         timing: &'a study::Timing,
     }
+    let timing_file = if shard == study::Shard::ALL {
+        "study_timing.json".to_string()
+    } else {
+        format!("study_timing_shard_{}_of_{}.json", shard.index, shard.count)
+    };
     write_atomic(
-        &a.out.join("study_timing.json"),
+        &a.out.join(timing_file),
         canonical_json(&TimingFile {
             device: backend.describe(),
             timing: &timing,
         })?
         .as_bytes(),
     )?;
+    if shard != study::Shard::ALL {
+        out(&format!(
+            "shard {}/{}: {} of {} runs in {:.1} s into {}; `quadtune study --merge` writes the study\n",
+            shard.index,
+            shard.count,
+            runs.len(),
+            study::plan(&cfg).len(),
+            timing.total_s,
+            a.out.join("runs").display()
+        ));
+        return Ok(());
+    }
+    let s = study::assemble(&cfg, &runs)?;
+    study::write(&a.out, &s)?;
     out(&study::markdown(&s));
     out(&format!(
         "\nstudy: {:.1} s in all (this process); wrote {}\n",

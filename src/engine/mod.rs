@@ -12,9 +12,12 @@
 //!   the box) with messages that name the row and the coordinate.
 //! - [`simulate`]: one recorded flight of a controller or of a point.
 //! - [`run_tune`]: the whole of `quadtune tune`, optionally into a directory.
+//! - [`remote`]: a backend whose batches fly on other machines (Ray), and
+//!   the worker's side of it.
 
 pub mod points;
 pub mod problem;
+pub mod remote;
 pub mod run_tune;
 pub mod simulate;
 pub mod spec;

@@ -6,7 +6,7 @@
 use super::points;
 use super::spec::{ProblemSpec, ScenarioSet};
 use crate::backend::{Backend, FlightResult};
-use crate::config::Config;
+use crate::config::{Aggregate, Config};
 use crate::controllers::Families;
 use crate::ensemble::{sample, stress, Scenario, Split};
 use crate::error::bad;
@@ -115,25 +115,45 @@ impl Problem {
     /// `channels` every flight's whole final state is read back for its
     /// per-channel ITAE.
     pub fn fly(&mut self, points: &[Vec<f64>], channels: bool) -> Result<Flights> {
-        if points.is_empty() {
+        self.fly_scenarios(points, 0..self.scenarios.len(), channels)
+    }
+
+    /// [`Problem::fly`] on scenarios `range` only (pair order point ×
+    /// range.len() + scenario): a share of a batch another machine
+    /// aggregates. A flight's bits do not depend on the batch it flies in.
+    pub fn fly_scenarios(
+        &mut self,
+        points: &[Vec<f64>],
+        range: std::ops::Range<usize>,
+        channels: bool,
+    ) -> Result<Flights> {
+        if range.start > range.end || range.end > self.scenarios.len() {
+            return Err(bad(format!(
+                "scenarios {}..{} is not a range of the {} scenarios",
+                range.start,
+                range.end,
+                self.scenarios.len()
+            )));
+        }
+        let scenarios = &self.scenarios[range];
+        if points.is_empty() || scenarios.is_empty() {
             return Ok(Flights {
                 results: Vec::new(),
                 channels: channels.then(Vec::new),
             });
         }
-        crate::limits::admit_swarm("X", points.len(), self.scenarios.len(), self.space.dim())
+        crate::limits::admit_swarm("X", points.len(), scenarios.len(), self.space.dim())
             .map_err(crate::error::bad_input)?;
         let backend = &mut *self.backend;
         if channels {
-            let states: Vec<FlightState> =
-                fly_points_full(backend, &self.space, &self.scenarios, points)?;
+            let states: Vec<FlightState> = fly_points_full(backend, &self.space, scenarios, points)?;
             Ok(Flights {
                 results: states.iter().map(FlightResult::from).collect(),
                 channels: Some(states.iter().map(FlightState::itae).collect()),
             })
         } else {
             Ok(Flights {
-                results: fly_points(backend, &self.space, &self.scenarios, points)?,
+                results: fly_points(backend, &self.space, scenarios, points)?,
                 channels: None,
             })
         }
@@ -143,13 +163,7 @@ impl Problem {
     /// (`cost.aggregate`, failures ranked). `diverged` replaces the cost of
     /// a point that diverged in any scenario.
     pub fn costs(&self, flights: &[FlightResult], diverged: Option<f64>) -> Vec<f64> {
-        flights
-            .chunks(self.scenarios.len())
-            .map(|per_point| match diverged {
-                Some(v) if per_point.iter().any(is_diverged) => v,
-                _ => aggregate(self.cfg.cost.aggregate, per_point),
-            })
-            .collect()
+        costs(self.cfg.cost.aggregate, self.scenarios.len(), flights, diverged)
     }
 
     /// Each flight's own cost (f32 widened): the weighted ITAE, or the
@@ -163,6 +177,22 @@ impl Problem {
             })
             .collect()
     }
+}
+
+/// Each point's aggregate of its `per_point` consecutive flights (see
+/// [`Problem::costs`]): also what a driver that gathered the flights of
+/// several machines aggregates with.
+pub fn costs(agg: Aggregate, per_point: usize, flights: &[FlightResult], diverged: Option<f64>) -> Vec<f64> {
+    if per_point == 0 {
+        return Vec::new();
+    }
+    flights
+        .chunks(per_point)
+        .map(|f| match diverged {
+            Some(v) if f.iter().any(is_diverged) => v,
+            _ => aggregate(agg, f),
+        })
+        .collect()
 }
 
 pub fn is_diverged(f: &FlightResult) -> bool {

@@ -18,6 +18,16 @@ use std::time::Instant;
 /// run per directory, as the CLI locks it). `log`: the per-iteration lines
 /// on stdout. Returns results.json's text.
 pub fn run_tune(cfg: &Config, device: &DeviceSpec, out: Option<&Path>, log: bool) -> Result<String> {
+    run_tune_on(cfg, device.open()?, out, log)
+}
+
+/// [`run_tune`] on a given backend (e.g. a [`super::remote::RemoteBackend`]).
+pub fn run_tune_on(
+    cfg: &Config,
+    mut backend: Box<dyn crate::backend::Backend + Send>,
+    out: Option<&Path>,
+    log: bool,
+) -> Result<String> {
     let start = Instant::now();
     let _lock = match out {
         Some(dir) => {
@@ -26,7 +36,6 @@ pub fn run_tune(cfg: &Config, device: &DeviceSpec, out: Option<&Path>, log: bool
         }
         None => None,
     };
-    let mut backend = device.open()?;
     let mut logger = LogObserver {
         out: std::io::stdout(),
     };

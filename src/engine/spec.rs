@@ -112,6 +112,10 @@ pub struct DeviceSpec {
     pub threads: usize,
     /// Part of the adapter's name.
     pub adapter: Option<String>,
+    /// Exactly this adapter: its place in `quadtune adapters`' list (what a
+    /// Ray worker maps its GPU's PCI bus id to); overrides `adapter`.
+    #[serde(default)]
+    pub adapter_index: Option<usize>,
 }
 
 impl Default for DeviceSpec {
@@ -120,6 +124,7 @@ impl Default for DeviceSpec {
             device: "auto".into(),
             threads: 0,
             adapter: None,
+            adapter_index: None,
         }
     }
 }
@@ -139,6 +144,7 @@ impl DeviceSpec {
         };
         let gpu = GpuOptions {
             adapter: self.adapter.clone(),
+            adapter_index: self.adapter_index,
             ..GpuOptions::default()
         };
         crate::backend::device::select(device, self.threads, &gpu)

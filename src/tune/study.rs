@@ -176,17 +176,182 @@ pub struct Timing {
     pub total_s: f64,
 }
 
-/// Runs (or, resuming, completes) the whole study into `dir`.
+/// Which share of the study's runs a process flies: the runs whose place in
+/// the fixed order (spaces × optimisers × seeds, as `[study]` lists them)
+/// is ≡ `index` mod `count`. `Shard::ALL` is the whole study.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Shard {
+    pub index: usize,
+    pub count: usize,
+}
+
+impl Shard {
+    pub const ALL: Shard = Shard { index: 0, count: 1 };
+
+    /// `I/N` with 0 ≤ I < N.
+    pub fn parse(s: &str) -> Result<Shard> {
+        let bad = || crate::error::bad(format!("--shard {s}: expected I/N with 0 <= I < N (e.g. 0/3), or auto"));
+        let (i, n) = s.split_once('/').ok_or_else(bad)?;
+        let (index, count) = (i.trim().parse().map_err(|_| bad())?, n.trim().parse().map_err(|_| bad())?);
+        if count == 0 || index >= count {
+            return Err(bad());
+        }
+        Ok(Shard { index, count })
+    }
+
+    /// The shard a job array gives this task: Slurm's
+    /// `SLURM_ARRAY_TASK_ID` (less `SLURM_ARRAY_TASK_MIN`) of
+    /// `SLURM_ARRAY_TASK_COUNT`, or a Kubernetes Indexed Job's
+    /// `JOB_COMPLETION_INDEX` of `shards` (`--shards N`; it also overrides
+    /// Slurm's count).
+    pub fn from_env(env: &dyn Fn(&str) -> Option<String>, shards: Option<usize>) -> Result<Shard> {
+        let num = |name: &str| -> Result<Option<usize>> {
+            env(name)
+                .map(|v| {
+                    v.trim().parse::<usize>().map_err(|_| {
+                        crate::error::bad(format!("--shard auto: {name}={v} is not a whole number"))
+                    })
+                })
+                .transpose()
+        };
+        let (index, count) = if let Some(id) = num("SLURM_ARRAY_TASK_ID")? {
+            let min = num("SLURM_ARRAY_TASK_MIN")?.unwrap_or(0);
+            let count = shards.or(num("SLURM_ARRAY_TASK_COUNT")?).ok_or_else(|| {
+                crate::error::bad("--shard auto: SLURM_ARRAY_TASK_COUNT is not set (pass --shards N)")
+            })?;
+            (id.checked_sub(min).ok_or_else(|| {
+                crate::error::bad(format!("--shard auto: SLURM_ARRAY_TASK_ID {id} is below SLURM_ARRAY_TASK_MIN {min}"))
+            })?, count)
+        } else if let Some(i) = num("JOB_COMPLETION_INDEX")? {
+            let count = shards.ok_or_else(|| {
+                crate::error::bad("--shard auto with JOB_COMPLETION_INDEX needs --shards N (the Job's completions)")
+            })?;
+            (i, count)
+        } else {
+            return Err(crate::error::bad(
+                "--shard auto: neither SLURM_ARRAY_TASK_ID nor JOB_COMPLETION_INDEX is set (not in a job array?)",
+            ));
+        };
+        Shard::parse(&format!("{index}/{count}"))
+    }
+
+    fn takes(&self, order: usize) -> bool {
+        order % self.count == self.index
+    }
+}
+
+/// One run of the study, in its fixed order.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct RunKey {
+    pub order: usize,
+    pub space: SpaceKind,
+    pub optimizer: OptimizerKind,
+    pub seed: u64,
+}
+
+impl RunKey {
+    pub fn name(&self) -> String {
+        format!("{} × {} seed {}", self.space, opt_key(self.optimizer), self.seed)
+    }
+
+    /// `runs/{space}-{optimizer}-{seed}.json` under `dir`.
+    pub fn file(&self, dir: &Path) -> PathBuf {
+        run_file(dir, self.space, self.optimizer, self.seed)
+    }
+}
+
+/// Every run of `cfg`'s study, in the fixed order shards count in.
+pub fn plan(cfg: &Config) -> Vec<RunKey> {
+    let st = &cfg.study;
+    let mut out = Vec::new();
+    for &space in &st.spaces {
+        for &optimizer in &st.optimizers {
+            for k in 0..st.seeds {
+                out.push(RunKey {
+                    order: out.len(),
+                    space,
+                    optimizer,
+                    seed: st.seed + k as u64,
+                });
+            }
+        }
+    }
+    out
+}
+
+/// A run as kept in `runs/`: the run, and which quadtune and which
+/// configuration made it, so that `--resume` and `--merge` take only runs
+/// of this study.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunFile {
+    /// "quadtune 0.1.0".
+    pub producer: String,
+    /// The study's configuration fingerprint (`tune::fingerprint`).
+    pub fingerprint: String,
+    pub run: StudyRun,
+}
+
+fn producer() -> String {
+    format!("quadtune {}", env!("CARGO_PKG_VERSION"))
+}
+
+/// Reads `file` as run `key` of the study whose fingerprint is `fingerprint`;
+/// a file of another version, configuration or run is a one-line error.
+pub fn read_run(file: &Path, key: &RunKey, fingerprint: &str) -> Result<StudyRun> {
+    let text = std::fs::read_to_string(file)
+        .with_context(|| format!("reading {}", file.display()))
+        .map_err(crate::error::bad_input)?;
+    let f: RunFile = serde_json::from_str(&text).map_err(|e| {
+        crate::error::bad(format!(
+            "{} is not a run file of this quadtune ({e}); remove it to fly the run again",
+            file.display()
+        ))
+    })?;
+    if f.producer != producer() {
+        return Err(crate::error::bad(format!(
+            "{} was written by {}, not {}: remove it, or merge with that version",
+            file.display(),
+            f.producer,
+            producer()
+        )));
+    }
+    if f.fingerprint != fingerprint {
+        return Err(crate::error::bad(format!(
+            "{} belongs to another study configuration (fingerprint {}, this study's {fingerprint}): use the same --config for every shard and the merge",
+            file.display(),
+            f.fingerprint
+        )));
+    }
+    let r = &f.run;
+    if (r.space, r.optimizer, r.seed) != (key.space, key.optimizer, key.seed) {
+        return Err(crate::error::bad(format!(
+            "{} holds run {} × {} seed {}, not {}",
+            file.display(),
+            r.space,
+            opt_key(r.optimizer),
+            r.seed,
+            key.name()
+        )));
+    }
+    Ok(f.run)
+}
+
+/// Flies (or, resuming, keeps) the runs of `shard` into `dir/runs`, and
+/// returns them in the study's order. A run file from another version or
+/// configuration is refused, never trusted.
 pub fn run(
     cfg: &Config,
     backend: &mut dyn Backend,
     dir: &Path,
+    shard: Shard,
     opts: &RunOptions,
     observers: &mut [&mut dyn Observer<dyn SolverState>],
     progress: &mut dyn FnMut(&str),
-) -> Result<(Study, Timing)> {
+) -> Result<(Vec<StudyRun>, Timing)> {
     let start = Instant::now();
     let st = &cfg.study;
+    let fingerprint = super::fingerprint(cfg);
     let fam = Families::train(cfg)?;
     let robust = cfg.ensemble.training > 0;
     let drawn = robust
@@ -203,106 +368,188 @@ pub fn run(
     crate::fsutil::ensure_dir(&dir.join("runs"))?;
     backend.set_stop(opts.stop.clone());
     let mut timing = Timing::default();
-    let mut combinations = Vec::new();
-    let mut scenarios_n = cfg.tune.scenarios.len();
+    let mut runs = Vec::new();
+    let keys = plan(cfg);
     for &kind in &st.spaces {
+        let mine: Vec<&RunKey> = keys
+            .iter()
+            .filter(|k| k.space == kind && shard.takes(k.order))
+            .collect();
+        if mine.is_empty() {
+            continue;
+        }
         let space = Space::new(kind, cfg, &fam)?;
         let scenarios = if robust {
             scenario_params(cfg, &fam, space.controller, &training)?
         } else {
             tuning_scenarios_of(cfg, &fam, space.controller)?
         };
-        scenarios_n = scenarios.len();
         let held = scenario_params(cfg, &fam, space.controller, &holdout)?;
-        for &opt in &st.optimizers {
-            let mut runs = Vec::new();
-            for k in 0..st.seeds {
-                let seed = st.seed + k as u64;
-                let file = run_file(dir, kind, opt, seed);
-                let name = format!("{kind} × {} seed {seed}", opt_key(opt));
-                if opts.resume && file.exists() {
-                    let text = std::fs::read_to_string(&file)
-                        .with_context(|| format!("reading {}", file.display()))?;
-                    let r: StudyRun = serde_json::from_str(&text)
-                        .with_context(|| format!("{} is not a study run", file.display()))?;
-                    runs.push(r);
-                    progress(&format!("{name}: done before, kept\n"));
-                    continue;
-                }
-                let t = Instant::now();
-                let rc = run_config(cfg, opt, seed, space.dim(), st.flights);
-                let mut problem =
-                    TuneProblem::in_space(space.clone(), scenarios.clone(), &rc, &mut *backend);
-                let ck = file.with_extension("checkpoint.json");
-                let run_opts = RunOptions {
-                    checkpoint: Some(ck.clone()),
-                    resume: opts.resume,
-                    stop: opts.stop.clone(),
-                };
-                let tuned = swarm(
-                    &rc,
-                    &mut problem,
-                    &space.describe(),
-                    Some(&ck),
-                    &run_opts,
-                    observers,
-                )?;
-                let holdout = if held.is_empty() {
-                    None
-                } else {
-                    Some(fly_holdout(&mut *backend, &space, &held, &tuned.best)?)
-                };
-                let r = StudyRun {
-                    space: kind,
-                    optimizer: opt,
-                    seed,
-                    best_cost: tuned.best_cost,
-                    flights: tuned.points * scenarios.len(),
-                    points_per_iteration: rc.optimizer_shape_for(space.dim()).0,
-                    convergence: tuned.history.iter().map(|h| h.best_cost).collect(),
-                    best: tuned.best.clone(),
-                    holdout,
-                };
-                write_atomic(&file, canonical_json(&r)?.as_bytes())?;
-                let _ = std::fs::remove_file(&ck);
-                let secs = t.elapsed().as_secs_f64();
-                progress(&format!(
-                    "{name}: best {:.6} in {} flights, {secs:.1} s\n",
-                    r.best_cost, r.flights
-                ));
-                timing.runs.push((name, secs));
-                runs.push(r);
+        for key in mine {
+            let (opt, seed) = (key.optimizer, key.seed);
+            let file = key.file(dir);
+            let name = key.name();
+            if opts.resume && file.exists() {
+                runs.push(read_run(&file, key, &fingerprint)?);
+                progress(&format!("{name}: done before, kept\n"));
+                continue;
             }
-            combinations.push(Combination {
+            let t = Instant::now();
+            let rc = run_config(cfg, opt, seed, space.dim(), st.flights);
+            let mut problem =
+                TuneProblem::in_space(space.clone(), scenarios.clone(), &rc, &mut *backend);
+            let ck = file.with_extension("checkpoint.json");
+            let run_opts = RunOptions {
+                checkpoint: Some(ck.clone()),
+                resume: opts.resume,
+                stop: opts.stop.clone(),
+            };
+            let tuned = swarm(
+                &rc,
+                &mut problem,
+                &space.describe(),
+                Some(&ck),
+                &run_opts,
+                observers,
+            )?;
+            let holdout = if held.is_empty() {
+                None
+            } else {
+                Some(fly_holdout(&mut *backend, &space, &held, &tuned.best)?)
+            };
+            let r = StudyRun {
                 space: kind,
                 optimizer: opt,
-                dimensions: space.dim(),
-                controller: kind.controller_name(),
-                best_cost: OverSeeds::of(runs.iter().map(|r| r.best_cost)),
-                holdout_median: robust.then(|| {
-                    OverSeeds::of(runs.iter().filter_map(|r| r.holdout.map(|h| h.median)))
-                }),
-                holdout_diverged: robust.then(|| {
-                    runs.iter()
-                        .filter_map(|r| r.holdout.map(|h| h.diverged))
-                        .sum()
-                }),
-                runs,
-            });
+                seed,
+                best_cost: tuned.best_cost,
+                flights: tuned.points * scenarios.len(),
+                points_per_iteration: rc.optimizer_shape_for(space.dim()).0,
+                convergence: tuned.history.iter().map(|h| h.best_cost).collect(),
+                best: tuned.best.clone(),
+                holdout,
+            };
+            let kept = RunFile {
+                producer: producer(),
+                fingerprint: fingerprint.clone(),
+                run: r.clone(),
+            };
+            write_atomic(&file, canonical_json(&kept)?.as_bytes())?;
+            let _ = std::fs::remove_file(&ck);
+            let secs = t.elapsed().as_secs_f64();
+            progress(&format!(
+                "{name}: best {:.6} in {} flights, {secs:.1} s\n",
+                r.best_cost, r.flights
+            ));
+            timing.runs.push((name, secs));
+            runs.push(r);
         }
     }
     backend.set_stop(None);
     timing.total_s = start.elapsed().as_secs_f64();
-    Ok((
-        Study {
-            note: "SPEC §12: every space × optimiser at the same budget; medians and IQR (nearest rank) over seeds",
-            budget_points: st.flights,
-            scenarios: scenarios_n,
-            robust,
-            combinations,
-        },
-        timing,
-    ))
+    runs.sort_by_key(|r| {
+        keys.iter()
+            .position(|k| (k.space, k.optimizer, k.seed) == (r.space, r.optimizer, r.seed))
+    });
+    Ok((runs, timing))
+}
+
+/// The runs of `cfg`'s study gathered from the `runs/` of each directory in
+/// `dirs` (a shard's output directory, or a `runs/` directory itself):
+/// every run present, from this configuration and version; a run found
+/// twice must be byte for byte the same file.
+pub fn gather(cfg: &Config, dirs: &[PathBuf]) -> Result<Vec<StudyRun>> {
+    let fingerprint = super::fingerprint(cfg);
+    let runs_dirs: Vec<PathBuf> = dirs
+        .iter()
+        .map(|d| {
+            if d.join("runs").is_dir() {
+                d.clone()
+            } else if d.file_name().is_some_and(|n| n == "runs") && d.is_dir() {
+                d.parent().map(Path::to_path_buf).unwrap_or_default()
+            } else {
+                d.clone()
+            }
+        })
+        .collect();
+    for (d, orig) in runs_dirs.iter().zip(dirs) {
+        if !d.join("runs").is_dir() {
+            return Err(crate::error::bad(format!(
+                "--merge {}: no runs/ directory there (a shard's --out, or its runs/)",
+                orig.display()
+            )));
+        }
+    }
+    let mut out = Vec::new();
+    for key in plan(cfg) {
+        let found: Vec<PathBuf> = runs_dirs
+            .iter()
+            .map(|d| key.file(d))
+            .filter(|f| f.exists())
+            .collect();
+        let Some(first) = found.first() else {
+            return Err(crate::error::bad(format!(
+                "run {} ({}) is missing from every merged directory: run its shard (index {} mod N)",
+                key.name(),
+                key.file(Path::new("")).display(),
+                key.order
+            )));
+        };
+        let bytes = std::fs::read(first)?;
+        for other in &found[1..] {
+            if std::fs::read(other)? != bytes {
+                return Err(crate::error::bad(format!(
+                    "run {} differs between {} and {}: the same run must give the same bits",
+                    key.name(),
+                    first.display(),
+                    other.display()
+                )));
+            }
+        }
+        out.push(read_run(first, &key, &fingerprint)?);
+    }
+    Ok(out)
+}
+
+/// study.json's content from the whole study's runs, in plan order.
+pub fn assemble(cfg: &Config, runs: &[StudyRun]) -> Result<Study> {
+    let st = &cfg.study;
+    let robust = cfg.ensemble.training > 0;
+    let keys = plan(cfg);
+    if runs.len() != keys.len() {
+        anyhow::bail!("{} runs for a study of {}", runs.len(), keys.len());
+    }
+    let mut combinations = Vec::new();
+    for chunk in runs.chunks(st.seeds.max(1)) {
+        let (kind, opt) = (chunk[0].space, chunk[0].optimizer);
+        let runs = chunk.to_vec();
+        combinations.push(Combination {
+            space: kind,
+            optimizer: opt,
+            dimensions: chunk[0].best.len(),
+            controller: kind.controller_name(),
+            best_cost: OverSeeds::of(runs.iter().map(|r| r.best_cost)),
+            holdout_median: robust
+                .then(|| OverSeeds::of(runs.iter().filter_map(|r| r.holdout.map(|h| h.median)))),
+            holdout_diverged: robust.then(|| {
+                runs.iter()
+                    .filter_map(|r| r.holdout.map(|h| h.diverged))
+                    .sum()
+            }),
+            runs,
+        });
+    }
+    let scenarios = if robust {
+        cfg.ensemble.training
+    } else {
+        cfg.tune.scenarios.len()
+    };
+    Ok(Study {
+        note: "SPEC §12: every space × optimiser at the same budget; medians and IQR (nearest rank) over seeds",
+        budget_points: st.flights,
+        scenarios,
+        robust,
+        combinations,
+    })
 }
 
 /// The best point flown on every held-out scenario (one batch).
