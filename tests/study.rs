@@ -232,6 +232,29 @@ fn shards_merge_into_the_unsharded_study_byte_for_byte() {
         let name = e.unwrap().file_name();
         assert!(read(&auto.join("runs").join(&name)) == read(&shards[1].join("runs").join(&name)));
     }
+    // deploy/slurm's scripts, run as Slurm would run them (its array
+    // variables set by hand), then its merge script.
+    let slurm = dir.path().join("slurm");
+    let script = |name: &str, task: Option<&str>| {
+        let mut c = Command::new("bash");
+        c.arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("deploy/slurm").join(name))
+            .env("QUADTUNE", env!("CARGO_BIN_EXE_quadtune"))
+            .env("QUADTUNE_CONFIG", &cfg)
+            .env("QUADTUNE_OUT", &slurm)
+            .env("QUADTUNE_DEVICE", "cpu")
+            .env("SLURM_CPUS_PER_TASK", "1");
+        if let Some(t) = task {
+            c.env("SLURM_ARRAY_TASK_ID", t)
+                .env("SLURM_ARRAY_TASK_MIN", "0")
+                .env("SLURM_ARRAY_TASK_COUNT", "3");
+        }
+        c.output().unwrap()
+    };
+    for t in ["0", "1", "2"] {
+        assert_ok(&script("study.sbatch", Some(t)));
+    }
+    assert_ok(&script("merge.sbatch", None));
+    assert!(read(&whole.join("study.json")) == read(&slurm.join("study.json")));
     // Shard 2 holds runs 2, 5, 8, …: the third seed of the first combination.
     assert!(shards[2].join("runs/scaling-pso-2022.json").exists());
 }
@@ -245,30 +268,29 @@ fn a_merge_refuses_missing_and_foreign_runs_and_resume_checks_them_too() {
     assert_ok(&study(&cfg, &a, &["--device", "cpu", "--shard", "0/2"]));
     let merged = dir.path().join("m");
     let o = study(&cfg, &merged, &["--merge", a.to_str().unwrap()]);
-    assert_bad_input(&o);
-    let e = stderr(&o);
-    assert!(e.contains("is missing") && e.contains("scaling × pso seed"), "{e}");
+    assert_bad_input(&o, "run scaling × pso seed 2021 (runs/scaling-pso-2021.json) is missing");
     // The other shard, flown with another config: refused by fingerprint.
     let b = dir.path().join("b");
     assert_ok(&study(&other, &b, &["--device", "cpu", "--shard", "1/2"]));
     let o = study(&cfg, &merged, &["--merge", a.to_str().unwrap(), b.to_str().unwrap()]);
-    assert_bad_input(&o);
-    assert!(stderr(&o).contains("another study configuration"), "{}", stderr(&o));
+    assert_bad_input(&o, "belongs to another study configuration");
     // --resume does not trust it either.
     for e in std::fs::read_dir(b.join("runs")).unwrap() {
         let p = e.unwrap().path();
         std::fs::copy(&p, a.join("runs").join(p.file_name().unwrap())).unwrap();
     }
     let o = study(&cfg, &a, &["--device", "cpu", "--resume"]);
-    assert_bad_input(&o);
-    assert!(stderr(&o).contains("another study configuration"), "{}", stderr(&o));
+    assert_bad_input(&o, "belongs to another study configuration");
     // Bad --shard values.
     for bad in ["3/3", "1", "a/b", "0/0"] {
         let o = study(&cfg, &a, &["--device", "cpu", "--shard", bad]);
-        assert_bad_input(&o);
-        assert!(stderr(&o).contains("expected I/N"), "{bad}: {}", stderr(&o));
+        assert_bad_input(&o, "expected I/N");
     }
-    let o = study(&cfg, &a, &["--device", "cpu", "--shard", "auto"]);
-    assert_bad_input(&o);
-    assert!(stderr(&o).contains("not in a job array"), "{}", stderr(&o));
+    let o = Command::new(env!("CARGO_BIN_EXE_quadtune"))
+        .args(["study", "--config", cfg.to_str().unwrap(), "--out", a.to_str().unwrap(), "--shard", "auto"])
+        .env_remove("SLURM_ARRAY_TASK_ID")
+        .env_remove("JOB_COMPLETION_INDEX")
+        .output()
+        .unwrap();
+    assert_bad_input(&o, "not in a job array");
 }
