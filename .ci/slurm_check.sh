@@ -48,6 +48,8 @@ export SLURM_CONF="$dir/slurm.conf"
 cleanup() {
   [ -f "$dir/slurmd.pid" ] && kill "$(cat "$dir/slurmd.pid")" 2>/dev/null || true
   [ -f "$dir/slurmctld.pid" ] && kill "$(cat "$dir/slurmctld.pid")" 2>/dev/null || true
+  sleep 1
+  rm -rf "$dir"
 }
 trap cleanup EXIT
 mkdir -p /etc/munge /run/munge /var/log/munge /var/lib/munge
@@ -87,4 +89,3 @@ for f in study.json study.md study_convergence.png; do
   cmp "$dir/whole/$f" "$dir/sharded/$f" || { cat "$dir"/*.out >&2; echo "slurm check: $f differs" >&2; exit 1; }
 done
 echo "slurm check: a 3-task array job and its afterok merge job wrote the unsharded study byte for byte"
-rm -rf "$dir"
