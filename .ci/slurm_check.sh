@@ -57,6 +57,10 @@ mkdir -p /etc/munge /run/munge /var/log/munge /var/lib/munge
 chown -R munge:munge /etc/munge /run/munge /var/log/munge /var/lib/munge
 chmod 400 /etc/munge/munge.key
 pgrep -x munged >/dev/null || su -s /bin/sh munge -c munged
+for _ in $(seq 1 10); do
+  munge -n 2>/dev/null | unmunge >/dev/null 2>&1 && break
+  sleep 1
+done
 munge -n | unmunge >/dev/null
 slurmctld -f "$SLURM_CONF"
 slurmd -f "$SLURM_CONF"
