@@ -39,7 +39,10 @@ fn own_venv(python: &Path) -> PathBuf {
     let venv = root().join("target/python-venv");
     let py = venv.join("bin/python");
     if !py.exists() {
-        run(Command::new(python).args(["-m", "venv"]).arg(&venv), "python3 -m venv");
+        run(
+            Command::new(python).args(["-m", "venv"]).arg(&venv),
+            "python3 -m venv",
+        );
         run(
             Command::new(&py)
                 .args(["-m", "pip", "install", "-q", "-r"])
@@ -66,7 +69,14 @@ fn own_venv(python: &Path) -> PathBuf {
         .expect("maturin wrote a wheel");
     run(
         Command::new(&py)
-            .args(["-m", "pip", "install", "-q", "--force-reinstall", "--no-deps"])
+            .args([
+                "-m",
+                "pip",
+                "install",
+                "-q",
+                "--force-reinstall",
+                "--no-deps",
+            ])
             .arg(&wheel),
         "pip install the wheel",
     );
@@ -95,7 +105,14 @@ fn python_package_tests() {
             .env("PYTHONDONTWRITEBYTECODE", "1");
     };
     let mut c = Command::new(&py);
-    c.args(["-m", "pytest", "-q", "-p", "no:cacheprovider", "--ignore=test_ray.py"]);
+    c.args([
+        "-m",
+        "pytest",
+        "-q",
+        "-p",
+        "no:cacheprovider",
+        "--ignore=test_ray.py",
+    ]);
     pytest(&mut c);
     run(&mut c, "pytest python/tests");
 
@@ -105,16 +122,31 @@ fn python_package_tests() {
         .status()
         .is_ok_and(|s| s.success());
     if !netns {
-        assert!(!ci, "the Ray tests need `unshare -n` and `ip` (root, iproute2) under CI");
-        eprintln!("skipped: python/tests/test_ray.py needs a network namespace (unshare -n, as root)");
+        assert!(
+            !ci,
+            "the Ray tests need `unshare -n` and `ip` (root, iproute2) under CI"
+        );
+        eprintln!(
+            "skipped: python/tests/test_ray.py needs a network namespace (unshare -n, as root)"
+        );
         return;
     }
     let mut c = Command::new("unshare");
     c.args(["-n", "sh", "-c", "ip link set lo up && exec \"$0\" \"$@\""])
         .arg(&py)
-        .args(["-m", "pytest", "-q", "-p", "no:cacheprovider", "test_ray.py"])
+        .args([
+            "-m",
+            "pytest",
+            "-q",
+            "-p",
+            "no:cacheprovider",
+            "test_ray.py",
+        ])
         .env("QUADTUNE_RAY_NETNS", "1")
         .env("RAY_USAGE_STATS_ENABLED", "0");
     pytest(&mut c);
-    run(&mut c, "pytest python/tests/test_ray.py (in a network namespace)");
+    run(
+        &mut c,
+        "pytest python/tests/test_ray.py (in a network namespace)",
+    );
 }

@@ -197,7 +197,11 @@ fn shards_merge_into_the_unsharded_study_byte_for_byte() {
     let mut shards = Vec::new();
     for i in 0..3 {
         let out = dir.path().join(format!("shard{i}"));
-        let o = study(&cfg, &out, &["--device", "cpu", "--shard", &format!("{i}/3")]);
+        let o = study(
+            &cfg,
+            &out,
+            &["--device", "cpu", "--shard", &format!("{i}/3")],
+        );
         assert_ok(&o);
         assert!(!out.join("study.json").exists(), "a shard writes runs only");
         // 3 spaces × 2 optimisers × 3 seeds = 18 runs: 6 per shard.
@@ -214,7 +218,13 @@ fn shards_merge_into_the_unsharded_study_byte_for_byte() {
     // Slurm's array variables pick the same shard as --shard 1/3.
     let auto = dir.path().join("auto");
     let o = Command::new(env!("CARGO_BIN_EXE_quadtune"))
-        .args(["study", "--config", cfg.to_str().unwrap(), "--out", auto.to_str().unwrap()])
+        .args([
+            "study",
+            "--config",
+            cfg.to_str().unwrap(),
+            "--out",
+            auto.to_str().unwrap(),
+        ])
         .args(["--device", "cpu", "--shard", "auto"])
         .env("SLURM_ARRAY_TASK_ID", "11")
         .env("SLURM_ARRAY_TASK_MIN", "10")
@@ -223,7 +233,10 @@ fn shards_merge_into_the_unsharded_study_byte_for_byte() {
         .unwrap();
     assert_ok(&o);
     let names = |d: &Path| {
-        let mut v: Vec<_> = std::fs::read_dir(d.join("runs")).unwrap().map(|e| e.unwrap().file_name()).collect();
+        let mut v: Vec<_> = std::fs::read_dir(d.join("runs"))
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
         v.sort();
         v
     };
@@ -237,12 +250,16 @@ fn shards_merge_into_the_unsharded_study_byte_for_byte() {
     let slurm = dir.path().join("slurm");
     let script = |name: &str, task: Option<&str>| {
         let mut c = Command::new("bash");
-        c.arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("deploy/slurm").join(name))
-            .env("QUADTUNE", env!("CARGO_BIN_EXE_quadtune"))
-            .env("QUADTUNE_CONFIG", &cfg)
-            .env("QUADTUNE_OUT", &slurm)
-            .env("QUADTUNE_DEVICE", "cpu")
-            .env("SLURM_CPUS_PER_TASK", "1");
+        c.arg(
+            Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("deploy/slurm")
+                .join(name),
+        )
+        .env("QUADTUNE", env!("CARGO_BIN_EXE_quadtune"))
+        .env("QUADTUNE_CONFIG", &cfg)
+        .env("QUADTUNE_OUT", &slurm)
+        .env("QUADTUNE_DEVICE", "cpu")
+        .env("SLURM_CPUS_PER_TASK", "1");
         if let Some(t) = task {
             c.env("SLURM_ARRAY_TASK_ID", t)
                 .env("SLURM_ARRAY_TASK_MIN", "0")
@@ -268,11 +285,18 @@ fn a_merge_refuses_missing_and_foreign_runs_and_resume_checks_them_too() {
     assert_ok(&study(&cfg, &a, &["--device", "cpu", "--shard", "0/2"]));
     let merged = dir.path().join("m");
     let o = study(&cfg, &merged, &["--merge", a.to_str().unwrap()]);
-    assert_bad_input(&o, "run scaling × pso seed 2021 (runs/scaling-pso-2021.json) is missing");
+    assert_bad_input(
+        &o,
+        "run scaling × pso seed 2021 (runs/scaling-pso-2021.json) is missing",
+    );
     // The other shard, flown with another config: refused by fingerprint.
     let b = dir.path().join("b");
     assert_ok(&study(&other, &b, &["--device", "cpu", "--shard", "1/2"]));
-    let o = study(&cfg, &merged, &["--merge", a.to_str().unwrap(), b.to_str().unwrap()]);
+    let o = study(
+        &cfg,
+        &merged,
+        &["--merge", a.to_str().unwrap(), b.to_str().unwrap()],
+    );
     assert_bad_input(&o, "belongs to another study configuration");
     // --resume does not trust it either.
     for e in std::fs::read_dir(b.join("runs")).unwrap() {
@@ -287,7 +311,15 @@ fn a_merge_refuses_missing_and_foreign_runs_and_resume_checks_them_too() {
         assert_bad_input(&o, "expected I/N");
     }
     let o = Command::new(env!("CARGO_BIN_EXE_quadtune"))
-        .args(["study", "--config", cfg.to_str().unwrap(), "--out", a.to_str().unwrap(), "--shard", "auto"])
+        .args([
+            "study",
+            "--config",
+            cfg.to_str().unwrap(),
+            "--out",
+            a.to_str().unwrap(),
+            "--shard",
+            "auto",
+        ])
         .env_remove("SLURM_ARRAY_TASK_ID")
         .env_remove("JOB_COMPLETION_INDEX")
         .output()

@@ -47,6 +47,9 @@ pub fn source(config: Option<&Bound<'_, PyAny>>, preset: Option<String>) -> PyRe
 }
 
 /// The validated config (errors: [`Failure::Config`]).
-pub fn load(source: &ConfigSource, overrides: &Overrides) -> Result<quadtune::config::Config, Failure> {
+pub fn load(
+    source: &ConfigSource,
+    overrides: &Overrides,
+) -> Result<quadtune::config::Config, Failure> {
     load_config(source, overrides).map_err(Failure::config)
 }

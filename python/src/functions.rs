@@ -68,15 +68,29 @@ pub fn simulate<'py>(
     let s = &sim.flight.samples;
     let out = PyDict::new(py);
     out.set_item("t", column(py, s.iter().map(|x| x.t)))?;
-    for (i, name) in ["x", "y", "z", "phi", "theta", "psi", "vx", "vy", "vz", "p", "q", "r"].iter().enumerate() {
+    for (i, name) in [
+        "x", "y", "z", "phi", "theta", "psi", "vx", "vy", "vz", "p", "q", "r",
+    ]
+    .iter()
+    .enumerate()
+    {
         out.set_item(*name, column(py, s.iter().map(|x| x.state[i])))?;
     }
     for i in 0..4 {
-        out.set_item(format!("omega{}", i + 1), column(py, s.iter().map(|x| x.rotor[i])))?;
+        out.set_item(
+            format!("omega{}", i + 1),
+            column(py, s.iter().map(|x| x.rotor[i])),
+        )?;
     }
     for (i, axis) in quadtune::channels::REFERENCE_AXES.iter().enumerate() {
-        out.set_item(format!("{axis}_ref"), column(py, s.iter().map(|x| x.raw[i])))?;
-        out.set_item(format!("{axis}_filt"), column(py, s.iter().map(|x| x.pref[i])))?;
+        out.set_item(
+            format!("{axis}_ref"),
+            column(py, s.iter().map(|x| x.raw[i])),
+        )?;
+        out.set_item(
+            format!("{axis}_filt"),
+            column(py, s.iter().map(|x| x.pref[i])),
+        )?;
     }
     let metrics = PyDict::new(py);
     for (ch, m) in &sim.metrics {
@@ -142,12 +156,7 @@ pub fn tune<'py>(
         ensemble,
         holdout,
     };
-    let device = DeviceSpec {
-        device: device.to_string(),
-        threads: threads.unwrap_or(0),
-        adapter,
-        adapter_index: None,
-    };
+    let device = DeviceSpec::of(device, threads, adapter, None);
     let json = py.detach(|| {
         guard(|| {
             let mut cfg = config::load(&source, &Overrides::default())?;
@@ -157,7 +166,12 @@ pub fn tune<'py>(
                 Some(f) => remote_backend(f, _backend_name.unwrap_or_else(|| "remote".into())),
                 None => device.open()?,
             };
-            Ok(quadtune::engine::run_tune::run_tune_on(&cfg, backend, out.as_deref(), log)?)
+            Ok(quadtune::engine::run_tune::run_tune_on(
+                &cfg,
+                backend,
+                out.as_deref(),
+                log,
+            )?)
         })
     })?;
     py.import("json")?.call_method1("loads", (json,))
@@ -213,13 +227,14 @@ pub struct Backend {
 impl Backend {
     #[new]
     #[pyo3(signature = (device="auto", threads=None, adapter=None, adapter_index=None))]
-    fn new(py: Python<'_>, device: &str, threads: Option<usize>, adapter: Option<String>, adapter_index: Option<usize>) -> PyResult<Backend> {
-        let spec = DeviceSpec {
-            device: device.to_string(),
-            threads: threads.unwrap_or(0),
-            adapter,
-            adapter_index,
-        };
+    fn new(
+        py: Python<'_>,
+        device: &str,
+        threads: Option<usize>,
+        adapter: Option<String>,
+        adapter_index: Option<usize>,
+    ) -> PyResult<Backend> {
+        let spec = DeviceSpec::of(device, threads, adapter, adapter_index);
         let b = py.detach(|| guard(|| Ok(spec.open()?)))?;
         Ok(Backend {
             name: b.describe(),
@@ -233,11 +248,20 @@ impl Backend {
     }
 
     /// Flies an encoded batch; returns its outcomes' bytes in pair order.
-    fn fly<'py>(&self, py: Python<'py>, scenarios: Vec<u8>, gains: Vec<u8>, controllers: Vec<u8>, full: bool) -> PyResult<Bound<'py, pyo3::types::PyBytes>> {
+    fn fly<'py>(
+        &self,
+        py: Python<'py>,
+        scenarios: Vec<u8>,
+        gains: Vec<u8>,
+        controllers: Vec<u8>,
+        full: bool,
+    ) -> PyResult<Bound<'py, pyo3::types::PyBytes>> {
         let out = py.detach(|| {
             guard(|| {
                 let mut g = self.inner.lock().unwrap_or_else(|e| e.into_inner());
-                let b = g.as_mut().ok_or_else(|| Failure::Input("this Backend is closed".into()))?;
+                let b = g
+                    .as_mut()
+                    .ok_or_else(|| Failure::Input("this Backend is closed".into()))?;
                 let batch = quadtune::engine::remote::EncodedBatch {
                     scenarios: &scenarios,
                     gains: &gains,

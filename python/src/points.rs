@@ -23,10 +23,16 @@ pub fn extract(x: &Bound<'_, PyAny>, dim: usize) -> PyResult<Rows> {
     };
     let (data, shape) = if let Ok(a) = arr.cast::<PyArrayDyn<f64>>() {
         let r = a.readonly();
-        (r.as_array().iter().copied().collect::<Vec<f64>>(), r.shape().to_vec())
+        (
+            r.as_array().iter().copied().collect::<Vec<f64>>(),
+            r.shape().to_vec(),
+        )
     } else if let Ok(a) = arr.cast::<PyArrayDyn<f32>>() {
         let r = a.readonly();
-        (r.as_array().iter().map(|v| *v as f64).collect(), r.shape().to_vec())
+        (
+            r.as_array().iter().map(|v| *v as f64).collect(),
+            r.shape().to_vec(),
+        )
     } else {
         let dtype = arr
             .getattr("dtype")
@@ -37,8 +43,16 @@ pub fn extract(x: &Bound<'_, PyAny>, dim: usize) -> PyResult<Rows> {
         )));
     };
     match shape.as_slice() {
-        [d] if *d == dim => Ok(Rows { data, n: 1, single: true }),
-        [n, d] if *d == dim => Ok(Rows { data, n: *n, single: false }),
+        [d] if *d == dim => Ok(Rows {
+            data,
+            n: 1,
+            single: true,
+        }),
+        [n, d] if *d == dim => Ok(Rows {
+            data,
+            n: *n,
+            single: false,
+        }),
         _ => Err(PyValueError::new_err(format!(
             "X must have shape (n, {dim}) or ({dim},), not {shape:?}"
         ))),

@@ -15,8 +15,8 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 use quadtune::controllers::Families;
-use quadtune::engine::spec::{space_kind, DeviceSpec, Overrides, ProblemSpec, ScenarioSet};
 use quadtune::engine::problem::{is_diverged, Flights};
+use quadtune::engine::spec::{space_kind, DeviceSpec, Overrides, ProblemSpec, ScenarioSet};
 use quadtune::error::bad_input;
 use std::sync::{Mutex, MutexGuard};
 
@@ -80,15 +80,24 @@ impl Problem {
         self.inner.lock().unwrap_or_else(|e| e.into_inner())
     }
 
-    /// Checks X and flies it (GIL released): the checked points' flights.
-    fn fly(&self, py: Python<'_>, x: &Bound<'_, PyAny>, clip: bool, channels: bool) -> PyResult<(points::Rows, Flights)> {
+    /// Checks X and flies it on scenarios `range` (all when None), GIL
+    /// released: the checked points' flights.
+    fn fly(
+        &self,
+        py: Python<'_>,
+        x: &Bound<'_, PyAny>,
+        clip: bool,
+        channels: bool,
+        range: Option<std::ops::Range<usize>>,
+    ) -> PyResult<(points::Rows, Flights)> {
         let rows = points::extract(x, self.meta.dim)?;
+        let range = range.unwrap_or(0..self.meta.n_scenarios);
         let flights = py.detach(|| {
             guard(|| {
                 let mut g = self.lock();
                 let p = g.as_mut().ok_or_else(closed)?;
                 let pts = p.points(&rows.data, clip)?;
-                Ok(p.fly(&pts, channels)?)
+                Ok(p.fly_scenarios(&pts, range, channels)?)
             })
         })?;
         Ok((rows, flights))
@@ -133,12 +142,7 @@ impl Problem {
         };
         let space = space_kind(space).map_err(Failure::from)?;
         let set: ScenarioSet = scenarios.parse().map_err(Failure::from)?;
-        let device = DeviceSpec {
-            device: device.to_string(),
-            threads: threads.unwrap_or(0),
-            adapter,
-            adapter_index: None,
-        };
+        let device = DeviceSpec::of(device, threads, adapter, None);
         let spec = py.detach(|| {
             guard(|| {
                 let cfg = config::load(&source, &overrides)?;
@@ -229,7 +233,7 @@ impl Problem {
         diverged: Option<f64>,
         clip: bool,
     ) -> PyResult<Bound<'py, PyAny>> {
-        let (rows, flights) = self.fly(py, x, clip, false)?;
+        let (rows, flights) = self.fly(py, x, clip, false, None)?;
         let s = self.meta.n_scenarios;
         if per_scenario {
             let v = self.with(|p| p.flight_costs(&flights.results, diverged))?;
@@ -255,20 +259,44 @@ impl Problem {
         diverged: Option<f64>,
         clip: bool,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let (rows, flights) = self.fly(py, x, clip, channels)?;
+        let (rows, flights) = self.fly(py, x, clip, channels, None)?;
         let (n, s) = (rows.n, self.meta.n_scenarios);
-        let (costs, per_flight) =
-            self.with(|p| (p.costs(&flights.results, diverged), p.flight_costs(&flights.results, diverged)))?;
+        let (costs, per_flight) = self.with(|p| {
+            (
+                p.costs(&flights.results, diverged),
+                p.flight_costs(&flights.results, diverged),
+            )
+        })?;
         let div: Vec<bool> = flights.results.iter().map(is_diverged).collect();
         let steps: Vec<u32> = flights.results.iter().map(|f| f.steps_flown()).collect();
         let out = PyDict::new(py);
         out.set_item("cost", costs.into_pyarray(py))?;
-        out.set_item("flight_cost", Array2::from_shape_vec((n, s), per_flight).map_err(shape_error)?.into_pyarray(py))?;
-        out.set_item("diverged", Array2::from_shape_vec((n, s), div).map_err(shape_error)?.into_pyarray(py))?;
-        out.set_item("steps_flown", Array2::from_shape_vec((n, s), steps).map_err(shape_error)?.into_pyarray(py))?;
+        out.set_item(
+            "flight_cost",
+            Array2::from_shape_vec((n, s), per_flight)
+                .map_err(shape_error)?
+                .into_pyarray(py),
+        )?;
+        out.set_item(
+            "diverged",
+            Array2::from_shape_vec((n, s), div)
+                .map_err(shape_error)?
+                .into_pyarray(py),
+        )?;
+        out.set_item(
+            "steps_flown",
+            Array2::from_shape_vec((n, s), steps)
+                .map_err(shape_error)?
+                .into_pyarray(py),
+        )?;
         if let Some(ch) = flights.channels {
             let flat: Vec<f64> = ch.iter().flatten().copied().collect();
-            out.set_item("itae", Array3::from_shape_vec((n, s, 6), flat).map_err(shape_error)?.into_pyarray(py))?;
+            out.set_item(
+                "itae",
+                Array3::from_shape_vec((n, s, 6), flat)
+                    .map_err(shape_error)?
+                    .into_pyarray(py),
+            )?;
         }
         Ok(out)
     }
@@ -286,15 +314,7 @@ impl Problem {
         stop: usize,
         clip: bool,
     ) -> PyResult<Bound<'py, PyTuple>> {
-        let rows = points::extract(x, self.meta.dim)?;
-        let flights = py.detach(|| {
-            guard(|| {
-                let mut g = self.lock();
-                let p = g.as_mut().ok_or_else(closed)?;
-                let pts = p.points(&rows.data, clip)?;
-                Ok(p.fly_scenarios(&pts, start..stop, false)?)
-            })
-        })?;
+        let (rows, flights) = self.fly(py, x, clip, false, Some(start..stop))?;
         let k = stop.saturating_sub(start);
         let r = &flights.results;
         let cost: Vec<f64> = r.iter().map(|f| f.cost as f64).collect();
@@ -304,9 +324,18 @@ impl Problem {
         PyTuple::new(
             py,
             [
-                Array2::from_shape_vec((n, k), cost).map_err(shape_error)?.into_pyarray(py).into_any(),
-                Array2::from_shape_vec((n, k), div).map_err(shape_error)?.into_pyarray(py).into_any(),
-                Array2::from_shape_vec((n, k), steps).map_err(shape_error)?.into_pyarray(py).into_any(),
+                Array2::from_shape_vec((n, k), cost)
+                    .map_err(shape_error)?
+                    .into_pyarray(py)
+                    .into_any(),
+                Array2::from_shape_vec((n, k), div)
+                    .map_err(shape_error)?
+                    .into_pyarray(py)
+                    .into_any(),
+                Array2::from_shape_vec((n, k), steps)
+                    .map_err(shape_error)?
+                    .into_pyarray(py)
+                    .into_any(),
             ],
         )
     }
@@ -315,7 +344,12 @@ impl Problem {
     /// flying it: (n, dim) float64, so a driver reports a bad row by its
     /// place in the whole X before splitting it.
     #[pyo3(signature = (x, *, clip=false))]
-    fn _check<'py>(&self, py: Python<'py>, x: &Bound<'py, PyAny>, clip: bool) -> PyResult<Bound<'py, numpy::PyArray2<f64>>> {
+    fn _check<'py>(
+        &self,
+        py: Python<'py>,
+        x: &Bound<'py, PyAny>,
+        clip: bool,
+    ) -> PyResult<Bound<'py, numpy::PyArray2<f64>>> {
         let rows = points::extract(x, self.meta.dim)?;
         let checked = guard(|| {
             let g = self.lock();
@@ -323,7 +357,9 @@ impl Problem {
             Ok(p.points(&rows.data, clip)?)
         })?;
         let flat: Vec<f64> = checked.into_iter().flatten().collect();
-        Ok(Array2::from_shape_vec((rows.n, self.meta.dim), flat).map_err(shape_error)?.into_pyarray(py))
+        Ok(Array2::from_shape_vec((rows.n, self.meta.dim), flat)
+            .map_err(shape_error)?
+            .into_pyarray(py))
     }
 
     /// The spec (settings and trained ANFIS) as JSON, as a pickle carries it.
@@ -351,7 +387,10 @@ impl Problem {
     /// rebuilt Problem opens its own backend and flies the same bits.
     fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<(Bound<'py, PyAny>, (String,))> {
         let module = py.import("quadtune._quadtune")?;
-        Ok((module.getattr("_rebuild_problem")?, (self.meta.spec_json.clone(),)))
+        Ok((
+            module.getattr("_rebuild_problem")?,
+            (self.meta.spec_json.clone(),),
+        ))
     }
 
     fn __repr__(&self) -> String {
@@ -417,7 +456,9 @@ pub fn _aggregate<'py>(
         .map_err(|e| Failure::Input(format!("aggregate: {e}")))?;
     let (c, d) = (flight_cost.as_array(), diverged.as_array());
     if c.shape() != d.shape() {
-        return Err(PyValueError::new_err("flight_cost and diverged differ in shape"));
+        return Err(PyValueError::new_err(
+            "flight_cost and diverged differ in shape",
+        ));
     }
     let s = c.shape()[1];
     let flights: Vec<quadtune::backend::FlightResult> = c

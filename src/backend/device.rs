@@ -16,7 +16,11 @@ pub enum Device {
 /// Builds the backend for `device`. `threads` = 0 uses every core. With
 /// `Auto`, a GPU that cannot be opened is reported in one line on stderr and
 /// the CPU is used; with `Gpu` it is an error (exit status 2).
-pub fn select(device: Device, threads: usize, gpu: &gpu::GpuOptions) -> Result<Box<dyn Backend + Send>> {
+pub fn select(
+    device: Device,
+    threads: usize,
+    gpu: &gpu::GpuOptions,
+) -> Result<Box<dyn Backend + Send>> {
     match device {
         Device::Cpu => Ok(Box::new(cpu::CpuBackend::new(threads)?)),
         Device::Gpu => match gpu::GpuBackend::new(gpu) {

@@ -64,7 +64,10 @@ mod tests {
             "X row 1, dimension 1 (a.y): 2 is outside [0, 1] (clip=True clamps onto the box)"
         );
         let e = check(&[f64::NAN, 0.5], 2, &lo, &hi, &names(), true).unwrap_err();
-        assert!(e.to_string().contains("row 0, dimension 0 (a.x): NaN"), "{e}");
+        assert!(
+            e.to_string().contains("row 0, dimension 0 (a.x): NaN"),
+            "{e}"
+        );
         let e = check(&[0.5, 0.5, 0.5], 2, &lo, &hi, &names(), false).unwrap_err();
         assert!(e.to_string().contains("3 numbers"), "{e}");
     }

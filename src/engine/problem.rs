@@ -12,7 +12,9 @@ use crate::ensemble::{sample, stress, Scenario, Split};
 use crate::error::bad;
 use crate::kernel::flight::{FlightState, Status};
 use crate::kernel::params::FlightParams;
-use crate::tune::problem::{aggregate, fly_points, fly_points_full, scenario_params, tuning_scenarios_of};
+use crate::tune::problem::{
+    aggregate, fly_points, fly_points_full, scenario_params, tuning_scenarios_of,
+};
 use crate::tune::space::Space;
 use anyhow::Result;
 
@@ -146,7 +148,8 @@ impl Problem {
             .map_err(crate::error::bad_input)?;
         let backend = &mut *self.backend;
         if channels {
-            let states: Vec<FlightState> = fly_points_full(backend, &self.space, scenarios, points)?;
+            let states: Vec<FlightState> =
+                fly_points_full(backend, &self.space, scenarios, points)?;
             Ok(Flights {
                 results: states.iter().map(FlightResult::from).collect(),
                 channels: Some(states.iter().map(FlightState::itae).collect()),
@@ -163,7 +166,12 @@ impl Problem {
     /// (`cost.aggregate`, failures ranked). `diverged` replaces the cost of
     /// a point that diverged in any scenario.
     pub fn costs(&self, flights: &[FlightResult], diverged: Option<f64>) -> Vec<f64> {
-        costs(self.cfg.cost.aggregate, self.scenarios.len(), flights, diverged)
+        costs(
+            self.cfg.cost.aggregate,
+            self.scenarios.len(),
+            flights,
+            diverged,
+        )
     }
 
     /// Each flight's own cost (f32 widened): the weighted ITAE, or the
@@ -182,7 +190,12 @@ impl Problem {
 /// Each point's aggregate of its `per_point` consecutive flights (see
 /// [`Problem::costs`]): also what a driver that gathered the flights of
 /// several machines aggregates with.
-pub fn costs(agg: Aggregate, per_point: usize, flights: &[FlightResult], diverged: Option<f64>) -> Vec<f64> {
+pub fn costs(
+    agg: Aggregate,
+    per_point: usize,
+    flights: &[FlightResult],
+    diverged: Option<f64>,
+) -> Vec<f64> {
     if per_point == 0 {
         return Vec::new();
     }
@@ -215,15 +228,14 @@ fn scenario_set(
             return Ok((params, names));
         }
         ScenarioSet::Training => sample::first(cfg, Split::Training, e.training),
-        ScenarioSet::Holdout if e.holdout == 0 => {
-            return Err(bad(
-                "scenarios='holdout' needs held-out scenarios: set holdout=M (or [ensemble] holdout)",
-            ))
-        }
+        ScenarioSet::Holdout if e.holdout == 0 => return Err(bad(
+            "scenarios='holdout' needs held-out scenarios: set holdout=M (or [ensemble] holdout)",
+        )),
         ScenarioSet::Holdout => sample::first(cfg, Split::Holdout, e.holdout),
         ScenarioSet::Stress => stress::stress_set(cfg),
     };
     let refs: Vec<&Scenario> = drawn.iter().collect();
-    let params = scenario_params(cfg, fam, space.controller, &refs).map_err(crate::error::bad_input)?;
+    let params =
+        scenario_params(cfg, fam, space.controller, &refs).map_err(crate::error::bad_input)?;
     Ok((params, drawn.iter().map(|s| s.name.clone()).collect()))
 }

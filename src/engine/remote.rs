@@ -79,9 +79,15 @@ impl Backend for RemoteBackend {
 fn decode<T: bytemuck::Pod>(what: &str, bytes: &[u8]) -> Result<Vec<T>> {
     let size = std::mem::size_of::<T>();
     if bytes.len() % size != 0 {
-        return Err(bad(format!("{what}: {} bytes is not a whole number of {size}-byte records", bytes.len())));
+        return Err(bad(format!(
+            "{what}: {} bytes is not a whole number of {size}-byte records",
+            bytes.len()
+        )));
     }
-    Ok(bytes.chunks_exact(size).map(bytemuck::pod_read_unaligned).collect())
+    Ok(bytes
+        .chunks_exact(size)
+        .map(bytemuck::pod_read_unaligned)
+        .collect())
 }
 
 /// A worker's share: flies the encoded batch on `backend` and returns its

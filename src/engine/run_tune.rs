@@ -17,7 +17,12 @@ use std::time::Instant;
 /// Tunes `cfg` on `device`; writes everything into `out` when given (one
 /// run per directory, as the CLI locks it). `log`: the per-iteration lines
 /// on stdout. Returns results.json's text.
-pub fn run_tune(cfg: &Config, device: &DeviceSpec, out: Option<&Path>, log: bool) -> Result<String> {
+pub fn run_tune(
+    cfg: &Config,
+    device: &DeviceSpec,
+    out: Option<&Path>,
+    log: bool,
+) -> Result<String> {
     run_tune_on(cfg, device.open()?, out, log)
 }
 

@@ -34,7 +34,11 @@ fn controller(key: &str) -> Result<Controller> {
     [Controller::Pid, Controller::Anfis, Controller::AnfisI]
         .into_iter()
         .find(|c| c.key() == key)
-        .ok_or_else(|| bad(format!("unknown controller '{key}' (expected: pid, anfis, anfis-i)")))
+        .ok_or_else(|| {
+            bad(format!(
+                "unknown controller '{key}' (expected: pid, anfis, anfis-i)"
+            ))
+        })
 }
 
 fn point_controller(space: SpaceKind) -> &'static str {
@@ -89,7 +93,10 @@ pub fn simulate(
             let names = sp.names();
             let x = super::points::check(x, sp.dim(), &sp.lower, &sp.upper, &names, false)?;
             if x.len() != 1 {
-                return Err(bad(format!("point: one point of dimension {} expected", sp.dim())));
+                return Err(bad(format!(
+                    "point: one point of dimension {} expected",
+                    sp.dim()
+                )));
             }
             let (flight, metrics) = fly_point(&cfg, &families, &sp, &x[0])?;
             Ok(Simulation {

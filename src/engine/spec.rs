@@ -100,7 +100,11 @@ pub fn space_kind(s: &str) -> Result<SpaceKind> {
     SpaceKind::ALL
         .into_iter()
         .find(|k| k.key() == s)
-        .ok_or_else(|| bad(format!("unknown space '{s}' (expected: scaling, pid, anfis)")))
+        .ok_or_else(|| {
+            bad(format!(
+                "unknown space '{s}' (expected: scaling, pid, anfis)"
+            ))
+        })
 }
 
 /// Where the flights fly: `--device`, `--threads`, `--adapter`.
@@ -130,6 +134,22 @@ impl Default for DeviceSpec {
 }
 
 impl DeviceSpec {
+    /// `device` ("cpu", "gpu", "auto"; checked when opened), `threads`
+    /// (None = every core), an adapter name part, an adapter index.
+    pub fn of(
+        device: &str,
+        threads: Option<usize>,
+        adapter: Option<String>,
+        adapter_index: Option<usize>,
+    ) -> DeviceSpec {
+        DeviceSpec {
+            device: device.to_string(),
+            threads: threads.unwrap_or(0),
+            adapter,
+            adapter_index,
+        }
+    }
+
     /// The backend it names, opened (its device and pipelines built once).
     pub fn open(&self) -> Result<Box<dyn crate::backend::Backend + Send>> {
         let device = match self.device.as_str() {
@@ -170,7 +190,12 @@ pub struct ProblemSpec {
 pub const FORMAT: &str = "quadtune-problem";
 
 impl ProblemSpec {
-    pub fn new(cfg: &Config, space: SpaceKind, scenarios: ScenarioSet, device: DeviceSpec) -> ProblemSpec {
+    pub fn new(
+        cfg: &Config,
+        space: SpaceKind,
+        scenarios: ScenarioSet,
+        device: DeviceSpec,
+    ) -> ProblemSpec {
         ProblemSpec {
             format: FORMAT.into(),
             version: env!("CARGO_PKG_VERSION").into(),
@@ -188,10 +213,13 @@ impl ProblemSpec {
 
     /// A spec written by [`ProblemSpec::to_json`] of this quadtune version.
     pub fn from_json(text: &str) -> Result<ProblemSpec> {
-        let spec: ProblemSpec =
-            serde_json::from_str(text).map_err(|e| bad(format!("not a pickled quadtune Problem: {e}")))?;
+        let spec: ProblemSpec = serde_json::from_str(text)
+            .map_err(|e| bad(format!("not a pickled quadtune Problem: {e}")))?;
         if spec.format != FORMAT {
-            return Err(bad(format!("not a pickled quadtune Problem (format '{}')", spec.format)));
+            return Err(bad(format!(
+                "not a pickled quadtune Problem (format '{}')",
+                spec.format
+            )));
         }
         if spec.version != env!("CARGO_PKG_VERSION") {
             return Err(bad(format!(

@@ -20,8 +20,8 @@
 pub mod bench;
 pub mod beyond;
 pub mod beyond_report;
-pub mod problem;
 pub mod overrides;
+pub mod problem;
 pub mod results;
 pub mod run_info;
 pub mod search;

@@ -38,7 +38,6 @@ pub struct RunInfo {
     pub particle_steps_per_s: f64,
 }
 
-
 /// What [`write`] wrote.
 pub struct Written {
     pub results: Results,

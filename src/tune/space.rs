@@ -179,9 +179,7 @@ impl Space {
         };
         match self.kind {
             SpaceKind::Scaling => vec![false; self.dim()],
-            SpaceKind::Pid => (0..self.dim())
-                .map(|d| zero_family(d / 3, d % 3))
-                .collect(),
+            SpaceKind::Pid => (0..self.dim()).map(|d| zero_family(d / 3, d % 3)).collect(),
             SpaceKind::Anfis => {
                 let mut out = vec![false; SCALING_GAINS];
                 out.extend(self.fis_scale.iter().map(|s| *s == 0.0));

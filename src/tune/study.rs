@@ -190,9 +190,16 @@ impl Shard {
 
     /// `I/N` with 0 ≤ I < N.
     pub fn parse(s: &str) -> Result<Shard> {
-        let bad = || crate::error::bad(format!("--shard {s}: expected I/N with 0 <= I < N (e.g. 0/3), or auto"));
+        let bad = || {
+            crate::error::bad(format!(
+                "--shard {s}: expected I/N with 0 <= I < N (e.g. 0/3), or auto"
+            ))
+        };
         let (i, n) = s.split_once('/').ok_or_else(bad)?;
-        let (index, count) = (i.trim().parse().map_err(|_| bad())?, n.trim().parse().map_err(|_| bad())?);
+        let (index, count) = (
+            i.trim().parse().map_err(|_| bad())?,
+            n.trim().parse().map_err(|_| bad())?,
+        );
         if count == 0 || index >= count {
             return Err(bad());
         }
@@ -217,7 +224,9 @@ impl Shard {
         let (index, count) = if let Some(id) = num("SLURM_ARRAY_TASK_ID")? {
             let min = num("SLURM_ARRAY_TASK_MIN")?.unwrap_or(0);
             let count = shards.or(num("SLURM_ARRAY_TASK_COUNT")?).ok_or_else(|| {
-                crate::error::bad("--shard auto: SLURM_ARRAY_TASK_COUNT is not set (pass --shards N)")
+                crate::error::bad(
+                    "--shard auto: SLURM_ARRAY_TASK_COUNT is not set (pass --shards N)",
+                )
             })?;
             (id.checked_sub(min).ok_or_else(|| {
                 crate::error::bad(format!("--shard auto: SLURM_ARRAY_TASK_ID {id} is below SLURM_ARRAY_TASK_MIN {min}"))
@@ -251,7 +260,12 @@ pub struct RunKey {
 
 impl RunKey {
     pub fn name(&self) -> String {
-        format!("{} × {} seed {}", self.space, opt_key(self.optimizer), self.seed)
+        format!(
+            "{} × {} seed {}",
+            self.space,
+            opt_key(self.optimizer),
+            self.seed
+        )
     }
 
     /// `runs/{space}-{optimizer}-{seed}.json` under `dir`.
