@@ -35,6 +35,7 @@ fn flights(c: &mut Criterion) {
             bch.iter(|| {
                 b.run(&Batch {
                     controllers: &[],
+                    thresholds: &[],
                     scenarios: &params,
                     gains: &gains,
                 })
@@ -51,6 +52,7 @@ fn flights(c: &mut Criterion) {
                 bch.iter(|| {
                     gpu.run(&Batch {
                         controllers: &[],
+                        thresholds: &[],
                         scenarios: &params,
                         gains: &gains,
                     })
@@ -75,6 +77,7 @@ fn ensemble_batch(c: &mut Criterion) {
     g.throughput(Throughput::Elements((64 * 16) as u64 * STEPS as u64));
     let batch = Batch {
         controllers: &[],
+        thresholds: &[],
         scenarios: &params,
         gains: &gains,
     };

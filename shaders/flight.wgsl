@@ -105,6 +105,10 @@ struct Dispatch {
 // One controller per particle, read when PER_PARTICLE is on (else a
 // one-element placeholder).
 @group(0) @binding(5) var<storage, read> controllers: array<ParticleController>;
+// One pruning threshold per slot of this chunk (index: local), read when PRUNE is on (else a one-element
+// placeholder): the flight stops, PRUNED, once its running weighted ITAE
+// reaches it (the twin of `prune_check` in src/kernel/flight.rs).
+@group(0) @binding(6) var<storage, read> thresholds: array<f32>;
 
 // Realism terms compiled in (pipeline-overridable; the host sets them from
 // the batch's scenarios, so the paper's plant runs without their code). The
@@ -116,17 +120,21 @@ override LAG: bool = true;
 override PER_PARTICLE: bool = false;
 // o() hides partial results from the optimiser (the exact kernel's default).
 override OPAQUE: bool = true;
+// The batch carries pruning thresholds (`thresholds`).
+override PRUNE: bool = false;
 
 // `Status` codes (src/kernel/flight.rs).
 const FLYING: u32 = 0u;
 const FINISHED: u32 = 1u;
 const DIVERGED: u32 = 2u;
+const PRUNED: u32 = 3u;
 // `Mode` codes (src/kernel/params.rs).
 const MODE_PID: u32 = 0u;
 const MODE_ANFIS: u32 = 1u;
 const MODE_ANFIS_I: u32 = 2u;
 const ITAE_BLOCK: u32 = 1000u;
 const PENALTY: f32 = 1.0e30f;
+const PRUNE_EVERY: u32 = 100u;
 // The ANFIS block of one family (src/kernel/anfis_layout.rs): centres and
 // 1/(2σ²) of e's and ė's 3 MFs, then (p, q, r) per rule, then one pad.
 const ANFIS_E_CENTRES: u32 = 0u;
@@ -580,13 +588,9 @@ fn diverge(fp: ptr<function, FlightParams>, st: ptr<function, FlightState>, k: u
     (*st).cost = PENALTY * o(2.0f - o(f32(k) / f32((*fp).n_steps)));
 }
 
-fn finish(fp: ptr<function, FlightParams>, st: ptr<function, FlightState>) {
-    let t = o(f32((*fp).n_steps) * (*fp).dt);
-    let rpsi = reference(fp, 3u, t);
-    if (!inside(fp, (*st).rel_state, (*st).rel_state[5] - rpsi)) {
-        diverge(fp, st, (*fp).n_steps);
-        return;
-    }
+// The weighted ITAE so far: a finished flight's cost, and the running cost
+// pruning compares (never decreasing: non-negative terms, monotone rounding).
+fn weighted_itae(fp: ptr<function, FlightParams>, st: ptr<function, FlightState>) -> f32 {
     let w = (*fp).weights;
     let i0 = (*st).itae[0] + (*st).block[0];
     let i1 = (*st).itae[1] + (*st).block[1];
@@ -594,7 +598,31 @@ fn finish(fp: ptr<function, FlightParams>, st: ptr<function, FlightState>) {
     let i3 = (*st).itae[3] + (*st).block[3];
     let i4 = (*st).itae[4] + (*st).block[4];
     let i5 = (*st).itae[5] + (*st).block[5];
-    let cost = o(o(o(o(o(w[0] * i0 + w[1] * i1) + w[2] * i2) + w[3] * i3) + w[4] * i4) + w[5] * i5);
+    return o(o(o(o(o(w[0] * i0 + w[1] * i1) + w[2] * i2) + w[3] * i3) + w[4] * i4) + w[5] * i5);
+}
+
+// Every PRUNE_EVERY steps before the horizon: a flying flight whose running
+// cost reached its threshold stops, PRUNED, with that cost.
+fn prune_check(fp: ptr<function, FlightParams>, st: ptr<function, FlightState>, threshold: f32) {
+    if ((*st).status != FLYING || (*st).step % PRUNE_EVERY != 0u || (*st).step >= (*fp).n_steps) {
+        return;
+    }
+    let running = weighted_itae(fp, st);
+    if (running >= threshold) {
+        (*st).status = PRUNED;
+        (*st).diverged_at = (*st).step;
+        (*st).cost = running;
+    }
+}
+
+fn finish(fp: ptr<function, FlightParams>, st: ptr<function, FlightState>) {
+    let t = o(f32((*fp).n_steps) * (*fp).dt);
+    let rpsi = reference(fp, 3u, t);
+    if (!inside(fp, (*st).rel_state, (*st).rel_state[5] - rpsi)) {
+        diverge(fp, st, (*fp).n_steps);
+        return;
+    }
+    let cost = weighted_itae(fp, st);
     if (non_finite(cost) || cost >= PENALTY) {
         diverge(fp, st, (*fp).n_steps);
         return;
@@ -780,8 +808,15 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     }
     let end = min(st.step + dispatch.steps, fp.n_steps);
     // The one loop: at most `dispatch.steps` iterations per invocation.
+    var threshold = 0.0f;
+    if (PRUNE) {
+        threshold = thresholds[local];
+    }
     while (st.status == FLYING && st.step < end) {
         step(&fp, g0, &st);
+        if (PRUNE) {
+            prune_check(&fp, &st, threshold);
+        }
     }
     if (st.status == FLYING && st.step == fp.n_steps) {
         finish(&fp, &st);

@@ -84,8 +84,8 @@ fn bench_measures_each_kernel_variant_in_one_run() {
 }
 
 /// `bench --tune`: the default swarm phase timed per path, counting the
-/// flights the optimiser flies and the steps actually flown; both lane
-/// widths find the same best cost.
+/// flights the optimiser flies and the steps actually flown, with pruning
+/// off and then on: the same best cost, no more steps with pruning.
 #[test]
 fn bench_tune_times_the_swarm_phase_on_each_path() {
     let dir = tempfile::tempdir().unwrap();
@@ -95,8 +95,6 @@ fn bench_tune_times_the_swarm_phase_on_each_path() {
         "--tune",
         "--device",
         "cpu",
-        "--cpu-lanes",
-        "8,16",
         "--json",
         "--config",
         cfg.to_str().unwrap(),
@@ -105,15 +103,17 @@ fn bench_tune_times_the_swarm_phase_on_each_path() {
     let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
     let rows = v.as_array().unwrap();
     assert_eq!(rows.len(), 2);
-    for r in rows {
-        assert_eq!(r["flights"], 72, "24 particles × 3 iterations");
-        let steps = r["particle_steps"].as_u64().unwrap();
-        assert!(steps > 0 && steps <= 72 * 1000, "{steps}");
-    }
-    assert_eq!(rows[0]["best_cost"], rows[1]["best_cost"]);
-    assert_eq!(rows[0]["particle_steps"], rows[1]["particle_steps"]);
-    common::assert_bad_input(
-        &quadtune(&["bench", "--tune", "--device", "cpu", "--cpu-lanes", "4"]),
-        "--cpu-lanes: 4 is not 8 or 16",
+    assert_eq!(
+        (rows[0]["prune"].as_str(), rows[1]["prune"].as_str()),
+        (Some("off"), Some("on"))
     );
+    assert_eq!(rows[0]["flights"], 72, "24 particles × 3 iterations");
+    assert!(rows[1]["flights"].as_u64().unwrap() >= 72);
+    let steps: Vec<u64> = rows
+        .iter()
+        .map(|r| r["particle_steps"].as_u64().unwrap())
+        .collect();
+    assert!(steps[0] > 0 && steps[0] <= 72 * 1000, "{steps:?}");
+    assert!(steps[1] <= steps[0], "pruning flew more: {steps:?}");
+    assert_eq!(rows[0]["best_cost"], rows[1]["best_cost"]);
 }

@@ -29,6 +29,7 @@ fn eight_lanes_equal_the_scalar_reference_bit_for_bit() {
     let gains = random_swarm(203, 5, cfg.tune.lower, cfg.tune.upper);
     let batch = Batch {
         controllers: &[],
+        thresholds: &[],
         scenarios: &sc,
         gains: &gains,
     };
@@ -44,16 +45,9 @@ fn eight_lanes_equal_the_scalar_reference_bit_for_bit() {
         .unwrap()
         .run(&batch)
         .unwrap();
-    // Sixteen lanes: AVX-512 where the CPU has it, the portable code elsewhere
-    // (the same bits either way).
-    let lanes16 = CpuBackend::with_width(2, Width::Lanes16)
-        .unwrap()
-        .run(&batch)
-        .unwrap();
     for (name, other) in [
         ("8 lanes, 1 thread", &lanes1),
         ("8 lanes, 2 threads", &lanes2),
-        ("16 lanes, 2 threads", &lanes16),
     ] {
         let c = compare(&scalar, other, 203, 2);
         assert_eq!(c.bit_identical, c.pairs, "{name}: {c:?}");

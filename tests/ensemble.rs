@@ -173,13 +173,10 @@ fn a_robust_run_is_identical_with_one_and_two_threads_and_reports_every_controll
     );
     let v: serde_json::Value = serde_json::from_str(&a.0).unwrap();
     let h = &v["holdout"];
-    for c in [
-        "PID",
-        "ANFIS",
-        "ANFIS+I",
-        "PSO-ANFIS+I (nominal)",
-        "PSO-ANFIS+I (robust)",
-    ] {
+    // Every space of tune.spaces is tuned nominally and robustly, and all
+    // nine controllers are validated.
+    assert_eq!(quadtune::tune::validate::CONTENDERS.len(), 9);
+    for c in quadtune::tune::validate::CONTENDERS {
         for ch in ["x", "y", "z", "psi", "cost"] {
             let s = &h[c][ch];
             let (m, p, x) = (s["median"].as_f64(), s["p90"].as_f64(), s["max"].as_f64());
@@ -322,9 +319,17 @@ fn the_robust_preset_and_the_count_overrides_drive_tune_and_bench() {
     assert_eq!(e.of_split(Split::Training).len(), 2);
     assert_eq!(e.of_split(Split::Holdout).len(), 1);
     assert!(out.join("holdout_cost.png").exists());
-    assert!(std::fs::read_to_string(out.join("table.md"))
-        .unwrap()
-        .contains("## Held-out validation (1 scenarios"));
+    let table = std::fs::read_to_string(out.join("table.md")).unwrap();
+    assert!(table.contains("## Held-out validation (1 scenarios"));
+    // PSO-PID and PSO-ANFIS tuned robustly too: in beyond.json and table.md.
+    assert!(table.contains("| PSO-PID (robust) |") && table.contains("| PSO-ANFIS (robust) |"));
+    assert!(table.contains("Tuned robustly"));
+    let b: serde_json::Value = serde_json::from_slice(&read(&out.join("beyond.json"))).unwrap();
+    for space in ["pid", "anfis"] {
+        let r = &b["spaces"][space]["robust"];
+        assert_eq!(r["scenarios"], 2, "{space}: {r}");
+        assert!(r["best_cost"].as_f64().is_some(), "{space}: {r}");
+    }
 
     let o = quadtune(&[
         "bench",

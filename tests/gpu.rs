@@ -100,13 +100,15 @@ fn shader_constants_match_the_rust_constants() {
     use naga::Literal::{F32, U32};
     use quadtune::kernel::anfis_layout as layout;
     use quadtune::kernel::flight::Status;
-    use quadtune::kernel::params::{Mode, ITAE_BLOCK, PENALTY};
+    use quadtune::kernel::params::{Mode, ITAE_BLOCK, PENALTY, PRUNE_EVERY};
     let m = module();
     let u = |v: usize| U32(v as u32);
     for (name, want) in [
         ("FLYING", U32(Status::Flying as u32)),
         ("FINISHED", U32(Status::Finished as u32)),
         ("DIVERGED", U32(Status::Diverged as u32)),
+        ("PRUNED", U32(Status::Pruned as u32)),
+        ("PRUNE_EVERY", U32(PRUNE_EVERY)),
         ("MODE_PID", U32(Mode::Pid as u32)),
         ("MODE_ANFIS", U32(Mode::Anfis as u32)),
         ("MODE_ANFIS_I", U32(Mode::AnfisI as u32)),
@@ -178,6 +180,7 @@ fn five_hundred_particles_are_bit_identical_over_the_full_flight() {
     let (sc, gains) = swarm_batch(&cfg, 500);
     let batch = Batch {
         controllers: &[],
+        thresholds: &[],
         scenarios: &sc,
         gains: &gains,
     };
@@ -242,6 +245,7 @@ fn a_true_plant_and_a_disturbed_start_are_bit_identical() {
     let gains = random_swarm(200, 1, cfg.tune.lower, cfg.tune.upper);
     let batch = Batch {
         controllers: &[],
+        thresholds: &[],
         scenarios: &sc,
         gains: &gains,
     };
@@ -291,6 +295,7 @@ fn chunked_pairs_and_payload_scenarios_are_bit_identical() {
     let (sc, gains) = swarm_batch(&cfg, 200);
     let batch = Batch {
         controllers: &[],
+        thresholds: &[],
         scenarios: &sc,
         gains: &gains,
     };
@@ -313,6 +318,7 @@ fn a_two_dimensional_grid_flies_every_pair_once() {
     let (sc, gains) = swarm_batch(&cfg, 500);
     let batch = Batch {
         controllers: &[],
+        thresholds: &[],
         scenarios: &sc,
         gains: &gains,
     };
@@ -369,6 +375,7 @@ fn a_truncated_dispatch_is_an_error_not_a_result() {
     let (sc, gains) = swarm_batch(&cfg, 3);
     let batch = Batch {
         controllers: &[],
+        thresholds: &[],
         scenarios: &sc,
         gains: &gains[..1],
     };

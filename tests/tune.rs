@@ -338,6 +338,7 @@ fn robust_cost_aggregates_the_scenarios() {
         let st = backend
             .run(&Batch {
                 controllers: &[],
+                thresholds: &[],
                 scenarios: &sc,
                 gains: &gains,
             })

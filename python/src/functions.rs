@@ -155,6 +155,7 @@ pub fn tune<'py>(
             .map_err(Failure::from)?,
         ensemble,
         holdout,
+        prune: None,
     };
     let device = DeviceSpec::of(device, threads, adapter, None);
     let json = py.detach(|| {

@@ -53,12 +53,14 @@ pub fn measure(
     let gains = bench_swarm(particles, 7);
     backend.run(&Batch {
         controllers: &[],
+        thresholds: &[],
         scenarios: &scenarios[..1],
         gains: &gains[..particles.min(64)],
     })?;
     let t = Instant::now();
     let results = backend.run_results(&Batch {
         controllers: &[],
+        thresholds: &[],
         scenarios,
         gains: &gains,
     })?;

@@ -1,17 +1,25 @@
 //! The CPU backend: the f32 kernel (`kernel::flight`) over all pairs in
 //! parallel with rayon, the flights of a scenario in groups the vector units
-//! fly in lockstep: sixteen per [`F32x16`] group with AVX-512, eight per
-//! [`F32x8`] group with AVX2 (the widest the CPU has, chosen at run time).
-//! Lane i of a group computes exactly what the scalar reference computes for
-//! that flight, so the bits depend neither on the lane width nor on the
-//! thread count (tested).
+//! fly in lockstep: eight per [`F32x8`] group, compiled for AVX2 where the
+//! CPU has it (checked at run time). Lane i of a group computes exactly what
+//! the scalar reference computes for that flight, so the bits depend
+//! neither on the lane width nor on the thread count (tested).
+//!
+//! There is no 16-lane AVX-512 type any more: as written (arrays of lanes,
+//! masks as lane words) it flew at half the 8-lane rate on both AVX-512
+//! CPUs it was measured on (Zen 4: 6.3 vs 15.2 M particle-steps/s; an Intel
+//! Xeon: 5.2 vs 11.0 on one thread), its 512-bit values moving through
+//! memory. Making it pay needs mask registers and inlined lane operations,
+//! checked on an AVX-512 machine, which this project's machines no longer
+//! are; a type that only costs build time and is slower where it runs was
+//! removed rather than kept as an option nobody should pick.
 
 use super::{Backend, Batch};
 use crate::kernel::controller::{ParticleController, PerLane};
 use crate::kernel::flight::{
-    advance, advance_lanes, advance_lanes_with, init_state, FlightLanes, FlightState,
+    advance_lanes, advance_lanes_with, init_state, FlightLanes, FlightState,
 };
-use crate::kernel::lane::{F32x16, F32x8, Lane};
+use crate::kernel::lane::{F32x8, Lane};
 use crate::kernel::params::{FlightParams, Gains};
 use anyhow::{Context, Result};
 use bytemuck::Zeroable;
@@ -26,14 +34,12 @@ pub enum Width {
     Scalar,
     /// Eight flights per group (AVX2 when the CPU has it).
     Lanes8,
-    /// Sixteen flights per group (AVX-512 when the CPU has it).
-    Lanes16,
 }
 
 impl Width {
-    /// The groups of `lanes` flights (1, 8 or 16).
+    /// The groups of `lanes` flights (1 or 8).
     pub fn of(lanes: usize) -> Option<Width> {
-        [Width::Scalar, Width::Lanes8, Width::Lanes16]
+        [Width::Scalar, Width::Lanes8]
             .into_iter()
             .find(|w| w.lanes() == lanes)
     }
@@ -43,7 +49,6 @@ impl Width {
         match self {
             Width::Scalar => 1,
             Width::Lanes8 => 8,
-            Width::Lanes16 => 16,
         }
     }
 }
@@ -55,10 +60,7 @@ pub struct CpuBackend {
 }
 
 impl CpuBackend {
-    /// `threads` = 0: one per core. Flies 8-lane groups: on this project's
-    /// AMD EPYC (Zen 4, AVX-512 double-pumped) 16-lane AVX-512 groups flew
-    /// at 0.7× the AVX2 rate (`bench --cpu-lanes 8,16`), so the wider type is
-    /// there to be chosen (`Width::Lanes16`), not the default.
+    /// `threads` = 0: one per core. Flies 8-lane groups.
     pub fn new(threads: usize) -> Result<CpuBackend> {
         CpuBackend::with_width(threads, Width::Lanes8)
     }
@@ -87,11 +89,12 @@ fn fly_group<L: Lane>(
     fp: &FlightParams,
     gains: &[Gains],
     ctl: Option<&[ParticleController]>,
+    thr: &[f32],
     out: &mut [FlightState],
 ) {
     let g: [L; 12] = std::array::from_fn(|d| L::from_fn(|i| gains[i][d]));
     let init = vec![init_state(fp); L::WIDTH];
-    let mut l = FlightLanes::<L>::pack(&init);
+    let mut l = FlightLanes::<L>::pack(&init).with_thresholds(L::from_fn(|i| thr[i]));
     match ctl {
         None => advance_lanes(fp, &g, &mut l, fp.n_steps, &mut ()),
         Some(c) => {
@@ -110,60 +113,30 @@ unsafe fn fly8_avx2(
     p: &FlightParams,
     gains: &[Gains],
     ctl: Option<&[ParticleController]>,
+    thr: &[f32],
     out: &mut [FlightState],
 ) {
-    fly_group::<F32x8>(p, gains, ctl, out)
+    fly_group::<F32x8>(p, gains, ctl, thr, out)
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
-unsafe fn fly16_avx512(
-    p: &FlightParams,
-    gains: &[Gains],
-    ctl: Option<&[ParticleController]>,
-    out: &mut [FlightState],
-) {
-    fly_group::<F32x16>(p, gains, ctl, out)
-}
-
-/// Whether this CPU runs 16-lane AVX-512 groups.
-fn has_avx512() -> bool {
-    #[cfg(target_arch = "x86_64")]
-    {
-        std::arch::is_x86_feature_detected!("avx512f")
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        false
-    }
-}
-
-/// Flies one group of `width` (8 or 16) lanes with the widest instructions
-/// the CPU has for it.
+/// Flies one group of 8 lanes with the widest instructions the CPU has
+/// for it.
 fn fly_dispatch(
-    width: usize,
     p: &FlightParams,
     gains: &[Gains],
     ctl: Option<&[ParticleController]>,
+    thr: &[f32],
     out: &mut [FlightState],
 ) {
     #[cfg(target_arch = "x86_64")]
     {
-        if width == 16 && has_avx512() {
-            // SAFETY: the CPU supports AVX-512F (checked just above).
-            unsafe { fly16_avx512(p, gains, ctl, out) };
-            return;
-        }
-        if width == 8 && std::arch::is_x86_feature_detected!("avx2") {
+        if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU supports AVX2 (checked just above).
-            unsafe { fly8_avx2(p, gains, ctl, out) };
+            unsafe { fly8_avx2(p, gains, ctl, thr, out) };
             return;
         }
     }
-    match width {
-        16 => fly_group::<F32x16>(p, gains, ctl, out),
-        _ => fly_group::<F32x8>(p, gains, ctl, out),
-    }
+    fly_group::<F32x8>(p, gains, ctl, thr, out)
 }
 
 impl Backend for CpuBackend {
@@ -180,8 +153,6 @@ impl Backend for CpuBackend {
                 "8 lanes, avx2"
             }
             Width::Lanes8 => "8 lanes",
-            Width::Lanes16 if has_avx512() => "16 lanes, avx512",
-            Width::Lanes16 => "16 lanes",
         };
         format!("cpu ({} threads, {w})", self.threads())
     }
@@ -200,9 +171,10 @@ impl Backend for CpuBackend {
                     .map(|pair| {
                         let p = pair / n_scenarios;
                         let fp = batch.scenario_for(&batch.scenarios[pair % n_scenarios], p);
-                        let mut st = init_state(&fp);
-                        advance(&fp, &batch.gains[p], &mut st, fp.n_steps, &mut ());
-                        st
+                        let init = FlightLanes::<f32>::pack(&[init_state(&fp)]);
+                        let mut l = init.with_thresholds(batch.threshold(pair));
+                        advance_lanes(&fp, &batch.gains[p], &mut l, fp.n_steps, &mut ());
+                        l.unpack(0)
                     })
                     .collect()
             }));
@@ -221,11 +193,14 @@ impl Backend for CpuBackend {
                     let first = grp * w;
                     let at = |i: usize| (first + i).min(n_particles - 1);
                     let gains: Vec<Gains> = (0..w).map(|i| batch.gains[at(i)]).collect();
+                    let thr: Vec<f32> = (0..w)
+                        .map(|i| batch.threshold(at(i) * n_scenarios + sc))
+                        .collect();
                     let ctl: Option<Vec<ParticleController>> = (!batch.controllers.is_empty())
                         .then(|| (0..w).map(|i| batch.controllers[at(i)]).collect());
                     let mut out = vec![FlightState::zeroed(); w];
                     if !stopped_now() {
-                        fly_dispatch(w, &batch.scenarios[sc], &gains, ctl.as_deref(), &mut out);
+                        fly_dispatch(&batch.scenarios[sc], &gains, ctl.as_deref(), &thr, &mut out);
                     }
                     (sc, first, out)
                 })

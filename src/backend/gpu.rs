@@ -264,6 +264,8 @@ struct Buffers {
     controllers: wgpu::Buffer,
     states: wgpu::Buffer,
     results: wgpu::Buffer,
+    /// One pruning threshold per slot of a chunk.
+    thresholds: wgpu::Buffer,
     readback: wgpu::Buffer,
     uniform: wgpu::Buffer,
     bind_group: wgpu::BindGroup,
@@ -282,7 +284,7 @@ pub struct GpuBackend {
     /// particles bring their own controllers (`terms` bits), built on first
     /// use: the shader's `override` flags turn the unused code off, so the
     /// paper's plant runs the code it always ran.
-    pipelines: [Option<wgpu::ComputePipeline>; 16],
+    pipelines: [Option<wgpu::ComputePipeline>; 32],
     layout: wgpu::BindGroupLayout,
     buffers: Option<Buffers>,
     chunk_steps: u32,
@@ -302,6 +304,8 @@ const NOISE: usize = 2;
 const LAG: usize = 4;
 /// Not a realism term: the particles fly their own controllers.
 const PER_PARTICLE: usize = 8;
+/// Nor this: the flights carry pruning thresholds.
+const PRUNE: usize = 16;
 
 /// The terms any scenario of `batch` uses, and its controllers.
 fn terms(batch: &Batch) -> usize {
@@ -309,6 +313,10 @@ fn terms(batch: &Batch) -> usize {
         0
     } else {
         PER_PARTICLE
+    } | if batch.thresholds.is_empty() {
+        0
+    } else {
+        PRUNE
     };
     batch.scenarios.iter().fold(own, |t, p| {
         t | if p.air != 0 { AIR } else { 0 }
@@ -334,6 +342,7 @@ fn build_pipeline(
         ("NOISE", on(NOISE)),
         ("LAG", on(LAG)),
         ("PER_PARTICLE", on(PER_PARTICLE)),
+        ("PRUNE", on(PRUNE)),
         ("OPAQUE", if kernel == Kernel::Exact { 1.0 } else { 0.0 }),
     ];
     let own;
@@ -453,6 +462,7 @@ impl GpuBackend {
                 storage_entry(2, false),
                 storage_entry(4, false),
                 storage_entry(5, true),
+                storage_entry(6, true),
                 wgpu::BindGroupLayoutEntry {
                     binding: 3,
                     visibility: wgpu::ShaderStages::COMPUTE,
@@ -566,6 +576,7 @@ impl GpuBackend {
             U::STORAGE | U::COPY_DST | U::COPY_SRC,
         );
         let results = buf("results", qc as u64 * RESULT, U::STORAGE | U::COPY_SRC);
+        let thresholds = buf("thresholds", qc as u64 * 4, U::STORAGE | U::COPY_DST);
         let readback = buf("readback", qc as u64 * STATE, U::MAP_READ | U::COPY_DST);
         let uniform = buf("dispatch", 16, U::UNIFORM | U::COPY_DST);
         let bind_group = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
@@ -596,6 +607,10 @@ impl GpuBackend {
                     binding: 5,
                     resource: controllers.as_entire_binding(),
                 },
+                wgpu::BindGroupEntry {
+                    binding: 6,
+                    resource: thresholds.as_entire_binding(),
+                },
             ],
         });
         self.buffers = Some(Buffers {
@@ -604,6 +619,7 @@ impl GpuBackend {
             controllers,
             states,
             results,
+            thresholds,
             readback,
             uniform,
             bind_group,
@@ -652,6 +668,16 @@ impl GpuBackend {
         };
         self.queue
             .write_buffer(&b.uniform, 0, bytemuck::bytes_of(&d));
+        if !batch.thresholds.is_empty() {
+            // Slot s = scenario × particles + particle is pair
+            // particle × scenarios + scenario.
+            let (np, ns) = (batch.gains.len(), batch.scenarios.len());
+            let thr: Vec<f32> = (first..first + n)
+                .map(|slot| batch.thresholds[(slot % np) * ns + slot / np])
+                .collect();
+            self.queue
+                .write_buffer(&b.thresholds, 0, bytemuck::cast_slice(&thr));
+        }
         let groups = (n as u32).div_ceil(WORKGROUP);
         let gx = groups.min(self.max_groups);
         let gy = groups.div_ceil(gx);

@@ -28,6 +28,10 @@ pub struct Batch<'a> {
     /// paper's scaling space). Else one per particle, flown in place of the
     /// scenario's (the `pid` and `anfis` spaces).
     pub controllers: &'a [ParticleController],
+    /// Empty: every flight flies to the end. Else one per pair (pair
+    /// order): the flight may stop, `Pruned`, once its running weighted ITAE
+    /// reaches it (+∞: never).
+    pub thresholds: &'a [f32],
 }
 
 impl<'a> Batch<'a> {
@@ -37,6 +41,7 @@ impl<'a> Batch<'a> {
             scenarios,
             gains,
             controllers: &[],
+            thresholds: &[],
         }
     }
 
@@ -46,6 +51,16 @@ impl<'a> Batch<'a> {
             controllers,
             ..self
         }
+    }
+
+    /// A pruning threshold per pair (there must be one per pair).
+    pub fn with_thresholds(self, thresholds: &'a [f32]) -> Batch<'a> {
+        Batch { thresholds, ..self }
+    }
+
+    /// Pair `pair`'s pruning threshold (+∞ without thresholds).
+    pub fn threshold(&self, pair: usize) -> f32 {
+        self.thresholds.get(pair).copied().unwrap_or(f32::INFINITY)
     }
 
     /// The controller particle `p` flies in scenario `fp`.
@@ -64,6 +79,16 @@ impl<'a> Batch<'a> {
                 self.controllers.len(),
                 self.gains.len()
             );
+        }
+        if !self.thresholds.is_empty() && self.thresholds.len() != self.pairs() {
+            anyhow::bail!(
+                "{} pruning thresholds for {} flights (one each, or none)",
+                self.thresholds.len(),
+                self.pairs()
+            );
+        }
+        if self.thresholds.iter().any(|t| t.is_nan()) {
+            anyhow::bail!("a pruning threshold is NaN");
         }
         Ok(())
     }

@@ -37,13 +37,10 @@ pub struct BenchArgs {
     /// Also draw throughput against particle count into this PNG.
     #[arg(long, value_name = "FILE.png")]
     pub plot: Option<std::path::PathBuf>,
-    /// CPU lane widths to measure, comma-separated: 8 (AVX2, the default
-    /// backend's) and/or 16 (AVX-512 where the CPU has it).
-    #[arg(long, value_delimiter = ',', default_value = "8")]
-    pub cpu_lanes: Vec<usize>,
     /// Instead of a kernel batch, time the default `tune`'s whole swarm
     /// phase (the config's PSO or CMA-ES, every flight it flies, steps
-    /// actually flown) on each path.
+    /// actually flown) on each path, with pruning off and then on; with
+    /// `[ensemble]` on (`--preset robust`), the robust swarm's.
     #[arg(long)]
     pub tune: bool,
     #[command(flatten)]
@@ -91,13 +88,8 @@ pub fn run(a: BenchArgs) -> Result<()> {
             }
         }
     }
-    let mut widths = Vec::new();
-    for &l in &a.cpu_lanes {
-        match Width::of(l) {
-            Some(w) if l > 1 => widths.push(w),
-            _ => return Err(bad(format!("--cpu-lanes: {l} is not 8 or 16"))),
-        }
-    }
+    // The CPU backend's one vector width (8 lanes: AVX2 where present).
+    let widths = [Width::Lanes8];
     if a.tune {
         return tune_phase(&cfg, &fam, &widths, &mut gpus, a.device, a.json);
     }
@@ -217,7 +209,7 @@ fn plot(path: &std::path::Path, records: &[Record]) -> Result<()> {
 
 /// `bench --tune`: the default `tune`'s swarm phase — the config's
 /// optimiser over the paper's scaling gains, every flight it flies — timed
-/// on the CPU backend (each `--cpu-lanes` width, every core) and each GPU
+/// on the CPU backend (every core) and each GPU
 /// kernel, with the particle-steps actually flown.
 fn tune_phase(
     cfg: &crate::config::Config,
@@ -234,12 +226,30 @@ fn tune_phase(
             backends.push(Box::new(CpuBackend::with_width(0, *w)?));
         }
     }
-    let mut rows = Vec::new();
-    let mut fly = |b: &mut dyn Backend| -> Result<()> {
-        let t = std::time::Instant::now();
-        let mut p = crate::tune::problem::TuneProblem::new(cfg, fam, b)?;
-        let st = crate::tune::search::swarm(
+    // With `[ensemble]` on (e.g. `--preset robust`) the robust swarm's
+    // problem: the paper's gains on the training ensemble.
+    let params = if cfg.ensemble.training > 0 {
+        let ens = crate::ensemble::sample::ensemble(cfg)?;
+        let training = ens.of_split(crate::ensemble::Split::Training);
+        crate::tune::problem::scenario_params(
             cfg,
+            fam,
+            crate::controllers::Controller::AnfisI,
+            &training,
+        )?
+    } else {
+        crate::tune::problem::tuning_scenarios(cfg, fam)?
+    };
+    let mut rows = Vec::new();
+    // Pruning off, then on, on each backend in turn: the same swarm (the
+    // best cost printed must agree), fewer steps flown.
+    let mut fly = |b: &mut dyn Backend, prune: bool| -> Result<(f64, u64)> {
+        let mut c = cfg.clone();
+        c.tune.prune = prune;
+        let t = std::time::Instant::now();
+        let mut p = crate::tune::problem::TuneProblem::on(params.clone(), &c, b);
+        let st = crate::tune::search::swarm(
+            &c,
             &mut p,
             "bench --tune",
             None,
@@ -247,18 +257,22 @@ fn tune_phase(
             &mut [],
         )?;
         let secs = t.elapsed().as_secs_f64();
+        let prune_key = if prune { "on" } else { "off" };
         let r = serde_json::json!({
             "device": p.backend.describe(),
+            "prune": prune_key,
             "seconds": secs,
             "flights": p.evaluations,
+            "pruned": p.pruned,
             "particle_steps": p.steps_flown,
             "particle_steps_per_s": p.steps_flown as f64 / secs.max(1e-12),
             "best_cost": st.best_cost,
         });
         if !json {
             out(&format!(
-                "{:<100} {:>8.2} s {:>7} flights {:>12} steps flown {:>8.2} M/s  best {:.6}\n",
+                "{:<90} prune {:<3} {:>8.2} s {:>8} flights {:>13} steps flown {:>8.2} M/s  best {:.6}\n",
                 p.backend.describe(),
+                prune_key,
                 secs,
                 p.evaluations,
                 p.steps_flown,
@@ -267,13 +281,25 @@ fn tune_phase(
             ));
         }
         rows.push(r);
+        Ok((secs, p.steps_flown))
+    };
+    let mut both = |b: &mut dyn Backend| -> Result<()> {
+        let (t_off, s_off) = fly(b, false)?;
+        let (t_on, s_on) = fly(b, true)?;
+        if !json {
+            out(&format!(
+                "  pruning: {:.2}× fewer particle-steps, {:.2}× less wall time\n",
+                s_off as f64 / (s_on as f64).max(1.0),
+                t_off / t_on.max(1e-12)
+            ));
+        }
         Ok(())
     };
     for b in backends.iter_mut() {
-        fly(b.as_mut())?;
+        both(b.as_mut())?;
     }
     for g in gpus.iter_mut() {
-        fly(g)?;
+        both(g)?;
     }
     if json {
         out(&(serde_json::to_string_pretty(&rows)? + "\n"));

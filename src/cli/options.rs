@@ -137,3 +137,10 @@ impl DeviceOpt {
         crate::backend::device::select(self.device, self.threads, &self.gpu.options()?)
     }
 }
+
+/// `on` or `off`, for switches that override a config flag.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Switch {
+    On,
+    Off,
+}

@@ -47,6 +47,10 @@ pub struct TuneArgs {
     /// Overrides ensemble.holdout: validate every controller on M held-out scenarios.
     #[arg(long, value_name = "M")]
     pub holdout: Option<usize>,
+    /// Overrides tune.prune: exact pruning of the swarm's flights (the same
+    /// swarm, bit for bit, fewer steps flown).
+    #[arg(long, value_enum, value_name = "on|off")]
+    pub prune: Option<super::options::Switch>,
     /// Checkpoint written after every iteration (default OUT/checkpoint.json;
     /// the robust swarm's beside it, OUT/checkpoint_robust.json).
     #[arg(long, value_name = "FILE")]
@@ -83,6 +87,7 @@ pub fn run(a: TuneArgs) -> Result<()> {
         spaces: a.space.clone(),
         ensemble: a.ensemble,
         holdout: a.holdout,
+        prune: a.prune.map(|s| s == super::options::Switch::On),
     };
     let cfg = a.config.load_with(|cfg| overrides.apply(cfg))?;
     ensure_dir(&a.out)?;

@@ -92,6 +92,18 @@ pub struct TuneConfig {
     /// the same optimiser and budget and reported beside Table 6 as
     /// PSO-PID and PSO-ANFIS, beyond the paper.
     pub spaces: Vec<SpaceKind>,
+    /// Exact pruning of the swarm's flights (default off; the robust
+    /// preset's on): a particle stops flying once its cost is proven at or
+    /// above its personal best, which changes nothing of the swarm — the
+    /// same positions, bests and result, bit for bit, with fewer steps
+    /// flown. `history` then counts the pruned particles and its mean and
+    /// diverged count are over the particles flown to the end. CMA-ES is
+    /// never pruned.
+    pub prune: bool,
+    /// With `prune`, the scenarios flown per round (default 8): after each
+    /// round the particles proven out stop; fewer per round prunes sooner
+    /// but fills the device less.
+    pub prune_round: usize,
 }
 
 /// ANFIS training of the four controller families (paper Table 2).
@@ -860,6 +872,9 @@ impl Config {
         }
         if space::has_duplicates(&t.spaces) {
             bail!("tune.spaces must not repeat a space");
+        }
+        if t.prune_round == 0 {
+            bail!("tune.prune_round must be at least 1");
         }
         self.space.validate()?;
         self.study.validate()?;

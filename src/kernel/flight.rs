@@ -33,14 +33,15 @@ use super::fmath::{exp, o, select, sincos, sqrt};
 use super::lane::{each, each_of, Lane, Mask};
 use super::noise::irwin_hall;
 use super::params::{
-    FlightParams, Gains, Mode, ITAE_BLOCK, PENALTY, WIND_GUST, WIND_GUST_TIMING, WIND_MEAN,
-    WIND_SINES,
+    FlightParams, Gains, Mode, ITAE_BLOCK, PENALTY, PRUNE_EVERY, WIND_GUST, WIND_GUST_TIMING,
+    WIND_MEAN, WIND_SINES,
 };
 use crate::channels::{CHANNEL_FAMILY, CHANNEL_SIGN};
 use bytemuck::{Pod, Zeroable};
 
 /// Where a flight is. Stored in [`FlightState::status`] as its `u32` code
-/// (keep in sync with `FLYING`, `FINISHED`, `DIVERGED` in shaders/flight.wgsl).
+/// (keep in sync with `FLYING`, `FINISHED`, `DIVERGED`, `PRUNED` in
+/// shaders/flight.wgsl).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[repr(u32)]
 pub enum Status {
@@ -51,14 +52,24 @@ pub enum Status {
     /// Left the envelope (or its cost is not finite) at `diverged_at`;
     /// `cost` is the ranked penalty.
     Diverged = 2,
+    /// Stopped at `step` (= `diverged_at`) because its running weighted
+    /// ITAE, now in `cost`, reached the threshold it was handed: its final
+    /// cost can only be at or above min(`cost`, PENALTY). Only a batch with
+    /// thresholds (pruning) has such flights.
+    Pruned = 3,
 }
 
 impl Status {
     /// The status with this code; `None` for a code no kernel writes.
     pub fn from_code(code: u32) -> Option<Status> {
-        [Status::Flying, Status::Finished, Status::Diverged]
-            .into_iter()
-            .find(|s| *s as u32 == code)
+        [
+            Status::Flying,
+            Status::Finished,
+            Status::Diverged,
+            Status::Pruned,
+        ]
+        .into_iter()
+        .find(|s| *s as u32 == code)
     }
 
     /// Lower-case name, as reports write it.
@@ -67,6 +78,7 @@ impl Status {
             Status::Flying => "flying",
             Status::Finished => "finished",
             Status::Diverged => "diverged",
+            Status::Pruned => "pruned",
         }
     }
 }
@@ -101,9 +113,11 @@ pub struct FlightState {
     pub step: u32,
     /// A [`Status`] code.
     pub status: u32,
-    /// Step at which the envelope was left (valid when Diverged).
+    /// Step at which the envelope was left (Diverged) or the flight was
+    /// pruned (Pruned).
     pub diverged_at: u32,
-    /// Weighted ITAE, s²·m (Finished), or the ranked penalty (Diverged).
+    /// Weighted ITAE, s²·m (Finished), the ranked penalty (Diverged), or
+    /// the running weighted ITAE when it stopped (Pruned).
     pub cost: f32,
     /// Rotor speeds ω₁…ω₄, rad/s, with motor lag (0 without: the rotors
     /// then follow their command at once).
@@ -152,10 +166,15 @@ pub struct FlightLanes<L: Lane> {
     pub step: u32,
     pub flying: L::M,
     pub diverged: L::M,
+    pub pruned: L::M,
     /// As f32: exact, since a flight has at most 2²⁴ steps.
     pub diverged_at: L,
     pub cost: L,
     pub rotor: [L; 4],
+    /// Per lane: stop (`Pruned`) once the running weighted ITAE reaches
+    /// this, checked every [`PRUNE_EVERY`] steps; +∞ (what `pack` sets)
+    /// never stops, and with every lane at +∞ the check is not even made.
+    pub threshold: L,
 }
 
 impl<L: Lane> FlightLanes<L> {
@@ -177,6 +196,7 @@ impl<L: Lane> FlightLanes<L> {
             |status: Status| L::from_fn(|i| if states[i].status == status { 1.0 } else { 0.0 });
         let flying = one_if(Status::Flying).ge(L::splat(0.5));
         let diverged = one_if(Status::Diverged).ge(L::splat(0.5));
+        let pruned = one_if(Status::Pruned).ge(L::splat(0.5));
         FlightLanes {
             rel_state: each(|j| arr(&|s, j| s.rel_state[j], j)),
             integ: each(|j| arr(&|s, j| s.integ[j], j)),
@@ -187,10 +207,17 @@ impl<L: Lane> FlightLanes<L> {
             step,
             flying,
             diverged,
+            pruned,
             diverged_at: f(&|s| s.diverged_at as f32),
             cost: f(&|s| s.cost),
             rotor: each(|j| arr(&|s, j| s.rotor[j], j)),
+            threshold: L::splat(f32::INFINITY),
         }
+    }
+
+    /// The same lanes with these pruning thresholds (one per lane).
+    pub fn with_thresholds(self, threshold: L) -> FlightLanes<L> {
+        FlightLanes { threshold, ..self }
     }
 
     /// Lane i as a [`FlightState`], exactly as the scalar kernel leaves it.
@@ -199,6 +226,8 @@ impl<L: Lane> FlightLanes<L> {
             Status::Flying
         } else if self.diverged.lane(i) {
             Status::Diverged
+        } else if self.pruned.lane(i) {
+            Status::Pruned
         } else {
             Status::Finished
         };
@@ -210,7 +239,7 @@ impl<L: Lane> FlightLanes<L> {
             pref: self.pref.map(|v| v.lane(i)),
             itae: self.itae.map(|v| v.lane(i)),
             block: self.block.map(|v| v.lane(i)),
-            step: if status == Status::Diverged {
+            step: if status == Status::Diverged || status == Status::Pruned {
                 diverged_at
             } else {
                 self.step
@@ -704,19 +733,59 @@ pub fn advance_lanes_with<L: Lane, O: StepObserver, P: ControlSource<L>>(
     obs: &mut O,
 ) {
     let end = st.step.saturating_add(steps).min(fp.n_steps);
+    // Lanes without a threshold never reach one: the check is left out (the
+    // twin of the shader's PRUNE flag), so unpruned batches run what they ran.
+    let prune = st.threshold.lt(c(f32::INFINITY)).any();
     // The paper's plant gets a step compiled without the realism terms (the
     // twin of the shader's `override` flags), so it runs the code it always ran.
     if fp.air != 0 || fp.noise != 0 || fp.inv_motor_tau != 0.0 {
         while st.flying.any() && st.step < end {
             step::<L, O, P, true>(fp, ctl, g, st, obs);
+            if prune {
+                prune_check(fp, st);
+            }
         }
     } else {
         while st.flying.any() && st.step < end {
             step::<L, O, P, false>(fp, ctl, g, st, obs);
+            if prune {
+                prune_check(fp, st);
+            }
         }
     }
     if st.flying.any() && st.step == fp.n_steps {
         finish(fp, st);
+    }
+}
+
+/// The weighted ITAE so far: a finished flight's cost, and the running
+/// cost pruning compares. Every term is non-negative and f32 rounding is
+/// monotone, so it never decreases from one step to the next.
+#[inline(always)]
+fn weighted_itae<L: Lane>(fp: &FlightParams, st: &FlightLanes<L>) -> L {
+    let w = &fp.weights;
+    let itae = |ch: usize| st.itae[ch] + st.block[ch];
+    let wc = |ch: usize| c::<L>(w[ch]);
+    o(o(
+        o(o(o(wc(0) * itae(0) + wc(1) * itae(1)) + wc(2) * itae(2)) + wc(3) * itae(3))
+            + wc(4) * itae(4),
+    ) + wc(5) * itae(5))
+}
+
+/// Every [`PRUNE_EVERY`] steps before the horizon: the flying lanes whose
+/// running cost reached their threshold stop, `Pruned`, with that cost.
+#[inline(always)]
+fn prune_check<L: Lane>(fp: &FlightParams, st: &mut FlightLanes<L>) {
+    if st.step % PRUNE_EVERY != 0 || st.step >= fp.n_steps || !st.flying.any() {
+        return;
+    }
+    let running = weighted_itae(fp, st);
+    let m = st.flying & running.ge(st.threshold);
+    if m.any() {
+        st.pruned = st.pruned | m;
+        st.flying = st.flying & !m;
+        st.diverged_at = select(st.diverged_at, c(st.step as f32), m);
+        st.cost = select(st.cost, running, m);
     }
 }
 
@@ -726,13 +795,7 @@ fn finish<L: Lane>(fp: &FlightParams, st: &mut FlightLanes<L>) {
     let rpsi = reference(fp, 3, t);
     let out = st.flying & !inside(fp, &st.rel_state, st.rel_state[5] - c(rpsi));
     diverge(fp, st, out, fp.n_steps);
-    let w = &fp.weights;
-    let itae = |ch: usize| st.itae[ch] + st.block[ch];
-    let wc = |ch: usize| c::<L>(w[ch]);
-    let cost = o(o(
-        o(o(o(wc(0) * itae(0) + wc(1) * itae(1)) + wc(2) * itae(2)) + wc(3) * itae(3))
-            + wc(4) * itae(4),
-    ) + wc(5) * itae(5));
+    let cost = weighted_itae(fp, st);
     let bad = st.flying & (cost.non_finite() | cost.ge(c(PENALTY)));
     diverge(fp, st, bad, fp.n_steps);
     st.cost = select(st.cost, cost, st.flying);

@@ -353,7 +353,6 @@ macro_rules! lanes {
 }
 
 lanes!(F32x8, 8, 32, "Eight f32 lanes: one AVX2 register.");
-lanes!(F32x16, 16, 64, "Sixteen f32 lanes: one AVX-512 register.");
 
 /// An f32 lane that counts its operations (one flight), to state the
 /// floating-point work of a particle-step (`quadtune bench` prints it).
@@ -498,6 +497,5 @@ mod tests {
     #[test]
     fn vector_lanes_match_the_scalar_bit_tricks() {
         agrees::<F32x8>();
-        agrees::<F32x16>();
     }
 }

@@ -18,6 +18,12 @@ pub const ITAE_BLOCK: u32 = 1000;
 /// `PENALTY·(2 − k/N)` (k = step it diverged at), above every flight that
 /// survives (a survivor whose cost reaches PENALTY counts as diverged at N).
 pub const PENALTY: f32 = 1.0e30;
+/// A flight handed a pruning threshold compares its running weighted ITAE
+/// with it after every this many steps (and stops, `Pruned`, once it is
+/// reached): often enough that a hopeless flight stops within 0.1 s of
+/// flight time at the default 1 ms step, rarely enough that the check (a
+/// dozen operations) costs nothing next to a step.
+pub const PRUNE_EVERY: u32 = 100;
 
 /// How a channel turns (e, ė, ∫e) into its command (SPEC §3). Stored in
 /// [`FlightParams::mode`] as its `u32` code (the shader compares the codes).

@@ -52,9 +52,15 @@ pub struct LogObserver<W: std::io::Write> {
 impl<W: std::io::Write, S: SolverState + ?Sized> Observer<S> for LogObserver<W> {
     fn observe(&mut self, s: &S) -> Result<()> {
         if let Some(h) = s.history().last() {
+            // With pruning the mean and diverged count are over the
+            // particles flown to the end, and the line says so.
+            let pruned = match h.pruned {
+                Some(n) => format!("  pruned {n} (mean, diverged: of the rest)"),
+                None => String::new(),
+            };
             let _ = writeln!(
                 self.out,
-                "iteration {:>3}: best {:.6}  mean {:.6}  diverged {}",
+                "iteration {:>3}: best {:.6}  mean {:.6}  diverged {}{pruned}",
                 h.iteration, h.best_cost, h.mean_cost, h.diverged
             );
         }

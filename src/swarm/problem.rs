@@ -10,11 +10,42 @@ pub trait BatchProblem {
     /// Costs of all `positions` (one per particle). Must be finite or +∞
     /// (never NaN); lower is better.
     fn evaluate(&mut self, positions: &[Vec<f64>]) -> Result<Vec<f64>>;
+    /// Like [`Self::evaluate`], but point i may stop early once its cost is
+    /// proven at or above `thresholds[i]` (its personal best, for the
+    /// swarm: a strict `<` then cannot change anything): then
+    /// [`Outcome::Pruned`] with the bound it reached. The default flies
+    /// every point to the end.
+    fn evaluate_bounded(
+        &mut self,
+        positions: &[Vec<f64>],
+        _thresholds: &[f64],
+    ) -> Result<Vec<Outcome>> {
+        Ok(self
+            .evaluate(positions)?
+            .into_iter()
+            .map(Outcome::Cost)
+            .collect())
+    }
+    /// Whether [`Self::evaluate_bounded`] may prune (history then counts
+    /// the pruned points).
+    fn prunes(&self) -> bool {
+        false
+    }
     /// Whether a cost means the candidate failed (a diverged flight): failed
     /// candidates are counted apart and left out of the mean cost.
     fn is_failure(&self, _cost: f64) -> bool {
         false
     }
+}
+
+/// One point's evaluation when it may be cut short.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Outcome {
+    /// Flown to the end: its cost.
+    Cost(f64),
+    /// Stopped once its cost was proven at least this (≥ its threshold):
+    /// not a failure, and not a cost to average.
+    Pruned(f64),
 }
 
 /// A plain function evaluated particle by particle (tests, benchmarks).

@@ -8,7 +8,7 @@
 //! U(lo − x, hi − x), global-best topology, positions clamped to the box
 //! (velocity zeroed there), velocities clamped to half the range.
 
-use super::problem::{checked_bounds, BatchProblem};
+use super::problem::{checked_bounds, BatchProblem, Outcome};
 use super::solver::Solver;
 use super::state::{check_costs, HistoryEntry, PsoState};
 use crate::rng::uniform;
@@ -247,9 +247,32 @@ impl Solver for Pso {
     /// One iteration: evaluate the swarm in one batch, update the bests, move.
     fn step(&self, problem: &mut dyn BatchProblem, st: &mut PsoState) -> Result<()> {
         let (lo, hi) = checked_bounds(problem)?;
-        let costs = problem.evaluate(&st.positions)?;
-        check_costs(&costs, st.positions.len())?;
-        for (i, &c) in costs.iter().enumerate() {
+        // A point whose cost is proven at or above its personal best changes
+        // nothing below (strict `<`; the global best is at most every
+        // personal best; moves read only the bests): it may stop early.
+        let outcomes = problem.evaluate_bounded(&st.positions, &st.pbest_cost)?;
+        if outcomes.len() != st.positions.len() {
+            bail!(
+                "the problem returned {} outcomes for {} points",
+                outcomes.len(),
+                st.positions.len()
+            );
+        }
+        let mut costs = Vec::with_capacity(outcomes.len());
+        let mut pruned = 0;
+        for (i, o) in outcomes.iter().enumerate() {
+            match *o {
+                Outcome::Cost(c) => costs.push((i, c)),
+                Outcome::Pruned(bound) if bound >= st.pbest_cost[i] => pruned += 1,
+                Outcome::Pruned(bound) => bail!(
+                    "point {i} was pruned at {bound}, below its personal best {}",
+                    st.pbest_cost[i]
+                ),
+            }
+        }
+        let flown: Vec<f64> = costs.iter().map(|&(_, c)| c).collect();
+        check_costs(&flown, flown.len())?;
+        for &(i, c) in &costs {
             if c < st.pbest_cost[i] {
                 st.pbest_cost[i] = c;
                 st.pbest[i] = st.positions[i].clone();
@@ -259,10 +282,11 @@ impl Solver for Pso {
                 st.best = st.positions[i].clone();
             }
         }
-        st.history
-            .push(HistoryEntry::of(st.iteration, st.best_cost, &costs, |c| {
-                problem.is_failure(c)
-            }));
+        let mut entry = HistoryEntry::of(st.iteration, st.best_cost, &flown, |c| {
+            problem.is_failure(c)
+        });
+        entry.pruned = problem.prunes().then_some(pruned);
+        st.history.push(entry);
         let k = st.iteration;
         st.iteration += 1;
         if st.iteration < self.settings.iterations {

@@ -24,11 +24,17 @@ pub struct HistoryEntry {
     /// Best cost found so far (+∞ is written as "inf").
     #[serde(with = "crate::fsutil::nonfinite")]
     pub best_cost: f64,
-    /// Mean cost of this iteration's particles that did not fail (NaN-free; 0 if all failed).
+    /// Mean cost of this iteration's particles that did not fail (NaN-free;
+    /// 0 if all failed); with pruning, of those flown to the end.
     #[serde(with = "crate::fsutil::nonfinite")]
     pub mean_cost: f64,
-    /// Particles whose cost counted as a failure (diverged flights).
+    /// Particles whose cost counted as a failure (diverged flights); with
+    /// pruning, of those flown to the end (a pruned particle that would have
+    /// diverged later is not counted).
     pub diverged: usize,
+    /// Particles pruned this iteration (`tune.prune`; absent when off).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pruned: Option<usize>,
 }
 
 impl HistoryEntry {
@@ -50,6 +56,7 @@ impl HistoryEntry {
                 ok.iter().sum::<f64>() / ok.len() as f64
             },
             diverged: costs.len() - ok.len(),
+            pruned: None,
         }
     }
 }

@@ -139,3 +139,89 @@ pub fn tune_space(
         flights,
     })
 }
+
+impl SpaceRun {
+    /// Its tuned controller as validation flies it.
+    pub fn contender(&self, robust: bool) -> super::validate::Contender {
+        super::validate::Contender {
+            name: super::validate::space_contender(self.space.kind, robust),
+            controller: self.space.controller,
+            gains: self.gains,
+            own: self.controller,
+        }
+    }
+}
+
+/// One space tuned on the robust swarm's training scenarios.
+pub struct RobustSpace {
+    pub space: Space,
+    pub state: Tuned,
+    pub gains: Gains,
+    pub controller: Option<ParticleController>,
+    pub scenarios: usize,
+    pub evaluations: usize,
+    pub steps_flown: u64,
+    /// Points evaluated × scenarios.
+    pub flights: usize,
+}
+
+impl RobustSpace {
+    pub fn contender(&self) -> super::validate::Contender {
+        super::validate::Contender {
+            name: super::validate::space_contender(self.space.kind, true),
+            controller: self.space.controller,
+            gains: self.gains,
+            own: self.controller,
+        }
+    }
+}
+
+/// The checkpoint of space `kind`'s robust swarm: `checkpoint.json` →
+/// `checkpoint_robust_pid.json`.
+pub fn robust_space_checkpoint(path: &Path, kind: SpaceKind) -> PathBuf {
+    sibling_checkpoint(path, &format!("robust_{}", kind.key()))
+}
+
+/// Tunes space `kind` on the ensemble's `training` scenarios (the robust
+/// swarm's), with the same optimiser and flights as the robust scaling swarm.
+pub fn tune_space_robust(
+    cfg: &Config,
+    fam: &Families,
+    kind: SpaceKind,
+    training: &[&crate::ensemble::Scenario],
+    backend: &mut dyn Backend,
+    opts: &RunOptions,
+    observers: &mut [&mut dyn Observer<dyn SolverState>],
+) -> Result<RobustSpace> {
+    let space = Space::new(kind, cfg, fam)?;
+    let cfg_b = equal_budget(cfg, space.dim());
+    let params = super::problem::scenario_params(cfg, fam, space.controller, training)?;
+    let mut problem = TuneProblem::in_space(space.clone(), params, &cfg_b, backend);
+    let checkpoint = opts
+        .checkpoint
+        .as_deref()
+        .map(|p| robust_space_checkpoint(p, kind));
+    let state = swarm(
+        &cfg_b,
+        &mut problem,
+        &format!(
+            "{} on {} ensemble scenarios",
+            space.describe(),
+            training.len()
+        ),
+        checkpoint.as_deref(),
+        opts,
+        observers,
+    )?;
+    let (gains, controller) = space.controller(&state.best)?;
+    Ok(RobustSpace {
+        flights: state.points * training.len(),
+        scenarios: training.len(),
+        evaluations: problem.evaluations,
+        steps_flown: problem.steps_flown,
+        space,
+        state,
+        gains,
+        controller,
+    })
+}

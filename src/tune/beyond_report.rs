@@ -1,7 +1,7 @@
 //! beyond.json, the tuned full ANFIS as .fis files, and table.md's
 //! "beyond the paper" section (SPEC §12), from [`super::beyond`]'s runs.
 
-use super::beyond::SpaceRun;
+use super::beyond::{RobustSpace, SpaceRun};
 use super::summary::{tuned_gains, PayloadSummary, TunedGains};
 use super::ControllerFlight;
 use crate::config::{Config, OptimizerKind, SpaceKind};
@@ -41,10 +41,52 @@ pub struct SpaceSummary {
     pub gains: Option<BTreeMap<&'static str, TunedGains>>,
     /// The best point, in the space's coordinates.
     pub best: Vec<f64>,
+    /// The same space tuned on the robust swarm's training scenarios (with
+    /// `[ensemble]` on).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub robust: Option<RobustSpaceSummary>,
+}
+
+/// A space's robust swarm in beyond.json.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct RobustSpaceSummary {
+    pub scenarios: usize,
+    pub aggregate: String,
+    #[serde(serialize_with = "crate::fsutil::nonfinite::serialize")]
+    pub best_cost: f64,
+    pub flights: usize,
+    pub history: Vec<crate::swarm::state::HistoryEntry>,
+    pub pid: BTreeMap<&'static str, PidGains>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gains: Option<BTreeMap<&'static str, TunedGains>>,
+    pub best: Vec<f64>,
+}
+
+fn pid_map(pid: [[f64; 3]; 6]) -> BTreeMap<&'static str, PidGains> {
+    crate::channels::CHANNELS
+        .iter()
+        .zip(pid)
+        .map(|(ch, [kp, ki, kd])| (*ch, PidGains { kp, ki, kd }))
+        .collect()
+}
+
+impl RobustSpaceSummary {
+    pub fn of(cfg: &Config, r: &RobustSpace) -> RobustSpaceSummary {
+        RobustSpaceSummary {
+            scenarios: r.scenarios,
+            aggregate: cfg.cost.aggregate.to_string(),
+            best_cost: r.state.best_cost,
+            flights: r.flights,
+            history: r.state.history.clone(),
+            pid: pid_map(r.space.pid_gains(&r.state.best)),
+            gains: (r.space.kind == SpaceKind::Anfis).then(|| tuned_gains(&r.gains)),
+            best: r.state.best.clone(),
+        }
+    }
 }
 
 impl SpaceSummary {
-    pub fn of(cfg: &Config, r: &SpaceRun) -> SpaceSummary {
+    pub fn of(cfg: &Config, r: &SpaceRun, robust: Option<&RobustSpace>) -> SpaceSummary {
         let pid = r.space.pid_gains(&r.state.best);
         SpaceSummary {
             controller: r.space.kind.controller_name(),
@@ -62,13 +104,10 @@ impl SpaceSummary {
                 .iter()
                 .map(|(d, f)| (format!("{d}"), PayloadSummary::of(f, cfg.payload.at)))
                 .collect(),
-            pid: crate::channels::CHANNELS
-                .iter()
-                .zip(pid)
-                .map(|(ch, [kp, ki, kd])| (*ch, PidGains { kp, ki, kd }))
-                .collect(),
+            pid: pid_map(pid),
             gains: (r.space.kind == SpaceKind::Anfis).then(|| tuned_gains(&r.gains)),
             best: r.state.best.clone(),
+            robust: robust.map(|x| RobustSpaceSummary::of(cfg, x)),
         }
     }
 }
@@ -76,13 +115,16 @@ impl SpaceSummary {
 /// Writes beyond.json and the tuned full ANFIS as MATLAB .fis files
 /// (`pso_anfis_{family}.fis`: Gu·A(Ge·e, Gd·ė), the scaling folded in, as
 /// `tuned_{family}.fis` is for PSO-ANFIS+I); nothing without other spaces.
-pub fn write(dir: &Path, cfg: &Config, runs: &[SpaceRun]) -> Result<()> {
+pub fn write(dir: &Path, cfg: &Config, runs: &[SpaceRun], robust: &[RobustSpace]) -> Result<()> {
     if runs.is_empty() {
         return Ok(());
     }
     let spaces: BTreeMap<&str, SpaceSummary> = runs
         .iter()
-        .map(|r| (r.space.kind.key(), SpaceSummary::of(cfg, r)))
+        .map(|r| {
+            let rb = robust.iter().find(|x| x.space.kind == r.space.kind);
+            (r.space.kind.key(), SpaceSummary::of(cfg, r, rb))
+        })
         .collect();
     crate::fsutil::write_atomic(
         &dir.join("beyond.json"),
@@ -104,7 +146,7 @@ pub fn write(dir: &Path, cfg: &Config, runs: &[SpaceRun]) -> Result<()> {
 }
 
 /// table.md's section: Table 6's PID and PSO-ANFIS+I beside the spaces tuned here.
-pub fn markdown(runs: &[SpaceRun], paper: &[ControllerFlight]) -> String {
+pub fn markdown(runs: &[SpaceRun], robust: &[RobustSpace], paper: &[ControllerFlight]) -> String {
     if runs.is_empty() {
         return String::new();
     }
@@ -142,6 +184,19 @@ pub fn markdown(runs: &[SpaceRun], paper: &[ControllerFlight]) -> String {
             r.state.best_cost,
             r.flights
         );
+    }
+    if !robust.is_empty() {
+        s += "\nTuned robustly (the robust swarm's training scenarios and cost.aggregate; validated below):\n\n| controller | dimensions | scenarios | best robust cost | flights |\n|---|---|---|---|---|\n";
+        for r in robust {
+            s += &format!(
+                "| {} | {} | {} | {} | {} |\n",
+                r.space.kind.controller_name(),
+                r.space.dim(),
+                r.scenarios,
+                super::summary::sci(r.state.best_cost),
+                r.flights
+            );
+        }
     }
     s
 }

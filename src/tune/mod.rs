@@ -22,6 +22,7 @@ pub mod beyond;
 pub mod beyond_report;
 pub mod overrides;
 pub mod problem;
+pub mod prune;
 pub mod results;
 pub mod run_info;
 pub mod search;
@@ -74,6 +75,9 @@ pub struct RobustRun {
     /// Particle-steps the robust swarm flew.
     pub steps_flown: u64,
     pub evaluations: usize,
+    /// The `pid` and `anfis` spaces of `tune.spaces` tuned on the same
+    /// training scenarios, in `tune.spaces` order.
+    pub spaces: Vec<beyond::RobustSpace>,
 }
 
 /// One controller's recorded flight and its Table 6 metrics, computed once.
@@ -188,6 +192,7 @@ pub fn run(
             stress: Vec::new(),
             steps_flown: 0,
             evaluations: 0,
+            spaces: Vec::new(),
         };
         let training = r.ensemble.of_split(crate::ensemble::Split::Training);
         if !training.is_empty() {
@@ -206,6 +211,17 @@ pub fn run(
             r.evaluations = p.evaluations;
             r.gains = Some(std::array::from_fn(|i| st.best[i] as f32));
             r.state = Some(st);
+            for &kind in cfg.tune.spaces.iter().filter(|k| **k != SpaceKind::Scaling) {
+                r.spaces.push(beyond::tune_space_robust(
+                    cfg,
+                    &families,
+                    kind,
+                    &training,
+                    &mut *backend,
+                    opts,
+                    observers,
+                )?);
+            }
         }
         robust = Some(r);
     }
@@ -224,7 +240,13 @@ pub fn run(
 
     let t3 = Instant::now();
     if let Some(r) = robust.as_mut() {
-        let who = validate::contenders(&best_gains, r.gains.as_ref());
+        let mut who = validate::contenders(&best_gains, r.gains.as_ref());
+        for x in &extra {
+            who.push(x.contender(false));
+        }
+        for x in &r.spaces {
+            who.push(x.contender());
+        }
         let holdout = r.ensemble.of_split(crate::ensemble::Split::Holdout);
         r.holdout = validate::fly_set(cfg, &families, &mut *backend, &who, &holdout, true)?.0;
         let stress = r.ensemble.of_split(crate::ensemble::Split::Stress);

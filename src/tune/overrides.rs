@@ -4,7 +4,7 @@
 use crate::config::{Config, OptimizerKind, SpaceKind};
 
 /// `--particles`, `--iterations`, `--seed`, `--optimizer`, `--space`,
-/// `--ensemble`, `--holdout`.
+/// `--ensemble`, `--holdout`, `--prune`.
 #[derive(Debug, Clone, Default)]
 pub struct TuneOverrides {
     /// pso.particles.
@@ -20,6 +20,8 @@ pub struct TuneOverrides {
     pub ensemble: Option<usize>,
     /// ensemble.holdout.
     pub holdout: Option<usize>,
+    /// tune.prune.
+    pub prune: Option<bool>,
 }
 
 impl TuneOverrides {
@@ -52,6 +54,9 @@ impl TuneOverrides {
         }
         if let Some(m) = self.holdout {
             cfg.ensemble.holdout = m;
+        }
+        if let Some(p) = self.prune {
+            cfg.tune.prune = p;
         }
     }
 }

@@ -3,6 +3,7 @@
 //! scenario flown with its controller → the scenarios' costs aggregated
 //! (`cost.aggregate`). One backend call per swarm evaluation.
 
+use super::prune::{self, Known};
 use super::space::Space;
 use crate::backend::{Backend, Batch, FlightResult};
 use crate::config::{Aggregate, Config};
@@ -10,7 +11,7 @@ use crate::controllers::{flight_params, Controller, Families};
 use crate::ensemble::Scenario;
 use crate::kernel::flight::Status;
 use crate::kernel::params::{FlightParams, PENALTY};
-use crate::swarm::problem::BatchProblem;
+use crate::swarm::problem::{BatchProblem, Outcome};
 use anyhow::{bail, Result};
 
 /// Dimensions of the paper's search: (Ge, Gd, Gu) × 4 families.
@@ -23,8 +24,13 @@ pub struct TuneProblem<'a> {
     pub backend: &'a mut dyn Backend,
     /// Flights flown so far.
     pub evaluations: usize,
-    /// Particle-steps actually flown so far (diverged flights stop early).
+    /// Particle-steps actually flown so far (diverged and pruned flights
+    /// stop early).
     pub steps_flown: u64,
+    /// Exact pruning (`tune.prune`): scenarios per round, or `None` (off).
+    pub prune_round: Option<usize>,
+    /// Points pruned so far.
+    pub pruned: usize,
 }
 
 /// The flight constants of `controller` in each of `scenarios` (applied
@@ -135,6 +141,23 @@ pub fn fly_points_full(
     Ok(states)
 }
 
+/// [`fly_points`] with a pruning threshold per pair (pair order).
+pub fn fly_points_bounded(
+    backend: &mut dyn Backend,
+    space: &Space,
+    scenarios: &[FlightParams],
+    positions: &[Vec<f64>],
+    thresholds: &[f32],
+) -> Result<Vec<FlightResult>> {
+    let (gains, controllers) = space.flown(positions)?;
+    let batch = Batch::new(scenarios, &gains)
+        .with_controllers(&controllers)
+        .with_thresholds(thresholds);
+    let results = backend.run_results(&batch)?;
+    check_len(results.len(), batch.pairs())?;
+    Ok(results)
+}
+
 fn check_len(got: usize, pairs: usize) -> Result<()> {
     if got != pairs {
         bail!("backend returned {got} results for {pairs} flights");
@@ -176,7 +199,108 @@ impl<'a> TuneProblem<'a> {
             backend,
             evaluations: 0,
             steps_flown: 0,
+            prune_round: cfg.tune.prune.then_some(cfg.tune.prune_round),
+            pruned: 0,
         }
+    }
+}
+
+impl TuneProblem<'_> {
+    fn count(&mut self, results: &[FlightResult]) {
+        self.evaluations += results.len();
+        self.steps_flown += results.iter().map(|r| r.steps_flown() as u64).sum::<u64>();
+    }
+
+    /// The points with a finite threshold flown in rounds of `round`
+    /// scenarios, in scenario order, each round only for the points not yet
+    /// pruned; each flight handed the threshold its own running cost must
+    /// reach to prove its point's bound ([`prune::flight_threshold`]). After
+    /// a round a point whose bound ([`prune::lower_bound`]) reached its
+    /// threshold is pruned; a flight stopped in the kernel whose point's
+    /// bound fell short (f32 rounding) is flown again to the end. Points
+    /// with an infinite threshold (never evaluated) fly everything.
+    fn evaluate_in_rounds(
+        &mut self,
+        positions: &[Vec<f64>],
+        thresholds: &[f64],
+        round: usize,
+    ) -> Result<Vec<Outcome>> {
+        let (n, s) = (positions.len(), self.scenarios.len());
+        let mut known = vec![vec![Known::Unflown; s]; n];
+        let mut out: Vec<Option<Outcome>> = vec![None; n];
+        let open: Vec<usize> = (0..n).filter(|&i| thresholds[i].is_finite()).collect();
+        let closed: Vec<usize> = (0..n).filter(|&i| !thresholds[i].is_finite()).collect();
+        if !closed.is_empty() {
+            let pts: Vec<Vec<f64>> = closed.iter().map(|&i| positions[i].clone()).collect();
+            let r = fly_points(&mut *self.backend, &self.space, &self.scenarios, &pts)?;
+            self.count(&r);
+            for (j, &i) in closed.iter().enumerate() {
+                out[i] = Some(Outcome::Cost(aggregate(
+                    self.aggregate,
+                    &r[j * s..(j + 1) * s],
+                )));
+            }
+        }
+        let mut live = open;
+        let mut first = 0;
+        while first < s && !live.is_empty() {
+            let last = (first + round).min(s);
+            let sc = &self.scenarios[first..last];
+            let w = last - first;
+            let mut thr = Vec::with_capacity(live.len() * w);
+            for &i in &live {
+                let t = prune::flight_threshold(self.aggregate, &known[i], thresholds[i]);
+                thr.extend(std::iter::repeat_n(t, w));
+            }
+            let pts: Vec<Vec<f64>> = live.iter().map(|&i| positions[i].clone()).collect();
+            let r = fly_points_bounded(&mut *self.backend, &self.space, sc, &pts, &thr)?;
+            self.count(&r);
+            let mut next = Vec::with_capacity(live.len());
+            for (j, &i) in live.iter().enumerate() {
+                for (k, res) in r[j * w..(j + 1) * w].iter().enumerate() {
+                    known[i][first + k] = Known::of(res);
+                }
+                let bound = prune::lower_bound(self.aggregate, &known[i]);
+                if bound >= thresholds[i] {
+                    out[i] = Some(Outcome::Pruned(bound));
+                    continue;
+                }
+                // Stopped in the kernel, yet not proven: fly it to the end.
+                for k in first..last {
+                    if matches!(known[i][k], Known::AtLeast(_)) {
+                        let again = fly_points(
+                            &mut *self.backend,
+                            &self.space,
+                            &self.scenarios[k..k + 1],
+                            &positions[i..i + 1],
+                        )?;
+                        self.count(&again);
+                        known[i][k] = Known::of(&again[0]);
+                    }
+                }
+                next.push(i);
+            }
+            live = next;
+            first = last;
+        }
+        for i in live {
+            let done: Vec<FlightResult> = known[i]
+                .iter()
+                .map(|k| match k {
+                    Known::Done(r) => Ok(*r),
+                    _ => Err(anyhow::anyhow!("point {i}: a flight was left unflown")),
+                })
+                .collect::<Result<_>>()?;
+            out[i] = Some(Outcome::Cost(aggregate(self.aggregate, &done)));
+        }
+        self.pruned += out
+            .iter()
+            .filter(|o| matches!(o, Some(Outcome::Pruned(_))))
+            .count();
+        out.into_iter()
+            .enumerate()
+            .map(|(i, o)| o.ok_or_else(|| anyhow::anyhow!("point {i} was not evaluated")))
+            .collect()
     }
 }
 
@@ -187,13 +311,42 @@ impl BatchProblem for TuneProblem<'_> {
 
     fn evaluate(&mut self, positions: &[Vec<f64>]) -> Result<Vec<f64>> {
         let results = fly_points(&mut *self.backend, &self.space, &self.scenarios, positions)?;
-        self.evaluations += results.len();
-        self.steps_flown += results.iter().map(|r| r.steps_flown() as u64).sum::<u64>();
+        self.count(&results);
         let n_scenarios = self.scenarios.len();
         Ok(results
             .chunks(n_scenarios)
             .map(|per_particle| aggregate(self.aggregate, per_particle))
             .collect())
+    }
+
+    /// With `tune.prune` on, flown in scenario rounds and pruned exactly
+    /// (see [`Self::evaluate_in_rounds`]); off, [`Self::evaluate`].
+    fn evaluate_bounded(
+        &mut self,
+        positions: &[Vec<f64>],
+        thresholds: &[f64],
+    ) -> Result<Vec<Outcome>> {
+        match self.prune_round {
+            Some(round) if thresholds.iter().any(|t| t.is_finite()) => {
+                if thresholds.len() != positions.len() {
+                    bail!(
+                        "{} thresholds for {} points",
+                        thresholds.len(),
+                        positions.len()
+                    );
+                }
+                self.evaluate_in_rounds(positions, thresholds, round.max(1))
+            }
+            _ => Ok(self
+                .evaluate(positions)?
+                .into_iter()
+                .map(Outcome::Cost)
+                .collect()),
+        }
+    }
+
+    fn prunes(&self) -> bool {
+        self.prune_round.is_some()
     }
 
     /// A diverged flight's penalty (≥ 1e30) makes the particle a failure.

@@ -366,18 +366,12 @@ pub fn table_markdown(cfg: &Config, run: &TuneRun, results: &Results) -> String 
             }
         }
     }
-    s += &super::beyond_report::markdown(&run.beyond, &run.flights);
+    s += &super::beyond_report::markdown(&run.beyond, robust_spaces(run), &run.flights);
     s += &robust_markdown(results);
     s
 }
 
-fn sci(v: f64) -> String {
-    if v >= crate::kernel::params::PENALTY as f64 {
-        "diverged".into()
-    } else {
-        format!("{v:.4}")
-    }
-}
+use super::summary::sci;
 
 /// table.md's robust-tuning sections: the robust gains, the held-out
 /// spread, the stress set.
@@ -526,7 +520,11 @@ pub fn write_all(dir: &Path, cfg: &Config, o: &TuneRun) -> Result<Results> {
             thin: false,
         },
         Series {
-            name: "mean (non-diverged)",
+            name: if h.iter().any(|e| e.pruned.is_some()) {
+                "mean (non-diverged, flown to the end)"
+            } else {
+                "mean (non-diverged)"
+            },
             points: h
                 .iter()
                 .map(|e| (e.iteration as f64 + 1.0, e.mean_cost))
@@ -575,7 +573,7 @@ pub fn write_all(dir: &Path, cfg: &Config, o: &TuneRun) -> Result<Results> {
             )?;
         }
     }
-    super::beyond_report::write(dir, cfg, &o.beyond)?;
+    super::beyond_report::write(dir, cfg, &o.beyond, robust_spaces(o))?;
     o.families.write_dir(dir)?;
     for (f, fis) in o.families.fis.iter().enumerate() {
         let g = &o.best_gains[3 * f..3 * f + 3];
@@ -588,4 +586,12 @@ pub fn write_all(dir: &Path, cfg: &Config, o: &TuneRun) -> Result<Results> {
         )?;
     }
     Ok(results)
+}
+
+/// The `pid` and `anfis` spaces' robust swarms of a run (none without `[ensemble]`).
+fn robust_spaces(o: &TuneRun) -> &[super::beyond::RobustSpace] {
+    o.robust
+        .as_ref()
+        .map(|r| r.spaces.as_slice())
+        .unwrap_or(&[])
 }

@@ -76,3 +76,12 @@ pub fn gains_by_family(g: &Gains) -> Vec<(&'static str, [f32; 3])> {
         .map(|(f, n)| (*n, [g[3 * f], g[3 * f + 1], g[3 * f + 2]]))
         .collect()
 }
+
+/// A cost for table.md: 4 decimals, or "diverged" at the penalty.
+pub fn sci(v: f64) -> String {
+    if v >= crate::kernel::params::PENALTY as f64 {
+        "diverged".into()
+    } else {
+        format!("{v:.4}")
+    }
+}

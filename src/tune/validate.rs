@@ -17,14 +17,33 @@ use anyhow::{bail, Result};
 /// index (x, y, z, ψ).
 pub const HOLDOUT_CHANNELS: [(&str, usize); 4] = [("x", 0), ("y", 1), ("z", 2), ("psi", 5)];
 
-/// Validation's controllers, in report order (results.json keys).
-pub const CONTENDERS: [&str; 5] = [
+/// Validation's controllers, in report order (results.json keys). The
+/// PSO-PID and PSO-ANFIS ones fly when `tune.spaces` tunes those spaces
+/// (robust: with `[ensemble]` training scenarios).
+pub const CONTENDERS: [&str; 9] = [
     "PID",
     "ANFIS",
     "ANFIS+I",
     "PSO-ANFIS+I (nominal)",
     "PSO-ANFIS+I (robust)",
+    "PSO-PID (nominal)",
+    "PSO-PID (robust)",
+    "PSO-ANFIS (nominal)",
+    "PSO-ANFIS (robust)",
 ];
+
+/// The results.json key of space `kind`'s controller tuned nominally or robustly.
+pub fn space_contender(kind: crate::config::SpaceKind, robust: bool) -> &'static str {
+    use crate::config::SpaceKind::*;
+    match (kind, robust) {
+        (Scaling, false) => CONTENDERS[3],
+        (Scaling, true) => CONTENDERS[4],
+        (Pid, false) => CONTENDERS[5],
+        (Pid, true) => CONTENDERS[6],
+        (Anfis, false) => CONTENDERS[7],
+        (Anfis, true) => CONTENDERS[8],
+    }
+}
 
 /// A controller as validation flies it.
 #[derive(Debug, Clone)]
@@ -33,6 +52,9 @@ pub struct Contender {
     pub name: &'static str,
     pub controller: Controller,
     pub gains: Gains,
+    /// The PID gains and ANFIS flown in place of the scenario's (a point of
+    /// the `pid` or `anfis` space).
+    pub own: Option<crate::kernel::controller::ParticleController>,
 }
 
 /// Table 4's PID, the ANFIS, ANFIS+I, the nominal-tuned PSO-ANFIS+I and,
@@ -43,21 +65,25 @@ pub fn contenders(nominal: &Gains, robust: Option<&Gains>) -> Vec<Contender> {
             name: CONTENDERS[0],
             controller: Controller::Pid,
             gains: UNIT_GAINS,
+            own: None,
         },
         Contender {
             name: CONTENDERS[1],
             controller: Controller::Anfis,
             gains: UNIT_GAINS,
+            own: None,
         },
         Contender {
             name: CONTENDERS[2],
             controller: Controller::AnfisI,
             gains: UNIT_GAINS,
+            own: None,
         },
         Contender {
             name: CONTENDERS[3],
             controller: Controller::PsoAnfisI,
             gains: *nominal,
+            own: None,
         },
     ];
     if let Some(g) = robust {
@@ -65,6 +91,7 @@ pub fn contenders(nominal: &Gains, robust: Option<&Gains>) -> Vec<Contender> {
             name: CONTENDERS[4],
             controller: Controller::PsoAnfisI,
             gains: *g,
+            own: None,
         });
     }
     v
@@ -107,7 +134,10 @@ pub fn fly_set(
         return Ok((out, 0));
     }
     for c in contenders {
-        let weighted = super::problem::scenario_params(cfg, fam, c.controller, scenarios)?;
+        let mut weighted = super::problem::scenario_params(cfg, fam, c.controller, scenarios)?;
+        if let Some(own) = &c.own {
+            weighted = weighted.iter().map(|p| own.apply(p)).collect();
+        }
         let mut params: Vec<FlightParams> = weighted.clone();
         if per_channel {
             for &(_, ch) in &HOLDOUT_CHANNELS {
@@ -116,6 +146,7 @@ pub fn fly_set(
         }
         let batch = Batch {
             controllers: &[],
+            thresholds: &[],
             scenarios: &params,
             gains: std::slice::from_ref(&c.gains),
         };
