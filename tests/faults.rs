@@ -126,8 +126,10 @@ fn kill_9_during_a_robust_run_and_resume_gives_the_identical_result() {
         dir.path(),
         "robust.toml",
         "[sim]\nhorizon = 1.0\n[payload]\nat = 0.5\n[pso]\nparticles = 16\niterations = 120\n\
+         [tune]\nprune = true\n\
          [ensemble]\ntraining = 3\nholdout = 2\nstress = true\nmass = [0.8, 1.3]\nmotor_tau = [0.0, 0.05]\n\
-         drag_translational = [0.1, 0.3]\nwind_speed = [0.0, 3.0]\nnoise = [0.0, 1.0]\nstep_x = [-1.0, 1.0]\n",
+         drag_translational = [0.1, 0.3]\nwind_speed = [0.0, 3.0]\nnoise = [0.0, 1.0]\nstep_x = [-1.0, 1.0]\n\
+         mining = { pool = 24, add = 1, every = 7, cap = 5 }\n",
     );
     let (whole, out, ck) = killed_run(dir.path(), &cfg, "checkpoint_robust.json", Duration::ZERO);
     assert!(whole.join("ensemble.json").exists());
@@ -136,12 +138,30 @@ fn kill_9_during_a_robust_run_and_resume_gives_the_identical_result() {
     assert!((1..120).contains(&done), "robust iteration {done}");
 
     assert_ok(&tune(&cfg, &out, &["--resume"]));
-    for f in ["results.json", "ensemble.json", "table.md"] {
+    for f in ["results.json", "ensemble.json", "table.md", "beyond.json"] {
         assert!(
             read(&out.join(f)) == read(&whole.join(f)),
             "resumed {f} differs from the uninterrupted run's"
         );
     }
+    // With pruning and mining on: 17 minings (before iterations 7, 14, …,
+    // 119) of one pool scenario each, recorded in results.json and, per
+    // scenario, in ensemble.json.
+    let r: serde_json::Value = serde_json::from_slice(&read(&whole.join("results.json"))).unwrap();
+    let mined = r["robust"]["mined"].as_array().unwrap();
+    assert_eq!(mined.len(), 17, "{mined:?}");
+    assert_eq!(mined[0]["iteration"], 7);
+    let e: serde_json::Value = serde_json::from_slice(&read(&whole.join("ensemble.json"))).unwrap();
+    let pool: Vec<&serde_json::Value> = e["scenarios"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|s| s["split"] == "pool")
+        .collect();
+    assert!(pool.len() >= 17, "every scaling mining is in ensemble.json");
+    assert!(pool
+        .iter()
+        .all(|s| !s["mined"].as_array().unwrap().is_empty()));
 }
 
 /// kill -9 during a CMA-ES tune (`--optimizer cmaes`): `--resume` continues

@@ -82,27 +82,29 @@ impl CpuBackend {
     }
 }
 
-/// Flies `L::WIDTH` pairs of one scenario; `gains` and `out` have one entry
-/// per lane, `ctl` one per lane or none (the scenario's controller).
+/// Flies `L::WIDTH` flights of one scenario for up to `steps` steps from
+/// `states` (one per lane, all at the same step or ended; written back);
+/// `gains` and `thr` have one entry per lane, `ctl` one per lane or none
+/// (the scenario's controller).
 #[inline(always)]
 fn fly_group<L: Lane>(
     fp: &FlightParams,
     gains: &[Gains],
     ctl: Option<&[ParticleController]>,
     thr: &[f32],
-    out: &mut [FlightState],
+    states: &mut [FlightState],
+    steps: u32,
 ) {
     let g: [L; 12] = std::array::from_fn(|d| L::from_fn(|i| gains[i][d]));
-    let init = vec![init_state(fp); L::WIDTH];
-    let mut l = FlightLanes::<L>::pack(&init).with_thresholds(L::from_fn(|i| thr[i]));
+    let mut l = FlightLanes::<L>::pack(states).with_thresholds(L::from_fn(|i| thr[i]));
     match ctl {
-        None => advance_lanes(fp, &g, &mut l, fp.n_steps, &mut ()),
+        None => advance_lanes(fp, &g, &mut l, steps, &mut ()),
         Some(c) => {
             let per = PerLane::<L>::pack(c);
-            advance_lanes_with(fp, &per, &g, &mut l, fp.n_steps, &mut ())
+            advance_lanes_with(fp, &per, &g, &mut l, steps, &mut ())
         }
     }
-    for (i, o) in out.iter_mut().enumerate() {
+    for (i, o) in states.iter_mut().enumerate() {
         *o = l.unpack(i);
     }
 }
@@ -114,9 +116,10 @@ unsafe fn fly8_avx2(
     gains: &[Gains],
     ctl: Option<&[ParticleController]>,
     thr: &[f32],
-    out: &mut [FlightState],
+    states: &mut [FlightState],
+    steps: u32,
 ) {
-    fly_group::<F32x8>(p, gains, ctl, thr, out)
+    fly_group::<F32x8>(p, gains, ctl, thr, states, steps)
 }
 
 /// Flies one group of 8 lanes with the widest instructions the CPU has
@@ -126,17 +129,77 @@ fn fly_dispatch(
     gains: &[Gains],
     ctl: Option<&[ParticleController]>,
     thr: &[f32],
-    out: &mut [FlightState],
+    states: &mut [FlightState],
+    steps: u32,
 ) {
     #[cfg(target_arch = "x86_64")]
     {
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU supports AVX2 (checked just above).
-            unsafe { fly8_avx2(p, gains, ctl, thr, out) };
+            unsafe { fly8_avx2(p, gains, ctl, thr, states, steps) };
             return;
         }
     }
-    fly_group::<F32x8>(p, gains, ctl, thr, out)
+    fly_group::<F32x8>(p, gains, ctl, thr, states, steps)
+}
+
+/// Steps a pruning batch's lane groups fly before they are repacked.
+const REPACK_STEPS: u32 = 1000;
+
+impl CpuBackend {
+    /// A batch with pruning thresholds: every scenario's flights in groups
+    /// of 8, flown [`REPACK_STEPS`] at a time; between chunks the flights
+    /// still flying are packed into full groups again, so a flight that
+    /// was pruned (or diverged) frees its lane instead of idling it until
+    /// its group ends. A flight's bits do not depend on its group or on
+    /// the chunking (its whole state is its `FlightState`).
+    fn run_repacked(&mut self, batch: &Batch) -> Result<Vec<FlightState>> {
+        let (ns, np) = (batch.scenarios.len(), batch.gains.len());
+        let w = self.width.lanes();
+        let mut states: Vec<FlightState> = (0..batch.pairs())
+            .map(|pair| init_state(&batch.scenarios[pair % ns]))
+            .collect();
+        let stop = self.stop.as_deref();
+        loop {
+            let mut groups: Vec<(usize, Vec<usize>)> = Vec::new();
+            for sc in 0..ns {
+                let flying: Vec<usize> = (0..np)
+                    .map(|p| p * ns + sc)
+                    .filter(|&q| states[q].status == crate::kernel::flight::Status::Flying)
+                    .collect();
+                groups.extend(flying.chunks(w).map(|c| (sc, c.to_vec())));
+            }
+            if groups.is_empty() {
+                return Ok(states);
+            }
+            if let Some(f) = stop.filter(|f| f.load(Ordering::Relaxed) != 0) {
+                return Err(super::stopped(f));
+            }
+            let now = &states;
+            let flown: Vec<(Vec<usize>, Vec<FlightState>)> = self.pool.install(|| {
+                groups
+                    .into_par_iter()
+                    .map(|(sc, pairs)| {
+                        // A short group is padded by repeating its last flight.
+                        let at = |i: usize| pairs[i.min(pairs.len() - 1)];
+                        let gains: Vec<Gains> = (0..w).map(|i| batch.gains[at(i) / ns]).collect();
+                        let thr: Vec<f32> = (0..w).map(|i| batch.threshold(at(i))).collect();
+                        let ctl: Option<Vec<ParticleController>> = (!batch.controllers.is_empty())
+                            .then(|| (0..w).map(|i| batch.controllers[at(i) / ns]).collect());
+                        let mut st: Vec<FlightState> = (0..w).map(|i| now[at(i)]).collect();
+                        let fp = &batch.scenarios[sc];
+                        fly_dispatch(fp, &gains, ctl.as_deref(), &thr, &mut st, REPACK_STEPS);
+                        (pairs, st)
+                    })
+                    .collect()
+            });
+            for (pairs, st) in flown {
+                for (q, s) in pairs.into_iter().zip(st) {
+                    states[q] = s;
+                }
+            }
+        }
+    }
 }
 
 impl Backend for CpuBackend {
@@ -179,6 +242,9 @@ impl Backend for CpuBackend {
                     .collect()
             }));
         }
+        if !batch.thresholds.is_empty() {
+            return self.run_repacked(batch);
+        }
         // Groups of `w` particles of one scenario; the last group of each
         // scenario is padded by repeating its last particle (results dropped).
         let w = self.width.lanes();
@@ -193,14 +259,13 @@ impl Backend for CpuBackend {
                     let first = grp * w;
                     let at = |i: usize| (first + i).min(n_particles - 1);
                     let gains: Vec<Gains> = (0..w).map(|i| batch.gains[at(i)]).collect();
-                    let thr: Vec<f32> = (0..w)
-                        .map(|i| batch.threshold(at(i) * n_scenarios + sc))
-                        .collect();
+                    let thr = vec![f32::INFINITY; w];
                     let ctl: Option<Vec<ParticleController>> = (!batch.controllers.is_empty())
                         .then(|| (0..w).map(|i| batch.controllers[at(i)]).collect());
-                    let mut out = vec![FlightState::zeroed(); w];
+                    let fp = &batch.scenarios[sc];
+                    let mut out = vec![init_state(fp); w];
                     if !stopped_now() {
-                        fly_dispatch(&batch.scenarios[sc], &gains, ctl.as_deref(), &thr, &mut out);
+                        fly_dispatch(fp, &gains, ctl.as_deref(), &thr, &mut out, fp.n_steps);
                     }
                     (sc, first, out)
                 })

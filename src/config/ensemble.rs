@@ -75,6 +75,61 @@ pub struct EnsembleConfig {
     /// Probability that a scenario's references are not prefiltered at all
     /// (default 0).
     pub unfiltered: f64,
+    /// Hard-scenario mining for the robust swarms (default off: pool 0).
+    pub mining: MiningConfig,
+}
+
+/// `[ensemble] mining`: every `every` iterations the robust swarm's current
+/// best is flown on a pool of `pool` scenarios drawn from their own seed
+/// stream (never the held-out one, never the training one) in one batch,
+/// and the `add` worst of them (diverged first, then highest cost; ties by
+/// pool index; a scenario mined once is not mined again) join the training
+/// set. At most `cap` mined scenarios are kept: beyond it the
+/// earliest-mined leave (the drawn training set never does). The personal
+/// bests are then flown again on the new set (one batch), so the swarm
+/// compares costs of one objective. PSO only.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MiningConfig {
+    /// Pool scenarios (default 0: no mining).
+    pub pool: usize,
+    /// Scenarios added per mining (default 4).
+    pub add: usize,
+    /// Iterations between minings: before iterations every, 2·every, …
+    /// (default 2).
+    pub every: usize,
+    /// Most mined scenarios in the training set at once (default 16).
+    pub cap: usize,
+}
+
+impl MiningConfig {
+    pub fn is_on(&self) -> bool {
+        self.pool > 0
+    }
+
+    pub fn validate(&self) -> Result<()> {
+        if !self.is_on() {
+            return Ok(());
+        }
+        if self.add == 0 || self.add > self.pool {
+            bail!(
+                "ensemble.mining.add must be between 1 and the pool ({}), got {}",
+                self.pool,
+                self.add
+            );
+        }
+        if self.every == 0 {
+            bail!("ensemble.mining.every must be at least 1");
+        }
+        if self.cap < self.add {
+            bail!(
+                "ensemble.mining.cap ({}) must hold at least one mining's {} scenarios",
+                self.cap,
+                self.add
+            );
+        }
+        Ok(())
+    }
 }
 
 impl EnsembleConfig {
@@ -144,6 +199,10 @@ impl EnsembleConfig {
                 "ensemble.initial_attitude {} rad reaches the flight envelope (|φ|, |θ| < {tilt_bound})",
                 self.initial_attitude
             );
+        }
+        self.mining.validate()?;
+        if self.mining.is_on() && self.training == 0 {
+            bail!("ensemble.mining needs training scenarios (ensemble.training > 0)");
         }
         if !(0.0..=1.0).contains(&self.unfiltered) {
             bail!(

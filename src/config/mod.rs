@@ -876,6 +876,11 @@ impl Config {
         if t.prune_round == 0 {
             bail!("tune.prune_round must be at least 1");
         }
+        if self.ensemble.mining.is_on() && t.optimizer != OptimizerKind::Pso {
+            bail!(
+                "ensemble.mining needs tune.optimizer = \"pso\" (it re-scores the personal bests)"
+            );
+        }
         self.space.validate()?;
         self.study.validate()?;
         for (name, fg) in FAMILIES.iter().zip(self.scaling.families()) {

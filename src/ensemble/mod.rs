@@ -30,6 +30,9 @@ pub enum Split {
     Holdout,
     /// The fixed stress set.
     Stress,
+    /// The hard-scenario mining pool (`[ensemble] mining`); in ensemble.json
+    /// only the pool scenarios that were mined.
+    Pool,
 }
 
 impl Split {
@@ -40,6 +43,7 @@ impl Split {
             Split::Training => 1,
             Split::Holdout => 2,
             Split::Stress => 3,
+            Split::Pool => 4,
         }
     }
 }
@@ -61,6 +65,19 @@ pub struct Scenario {
     pub noise: NoiseConfig,
     pub payload: PayloadConfig,
     pub reference: ReferenceConfig,
+    /// A pool scenario: which robust swarm mined it, before which iteration.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub mined: Vec<MinedBy>,
+}
+
+/// One mining that added a pool scenario to a robust swarm's training set.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MinedBy {
+    /// The swarm's space: scaling, pid or anfis.
+    pub space: String,
+    /// Added before this iteration (0-based).
+    pub iteration: usize,
 }
 
 impl Scenario {
@@ -76,6 +93,7 @@ impl Scenario {
             noise: cfg.noise.clone(),
             payload: cfg.payload.clone(),
             reference: cfg.reference.clone(),
+            mined: Vec::new(),
         }
     }
 

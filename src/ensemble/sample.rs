@@ -61,6 +61,7 @@ pub fn draw(cfg: &Config, split: Split, k: usize) -> Scenario {
         Split::Training => format!("training-{k:04}"),
         Split::Holdout => format!("holdout-{k:04}"),
         Split::Stress => format!("stress-{k:04}"),
+        Split::Pool => format!("pool-{k:04}"),
     };
     let mut s = Scenario::of(cfg, &name, split);
     let mut d = Draw(generator(e.seed, split, k));

@@ -31,11 +31,31 @@ pub trait BatchProblem {
     fn prunes(&self) -> bool {
         false
     }
+    /// Hard-scenario mining before iteration `k` (≥ 1), given the best
+    /// point so far: the indices of the problem's own pool scenarios to add
+    /// to its objective, or `None` (no mining at `k`, or none configured).
+    fn mine(&mut self, _k: usize, _best: &[f64]) -> Result<Option<Vec<usize>>> {
+        Ok(None)
+    }
+    /// Makes the objective the one after `mined` (every mining so far, in
+    /// order). The swarm calls it before every iteration, so a resumed
+    /// swarm rebuilds the objective from its own state.
+    fn set_mined(&mut self, _mined: &[Mined]) -> Result<()> {
+        Ok(())
+    }
     /// Whether a cost means the candidate failed (a diverged flight): failed
     /// candidates are counted apart and left out of the mean cost.
     fn is_failure(&self, _cost: f64) -> bool {
         false
     }
+}
+
+/// One hard-scenario mining: before iteration `iteration`, the problem's
+/// pool scenarios `scenarios` joined its objective.
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct Mined {
+    pub iteration: usize,
+    pub scenarios: Vec<usize>,
 }
 
 /// One point's evaluation when it may be cut short.

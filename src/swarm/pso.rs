@@ -8,7 +8,7 @@
 //! U(lo − x, hi − x), global-best topology, positions clamped to the box
 //! (velocity zeroed there), velocities clamped to half the range.
 
-use super::problem::{checked_bounds, BatchProblem, Outcome};
+use super::problem::{checked_bounds, BatchProblem, Mined, Outcome};
 use super::solver::Solver;
 use super::state::{check_costs, HistoryEntry, PsoState};
 use crate::rng::uniform;
@@ -200,6 +200,24 @@ impl Pso {
     }
 }
 
+/// The objective changed (mining): every personal best flown again on the
+/// new one, in one batch, and the global best taken among them (the first
+/// on ties), so the swarm compares costs of one objective.
+fn rescore(problem: &mut dyn BatchProblem, st: &mut PsoState) -> Result<()> {
+    let costs = problem.evaluate(&st.pbest)?;
+    check_costs(&costs, st.pbest.len())?;
+    let mut best = 0;
+    for (i, &c) in costs.iter().enumerate() {
+        if c < costs[best] {
+            best = i;
+        }
+    }
+    st.best_cost = costs[best];
+    st.best = st.pbest[best].clone();
+    st.pbest_cost = costs;
+    Ok(())
+}
+
 impl Solver for Pso {
     type State = PsoState;
     type Settings = PsoSettings;
@@ -241,12 +259,24 @@ impl Solver for Pso {
             positions,
             velocities,
             history: Vec::new(),
+            mined: Vec::new(),
         })
     }
 
     /// One iteration: evaluate the swarm in one batch, update the bests, move.
     fn step(&self, problem: &mut dyn BatchProblem, st: &mut PsoState) -> Result<()> {
         let (lo, hi) = checked_bounds(problem)?;
+        problem.set_mined(&st.mined)?;
+        if st.iteration > 0 {
+            if let Some(add) = problem.mine(st.iteration, &st.best)? {
+                st.mined.push(Mined {
+                    iteration: st.iteration,
+                    scenarios: add,
+                });
+                problem.set_mined(&st.mined)?;
+                rescore(problem, st)?;
+            }
+        }
         // A point whose cost is proven at or above its personal best changes
         // nothing below (strict `<`; the global best is at most every
         // personal best; moves read only the bests): it may stop early.

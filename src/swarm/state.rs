@@ -15,6 +15,10 @@ pub trait SolverState {
     fn history(&self) -> &[HistoryEntry];
     /// Points evaluated so far, over the whole run (resumed parts included).
     fn evaluations(&self) -> usize;
+    /// Hard-scenario minings so far (none for most solvers).
+    fn mined(&self) -> &[super::problem::Mined] {
+        &[]
+    }
 }
 
 /// One iteration's summary.
@@ -95,9 +99,15 @@ pub struct PsoState {
     #[serde(with = "cost_serde")]
     pub best_cost: f64,
     pub history: Vec<HistoryEntry>,
+    /// Hard-scenario minings so far, in order (`[ensemble] mining`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub mined: Vec<super::problem::Mined>,
 }
 
 impl SolverState for PsoState {
+    fn mined(&self) -> &[super::problem::Mined] {
+        &self.mined
+    }
     fn iteration(&self) -> usize {
         self.iteration
     }

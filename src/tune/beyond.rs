@@ -196,7 +196,11 @@ pub fn tune_space_robust(
     let space = Space::new(kind, cfg, fam)?;
     let cfg_b = equal_budget(cfg, space.dim());
     let params = super::problem::scenario_params(cfg, fam, space.controller, training)?;
-    let mut problem = TuneProblem::in_space(space.clone(), params, &cfg_b, backend);
+    let mut problem = TuneProblem::in_space(space.clone(), params, &cfg_b, backend).with_mining(
+        cfg,
+        fam,
+        space.controller,
+    )?;
     let checkpoint = opts
         .checkpoint
         .as_deref()

@@ -134,6 +134,36 @@ pub fn fly_all(cfg: &Config, fam: &Families, best: &Gains) -> Result<Vec<Control
         .collect()
 }
 
+/// The pool scenarios the robust swarms mined, each once with every
+/// (space, iteration) that mined it, by pool index: ensemble.json's record.
+fn mined_scenarios(cfg: &Config, r: &RobustRun) -> Result<Vec<crate::ensemble::Scenario>> {
+    use crate::ensemble::{sample, MinedBy, Split};
+    let mut by_index: std::collections::BTreeMap<usize, Vec<MinedBy>> = Default::default();
+    let swarms = r
+        .state
+        .iter()
+        .map(|st| (SpaceKind::Scaling, st))
+        .chain(r.spaces.iter().map(|x| (x.space.kind, &x.state)));
+    for (kind, st) in swarms {
+        for m in &st.mined {
+            for &k in &m.scenarios {
+                by_index.entry(k).or_default().push(MinedBy {
+                    space: kind.key().to_string(),
+                    iteration: m.iteration,
+                });
+            }
+        }
+    }
+    Ok(by_index
+        .into_iter()
+        .map(|(k, mined)| {
+            let mut s = sample::draw(cfg, Split::Pool, k);
+            s.mined = mined;
+            s
+        })
+        .collect())
+}
+
 /// Runs the whole paper on `backend`. `observers` see the swarm after every
 /// iteration; the checkpoint (if any) is written after them. With
 /// `[ensemble]` on, the robust swarm follows (its checkpoint beside the
@@ -197,7 +227,11 @@ pub fn run(
         let training = r.ensemble.of_split(crate::ensemble::Split::Training);
         if !training.is_empty() {
             let params = problem::scenario_params(cfg, &families, Controller::AnfisI, &training)?;
-            let mut p = TuneProblem::on(params, cfg, &mut *backend);
+            let mut p = TuneProblem::on(params, cfg, &mut *backend).with_mining(
+                cfg,
+                &families,
+                Controller::AnfisI,
+            )?;
             let checkpoint = opts.checkpoint.as_deref().map(robust_checkpoint);
             let st = swarm(
                 cfg,
@@ -222,6 +256,7 @@ pub fn run(
                     observers,
                 )?);
             }
+            r.ensemble.scenarios.extend(mined_scenarios(cfg, &r)?);
         }
         robust = Some(r);
     }

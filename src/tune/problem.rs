@@ -31,6 +31,19 @@ pub struct TuneProblem<'a> {
     pub prune_round: Option<usize>,
     /// Points pruned so far.
     pub pruned: usize,
+    /// Hard-scenario mining (`[ensemble] mining`), for the robust swarms.
+    pub mining: Option<Mining>,
+}
+
+/// A robust swarm's mining pool and what it has added so far.
+pub struct Mining {
+    pub settings: crate::config::ensemble::MiningConfig,
+    /// The pool's flight constants (for the swarm's controller), by pool index.
+    pub pool: Vec<FlightParams>,
+    /// The drawn training set's flight constants (never leave).
+    pub base: Vec<FlightParams>,
+    /// Every pool index mined so far, in order.
+    pub mined: Vec<usize>,
 }
 
 /// The flight constants of `controller` in each of `scenarios` (applied
@@ -201,7 +214,30 @@ impl<'a> TuneProblem<'a> {
             steps_flown: 0,
             prune_round: cfg.tune.prune.then_some(cfg.tune.prune_round),
             pruned: 0,
+            mining: None,
         }
+    }
+
+    /// With `[ensemble] mining` on: the pool drawn (its own seed stream)
+    /// and flown by `controller` as the scenarios are.
+    pub fn with_mining(
+        mut self,
+        cfg: &Config,
+        fam: &Families,
+        controller: Controller,
+    ) -> Result<Self> {
+        let m = &cfg.ensemble.mining;
+        if m.is_on() {
+            let pool = crate::ensemble::sample::first(cfg, crate::ensemble::Split::Pool, m.pool);
+            let refs: Vec<&Scenario> = pool.iter().collect();
+            self.mining = Some(Mining {
+                settings: m.clone(),
+                pool: scenario_params(cfg, fam, controller, &refs)?,
+                base: self.scenarios.clone(),
+                mined: Vec::new(),
+            });
+        }
+        Ok(self)
     }
 }
 
@@ -347,6 +383,53 @@ impl BatchProblem for TuneProblem<'_> {
 
     fn prunes(&self) -> bool {
         self.prune_round.is_some()
+    }
+
+    /// Before every `every`-th iteration: `best` flown on the whole pool in
+    /// one batch; the `add` worst pool scenarios not mined before (highest
+    /// cost first, so diverged ones first, earliest divergence first; ties
+    /// by pool index).
+    fn mine(&mut self, k: usize, best: &[f64]) -> Result<Option<Vec<usize>>> {
+        let Some(m) = &self.mining else {
+            return Ok(None);
+        };
+        if k % m.settings.every != 0 {
+            return Ok(None);
+        }
+        let pool = m.pool.clone();
+        let r = fly_points(&mut *self.backend, &self.space, &pool, &[best.to_vec()])?;
+        self.count(&r);
+        let m = self.mining.as_ref().expect("checked above");
+        let mut order: Vec<usize> = (0..pool.len()).filter(|i| !m.mined.contains(i)).collect();
+        order.sort_by(|&a, &b| r[b].cost.total_cmp(&r[a].cost).then(a.cmp(&b)));
+        order.truncate(m.settings.add);
+        Ok((!order.is_empty()).then_some(order))
+    }
+
+    /// The training set: the drawn scenarios, then the last `cap` mined.
+    fn set_mined(&mut self, mined: &[crate::swarm::problem::Mined]) -> Result<()> {
+        let Some(m) = self.mining.as_mut() else {
+            return Ok(());
+        };
+        let all: Vec<usize> = mined
+            .iter()
+            .flat_map(|x| x.scenarios.iter().copied())
+            .collect();
+        if all == m.mined && self.scenarios.len() == m.base.len() + all.len().min(m.settings.cap) {
+            return Ok(());
+        }
+        if let Some(&bad) = all.iter().find(|&&i| i >= m.pool.len()) {
+            bail!(
+                "mined scenario {bad} is outside the pool of {}",
+                m.pool.len()
+            );
+        }
+        let kept = &all[all.len().saturating_sub(m.settings.cap)..];
+        let mut set = m.base.clone();
+        set.extend(kept.iter().map(|&i| m.pool[i]));
+        self.scenarios = set;
+        m.mined = all;
+        Ok(())
     }
 
     /// A diverged flight's penalty (≥ 1e30) makes the particle a failure.

@@ -218,6 +218,10 @@ pub struct RobustSummary {
     /// `cost.aggregate` over them.
     pub aggregate: String,
     pub flights: usize,
+    /// Hard-scenario minings: before which iteration, which pool scenarios
+    /// (`pool-K` in ensemble.json) joined the training set.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub mined: Vec<crate::swarm::problem::Mined>,
 }
 
 fn metrics_table(
@@ -274,6 +278,7 @@ impl Results {
                     scenarios: n,
                     aggregate: cfg.cost.aggregate.to_string(),
                     flights: st.points * n,
+                    mined: st.mined.clone(),
                 })
             }),
             holdout: run

@@ -115,6 +115,8 @@ pub struct Tuned {
     pub history: Vec<HistoryEntry>,
     /// Points the optimiser evaluated over the whole run (each flies every scenario).
     pub points: usize,
+    /// Hard-scenario minings (robust PSO swarms with `[ensemble] mining`).
+    pub mined: Vec<crate::swarm::problem::Mined>,
 }
 
 impl Tuned {
@@ -125,6 +127,7 @@ impl Tuned {
             best_cost: s.best_cost(),
             history: s.history().to_vec(),
             points: s.evaluations(),
+            mined: s.mined().to_vec(),
         }
     }
 }
