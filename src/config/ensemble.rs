@@ -87,7 +87,8 @@ pub struct EnsembleConfig {
 /// set. At most `cap` mined scenarios are kept: beyond it the
 /// earliest-mined leave (the drawn training set never does). The personal
 /// bests are then flown again on the new set (one batch), so the swarm
-/// compares costs of one objective. PSO only.
+/// compares costs of one objective. PSO only; without training scenarios
+/// (no robust swarm) it does nothing.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MiningConfig {
@@ -201,9 +202,6 @@ impl EnsembleConfig {
             );
         }
         self.mining.validate()?;
-        if self.mining.is_on() && self.training == 0 {
-            bail!("ensemble.mining needs training scenarios (ensemble.training > 0)");
-        }
         if !(0.0..=1.0).contains(&self.unfiltered) {
             bail!(
                 "ensemble.unfiltered is a probability in [0, 1], got {}",

@@ -43,6 +43,14 @@ pub trait BatchProblem {
     fn set_mined(&mut self, _mined: &[Mined]) -> Result<()> {
         Ok(())
     }
+    /// What the problem keeps between iterations to evaluate faster (e.g.
+    /// which scenarios to fly first when pruning); it changes no cost. The
+    /// swarm stores it in its state, so a resumed run continues with it.
+    fn memo(&self) -> Vec<f64> {
+        Vec::new()
+    }
+    /// Restores [`Self::memo`] (ignored when it does not fit).
+    fn set_memo(&mut self, _memo: &[f64]) {}
     /// Whether a cost means the candidate failed (a diverged flight): failed
     /// candidates are counted apart and left out of the mean cost.
     fn is_failure(&self, _cost: f64) -> bool {

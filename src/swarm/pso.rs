@@ -260,6 +260,7 @@ impl Solver for Pso {
             velocities,
             history: Vec::new(),
             mined: Vec::new(),
+            memo: Vec::new(),
         })
     }
 
@@ -267,6 +268,7 @@ impl Solver for Pso {
     fn step(&self, problem: &mut dyn BatchProblem, st: &mut PsoState) -> Result<()> {
         let (lo, hi) = checked_bounds(problem)?;
         problem.set_mined(&st.mined)?;
+        problem.set_memo(&st.memo);
         if st.iteration > 0 {
             if let Some(add) = problem.mine(st.iteration, &st.best)? {
                 st.mined.push(Mined {
@@ -317,6 +319,7 @@ impl Solver for Pso {
         });
         entry.pruned = problem.prunes().then_some(pruned);
         st.history.push(entry);
+        st.memo = problem.memo();
         let k = st.iteration;
         st.iteration += 1;
         if st.iteration < self.settings.iterations {

@@ -102,6 +102,10 @@ pub struct PsoState {
     /// Hard-scenario minings so far, in order (`[ensemble] mining`).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub mined: Vec<super::problem::Mined>,
+    /// The problem's memo ([`super::problem::BatchProblem::memo`]: with
+    /// pruning, each scenario's hardness), so a resumed run prunes alike.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub memo: Vec<f64>,
 }
 
 impl SolverState for PsoState {

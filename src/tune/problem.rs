@@ -33,6 +33,10 @@ pub struct TuneProblem<'a> {
     pub pruned: usize,
     /// Hard-scenario mining (`[ensemble] mining`), for the robust swarms.
     pub mining: Option<Mining>,
+    /// With pruning: per scenario, how costly its last flights were; the
+    /// rounds fly the hardest first. Kept in the swarm's state
+    /// ([`BatchProblem::memo`]) so a resumed run prunes as the whole run.
+    pub hardness: Vec<f64>,
 }
 
 /// A robust swarm's mining pool and what it has added so far.
@@ -215,6 +219,7 @@ impl<'a> TuneProblem<'a> {
             prune_round: cfg.tune.prune.then_some(cfg.tune.prune_round),
             pruned: 0,
             mining: None,
+            hardness: Vec::new(),
         }
     }
 
@@ -242,6 +247,45 @@ impl<'a> TuneProblem<'a> {
 }
 
 impl TuneProblem<'_> {
+    /// Scenario indices, hardest first ([`Self::hardness`] descending, ties
+    /// by index); index order without it.
+    fn scenario_order(&self) -> Vec<usize> {
+        let mut order: Vec<usize> = (0..self.scenarios.len()).collect();
+        if self.hardness.len() == order.len() {
+            order.sort_by(|&a, &b| {
+                self.hardness[b]
+                    .total_cmp(&self.hardness[a])
+                    .then(a.cmp(&b))
+            });
+        }
+        order
+    }
+
+    /// Each scenario's hardness: the mean cost of the flights flown to its
+    /// end in it by this evaluation (a divergence counts with its penalty,
+    /// so divergence-prone scenarios come first); kept from before where
+    /// none was.
+    fn learn_hardness<'k>(&mut self, particles: impl Iterator<Item = &'k [Known]>) {
+        let s = self.scenarios.len();
+        let (mut sum, mut n) = (vec![0.0f64; s], vec![0usize; s]);
+        for flights in particles {
+            for (k, f) in flights.iter().enumerate() {
+                if let Known::Done(r) = f {
+                    sum[k] += r.cost as f64;
+                    n[k] += 1;
+                }
+            }
+        }
+        if self.hardness.len() != s {
+            self.hardness = vec![0.0; s];
+        }
+        for k in 0..s {
+            if n[k] > 0 {
+                self.hardness[k] = sum[k] / n[k] as f64;
+            }
+        }
+    }
+
     fn count(&mut self, results: &[FlightResult]) {
         self.evaluations += results.len();
         self.steps_flown += results.iter().map(|r| r.steps_flown() as u64).sum::<u64>();
@@ -276,12 +320,21 @@ impl TuneProblem<'_> {
                     &r[j * s..(j + 1) * s],
                 )));
             }
+            let flown: Vec<Vec<Known>> = r
+                .chunks(s)
+                .map(|c| c.iter().map(Known::of).collect())
+                .collect();
+            self.learn_hardness(flown.iter().map(|k| k.as_slice()));
         }
+        // The hardest scenarios first (by what the last evaluations saw),
+        // so that bounds rise early; the order changes no cost.
+        let order = self.scenario_order();
         let mut live = open;
         let mut first = 0;
         while first < s && !live.is_empty() {
             let last = (first + round).min(s);
-            let sc = &self.scenarios[first..last];
+            let idx = &order[first..last];
+            let sc: Vec<FlightParams> = idx.iter().map(|&k| self.scenarios[k]).collect();
             let w = last - first;
             let mut thr = Vec::with_capacity(live.len() * w);
             for &i in &live {
@@ -289,12 +342,12 @@ impl TuneProblem<'_> {
                 thr.extend(std::iter::repeat_n(t, w));
             }
             let pts: Vec<Vec<f64>> = live.iter().map(|&i| positions[i].clone()).collect();
-            let r = fly_points_bounded(&mut *self.backend, &self.space, sc, &pts, &thr)?;
+            let r = fly_points_bounded(&mut *self.backend, &self.space, &sc, &pts, &thr)?;
             self.count(&r);
             let mut next = Vec::with_capacity(live.len());
             for (j, &i) in live.iter().enumerate() {
                 for (k, res) in r[j * w..(j + 1) * w].iter().enumerate() {
-                    known[i][first + k] = Known::of(res);
+                    known[i][idx[k]] = Known::of(res);
                 }
                 let bound = prune::lower_bound(self.aggregate, &known[i]);
                 if bound >= thresholds[i] {
@@ -302,7 +355,7 @@ impl TuneProblem<'_> {
                     continue;
                 }
                 // Stopped in the kernel, yet not proven: fly it to the end.
-                for k in first..last {
+                for &k in idx {
                     if matches!(known[i][k], Known::AtLeast(_)) {
                         let again = fly_points(
                             &mut *self.backend,
@@ -319,6 +372,13 @@ impl TuneProblem<'_> {
             live = next;
             first = last;
         }
+        self.learn_hardness(
+            known
+                .iter()
+                .enumerate()
+                .filter(|(i, _)| thresholds[*i].is_finite())
+                .map(|(_, k)| k.as_slice()),
+        );
         for i in live {
             let done: Vec<FlightResult> = known[i]
                 .iter()
@@ -349,6 +409,13 @@ impl BatchProblem for TuneProblem<'_> {
         let results = fly_points(&mut *self.backend, &self.space, &self.scenarios, positions)?;
         self.count(&results);
         let n_scenarios = self.scenarios.len();
+        if self.prune_round.is_some() {
+            let flown: Vec<Vec<Known>> = results
+                .chunks(n_scenarios)
+                .map(|c| c.iter().map(Known::of).collect())
+                .collect();
+            self.learn_hardness(flown.iter().map(|k| k.as_slice()));
+        }
         Ok(results
             .chunks(n_scenarios)
             .map(|per_particle| aggregate(self.aggregate, per_particle))
@@ -383,6 +450,16 @@ impl BatchProblem for TuneProblem<'_> {
 
     fn prunes(&self) -> bool {
         self.prune_round.is_some()
+    }
+
+    fn memo(&self) -> Vec<f64> {
+        self.hardness.clone()
+    }
+
+    fn set_memo(&mut self, memo: &[f64]) {
+        if memo.len() == self.scenarios.len() {
+            self.hardness = memo.to_vec();
+        }
     }
 
     /// Before every `every`-th iteration: `best` flown on the whole pool in
@@ -429,6 +506,7 @@ impl BatchProblem for TuneProblem<'_> {
         set.extend(kept.iter().map(|&i| m.pool[i]));
         self.scenarios = set;
         m.mined = all;
+        self.hardness.clear();
         Ok(())
     }
 
