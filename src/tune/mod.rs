@@ -17,6 +17,7 @@
 //! flown on the held-out scenarios and the stress set; Table 6 and the
 //! payload test stay the paper's nominal ones.
 
+pub mod aggregate;
 pub mod bench;
 pub mod beyond;
 pub mod beyond_report;

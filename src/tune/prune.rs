@@ -26,7 +26,7 @@
 //! sorted order, whose rounding is not provably monotone, so its bound
 //! keeps a 10⁻⁹ relative margin below.
 
-use super::problem::aggregate;
+use super::aggregate::aggregate;
 use crate::backend::FlightResult;
 use crate::config::Aggregate;
 use crate::kernel::flight::Status;
