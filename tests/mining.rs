@@ -4,8 +4,9 @@
 //! the swarm is the same on the CPU and the GPU. Resume with mining is in
 //! tests/faults.rs (kill -9 during a robust run).
 
+mod common;
+
 use quadtune::backend::cpu::CpuBackend;
-use quadtune::backend::gpu::{GpuBackend, GpuOptions};
 use quadtune::backend::Backend;
 use quadtune::config::Config;
 use quadtune::controllers::{Controller, Families};
@@ -98,22 +99,6 @@ fn mining_picks_the_worst_pool_scenarios_and_keeps_at_most_cap() {
     }
 }
 
-fn gpu() -> Option<GpuBackend> {
-    match GpuBackend::new(&GpuOptions {
-        fallback: true,
-        ..GpuOptions::default()
-    }) {
-        Ok(g) => Some(g),
-        Err(e) => {
-            if std::env::var_os("QUADTUNE_REQUIRE_GPU").is_some_and(|v| v == "1") {
-                panic!("QUADTUNE_REQUIRE_GPU=1 but no GPU adapter: {e:#}");
-            }
-            eprintln!("skipping the GPU half (no adapter): {e:#}");
-            None
-        }
-    }
-}
-
 /// The swarm with mining: the personal bests are re-scored after each
 /// mining (every cost the swarm holds is of the current set), and the run
 /// is the same on every backend.
@@ -137,7 +122,7 @@ fn a_mining_swarm_rescores_its_bests_and_is_the_same_on_cpu_and_gpu() {
     let (st, cpu_states) = fly(&mut CpuBackend::new(2).unwrap());
     let iterations: Vec<usize> = st.mined.iter().map(|m| m.iteration).collect();
     assert_eq!(iterations, [2, 4, 6]);
-    if let Some(mut g) = gpu() {
+    if let Some(mut g) = common::software_gpu() {
         let (_, gpu_states) = fly(&mut g);
         assert!(gpu_states == cpu_states, "mining: GPU ≠ CPU");
     }

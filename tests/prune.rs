@@ -8,7 +8,6 @@ mod common;
 use common::{assert_ok, quadtune, read, small_config, tune_cmd, write_config};
 
 use quadtune::backend::cpu::{CpuBackend, Width};
-use quadtune::backend::gpu::{GpuBackend, GpuOptions};
 use quadtune::backend::{Backend, Batch};
 use quadtune::config::{Aggregate, Config, SpaceKind};
 use quadtune::controllers::Families;
@@ -45,19 +44,7 @@ fn cpu() -> Box<dyn Backend> {
 }
 
 fn gpu() -> Option<Box<dyn Backend>> {
-    match GpuBackend::new(&GpuOptions {
-        fallback: true,
-        ..GpuOptions::default()
-    }) {
-        Ok(g) => Some(Box::new(g)),
-        Err(e) => {
-            if std::env::var_os("QUADTUNE_REQUIRE_GPU").is_some_and(|v| v == "1") {
-                panic!("QUADTUNE_REQUIRE_GPU=1 but no GPU adapter: {e:#}");
-            }
-            eprintln!("skipping the GPU half (no adapter; QUADTUNE_REQUIRE_GPU=1 makes this a failure): {e:#}");
-            None
-        }
-    }
+    common::software_gpu().map(|g| Box::new(g) as Box<dyn Backend>)
 }
 
 /// The bits of everything the swarm carries from one iteration to the next.

@@ -143,12 +143,22 @@ pub fn tune_space(
 impl SpaceRun {
     /// Its tuned controller as validation flies it.
     pub fn contender(&self, robust: bool) -> super::validate::Contender {
-        super::validate::Contender {
-            name: super::validate::space_contender(self.space.kind, robust),
-            controller: self.space.controller,
-            gains: self.gains,
-            own: self.controller,
-        }
+        contender(&self.space, self.gains, self.controller, robust)
+    }
+}
+
+/// A tuned point of `space` as validation flies it.
+fn contender(
+    space: &Space,
+    gains: Gains,
+    own: Option<ParticleController>,
+    robust: bool,
+) -> super::validate::Contender {
+    super::validate::Contender {
+        name: super::validate::space_contender(space.kind, robust),
+        controller: space.controller,
+        gains,
+        own,
     }
 }
 
@@ -167,12 +177,7 @@ pub struct RobustSpace {
 
 impl RobustSpace {
     pub fn contender(&self) -> super::validate::Contender {
-        super::validate::Contender {
-            name: super::validate::space_contender(self.space.kind, true),
-            controller: self.space.controller,
-            gains: self.gains,
-            own: self.controller,
-        }
+        contender(&self.space, self.gains, self.controller, true)
     }
 }
 

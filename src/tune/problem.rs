@@ -434,13 +434,11 @@ impl BatchProblem for TuneProblem<'_> {
         if k % m.settings.every != 0 {
             return Ok(None);
         }
-        let pool = m.pool.clone();
-        let r = fly_points(&mut *self.backend, &self.space, &pool, &[best.to_vec()])?;
-        self.count(&r);
-        let m = self.mining.as_ref().expect("checked above");
-        let mut order: Vec<usize> = (0..pool.len()).filter(|i| !m.mined.contains(i)).collect();
+        let r = fly_points(&mut *self.backend, &self.space, &m.pool, &[best.to_vec()])?;
+        let mut order: Vec<usize> = (0..m.pool.len()).filter(|i| !m.mined.contains(i)).collect();
         order.sort_by(|&a, &b| r[b].cost.total_cmp(&r[a].cost).then(a.cmp(&b)));
         order.truncate(m.settings.add);
+        self.count(&r);
         Ok((!order.is_empty()).then_some(order))
     }
 
@@ -453,7 +451,7 @@ impl BatchProblem for TuneProblem<'_> {
             .iter()
             .flat_map(|x| x.scenarios.iter().copied())
             .collect();
-        if all == m.mined && self.scenarios.len() == m.base.len() + all.len().min(m.settings.cap) {
+        if all == m.mined {
             return Ok(());
         }
         if let Some(&bad) = all.iter().find(|&&i| i >= m.pool.len()) {

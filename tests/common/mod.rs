@@ -74,3 +74,22 @@ pub fn small_config(dir: &Path, horizon: f64, particles: usize, iterations: usiz
         ),
     )
 }
+
+/// The software GPU adapter as a backend, or `None` with a one-line skip
+/// note; with QUADTUNE_REQUIRE_GPU=1 (CI) a missing adapter is a failure.
+pub fn software_gpu() -> Option<quadtune::backend::gpu::GpuBackend> {
+    use quadtune::backend::gpu::{GpuBackend, GpuOptions};
+    match GpuBackend::new(&GpuOptions {
+        fallback: true,
+        ..GpuOptions::default()
+    }) {
+        Ok(g) => Some(g),
+        Err(e) => {
+            if std::env::var_os("QUADTUNE_REQUIRE_GPU").is_some_and(|v| v == "1") {
+                panic!("QUADTUNE_REQUIRE_GPU=1 but no GPU adapter: {e:#}");
+            }
+            eprintln!("skipping the GPU half (no adapter; QUADTUNE_REQUIRE_GPU=1 makes this a failure): {e:#}");
+            None
+        }
+    }
+}
