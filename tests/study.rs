@@ -113,6 +113,71 @@ fn a_robust_study_reports_held_out_statistics() {
     assert!(c["holdout_median"]["median"].as_f64().unwrap() > 0.0);
 }
 
+/// With pruning a robust study's runs are the same runs (best point, best
+/// cost, held-out and stress flights, bit for bit) at fewer particle-steps,
+/// and the steps it reports are those flown: at most every flight to the end.
+#[test]
+fn a_pruned_robust_study_is_the_same_study_at_fewer_particle_steps() {
+    let dir = tempfile::tempdir().unwrap();
+    let base = format!(
+        "{SMALL}spaces = [\"scaling\", \"pid\"]\n[cost]\naggregate = \"cvar:0.5\"\n\
+         [ensemble]\ntraining = 4\nholdout = 3\nstress = true\nmass = [0.8, 1.3]\n\
+         motor_tau = [0.0, 0.05]\nstep_x = [-1.0, 1.0]\nunfiltered = 0.5\n"
+    );
+    let runs = |prune: bool| {
+        let cfg = write_config(
+            dir.path(),
+            &format!("prune-{prune}.toml"),
+            &format!("[tune]\nprune = {prune}\n{base}"),
+        );
+        let out = dir.path().join(format!("prune-{prune}"));
+        assert_ok(&study(&cfg, &out, &["--device", "cpu"]));
+        let s = json(&out.join("study.json"));
+        let md = String::from_utf8(read(&out.join("study.md"))).unwrap();
+        assert!(md.contains("| held-out p90 |"), "{md}");
+        assert!(md.contains("stress diverged"), "{md}");
+        s["combinations"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .flat_map(|c| c["runs"].as_array().unwrap().clone())
+            .collect::<Vec<_>>()
+    };
+    let (off, on) = (runs(false), runs(true));
+    assert_eq!(off.len(), 12, "2 spaces × 2 optimisers × 3 seeds");
+    let steps_per_flight = 1000; // 1 s at dt = 1 ms
+    let (mut total_off, mut total_on) = (0, 0);
+    for (a, b) in off.iter().zip(&on) {
+        for key in [
+            "best",
+            "best_cost",
+            "convergence",
+            "flights",
+            "holdout",
+            "stress",
+        ] {
+            assert_eq!(a[key], b[key], "{key} differs with pruning: {a} vs {b}");
+        }
+        assert_eq!(a["stress"]["scenarios"], 6, "the stress set is flown");
+        let (s_off, s_on) = (
+            a["steps_flown"].as_u64().unwrap(),
+            b["steps_flown"].as_u64().unwrap(),
+        );
+        let flights = a["flights"].as_u64().unwrap();
+        assert!(s_off > 0 && s_off <= flights * steps_per_flight, "{a}");
+        assert!(s_on <= s_off, "pruning flew more: {s_on} > {s_off}");
+        if a["optimizer"] == "cmaes" {
+            assert_eq!(s_on, s_off, "CMA-ES is not pruned");
+        }
+        total_off += s_off;
+        total_on += s_on;
+    }
+    assert!(
+        total_on < total_off,
+        "pruning saved nothing: {total_on} of {total_off}"
+    );
+}
+
 /// kill -9 mid-study: `--resume` keeps the finished runs, continues the
 /// interrupted one from its checkpoint and writes the same study.json.
 #[cfg(unix)]

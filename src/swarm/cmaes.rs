@@ -340,6 +340,7 @@ impl Solver for Cmaes {
                     .collect()
             })
             .collect();
+        let steps_before = problem.steps_flown();
         let costs = problem.evaluate(&positions)?;
         check_costs(&costs, lambda)?;
         st.evaluations += lambda;
@@ -349,10 +350,11 @@ impl Solver for Cmaes {
             st.best_cost = costs[order[0]];
             st.best = positions[order[0]].clone();
         }
-        st.history
-            .push(HistoryEntry::of(st.iteration, st.best_cost, &costs, |c| {
-                problem.is_failure(c)
-            }));
+        let mut entry = HistoryEntry::of(st.iteration, st.best_cost, &costs, |c| {
+            problem.is_failure(c)
+        });
+        entry.steps = steps_before.zip(problem.steps_flown()).map(|(a, b)| b - a);
+        st.history.push(entry);
 
         // Recombination: the step of the mean, in units of σ.
         let mut y_w = DVector::zeros(n);

@@ -51,6 +51,11 @@ pub trait BatchProblem {
     }
     /// Restores [`Self::memo`] (ignored when it does not fit).
     fn set_memo(&mut self, _memo: &[f64]) {}
+    /// Particle-steps flown so far, when the problem counts them and wants
+    /// them in the history (an iteration's entry gets the difference).
+    fn steps_flown(&self) -> Option<u64> {
+        None
+    }
     /// Whether a cost means the candidate failed (a diverged flight): failed
     /// candidates are counted apart and left out of the mean cost.
     fn is_failure(&self, _cost: f64) -> bool {

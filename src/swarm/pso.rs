@@ -267,6 +267,7 @@ impl Solver for Pso {
     /// One iteration: evaluate the swarm in one batch, update the bests, move.
     fn step(&self, problem: &mut dyn BatchProblem, st: &mut PsoState) -> Result<()> {
         let (lo, hi) = checked_bounds(problem)?;
+        let steps_before = problem.steps_flown();
         problem.set_mined(&st.mined)?;
         problem.set_memo(&st.memo);
         if st.iteration > 0 {
@@ -318,6 +319,7 @@ impl Solver for Pso {
             problem.is_failure(c)
         });
         entry.pruned = problem.prunes().then_some(pruned);
+        entry.steps = steps_before.zip(problem.steps_flown()).map(|(a, b)| b - a);
         st.history.push(entry);
         st.memo = problem.memo();
         let k = st.iteration;

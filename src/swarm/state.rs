@@ -39,6 +39,13 @@ pub struct HistoryEntry {
     /// Particles pruned this iteration (`tune.prune`; absent when off).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub pruned: Option<usize>,
+    /// Particle-steps flown this iteration, mining included, when the
+    /// problem counts them ([`BatchProblem::steps_flown`]; absent otherwise).
+    /// Kept in the state, so a resumed run's total is the whole run's.
+    ///
+    /// [`BatchProblem::steps_flown`]: super::problem::BatchProblem::steps_flown
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub steps: Option<u64>,
 }
 
 impl HistoryEntry {
@@ -61,6 +68,7 @@ impl HistoryEntry {
             },
             diverged: costs.len() - ok.len(),
             pruned: None,
+            steps: None,
         }
     }
 }

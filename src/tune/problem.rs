@@ -37,6 +37,11 @@ pub struct TuneProblem<'a> {
     /// rounds fly the hardest first. Kept in the swarm's state
     /// ([`BatchProblem::memo`]) so a resumed run prunes as the whole run.
     pub hardness: Vec<f64>,
+    /// Whether the swarm's history records the particle-steps of each
+    /// iteration (on with pruning, where they are the measure of the work
+    /// saved, and in the study; off in the paper's default run, whose
+    /// results.json keeps its fields).
+    pub record_steps: bool,
 }
 
 /// A robust swarm's mining pool and what it has added so far.
@@ -181,6 +186,7 @@ impl<'a> TuneProblem<'a> {
             pruned: 0,
             mining: None,
             hardness: Vec::new(),
+            record_steps: cfg.tune.prune,
         }
     }
 
@@ -467,6 +473,10 @@ impl BatchProblem for TuneProblem<'_> {
         m.mined = all;
         self.hardness.clear();
         Ok(())
+    }
+
+    fn steps_flown(&self) -> Option<u64> {
+        self.record_steps.then_some(self.steps_flown)
     }
 
     /// A diverged flight's penalty (≥ 1e30) makes the particle a failure.

@@ -58,6 +58,10 @@ pub struct StudyRun {
     pub best_cost: f64,
     /// Points evaluated × tuning scenarios.
     pub flights: usize,
+    /// Particle-steps actually flown while tuning (diverged and, with
+    /// `tune.prune`, pruned flights stop early), mining included.
+    #[serde(default)]
+    pub steps_flown: u64,
     /// Points evaluated per iteration (PSO particles, CMA-ES λ).
     pub points_per_iteration: usize,
     /// Best cost so far after each iteration.
@@ -66,6 +70,9 @@ pub struct StudyRun {
     pub best: Vec<f64>,
     #[serde(skip_serializing_if = "Option::is_none", default)]
     pub holdout: Option<HeldOut>,
+    /// The best point on the stress set (`ensemble.stress`).
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub stress: Option<HeldOut>,
 }
 
 /// Median and inter-quartile range (nearest rank) over seeds.
@@ -116,9 +123,20 @@ pub struct Combination {
     /// Median held-out cost of each seed, over seeds.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub holdout_median: Option<OverSeeds>,
+    /// 90th percentile held-out cost of each seed, over seeds.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub holdout_p90: Option<OverSeeds>,
     /// Held-out flights diverged, summed over seeds.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub holdout_diverged: Option<usize>,
+    /// Held-out flights diverged per seed, over seeds.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub holdout_diverged_per_seed: Option<OverSeeds>,
+    /// Stress-set flights diverged, summed over seeds.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stress_diverged: Option<usize>,
+    /// Particle-steps flown per run, over seeds.
+    pub steps_flown: OverSeeds,
 }
 
 /// study.json.
@@ -379,6 +397,10 @@ pub fn run(
         .as_ref()
         .map(|e| e.of_split(Split::Holdout))
         .unwrap_or_default();
+    let stress: Vec<&Scenario> = drawn
+        .as_ref()
+        .map(|e| e.of_split(Split::Stress))
+        .unwrap_or_default();
     crate::fsutil::ensure_dir(&dir.join("runs"))?;
     backend.set_stop(opts.stop.clone());
     let mut timing = Timing::default();
@@ -399,6 +421,7 @@ pub fn run(
             tuning_scenarios_of(cfg, &fam, space.controller)?
         };
         let held = scenario_params(cfg, &fam, space.controller, &holdout)?;
+        let stressed = scenario_params(cfg, &fam, space.controller, &stress)?;
         for key in mine {
             let (opt, seed) = (key.optimizer, key.seed);
             let file = key.file(dir);
@@ -412,6 +435,7 @@ pub fn run(
             let rc = run_config(cfg, opt, seed, space.dim(), st.flights);
             let mut problem =
                 TuneProblem::in_space(space.clone(), scenarios.clone(), &rc, &mut *backend);
+            problem.record_steps = true;
             let ck = file.with_extension("checkpoint.json");
             let run_opts = RunOptions {
                 checkpoint: Some(ck.clone()),
@@ -426,11 +450,12 @@ pub fn run(
                 &run_opts,
                 observers,
             )?;
-            let holdout = if held.is_empty() {
-                None
-            } else {
-                Some(fly_holdout(&mut *backend, &space, &held, &tuned.best)?)
+            let mut fly = |set: &[crate::kernel::params::FlightParams]| {
+                (!set.is_empty())
+                    .then(|| fly_holdout(&mut *backend, &space, set, &tuned.best))
+                    .transpose()
             };
+            let (holdout, stress) = (fly(&held)?, fly(&stressed)?);
             let r = StudyRun {
                 space: kind,
                 optimizer: opt,
@@ -439,8 +464,10 @@ pub fn run(
                 flights: tuned.points * scenarios.len(),
                 points_per_iteration: rc.optimizer_shape_for(space.dim()).0,
                 convergence: tuned.history.iter().map(|h| h.best_cost).collect(),
+                steps_flown: tuned.history.iter().filter_map(|h| h.steps).sum(),
                 best: tuned.best.clone(),
                 holdout,
+                stress,
             };
             let kept = RunFile {
                 producer: producer(),
@@ -544,11 +571,25 @@ pub fn assemble(cfg: &Config, runs: &[StudyRun]) -> Result<Study> {
             best_cost: OverSeeds::of(runs.iter().map(|r| r.best_cost)),
             holdout_median: robust
                 .then(|| OverSeeds::of(runs.iter().filter_map(|r| r.holdout.map(|h| h.median)))),
+            holdout_p90: robust
+                .then(|| OverSeeds::of(runs.iter().filter_map(|r| r.holdout.map(|h| h.p90)))),
             holdout_diverged: robust.then(|| {
                 runs.iter()
                     .filter_map(|r| r.holdout.map(|h| h.diverged))
                     .sum()
             }),
+            holdout_diverged_per_seed: robust.then(|| {
+                OverSeeds::of(
+                    runs.iter()
+                        .filter_map(|r| r.holdout.map(|h| h.diverged as f64)),
+                )
+            }),
+            stress_diverged: runs.iter().any(|r| r.stress.is_some()).then(|| {
+                runs.iter()
+                    .filter_map(|r| r.stress.map(|h| h.diverged))
+                    .sum()
+            }),
+            steps_flown: OverSeeds::of(runs.iter().map(|r| r.steps_flown as f64)),
             runs,
         });
     }
@@ -593,43 +634,90 @@ fn cost_cell(v: f64) -> String {
     }
 }
 
-/// study.md: one row per combination.
+/// study.md: one row per combination; with an ensemble, a second table
+/// of each combination's held-out (and stress) flights.
 pub fn markdown(s: &Study) -> String {
     let mut out = format!(
         "# quadtune study: search spaces × optimisers at equal budget (SPEC §12)\n\n\
-         Every run: at most {} points × {} scenario(s){}; best weighted ITAE, median [q1, q3] over seeds (nearest rank).\n\n",
+         Every run: at most {} points × {} scenario(s){}; best weighted ITAE, median [q1, q3] over seeds (nearest rank). \
+         Particle-steps: steps actually flown per run (median over seeds; diverged and pruned flights stop early).\n\n",
         s.budget_points,
         s.scenarios,
         if s.robust { " (ensemble training set), then flown on the held-out set" } else { "" }
     );
-    out += "| controller | space | optimizer | dims | seeds | flights | best cost median | q1 | q3 | IQR |";
-    if s.robust {
-        out += " held-out median (median over seeds) | held-out diverged |";
-    }
-    out += "\n|---|---|---|---|---|---|---|---|---|---|";
-    if s.robust {
-        out += "---|---|";
-    }
-    out += "\n";
+    out += "| controller | space | optimizer | dims | seeds | flights | particle-steps | best cost median | q1 | q3 | IQR |\n";
+    out += "|---|---|---|---|---|---|---|---|---|---|---|\n";
     for c in &s.combinations {
         let flights = c.runs.iter().map(|r| r.flights).max().unwrap_or(0);
         out += &format!(
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
             c.controller,
             c.space,
             opt_key(c.optimizer),
             c.dimensions,
             c.runs.len(),
             flights,
+            format!("{:.3e}", c.steps_flown.median),
             cost_cell(c.best_cost.median),
             cost_cell(c.best_cost.q1),
             cost_cell(c.best_cost.q3),
             cost_cell(c.best_cost.iqr),
         );
-        if let (Some(h), Some(d)) = (c.holdout_median, c.holdout_diverged) {
-            out += &format!(" {} | {d} |", cost_cell(h.median));
-        }
-        out += "\n";
+    }
+    if !s.robust {
+        return out;
+    }
+    let scenarios = |f: fn(&StudyRun) -> Option<HeldOut>| {
+        s.combinations
+            .iter()
+            .flat_map(|c| c.runs.iter().filter_map(f))
+            .map(|h| h.scenarios)
+            .max()
+            .unwrap_or(0)
+    };
+    let (held, stress) = (scenarios(|r| r.holdout), scenarios(|r| r.stress));
+    out += &format!(
+        "\nEach run's best point on the {held} held-out scenarios{}: per seed its median and p90 cost \
+         (nearest rank, a diverged flight costs its penalty), then median [q1, q3] over seeds; \
+         diverged flights summed over seeds and per seed (median [min, max]).\n\n",
+        if stress > 0 { format!(" and the {stress} stress cases") } else { String::new() }
+    );
+    out += "| controller | optimizer | held-out median | [q1, q3] | held-out p90 | [q1, q3] | diverged (all seeds) | per seed | stress diverged (all seeds) |\n";
+    out += "|---|---|---|---|---|---|---|---|---|\n";
+    for c in &s.combinations {
+        let (Some(m), Some(p), Some(d), Some(ds)) = (
+            c.holdout_median,
+            c.holdout_p90,
+            c.holdout_diverged,
+            c.holdout_diverged_per_seed,
+        ) else {
+            continue;
+        };
+        let per: Vec<usize> = c
+            .runs
+            .iter()
+            .filter_map(|r| r.holdout.map(|h| h.diverged))
+            .collect();
+        let (lo, hi) = (
+            per.iter().min().copied().unwrap_or(0),
+            per.iter().max().copied().unwrap_or(0),
+        );
+        out += &format!(
+            "| {} | {} | {} | [{}, {}] | {} | [{}, {}] | {d} of {} | {} [{lo}, {hi}] | {} |\n",
+            c.controller,
+            opt_key(c.optimizer),
+            cost_cell(m.median),
+            cost_cell(m.q1),
+            cost_cell(m.q3),
+            cost_cell(p.median),
+            cost_cell(p.q1),
+            cost_cell(p.q3),
+            held * per.len(),
+            ds.median,
+            c.stress_diverged
+                .map(|n| format!("{n} of {}", stress * c.runs.len()))
+                .unwrap_or_else(|| "–".into()),
+        );
     }
     out
 }
