@@ -13,7 +13,7 @@ mkdir -p "$OUT"
   echo "== nvidia-smi"; nvidia-smi 2>&1 | head -15
 } > "$OUT/probe.txt" 2>&1
 "$BIN" adapters --json > "$OUT/adapters.json" 2>&1
-# SPEC §13's conformance report: every adapter, each kernel variant
+# docs/design.md §13's conformance report: every adapter, each kernel variant
 # (exact: NoContraction + o(); declared: NoContraction alone; fast: neither).
 for k in exact declared fast; do
   timeout 60 "$BIN" verify --all-adapters --kernel "$k" --json > "$OUT/conformance_$k.json" 2> "$OUT/conformance_$k.err"

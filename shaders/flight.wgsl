@@ -5,7 +5,7 @@
 // closed loop, fmath.rs for the shader-style math, params.rs and
 // anfis_layout.rs for the layouts.
 //
-// Rules (SPEC §7): no loops inside a step (llvmpipe stops an invocation after
+// Rules (docs/design.md §7): no loops inside a step (llvmpipe stops an invocation after
 // ~65,535 loop iterations in total, so the only loop is the step loop and the
 // host dispatches a few thousand steps at a time); no built-in exp/sin/cos/tan;
 // no fma; canonical forms Mesa's optimiser leaves alone; constants written
@@ -157,7 +157,7 @@ const WIND_SINES: u32 = 3u;
 // every partial result of a chain of three or more terms passes through o().
 // `dispatch.steps` is never 0. CPU twin: fmath::o, the identity.
 // With OPAQUE off (the `declared` kernel, exact by NoContraction alone, and
-// the `fast` one) o() is the plain identity (SPEC §13).
+// the `fast` one) o() is the plain identity (docs/design.md §13).
 fn o(x: f32) -> f32 {
     if (OPAQUE) {
         return select(x, 0.0f, dispatch.steps == 0u);
@@ -180,7 +180,7 @@ fn is_nan(x: f32) -> bool {
     return (bitcast<u32>(x) & 0x7fffffffu) > 0x7f800000u;
 }
 
-// A NaN input is taken as 0: min/max of NaN is the implementation's (SPEC §13).
+// A NaN input is taken as 0: min/max of NaN is the implementation's (docs/design.md §13).
 fn qexp(x_in: f32) -> f32 {
     let x = select(min(max(x_in, -87.0f), 88.0f), 0.0f, is_nan(x_in));
     let n = floor(x * LOG2E + 0.5f);
@@ -208,7 +208,7 @@ fn sincos(x: f32) -> vec2<f32> {
             + r2 * (0.041666668f
                 + r2 * (-0.001388889f + r2 * (0.000024801587f + r2 * -0.0000002755732f))));
     // k mod 4 in float, then an integer in [0, 3]: never a float→int
-    // conversion of a huge or NaN k (SPEC §13; twin of fmath::sincos).
+    // conversion of a huge or NaN k (docs/design.md §13; twin of fmath::sincos).
     let m = k - o(4.0f * floor(k * 0.25f));
     let q = i32(select(m, 0.0f, is_nan(m)));
     let sn = select(select(select(-c, -s, q == 2), c, q == 1), s, q == 0);

@@ -1,6 +1,6 @@
 //! A counter-based random generator: every number is a pure function of
 //! (seed, stream, a, b, c), so results never depend on the order numbers are
-//! drawn in, the thread count or the backend (SPEC §6). The mixer is
+//! drawn in, the thread count or the backend (docs/design.md §6). The mixer is
 //! SplitMix64's finaliser applied to a Weyl-sequenced key.
 
 /// Mixes 64 bits (SplitMix64 finaliser; a bijection with full avalanche).

@@ -1,4 +1,4 @@
-//! `verify --all-adapters --json` (SPEC §13): one entry per adapter wgpu
+//! `verify --all-adapters --json` (docs/design.md §13): one entry per adapter wgpu
 //! finds, with its shader path and the comparison; `bench --kernel
 //! exact,fast` measures both variants in one run.
 

@@ -1,4 +1,4 @@
-//! Scenario ensembles (SPEC §11): the draw is portable and independent of
+//! Scenario ensembles (docs/design.md §11): the draw is portable and independent of
 //! the counts, ensemble.json replays, a robust run is deterministic and
 //! resumable, one divergence in N scenarios makes a failure.
 

@@ -398,7 +398,7 @@ fn a_full_disk_loses_nothing() {
     assert!(read(&out.join("results.json")) == results);
 }
 
-/// kill -9 during the `pid` and the `anfis` swarms (SPEC §12), with either
+/// kill -9 during the `pid` and the `anfis` swarms (docs/design.md §12), with either
 /// optimiser: `--resume` continues each space's own checkpoint
 /// (checkpoint_pid.json, checkpoint_anfis.json) to the same beyond.json,
 /// results.json and tuned .fis files as an uninterrupted run.

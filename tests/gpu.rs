@@ -1,4 +1,4 @@
-//! The GPU backend against the CPU reference (SPEC §8). The shader checks
+//! The GPU backend against the CPU reference (docs/design.md §8). The shader checks
 //! (naga parse + validate, struct layouts) need no GPU. The flights need an
 //! adapter: CI installs lavapipe (llvmpipe's Vulkan driver); where none is
 //! found these tests fail when QUADTUNE_REQUIRE_GPU=1 (.ci/run sets it) and
@@ -200,7 +200,7 @@ fn five_hundred_particles_are_bit_identical_over_the_full_flight() {
     assert!(cpu.iter().all(|s| s.step > 0));
 }
 
-/// The realism terms (SPEC §10) flown on both sides: a true plant unknown
+/// The realism terms (docs/design.md §10) flown on both sides: a true plant unknown
 /// to the controller (mass +20 %, inertia +30 %, rotors −5 %), 30 ms of
 /// motor lag, a tilted,
 /// moving start, drag in a 1 m/s wind with a 2 m/s gust and a sine, noise
@@ -480,7 +480,7 @@ fn a_cmaes_tune_is_identical_on_both_backends() {
     assert!(ra.contains("\"optimizer\": \"cmaes\""));
 }
 
-/// SPEC §12's spaces on the GPU: every `pid` and `anfis` particle flies its
+/// docs/design.md §12's spaces on the GPU: every `pid` and `anfis` particle flies its
 /// own controller (the shader copies it over the scenario's), bit for bit
 /// the CPU's eight-lane twin — on the paper's flight and on drawn scenarios
 /// with every realism term on.
@@ -517,7 +517,7 @@ fn pid_and_anfis_particles_fly_their_own_controllers_bit_identically() {
     }
 }
 
-/// SPEC §13 on the software adapter: the SPIR-V passthrough path (every
+/// docs/design.md §13 on the software adapter: the SPIR-V passthrough path (every
 /// float result NoContraction, with `o()`), the WGSL path (`o()` alone) and
 /// the declared kernel (NoContraction alone, no `o()`) all give the CPU's
 /// bits, with every realism term on and diverging flights included — the

@@ -1,4 +1,4 @@
-//! SPEC §13: no operation whose result WGSL leaves to the implementation
+//! docs/design.md §13: no operation whose result WGSL leaves to the implementation
 //! (min/max/clamp of NaN, float→int of NaN or out of range) reaches a
 //! flight's outcome. Flights driven into ∞ and NaN on purpose freeze at
 //! their last finite state, diverged, identically on the CPU (scalar and

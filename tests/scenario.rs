@@ -1,4 +1,4 @@
-//! The paper's scenario (SPEC §2) and other trajectories, on the f32 kernel.
+//! The paper's scenario (docs/design.md §2) and other trajectories, on the f32 kernel.
 
 use quadtune::config::{AxisReference, Config};
 use quadtune::kernel::flight::{reference, reference_increment, Status};
@@ -22,7 +22,7 @@ fn pid_flight_reproduces_table6_x_and_y() {
     assert!((0.90..=1.10).contains(&x.itae), "x ITAE {}", x.itae);
     let ratio = y.itae / x.itae;
     assert!((1.45..=1.55).contains(&ratio), "ITAE y/x {ratio}");
-    // The reconstructed scenario's known departures from the paper (SPEC §2):
+    // The reconstructed scenario's known departures from the paper (docs/design.md §2):
     // z overshoots ~22 % (paper 6.95 %) and x settles in ~17.6 s (paper 26.5 s).
     let z = m[2].1;
     assert!((20.0..25.0).contains(&z.overshoot_pct.unwrap()), "{z:?}");

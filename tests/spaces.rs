@@ -1,4 +1,4 @@
-//! SPEC §12's search spaces: the box centres are the paper's controllers
+//! docs/design.md §12's search spaces: the box centres are the paper's controllers
 //! bit for bit, the bounds hold (widths positive at every corner), the
 //! tuned full ANFIS exports as .fis files that load back to the controller's
 //! outputs, and bad space settings are refused with one line.

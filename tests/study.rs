@@ -1,4 +1,4 @@
-//! `quadtune study` (SPEC §12): every space × optimiser × seed at the same
+//! `quadtune study` (docs/design.md §12): every space × optimiser × seed at the same
 //! budget; the same study.json on the CPU and the GPU, and after kill -9 and
 //! `--resume`; held-out statistics with an ensemble; bad input refused.
 

@@ -1,5 +1,5 @@
 //! genfis1-style initialisation and Jang's hybrid learning (Jang 1993;
-//! SPEC §4): each epoch solves the consequents by least squares (f64, SVD
+//! docs/design.md §4): each epoch solves the consequents by least squares (f64, SVD
 //! with a relative cut-off, so ill-conditioned data gives the minimum-norm
 //! solution instead of noise), then takes one normalised gradient step on the
 //! premise parameters, with MATLAB's step-size rule. The FIS returned is the

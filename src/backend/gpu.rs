@@ -56,7 +56,7 @@ pub enum GpuApi {
     Dx12,
 }
 
-/// Which flight kernel the GPU runs (SPEC §13; `--kernel`).
+/// Which flight kernel the GPU runs (docs/design.md §13; `--kernel`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Kernel {

@@ -1,7 +1,7 @@
 //! Where flights are flown. One interface, [`Backend`]: a batch of
 //! (particle × scenario) pairs in, each pair's final [`FlightState`] (cost,
 //! status, state) out. The CPU backend is the reference; the GPU backend
-//! (`gpu`) must give the same bits on the software adapter (SPEC §8);
+//! (`gpu`) must give the same bits on the software adapter (docs/design.md §8);
 //! [`compare`] says how far two backends' results are apart, [`bench`] how
 //! fast a backend flies. This layer knows the kernel, not the controllers.
 

@@ -1,4 +1,4 @@
-//! Exactness by declaration (SPEC §13): the flight shader translated by naga
+//! Exactness by declaration (docs/design.md §13): the flight shader translated by naga
 //! to SPIR-V with every floating-point arithmetic result decorated
 //! `NoContraction`, for wgpu's SPIR-V passthrough on Vulkan.
 //!

@@ -49,7 +49,7 @@ pub enum Command {
     TrainControllers(train::TrainControllersArgs),
     /// An optimiser (PSO or CMA-ES) on a standard test function: best value, evaluations.
     Optimize(optimize::OptimizeArgs),
-    /// Every search space × optimiser, several seeds, the same flights for all (SPEC §12).
+    /// Every search space × optimiser, several seeds, the same flights for all (docs/design.md §12).
     Study(study::StudyArgs),
     /// A tuned controller for firmware: C99 source, a JSON parameter file, or .fis files.
     Export(export::ExportArgs),

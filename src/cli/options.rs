@@ -21,7 +21,7 @@ pub struct ConfigOpt {
 /// The configurations shipped in the binary.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum Preset {
-    /// config/robust.toml: robust tuning on a scenario ensemble (SPEC §11).
+    /// config/robust.toml: robust tuning on a scenario ensemble (docs/design.md §11).
     Robust,
 }
 

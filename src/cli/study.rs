@@ -1,4 +1,4 @@
-//! `quadtune study`: spaces × optimisers × seeds at equal budget (SPEC §12).
+//! `quadtune study`: spaces × optimisers × seeds at equal budget (docs/design.md §12).
 
 use super::options::ConfigOpt;
 use super::output::out;

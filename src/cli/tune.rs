@@ -41,7 +41,7 @@ pub struct TuneArgs {
     /// runs only the paper's.
     #[arg(long, value_enum, value_delimiter = ',', value_name = "SPACE")]
     pub space: Vec<crate::config::SpaceKind>,
-    /// Overrides ensemble.training: tune on N drawn scenarios (SPEC §11).
+    /// Overrides ensemble.training: tune on N drawn scenarios (docs/design.md §11).
     #[arg(long, value_name = "N")]
     pub ensemble: Option<usize>,
     /// Overrides ensemble.holdout: validate every controller on M held-out scenarios.

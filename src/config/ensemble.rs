@@ -1,4 +1,4 @@
-//! `[ensemble]`: the distributions scenario ensembles are drawn from (SPEC
+//! `[ensemble]`: the distributions scenario ensembles are drawn from (docs/design.md
 //! §11). Every quantity is uniform on a closed range `[lo, hi]` (a range
 //! with lo = hi is that value); symmetric offsets are a half-width `a`
 //! (uniform on [−a, a]). The defaults are the paper's nominal flight, so an
@@ -23,7 +23,7 @@ pub struct EnsembleConfig {
     pub holdout: usize,
     /// Seeds the draw (default 2021; the held-out set uses another stream).
     pub seed: u64,
-    /// Also fly the fixed stress set (SPEC §11) with every controller
+    /// Also fly the fixed stress set (docs/design.md §11) with every controller
     /// (default false).
     pub stress: bool,
     /// True mass / nominal, dimensionless (default [1, 1]).

@@ -6,6 +6,7 @@
 //! default and source; SI units throughout (m, s, rad, kg, N).
 
 pub mod ensemble;
+pub mod reference;
 pub mod space;
 
 use crate::channels::{CHANNELS, FAMILIES, REFERENCE_AXES};
@@ -24,7 +25,7 @@ pub struct Config {
     /// The nominal quadrotor (paper Table 3): what the controller believes.
     pub plant: PlantConfig,
     /// The simulated quadrotor where it differs from the nominal one
-    /// (SPEC §10); unknown to the controller. Default: the nominal plant.
+    /// (docs/design.md §10); unknown to the controller. Default: the nominal plant.
     pub truth: TruthConfig,
     /// Wind acting through `plant.drag_coeff_translational` (default calm).
     pub wind: WindConfig,
@@ -52,9 +53,9 @@ pub struct Config {
     pub cmaes: crate::swarm::cmaes::CmaesSettings,
     /// The tuning box and scenarios.
     pub tune: TuneConfig,
-    /// Scenario ensembles: training, held-out, stress (SPEC §11; off by default).
+    /// Scenario ensembles: training, held-out, stress (docs/design.md §11; off by default).
     pub ensemble: EnsembleConfig,
-    /// Bounds of the `pid` and `anfis` search spaces (SPEC §12).
+    /// Bounds of the `pid` and `anfis` search spaces (docs/design.md §12).
     pub space: SpaceConfig,
     /// `quadtune study`: spaces × optimisers × seeds at equal budget.
     pub study: StudyConfig,
@@ -86,7 +87,7 @@ pub struct TuneConfig {
     pub payload_test: Vec<f64>,
     /// Which optimiser tunes (default `pso`, the paper's; `cmaes` reads `[cmaes]`).
     pub optimizer: OptimizerKind,
-    /// The search spaces tuned (SPEC §12; default all three). `scaling` is
+    /// The search spaces tuned (docs/design.md §12; default all three). `scaling` is
     /// the paper's (Table 6's PSO-ANFIS+I, the payload test, the robust
     /// swarm) and must be listed; `pid` and `anfis` are tuned after it with
     /// the same optimiser and budget and reported beside Table 6 as
@@ -243,9 +244,9 @@ pub struct PlantConfig {
     /// paper gives none).
     pub omega_max: f64,
     /// Translational drag c_d, N·s/m: m·v̇ += c_d·(w − v) per earth axis
-    /// (SPEC §10; default 0, the paper's drag-free plant).
+    /// (docs/design.md §10; default 0, the paper's drag-free plant).
     pub drag_coeff_translational: f64,
-    /// Motor time constant τ_m, s: ω̇ᵢ = (ω_cmd,i − ωᵢ)/τ_m (SPEC §10;
+    /// Motor time constant τ_m, s: ω̇ᵢ = (ω_cmd,i − ωᵢ)/τ_m (docs/design.md §10;
     /// default 0, rotors at their command at once).
     pub motor_tau: f64,
 }
@@ -271,7 +272,7 @@ pub struct WindConfig {
     pub sines: Vec<WindSine>,
 }
 
-/// Sensor noise (SPEC §10): the controller sees each measured channel plus
+/// Sensor noise (docs/design.md §10): the controller sees each measured channel plus
 /// σ·n, n a unit-variance Irwin–Hall sample drawn per step from a
 /// counter-based hash of (seed, step, channel) — the same for every particle
 /// of a scenario. The envelope and the ITAE use the true state.
@@ -381,7 +382,7 @@ pub struct EnvelopeConfig {
 #[serde(deny_unknown_fields)]
 pub struct ReferenceConfig {
     /// Time constant τ of the prefilter 1/(τs+1) on every reference, s
-    /// (default 1; 0 = none). Ours: SPEC §2's reconstruction.
+    /// (default 1; 0 = none). Ours: docs/design.md §2's reconstruction.
     pub prefilter_tau: f64,
     /// Start x, y, z (m) and ψ (rad) (default 0).
     pub initial: [f64; 4],
@@ -493,7 +494,7 @@ impl ChannelWeights {
     }
 }
 
-/// How a particle's scenario costs become its cost (SPEC §11), written
+/// How a particle's scenario costs become its cost (docs/design.md §11), written
 /// `"mean"`, `"max"`, `"cvar:α"` or `"quantile:q"`. It applies to particles
 /// that survive every scenario; one that diverges in any is a failure,
 /// ranked by the scenarios it failed and how long it flew (see

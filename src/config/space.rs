@@ -1,4 +1,4 @@
-//! What is searched and how (SPEC §12): the search spaces, the optimisers,
+//! What is searched and how (docs/design.md §12): the search spaces, the optimisers,
 //! `[space]` (the bounds of the `pid` and `anfis` spaces) and `[study]` (the
 //! fair comparison of spaces × optimisers at equal budget).
 
@@ -11,11 +11,11 @@ use serde::{Deserialize, Serialize};
 pub enum OptimizerKind {
     /// The particle swarm (`[pso]`; paper §3.6).
     Pso,
-    /// Hansen's CMA-ES (`[cmaes]`; SPEC §12).
+    /// Hansen's CMA-ES (`[cmaes]`; docs/design.md §12).
     Cmaes,
 }
 
-/// What a swarm searches (SPEC §12).
+/// What a swarm searches (docs/design.md §12).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum SpaceKind {
@@ -113,7 +113,7 @@ impl SpaceConfig {
 }
 
 /// `quadtune study`: every space × optimiser, `seeds` seeds each, the same
-/// flights for all (SPEC §12's fair comparison).
+/// flights for all (docs/design.md §12's fair comparison).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct StudyConfig {

@@ -1,4 +1,4 @@
-//! The paper's four controllers (SPEC §3): PID, ANFIS, ANFIS+I and
+//! The paper's four controllers (docs/design.md §3): PID, ANFIS, ANFIS+I and
 //! PSO-ANFIS+I — which kernel [`Mode`] each flies, with which ANFIS and
 //! which scaling gains. [`families`] makes the ANFIS ones: record (e, ė, u)
 //! while the PID flies, pool the channels into the four families, train each

@@ -1,5 +1,5 @@
 //! The tuned controller on its own, as firmware runs it: the paper's
-//! cascade (SPEC §2–3) in absolute coordinates, one f32 step per call.
+//! cascade (docs/design.md §2–3) in absolute coordinates, one f32 step per call.
 //! Input: the measured state (x, y, z in m; φ, θ, ψ in rad; vx, vy, vz in
 //! m/s; p, q, r in rad/s — the kernel's state order), the raw reference
 //! x, y, z (m), ψ (rad), and the step dt (s). Output: U = (T in N; τφ, τθ,

@@ -1,4 +1,4 @@
-//! Scenario ensembles (SPEC §11). A [`Scenario`] is everything about one
+//! Scenario ensembles (docs/design.md §11). A [`Scenario`] is everything about one
 //! flight that is not the controller: the true plant (unknown to the
 //! controller), motor lag, drag and wind, sensor noise, initial offsets, the
 //! payload event and the reference. Applied over a config it gives the

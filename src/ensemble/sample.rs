@@ -1,4 +1,4 @@
-//! Drawing an ensemble from `[ensemble]` (SPEC §11), on the host.
+//! Drawing an ensemble from `[ensemble]` (docs/design.md §11), on the host.
 //!
 //! Scenario K of a set is drawn by its own ChaCha8 generator (rand_chacha,
 //! whose stream is fixed by its algorithm, unlike `StdRng`'s) keyed by

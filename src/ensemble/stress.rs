@@ -1,4 +1,4 @@
-//! The stress set (SPEC §11): a fixed, named list of hard cases, each one
+//! The stress set (docs/design.md §11): a fixed, named list of hard cases, each one
 //! change to the config's own scenario (the paper's nominal flight by
 //! default), flown by every controller after tuning.
 

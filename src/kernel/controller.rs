@@ -1,4 +1,4 @@
-//! Per-particle controller parameters (SPEC §12's `pid` and `anfis` search
+//! Per-particle controller parameters (docs/design.md §12's `pid` and `anfis` search
 //! spaces): each particle brings its own PID gains and its own four ANFIS
 //! instead of the scenario's.
 //!

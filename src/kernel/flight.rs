@@ -14,7 +14,7 @@
 //! are computed once in scalar f32, exactly as the shader computes them per
 //! invocation. Change one, change the other (keep in sync).
 //!
-//! Discretisation (documented choices, SPEC §3): the prefilter, the
+//! Discretisation (documented choices, docs/design.md §3): the prefilter, the
 //! derivative filters and the integrators are forward Euler, updated once per
 //! step after the control is computed from the values at the step's start;
 //! the prefilter takes the step's new raw reference before it is used.
@@ -634,7 +634,7 @@ pub fn channel_command(
     control(fp, &Shared, g, ch, e, de, integ)
 }
 
-/// Command of channel `ch` from its error, D signal and integral (SPEC §3
+/// Command of channel `ch` from its error, D signal and integral (docs/design.md §3
 /// table), with the PID gains and ANFIS read through `ctl`.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
@@ -664,7 +664,7 @@ fn control<L: Lane, P: ControlSource<L>>(
     }
 }
 
-/// Lanes inside the flight envelope (SPEC §1); `epsi` is ψ − r_ψ.
+/// Lanes inside the flight envelope (docs/design.md §1); `epsi` is ψ − r_ψ.
 #[inline(always)]
 fn inside<L: Lane>(fp: &FlightParams, state: &[L; 12], epsi: L) -> L::M {
     let mut bad = L::M::splat(false);
@@ -869,7 +869,7 @@ fn step<L: Lane, O: StepObserver, P: ControlSource<L>, const REALISM: bool>(
     let thrust = c::<L>(o(fp.mass_ctrl * fp.g)) + uz;
     // A command that is not finite (an overflow in a flight about to leave
     // the envelope) ends the flight here, before it reaches the ω² clamp:
-    // WGSL leaves min/max of NaN to the implementation (SPEC §13).
+    // WGSL leaves min/max of NaN to the implementation (docs/design.md §13).
     let bad_cmd = st.flying
         & (theta_d.non_finite()
             | phi_d.non_finite()

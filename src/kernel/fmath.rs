@@ -49,7 +49,7 @@ fn c<L: Lane>(v: f32) -> L {
 /// e^x for f32, from a range reduction x = n·ln2 + r and a degree-7 Taylor
 /// polynomial on |r| ≤ ln2/2. The input is clamped to [−87, 88] first, so the
 /// result is always finite and positive; a NaN input is taken as 0 (WGSL
-/// leaves min/max of NaN to the implementation, SPEC §13: the select makes
+/// leaves min/max of NaN to the implementation, docs/design.md §13: the select makes
 /// the result defined on every backend).
 #[inline(always)]
 pub fn exp<L: Lane>(x: L) -> L {
@@ -87,7 +87,7 @@ pub fn sincos<L: Lane>(x: L) -> (L, L) {
                     + r2 * (c::<L>(0.000_024_801_587) + r2 * c(-0.000_000_275_573_2)))));
     // The quadrant k mod 4 in float (exact: k·0.25 and the floor are exact)
     // and only then an integer: a float→int conversion of a huge or NaN k
-    // is left to the implementation in WGSL (SPEC §13); here it never
+    // is left to the implementation in WGSL (docs/design.md §13); here it never
     // happens (k = ±∞ gives NaN, taken as 0). For |k| < 2³¹ this is the
     // old `(k as i32) & 3`, bit for bit.
     let m = k - o(c::<L>(4.0) * (k * c(0.25)).floor());

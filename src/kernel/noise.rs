@@ -1,4 +1,4 @@
-//! Sensor noise (SPEC §10): Irwin–Hall samples from a counter-based 32-bit
+//! Sensor noise (docs/design.md §10): Irwin–Hall samples from a counter-based 32-bit
 //! integer hash, built from wrapping `*`, `^` and `>>` only, so the CPU and
 //! every GPU compute the same bits. Twin of `noise_hash`/`irwin_hall` in
 //! shaders/flight.wgsl (keep in sync). The noise depends on (seed, step,

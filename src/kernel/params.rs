@@ -25,7 +25,7 @@ pub const PENALTY: f32 = 1.0e30;
 /// dozen operations) costs nothing next to a step.
 pub const PRUNE_EVERY: u32 = 100;
 
-/// How a channel turns (e, ė, ∫e) into its command (SPEC §3). Stored in
+/// How a channel turns (e, ė, ∫e) into its command (docs/design.md §3). Stored in
 /// [`FlightParams::mode`] as its `u32` code (the shader compares the codes).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[repr(u32)]

@@ -1,5 +1,5 @@
 //! The paper's PID cascade flown on the f64 plant: a straightforward second
-//! implementation of SPEC §2 (same discretisation as the kernel, written
+//! implementation of docs/design.md §2 (same discretisation as the kernel, written
 //! plainly in f64), used to bound the f32 kernel's error.
 
 use super::plant_f64::{Plant64, State64};

@@ -60,7 +60,7 @@ pub fn response_figures(dir: &Path, flights: &[(&str, &Recorded)]) -> Result<()>
     Ok(())
 }
 
-/// The plant's inputs of one flight (SPEC §10): the four rotor speeds
+/// The plant's inputs of one flight (docs/design.md §10): the four rotor speeds
 /// (`rotors.png`) and the three wind components (`wind.png`).
 pub fn realism_figures(dir: &Path, flight: &Recorded) -> Result<()> {
     let series = |names: &[&'static str],

@@ -1,4 +1,4 @@
-//! Step-response metrics of the paper's Table 6 (SPEC §5): overshoot Mp (%),
+//! Step-response metrics of the paper's Table 6 (docs/design.md §5): overshoot Mp (%),
 //! rise time Tr (10 → 90 %), settling time Ts (2 % band), ITAE.
 
 use crate::fsutil::nonfinite;

@@ -7,7 +7,7 @@ use crate::config::Aggregate;
 use crate::kernel::flight::Status;
 use crate::kernel::params::PENALTY;
 
-/// One particle's cost from its flights in the N scenarios (SPEC §11).
+/// One particle's cost from its flights in the N scenarios (docs/design.md §11).
 ///
 /// A particle that diverged in any scenario is a failure. Its cost is
 /// 2·PENALTY·(F − 1) plus the mean cost of its F diverged flights (each in

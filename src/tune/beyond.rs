@@ -1,4 +1,4 @@
-//! Beyond the paper (SPEC §12): the `pid` and `anfis` search spaces tuned on
+//! Beyond the paper (docs/design.md §12): the `pid` and `anfis` search spaces tuned on
 //! the paper's scenarios with the same optimiser and the same budget in
 //! flights, their controllers flown like Table 6's (nominal flight, payload
 //! test) and reported beside it as PSO-PID and PSO-ANFIS. results.json stays

@@ -1,5 +1,5 @@
 //! beyond.json, the tuned full ANFIS as .fis files, and table.md's
-//! "beyond the paper" section (SPEC §12), from [`super::beyond`]'s runs.
+//! "beyond the paper" section (docs/design.md §12), from [`super::beyond`]'s runs.
 
 use super::beyond::{RobustSpace, SpaceRun};
 use super::summary::{tuned_gains, PayloadSummary, TunedGains};
@@ -129,7 +129,7 @@ pub fn write(dir: &Path, cfg: &Config, runs: &[SpaceRun], robust: &[RobustSpace]
     crate::fsutil::write_atomic(
         &dir.join("beyond.json"),
         crate::fsutil::canonical_json(&serde_json::json!({
-            "note": "beyond the paper (SPEC §12): spaces tuned beside the paper's scaling gains, same optimiser, same flights",
+            "note": "beyond the paper (docs/design.md §12): spaces tuned beside the paper's scaling gains, same optimiser, same flights",
             "spaces": spaces,
         }))?
         .as_bytes(),
@@ -166,7 +166,7 @@ pub fn markdown(runs: &[SpaceRun], robust: &[RobustSpace], paper: &[ControllerFl
         .collect();
     let names: Vec<&str> = picked.iter().map(|p| p.0).collect();
     let mut s = String::from(
-        "\n## Beyond the paper: Table 6 with PSO-PID and PSO-ANFIS (SPEC §12)\n\n\
+        "\n## Beyond the paper: Table 6 with PSO-PID and PSO-ANFIS (docs/design.md §12)\n\n\
          Same optimiser, same flights, same scenario as PSO-ANFIS+I; PSO-PID tunes the PID's kp, ki, kd per family, \
          PSO-ANFIS every MF and consequent of the four ANFIS with the scaling gains and ki (beyond.json).\n\n",
     );

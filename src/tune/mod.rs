@@ -1,4 +1,4 @@
-//! The whole paper, end to end (SPEC §9): PID flight → training data → four
+//! The whole paper, end to end (docs/design.md §9): PID flight → training data → four
 //! ANFIS → PSO over the 12 scaling gains (every particle × scenario flown in
 //! one batch per iteration on the chosen backend) → the Table 6 comparison of
 //! PID, ANFIS, ANFIS+I and PSO-ANFIS+I → the payload test (Fig. 12).
@@ -12,7 +12,7 @@
 //! - [`validate`]: held-out and stress flights of every controller.
 //! - [`verify`], [`bench`]: the workloads `quadtune verify` and `bench` fly.
 //!
-//! With `[ensemble]` on (SPEC §11) a second swarm tunes the same gains on
+//! With `[ensemble]` on (docs/design.md §11) a second swarm tunes the same gains on
 //! the training scenarios (the robust tuning), and every controller is then
 //! flown on the held-out scenarios and the stress set; Table 6 and the
 //! payload test stay the paper's nominal ones.
@@ -106,7 +106,7 @@ pub struct TuneRun {
     pub timings: Timings,
     /// With `[ensemble]` on.
     pub robust: Option<RobustRun>,
-    /// The other spaces of `tune.spaces`, tuned beside the paper's (SPEC §12).
+    /// The other spaces of `tune.spaces`, tuned beside the paper's (docs/design.md §12).
     pub beyond: Vec<beyond::SpaceRun>,
 }
 

@@ -116,13 +116,13 @@ pub struct Results {
     pub payload_at_s: f64,
     pub training: Vec<TrainingSummary>,
     pub swarm: SwarmSummary,
-    /// The robust swarm on the ensemble's training scenarios (SPEC §11).
+    /// The robust swarm on the ensemble's training scenarios (docs/design.md §11).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub robust: Option<RobustSummary>,
-    /// Controller → held-out spread (SPEC §11).
+    /// Controller → held-out spread (docs/design.md §11).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub holdout: Option<BTreeMap<&'static str, HoldoutSummary>>,
-    /// Stress case → controller → outcome (SPEC §11).
+    /// Stress case → controller → outcome (docs/design.md §11).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub stress: Option<BTreeMap<String, BTreeMap<&'static str, StressSummary>>>,
 }

@@ -1,4 +1,4 @@
-//! Search spaces (SPEC §12): how a point the optimiser proposes becomes the
+//! Search spaces (docs/design.md §12): how a point the optimiser proposes becomes the
 //! controller a particle flies.
 //!
 //! - `scaling` (12 dimensions, the paper's): (Ge, Gd, Gu) per family of
@@ -10,7 +10,7 @@
 //! - `anfis` (172): the 12 scaling gains as in `scaling`, then per family the
 //!   6 MF centres (c₀ ± span·range), the 6 MF widths (σ = σ₀·eˣ: always
 //!   positive), the 27 consequents p, q, r of the 9 rules (linear around the
-//!   trained ones) — 156 numbers, SPEC §12's "about 160" — and ki per family
+//!   trained ones) — 156 numbers, docs/design.md §12's "about 160" — and ki per family
 //!   (log scale like `pid`). The trained FIS is the box's centre. Keeping the
 //!   scaling gains makes `scaling` a subspace of `anfis`, so the full ANFIS
 //!   can always reach what the paper's tuning reaches.

@@ -1,4 +1,4 @@
-//! `quadtune study` (SPEC §12): is the fuzzy part worth it? Every (search
+//! `quadtune study` (docs/design.md §12): is the fuzzy part worth it? Every (search
 //! space × optimiser) of `[study]`, `seeds` seeds each, the same budget in
 //! flights for all, on the paper's scenarios — or, with `[ensemble]` on, on
 //! its training scenarios with every best controller then flown on the
@@ -599,7 +599,7 @@ pub fn assemble(cfg: &Config, runs: &[StudyRun]) -> Result<Study> {
         cfg.tune.scenarios.len()
     };
     Ok(Study {
-        note: "SPEC §12: every space × optimiser at the same budget; medians and IQR (nearest rank) over seeds",
+        note: "docs/design.md §12: every space × optimiser at the same budget; medians and IQR (nearest rank) over seeds",
         budget_points: st.flights,
         scenarios,
         robust,
@@ -638,7 +638,7 @@ fn cost_cell(v: f64) -> String {
 /// of each combination's held-out (and stress) flights.
 pub fn markdown(s: &Study) -> String {
     let mut out = format!(
-        "# quadtune study: search spaces × optimisers at equal budget (SPEC §12)\n\n\
+        "# quadtune study: search spaces × optimisers at equal budget (docs/design.md §12)\n\n\
          Every run: at most {} points × {} scenario(s){}; best weighted ITAE, median [q1, q3] over seeds (nearest rank). \
          Particle-steps: steps actually flown per run (median over seeds; diverged and pruned flights stop early).\n\n",
         s.budget_points,

@@ -1,4 +1,4 @@
-//! Held-out validation and the stress set (SPEC §11): every controller flown
+//! Held-out validation and the stress set (docs/design.md §11): every controller flown
 //! on scenarios the tuner never saw, one backend batch per controller.
 //!
 //! Per-channel ITAE comes from the same kernel: a flight's cost with the
