@@ -11,89 +11,11 @@
 // no fma; canonical forms Mesa's optimiser leaves alone; constants written
 // with the `f` suffix so they parse straight to f32 like Rust's.
 
-// Keep in sync with `FlightParams` in src/kernel/params.rs (size 1328 bytes).
-struct FlightParams {
-    g: f32,
-    mass_ctrl: f32,
-    inv_m: f32,
-    inv_m_pay: f32,
-    inv_jx: f32,
-    inv_jy: f32,
-    inv_jz: f32,
-    inv_jx_pay: f32,
-    inv_jy_pay: f32,
-    inv_jz_pay: f32,
-    ax: f32,
-    ay: f32,
-    az: f32,
-    k: f32,
-    kl: f32,
-    d: f32,
-    inv_4k: f32,
-    inv_2kl: f32,
-    inv_4d: f32,
-    omega_max_sq: f32,
-    dt: f32,
-    half_dt: f32,
-    sixth_dt: f32,
-    n_steps: u32,
-    t_payload: f32,
-    prefilter_keep: f32,
-    n_filter: f32,
-    inv_motor_tau: f32,
-    tilt_bound: f32,
-    pos_bound: f32,
-    yaw_bound: f32,
-    omega_hover: f32,
-    reference: array<array<f32, 12>, 4>,
-    initial: array<f32, 4>,
-    pid: array<array<f32, 4>, 6>,
-    weights: array<f32, 8>,
-    mode: array<u32, 8>,
-    anfis: array<array<f32, ANFIS_FLOATS>, 4>,
-    initial_motion: array<f32, 8>,
-    drag_translational: f32,
-    air: u32,
-    noise_seed: u32,
-    noise: u32,
-    wind: array<array<f32, 4>, 12>,
-    noise_sigma: array<f32, 8>,
-}
-
-// Keep in sync with `ParticleController` in src/kernel/controller.rs (size
-// 736 bytes): one particle's PID gains per channel and its four ANFIS, flown
-// in place of the scenario's (the `pid` and `anfis` search spaces).
-struct ParticleController {
-    pid: array<array<f32, 4>, 6>,
-    anfis: array<array<f32, ANFIS_FLOATS>, 4>,
-}
-
-// Keep in sync with `FlightState` in src/kernel/flight.rs (size 192 bytes).
-// rel_state: the plant state in error coordinates (x̃ ỹ z̃ = position minus
-// the raw reference).
-struct FlightState {
-    rel_state: array<f32, 12>,
-    integ: array<f32, 6>,
-    filt: array<f32, 6>,
-    pref: array<f32, 4>,
-    itae: array<f32, 6>,
-    block: array<f32, 6>,
-    step: u32,
-    status: u32,
-    diverged_at: u32,
-    cost: f32,
-    rotor: vec4<f32>,
-}
-
-// Keep in sync with `Dispatch` in src/backend/gpu.rs (size 16 bytes).
-// Slots are scenario-major (slot = scenario × particles + particle), so the
-// invocations of a SIMD group share a scenario; the host reorders results.
-struct Dispatch {
-    first_slot: u32,
-    slots: u32,
-    particles: u32,
-    steps: u32,
-}
+// The structs (FlightParams, ParticleController, FlightState, Dispatch), the
+// status and mode codes, layout offsets, workgroup size, gains stride, fmath
+// and noise constants and the channel family/sign tables are declared in
+// Rust and emitted as shaders/generated.wgsl, which this file is compiled
+// after (src/backend/wgsl_prelude.rs).
 
 @group(0) @binding(0) var<storage, read> params: array<FlightParams>;
 @group(0) @binding(1) var<storage, read> gains: array<f32>;
@@ -123,31 +45,6 @@ override OPAQUE: bool = true;
 // The batch carries pruning thresholds (`thresholds`).
 override PRUNE: bool = false;
 
-// `Status` codes (src/kernel/flight.rs).
-const FLYING: u32 = 0u;
-const FINISHED: u32 = 1u;
-const DIVERGED: u32 = 2u;
-const PRUNED: u32 = 3u;
-// `Mode` codes (src/kernel/params.rs).
-const MODE_PID: u32 = 0u;
-const MODE_ANFIS: u32 = 1u;
-const MODE_ANFIS_I: u32 = 2u;
-const ITAE_BLOCK: u32 = 1000u;
-const PENALTY: f32 = 1.0e30f;
-const PRUNE_EVERY: u32 = 100u;
-// The ANFIS block of one family (src/kernel/anfis_layout.rs): centres and
-// 1/(2σ²) of e's and ė's 3 MFs, then (p, q, r) per rule, then one pad.
-const ANFIS_E_CENTRES: u32 = 0u;
-const ANFIS_E_WIDTHS: u32 = 3u;
-const ANFIS_DE_CENTRES: u32 = 6u;
-const ANFIS_DE_WIDTHS: u32 = 9u;
-const ANFIS_CONSEQUENTS: u32 = 12u;
-const ANFIS_FLOATS: u32 = 40u;
-// Rows of FlightParams.wind (src/kernel/params.rs).
-const WIND_MEAN: u32 = 0u;
-const WIND_GUST: u32 = 1u;
-const WIND_GUST_TIMING: u32 = 2u;
-const WIND_SINES: u32 = 3u;
 
 // ---- kernel/fmath.rs twin ------------------------------------------------
 
@@ -165,12 +62,6 @@ fn o(x: f32) -> f32 {
     return x;
 }
 
-const LOG2E: f32 = 1.442695f;
-const LN2_HI: f32 = 0.69314575f;
-const LN2_LO: f32 = 1.4286068e-6f;
-const TWO_OVER_PI: f32 = 0.6366198f;
-const PIO2_HI: f32 = 1.5707855f;
-const PIO2_LO: f32 = 1.0804334e-5f;
 
 fn non_finite(x: f32) -> bool {
     return (bitcast<u32>(x) & 0x7f800000u) == 0x7f800000u;
@@ -234,8 +125,6 @@ fn noise_hash(seed: u32, step: u32, channel: u32, i: u32) -> u32 {
     return hash32(h1 ^ (channel * 4u + i));
 }
 
-const TWO_M24: f32 = 5.9604645e-8f;
-const SQRT3: f32 = 1.7320508f;
 
 // The four 24-bit uniforms are summed exactly as integers and converted
 // once: in float, Mesa factors the shared 2⁻²⁴ out of the sum (even through
@@ -534,12 +423,6 @@ fn anfis(a: array<f32, ANFIS_FLOATS>, e: f32, de: f32) -> f32 {
     return num / den;
 }
 
-// Family and sign of each channel (keep in sync with CHANNEL_FAMILY /
-// CHANNEL_SIGN in src/channels.rs).
-fn family(c: u32) -> u32 {
-    return select(select(select(3u, 2u, c >= 3u && c <= 4u), 1u, c == 2u), 0u, c <= 1u);
-}
-
 fn control(fp: ptr<function, FlightParams>, g0: u32, c: u32, e: f32, de: f32, integ: f32) -> f32 {
     let pid = (*fp).pid[c];
     let kp = pid[0];
@@ -554,7 +437,7 @@ fn control(fp: ptr<function, FlightParams>, g0: u32, c: u32, e: f32, de: f32, in
     let gd = gains[g0 + 3u * fam + 1u];
     let gu = gains[g0 + 3u * fam + 2u];
     let out = anfis((*fp).anfis[fam], ge * e, gd * de);
-    let sign = select(1.0f, -1.0f, c == 1u);
+    let sign = channel_sign(c);
     let u = sign * o(gu * out);
     return select(u, u + ki * integ, mode == MODE_ANFIS_I);
 }
@@ -785,9 +668,9 @@ fn step(fp: ptr<function, FlightParams>, g0: u32, st: ptr<function, FlightState>
     (*st).step = k + 1u;
 }
 
-@compute @workgroup_size(64)
+@compute @workgroup_size(WORKGROUP_SIZE)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
-    let local = gid.x + gid.y * nwg.x * 64u;
+    let local = gid.x + gid.y * nwg.x * WORKGROUP_SIZE;
     if (local >= dispatch.slots) {
         return;
     }
@@ -799,7 +682,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
         fp.pid = controllers[particle].pid;
         fp.anfis = controllers[particle].anfis;
     }
-    let g0 = particle * 12u;
+    let g0 = particle * GAINS_STRIDE;
     var st = states[local];
     // The host clears the states; a flight at step 0 starts from rest
     // (idempotent: a flight that diverges at step 0 stays at step 0).

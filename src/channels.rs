@@ -14,13 +14,13 @@ pub const FAMILIES: [&str; 4] = ["xy", "z", "att", "yaw"];
 /// search space.
 pub const SCALING_GAINS: usize = 3 * FAMILIES.len();
 
-/// Family of each channel (index into [`FAMILIES`]). Twin of `family()` in
-/// shaders/flight.wgsl (keep in sync).
+/// Family of each channel (index into [`FAMILIES`]); the shader's `family()`
+/// is generated from it (shaders/generated.wgsl).
 pub const CHANNEL_FAMILY: [usize; 6] = [0, 0, 1, 2, 2, 3];
 
 /// Sign s_c that mirrors y into the xy family: φ_d = −Gu·A(·) for a positive
-/// y error (paper eq. 14's sign convention). Twin of `sign` in `control()` of
-/// shaders/flight.wgsl.
+/// y error (paper eq. 14's sign convention); the shader's `channel_sign()` is
+/// generated from it.
 pub const CHANNEL_SIGN: [f32; 6] = [1.0, -1.0, 1.0, 1.0, 1.0, 1.0];
 
 /// Channels the controller measures (and sensor noise perturbs): the six

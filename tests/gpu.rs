@@ -7,6 +7,7 @@
 use quadtune::backend::compare::{compare, random_swarm};
 use quadtune::backend::cpu::CpuBackend;
 use quadtune::backend::gpu::{GpuBackend, GpuOptions, FLIGHT_WGSL};
+use quadtune::backend::wgsl_prelude;
 use quadtune::backend::{Backend, Batch};
 use quadtune::config::Config;
 use quadtune::controllers::Families;
@@ -19,6 +20,45 @@ fn module() -> naga::Module {
         .unwrap_or_else(|e| panic!("{}", e.emit_to_string(FLIGHT_WGSL)))
 }
 
+/// The shader's declarations are Rust's: the checked-in prelude is what the
+/// Rust declarations emit today (QUADTUNE_BLESS=1 rewrites it), and the
+/// shader is compiled from it.
+#[test]
+fn the_generated_prelude_is_the_rust_declarations() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(wgsl_prelude::PATH);
+    let now = wgsl_prelude::prelude();
+    if std::env::var_os("QUADTUNE_BLESS").is_some_and(|v| v == "1") {
+        std::fs::write(&path, &now).unwrap();
+    }
+    let committed = std::fs::read_to_string(&path).unwrap();
+    assert!(
+        committed == now,
+        "{} differs from the Rust declarations: rerun with QUADTUNE_BLESS=1 and commit it",
+        wgsl_prelude::PATH
+    );
+    assert!(
+        FLIGHT_WGSL.starts_with(&committed),
+        "the shader is not compiled after the prelude"
+    );
+    for decl in [
+        "struct FlightParams {",
+        "struct FlightState {",
+        "struct ParticleController {",
+        "struct Dispatch {",
+        "fn family(c: u32) -> u32",
+        "fn channel_sign(c: u32) -> f32",
+        "const WORKGROUP_SIZE: u32 = 64u;",
+        "const GAINS_STRIDE: u32 = 12u;",
+    ] {
+        assert!(committed.contains(decl), "{decl} not generated");
+        let hand = FLIGHT_WGSL[committed.len()..].to_string();
+        assert!(
+            !hand.contains(decl),
+            "{decl} is also written by hand in flight.wgsl"
+        );
+    }
+}
+
 #[test]
 fn every_shader_parses_and_validates() {
     for entry in std::fs::read_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/shaders")).unwrap() {
@@ -26,7 +66,12 @@ fn every_shader_parses_and_validates() {
         if path.extension().and_then(|e| e.to_str()) != Some("wgsl") {
             continue;
         }
-        let src = std::fs::read_to_string(&path).unwrap();
+        // A kernel file is compiled after the generated prelude; the prelude
+        // stands alone.
+        let mut src = std::fs::read_to_string(&path).unwrap();
+        if !path.ends_with("generated.wgsl") {
+            src = wgsl_prelude::prelude() + &src;
+        }
         let m = naga::front::wgsl::parse_str(&src)
             .unwrap_or_else(|e| panic!("{}: {}", path.display(), e.emit_to_string(&src)));
         naga::valid::Validator::new(

@@ -19,7 +19,19 @@ const LAYERS: &[&[&str]] = &[
     &["cli"],
 ];
 
+/// `#[macro_export]` macros live at the crate root but belong to the module
+/// that defines them.
+const MACROS: &[(&str, &str)] = &[("__wgsl_struct", "kernel")];
+
+fn home_of(module: &str) -> &str {
+    MACROS
+        .iter()
+        .find(|(m, _)| *m == module)
+        .map_or(module, |(_, home)| home)
+}
+
 fn layer_of(module: &str) -> usize {
+    let module = home_of(module);
     LAYERS
         .iter()
         .position(|l| l.contains(&module))
@@ -201,7 +213,7 @@ fn imports_point_down_the_layers() {
     let mut wrong = Vec::new();
     for (file, path) in &t.crate_paths {
         let own = &module_path(file)[0];
-        let target = &path[0];
+        let target = home_of(&path[0]);
         if target != own && layer_of(target) >= layer_of(own) {
             wrong.push(format!(
                 "{}: crate::{} (layer {} → {})",

@@ -17,24 +17,28 @@ use bytemuck::{Pod, Zeroable};
 use std::borrow::Cow;
 
 /// The shader source, embedded.
-pub const FLIGHT_WGSL: &str = include_str!("../../shaders/flight.wgsl");
-/// Invocations per workgroup (keep in sync with `@workgroup_size` in flight.wgsl).
+pub const FLIGHT_WGSL: &str = concat!(
+    include_str!("../../shaders/generated.wgsl"),
+    include_str!("../../shaders/flight.wgsl")
+);
+/// Invocations per workgroup (the shader's `WORKGROUP_SIZE`, generated from this).
 pub const WORKGROUP: u32 = 64;
 
-/// Per-dispatch uniform. Keep in sync with `Dispatch` in shaders/flight.wgsl.
-///
-/// Invocations fly *slots* in scenario-major order (slot = scenario ×
-/// particles + particle): neighbouring invocations, which share a SIMD
-/// group, fly one scenario, so its branches (payload, gust, realism) and its
-/// divergences are shared. The host puts the results back in the batch's
-/// particle-major pair order.
-#[repr(C)]
-#[derive(Debug, Clone, Copy, Pod, Zeroable)]
-pub struct Dispatch {
-    pub first_slot: u32,
-    pub slots: u32,
-    pub particles: u32,
-    pub steps: u32,
+crate::kernel::wgsl::wgsl_struct! {
+    /// Per-dispatch uniform, declared here for both sides (`wgsl_struct!`).
+    ///
+    /// Invocations fly *slots* in scenario-major order (slot = scenario ×
+    /// particles + particle): neighbouring invocations, which share a SIMD
+    /// group, fly one scenario, so its branches (payload, gust, realism) and its
+    /// divergences are shared. The host puts the results back in the batch's
+    /// particle-major pair order.
+    #[derive(Debug, Clone, Copy, Pod, Zeroable)]
+    pub struct Dispatch {
+        pub first_slot: u32,
+        pub slots: u32,
+        pub particles: u32,
+        pub steps: u32,
+    }
 }
 
 /// Slot-ordered results (scenario-major) → the batch's pair order

@@ -11,6 +11,7 @@ pub mod cpu;
 pub mod device;
 pub mod gpu;
 pub mod spirv;
+pub mod wgsl_prelude;
 
 use crate::kernel::controller::ParticleController;
 use crate::kernel::flight::FlightState;

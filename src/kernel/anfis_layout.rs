@@ -1,7 +1,7 @@
 //! The kernel's ANFIS: 2 inputs (e, ė), 3 Gaussian MFs each, 9 rules, packed
-//! as [`ANFIS_FLOATS`] f32 per family. The offsets are named once here and
-//! once in shaders/flight.wgsl (`ANFIS_*` constants; keep in sync —
-//! `tests/gpu.rs` reads the shader's values with naga and compares).
+//! as [`ANFIS_FLOATS`] f32 per family. The offsets are named once, here;
+//! the shader's `ANFIS_*` constants are generated from them
+//! (shaders/generated.wgsl).
 
 use crate::anfis::{Fis, Mf};
 use anyhow::{bail, Result};

@@ -2,9 +2,9 @@
 //! spaces): each particle brings its own PID gains and its own four ANFIS
 //! instead of the scenario's.
 //!
-//! [`ParticleController`] is mirrored by hand in shaders/flight.wgsl (keep in
-//! sync: the `ParticleController` struct there and the size assert here;
-//! `tests/gpu.rs` checks the offsets against naga's). The shader copies a
+//! [`ParticleController`] is declared once, here; the shader's struct is
+//! generated from it (shaders/generated.wgsl; `tests/gpu.rs` checks the
+//! offsets against naga's). The shader copies a
 //! particle's block over its function-local copy of the scenario's
 //! `FlightParams` (`pid`, `anfis`) when the pipeline's `PER_PARTICLE`
 //! override is on, so the controller code reads the same fields either way.
@@ -18,16 +18,17 @@ use super::lane::{each, Lane};
 use super::params::FlightParams;
 use bytemuck::{Pod, Zeroable};
 
-/// One particle's controller. Keep in sync with `ParticleController` in
-/// shaders/flight.wgsl.
-#[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
-pub struct ParticleController {
-    /// Per channel x, y, z, φ, θ, ψ: kp, ki, kd, pad (the layout of
-    /// [`FlightParams::pid`]; signs as Table 4's, y mirrored).
-    pub pid: [[f32; 4]; 6],
-    /// Per family xy, z, att, yaw, in kernel layout (`anfis_layout`).
-    pub anfis: [AnfisBlock; 4],
+crate::kernel::wgsl::wgsl_struct! {
+    /// One particle's controller, declared here for both sides
+    /// (`wgsl_struct!`: the shader's copy is generated).
+    #[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+    pub struct ParticleController {
+        /// Per channel x, y, z, φ, θ, ψ: kp, ki, kd, pad (the layout of
+        /// [`FlightParams::pid`]; signs as Table 4's, y mirrored).
+        pub pid: [[f32; 4]; 6],
+        /// Per family xy, z, att, yaw, in kernel layout (`anfis_layout`).
+        pub anfis: [AnfisBlock; 4],
+    }
 }
 
 const _: () = assert!(std::mem::size_of::<ParticleController>() == 4 * (24 + 4 * ANFIS_FLOATS));

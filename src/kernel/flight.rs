@@ -40,8 +40,8 @@ use crate::channels::{CHANNEL_FAMILY, CHANNEL_SIGN};
 use bytemuck::{Pod, Zeroable};
 
 /// Where a flight is. Stored in [`FlightState::status`] as its `u32` code
-/// (keep in sync with `FLYING`, `FINISHED`, `DIVERGED`, `PRUNED` in
-/// shaders/flight.wgsl).
+/// (the shader's `FLYING`, `FINISHED`, `DIVERGED`, `PRUNED` are generated
+/// from it: shaders/generated.wgsl).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[repr(u32)]
 pub enum Status {
@@ -89,39 +89,41 @@ impl PartialEq<Status> for u32 {
     }
 }
 
-/// State of one flight between chunks. Keep in sync with `FlightState` in shaders/flight.wgsl.
-#[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
-pub struct FlightState {
-    /// The plant state in error coordinates: x̃ ỹ z̃ (m; position *relative
-    /// to the raw reference*, x̃ = x − r_x(t), see the module docs), φ θ ψ
-    /// (rad, ZYX Euler angles), vx vy vz (m/s, earth frame), p q r (rad/s,
-    /// body rates).
-    pub rel_state: [f32; 12],
-    /// ∫e per channel x y z φ θ ψ (m·s or rad·s).
-    pub integ: [f32; 6],
-    /// Derivative-filter state per channel, in the channel's unit (z unused:
-    /// its ė is −ż).
-    pub filt: [f32; 6],
-    /// Prefiltered reference minus the *next* step's raw reference, x y z ψ
-    /// (m, rad).
-    pub pref: [f32; 4],
-    /// ITAE (s²·unit) of completed blocks, and of the current block, per channel.
-    pub itae: [f32; 6],
-    pub block: [f32; 6],
-    /// Next step to fly.
-    pub step: u32,
-    /// A [`Status`] code.
-    pub status: u32,
-    /// Step at which the envelope was left (Diverged) or the flight was
-    /// pruned (Pruned).
-    pub diverged_at: u32,
-    /// Weighted ITAE, s²·m (Finished), the ranked penalty (Diverged), or
-    /// the running weighted ITAE when it stopped (Pruned).
-    pub cost: f32,
-    /// Rotor speeds ω₁…ω₄, rad/s, with motor lag (0 without: the rotors
-    /// then follow their command at once).
-    pub rotor: [f32; 4],
+crate::kernel::wgsl::wgsl_struct! {
+    /// State of one flight between chunks, declared here for both sides
+    /// (`wgsl_struct!`: the shader's copy is generated).
+    #[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+    pub struct FlightState {
+        /// The plant state in error coordinates: x̃ ỹ z̃ (m; position *relative
+        /// to the raw reference*, x̃ = x − r_x(t), see the module docs), φ θ ψ
+        /// (rad, ZYX Euler angles), vx vy vz (m/s, earth frame), p q r (rad/s,
+        /// body rates).
+        pub rel_state: [f32; 12],
+        /// ∫e per channel x y z φ θ ψ (m·s or rad·s).
+        pub integ: [f32; 6],
+        /// Derivative-filter state per channel, in the channel's unit (z unused:
+        /// its ė is −ż).
+        pub filt: [f32; 6],
+        /// Prefiltered reference minus the *next* step's raw reference, x y z ψ
+        /// (m, rad).
+        pub pref: [f32; 4],
+        /// ITAE (s²·unit) of completed blocks, and of the current block, per channel.
+        pub itae: [f32; 6],
+        pub block: [f32; 6],
+        /// Next step to fly.
+        pub step: u32,
+        /// A [`Status`] code.
+        pub status: u32,
+        /// Step at which the envelope was left (Diverged) or the flight was
+        /// pruned (Pruned).
+        pub diverged_at: u32,
+        /// Weighted ITAE, s²·m (Finished), the ranked penalty (Diverged), or
+        /// the running weighted ITAE when it stopped (Pruned).
+        pub cost: f32,
+        /// Rotor speeds ω₁…ω₄, rad/s, with motor lag (0 without: the rotors
+        /// then follow their command at once).
+        pub rotor: [f32; 4] => "vec4<f32>",
+    }
 }
 
 const _: () = assert!(std::mem::size_of::<FlightState>() == 192);

@@ -10,8 +10,10 @@
 //! | [`noise`] | `noise_hash()`, `irwin_hall()` | counter-based sensor noise |
 //! | [`lane`] | — | the number type the kernel is written over (1 or 8 lanes) |
 //!
-//! Every struct here that the GPU reads is `#[repr(C)]`, mirrored by hand in
-//! the shader, with a size assert here and naga's offsets checked against
+//! Every struct here that the GPU reads is declared once with
+//! `wgsl_struct!` ([`wgsl`]); the shader's declarations
+//! (structs, codes, offsets, tables, constants) are generated from Rust into
+//! shaders/generated.wgsl, and naga's offsets are checked against
 //! `offset_of!` in `tests/gpu.rs`. The kernel reads the config (to build
 //! [`params::FlightParams`]) and the ANFIS library (to pack a trained FIS);
 //! nothing above it.
@@ -22,3 +24,4 @@ pub mod fmath;
 pub mod lane;
 pub mod noise;
 pub mod params;
+pub mod wgsl;

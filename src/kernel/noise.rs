@@ -30,9 +30,9 @@ pub fn noise_hash(seed: u32, step: u32, channel: u32, i: u32) -> u32 {
 }
 
 /// 2⁻²⁴.
-const TWO_M24: f32 = 1.0 / 16_777_216.0;
+pub const TWO_M24: f32 = 1.0 / 16_777_216.0;
 /// √3, rounded to f32: scales the sum of four uniforms to unit variance.
-const SQRT3: f32 = 1.732_050_8;
+pub const SQRT3: f32 = 1.732_050_8;
 
 /// A unit-variance, zero-mean Irwin–Hall sample (u₁+u₂+u₃+u₄ − 2)·√3 with
 /// uᵢ = (hᵢ >> 8)·2⁻²⁴ ∈ [0, 1), bounded by ±2√3. The four 24-bit integers

@@ -1,8 +1,8 @@
 //! The constants one flight reads, laid out for the GPU.
 //!
-//! `FlightParams` is mirrored by hand in `shaders/flight.wgsl` (keep in sync:
-//! field order, types and the size assert below; `tests/gpu.rs` checks every
-//! offset against naga's). Everything a step needs that can be computed once
+//! `FlightParams` is declared once, here; the shader's struct is generated
+//! from it (shaders/generated.wgsl; `tests/gpu.rs` checks every offset
+//! against naga's). Everything a step needs that can be computed once
 //! is computed here in f64 and rounded to f32 once, so the CPU and GPU
 //! kernels start from the same bits. Units are SI (m, s, rad, kg, N); the
 //! defaults are `config/default.toml`'s (paper Tables 3 and 4).
@@ -44,116 +44,117 @@ impl PartialEq<Mode> for u32 {
     }
 }
 
-/// Per-scenario flight constants. Keep in sync with `FlightParams` in
-/// shaders/flight.wgsl. "Nominal" is what the controller believes (the
-/// config's `[plant]`); the payload changes only the simulated plant.
-#[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
-pub struct FlightParams {
-    /// Gravitational acceleration, m/s² (default 9.81).
-    pub g: f32,
-    /// Nominal mass, kg: the controller's z feed-forward m·g (it never knows
-    /// the payload). Default 0.65 (Table 3).
-    pub mass_ctrl: f32,
-    /// 1/m of the plant before the payload, 1/kg.
-    pub inv_m: f32,
-    /// 1/m after the payload is added, 1/kg.
-    pub inv_m_pay: f32,
-    /// 1/Jx, 1/Jy, 1/Jz before the payload, 1/(kg·m²) (Table 3: 7.5e-3,
-    /// 7.5e-3, 1.3e-2 kg·m²).
-    pub inv_jx: f32,
-    /// 1/Jy before the payload, 1/(kg·m²).
-    pub inv_jy: f32,
-    /// 1/Jz before the payload, 1/(kg·m²).
-    pub inv_jz: f32,
-    /// 1/J after the payload (scaled with the mass when
-    /// `payload.scale_inertia`), 1/(kg·m²).
-    pub inv_jx_pay: f32,
-    /// 1/Jy after the payload, 1/(kg·m²).
-    pub inv_jy_pay: f32,
-    /// 1/Jz after the payload, 1/(kg·m²).
-    pub inv_jz_pay: f32,
-    /// Gyroscopic coefficients (Jy−Jz)/Jx, (Jz−Jx)/Jy, (Jx−Jy)/Jz,
-    /// dimensionless: unchanged by a uniform inertia scale.
-    pub ax: f32,
-    /// (Jz−Jx)/Jy, dimensionless.
-    pub ay: f32,
-    /// (Jx−Jy)/Jz, dimensionless.
-    pub az: f32,
-    /// True thrust coefficient k, N·s² (rotor thrust k·ω²; default 3.13e-5).
-    pub k: f32,
-    /// k·l, N·m·s² (l = arm length, default 0.23 m).
-    pub kl: f32,
-    /// Drag-torque coefficient d, N·m·s² (default 7.5e-7).
-    pub d: f32,
-    /// 1/(4k), 1/(2kl), 1/(4d) of the *nominal* plant: the controller's
-    /// mixing inverse Ma⁻¹ (eq. 13–14).
-    pub inv_4k: f32,
-    /// 1/(2kl), 1/(N·m·s²).
-    pub inv_2kl: f32,
-    /// 1/(4d), 1/(N·m·s²).
-    pub inv_4d: f32,
-    /// ω_max², rad²/s² (default 400² : thrust/weight ≈ 3.1).
-    pub omega_max_sq: f32,
-    /// RK4 step, s (default 0.001), and dt/2, dt/6.
-    pub dt: f32,
-    /// dt/2, s (RK4's half step).
-    pub half_dt: f32,
-    /// dt/6, s (RK4's final weights).
-    pub sixth_dt: f32,
-    /// Steps in the flight: horizon/dt (default 30,000; at most 2²⁴).
-    pub n_steps: u32,
-    /// Time the payload is added, s; f32::MAX when there is none.
-    pub t_payload: f32,
-    /// 1 − dt/τ of the reference prefilter 1/(τs+1) (0 when there is none;
-    /// default τ = 1 s).
-    pub prefilter_keep: f32,
-    /// N of the derivative filter kd·N·s/(s+N), rad/s (default 100; the
-    /// filter state is updated as f + dt·ė).
-    pub n_filter: f32,
-    /// 1/τ_m of the motor lag, 1/s; 0 = instantaneous rotors (default).
-    pub inv_motor_tau: f32,
-    /// |φ|, |θ| must stay below this, rad (π/2 − envelope.tilt_margin).
-    pub tilt_bound: f32,
-    /// |x − x_r|, |y − y_r|, |z − z_r| bound, m (default 10).
-    pub pos_bound: f32,
-    /// |ψ − ψ_r| bound, rad (default 3.14).
-    pub yaw_bound: f32,
-    /// Hover speed of the true plant's rotors, √(m·g/(4k)), rad/s: where
-    /// they start with motor lag.
-    pub omega_hover: f32,
-    /// Per reference axis x, y, z, ψ (m or rad): offset, step, step_at (s),
-    /// ramp (per s), ramp_at (s), amplitude, omega (rad/s), phase (rad), then
-    /// 2·amplitude·sin(omega·dt/2) (the sine's exact increment over one step
-    /// is that times cos(omega·t_mid + phase)), 3 pads.
-    pub reference: [[f32; 12]; 4],
-    /// Start x, y, z (m) and ψ (rad), hovering at rest.
-    pub initial: [f32; 4],
-    /// Per channel x, y, z, φ, θ, ψ: kp, ki, kd (Table 4), pad.
-    pub pid: [[f32; 4]; 6],
-    /// ITAE weight per channel (eq. 23; default 1, 1, 1, 0, 0, 1), then 2 pads.
-    pub weights: [f32; 8],
-    /// [`Mode`] code per channel, then 2 pads.
-    pub mode: [u32; 8],
-    /// Per family xy, z, att, yaw: see `anfis_layout`.
-    pub anfis: [AnfisBlock; 4],
-    /// Start φ, θ (rad), vx, vy, vz (m/s), p, q, r (rad/s).
-    pub initial_motion: [f32; 8],
-    /// Translational drag c_d, N·s/m: m·v̇ += c_d·(w − v) (default 0).
-    pub drag_translational: f32,
-    /// 1 when drag or wind is on (the kernel then adds the air terms), else 0.
-    pub air: u32,
-    /// Seed of the sensor noise (32 bits: the kernel hashes u32s).
-    pub noise_seed: u32,
-    /// 1 when any sensor noise σ is non-zero, else 0.
-    pub noise: u32,
-    /// Wind, m/s per earth axis x, y, z (`[WIND_*]` rows, each x, y, z, pad):
-    /// the mean w₀; the gust's amplitude·direction A·n̂; the gust's start t_g
-    /// (s), length L (s) and 2π/L (rad/s); then three (a, Ω, φ) sines per
-    /// axis, row `WIND_SINES + 3·axis + k` holding a (m/s), Ω (rad/s), φ (rad).
-    pub wind: [[f32; 4]; 12],
-    /// Sensor noise σ per `noise::NOISE_CHANNELS` (m, rad, m/s), then a pad.
-    pub noise_sigma: [f32; 8],
+crate::kernel::wgsl::wgsl_struct! {
+    /// Per-scenario flight constants, declared here for both sides
+    /// (`wgsl_struct!`: the shader's copy is generated). "Nominal" is what the controller believes (the
+    /// config's `[plant]`); the payload changes only the simulated plant.
+    #[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+    pub struct FlightParams {
+        /// Gravitational acceleration, m/s² (default 9.81).
+        pub g: f32,
+        /// Nominal mass, kg: the controller's z feed-forward m·g (it never knows
+        /// the payload). Default 0.65 (Table 3).
+        pub mass_ctrl: f32,
+        /// 1/m of the plant before the payload, 1/kg.
+        pub inv_m: f32,
+        /// 1/m after the payload is added, 1/kg.
+        pub inv_m_pay: f32,
+        /// 1/Jx, 1/Jy, 1/Jz before the payload, 1/(kg·m²) (Table 3: 7.5e-3,
+        /// 7.5e-3, 1.3e-2 kg·m²).
+        pub inv_jx: f32,
+        /// 1/Jy before the payload, 1/(kg·m²).
+        pub inv_jy: f32,
+        /// 1/Jz before the payload, 1/(kg·m²).
+        pub inv_jz: f32,
+        /// 1/J after the payload (scaled with the mass when
+        /// `payload.scale_inertia`), 1/(kg·m²).
+        pub inv_jx_pay: f32,
+        /// 1/Jy after the payload, 1/(kg·m²).
+        pub inv_jy_pay: f32,
+        /// 1/Jz after the payload, 1/(kg·m²).
+        pub inv_jz_pay: f32,
+        /// Gyroscopic coefficients (Jy−Jz)/Jx, (Jz−Jx)/Jy, (Jx−Jy)/Jz,
+        /// dimensionless: unchanged by a uniform inertia scale.
+        pub ax: f32,
+        /// (Jz−Jx)/Jy, dimensionless.
+        pub ay: f32,
+        /// (Jx−Jy)/Jz, dimensionless.
+        pub az: f32,
+        /// True thrust coefficient k, N·s² (rotor thrust k·ω²; default 3.13e-5).
+        pub k: f32,
+        /// k·l, N·m·s² (l = arm length, default 0.23 m).
+        pub kl: f32,
+        /// Drag-torque coefficient d, N·m·s² (default 7.5e-7).
+        pub d: f32,
+        /// 1/(4k), 1/(2kl), 1/(4d) of the *nominal* plant: the controller's
+        /// mixing inverse Ma⁻¹ (eq. 13–14).
+        pub inv_4k: f32,
+        /// 1/(2kl), 1/(N·m·s²).
+        pub inv_2kl: f32,
+        /// 1/(4d), 1/(N·m·s²).
+        pub inv_4d: f32,
+        /// ω_max², rad²/s² (default 400² : thrust/weight ≈ 3.1).
+        pub omega_max_sq: f32,
+        /// RK4 step, s (default 0.001), and dt/2, dt/6.
+        pub dt: f32,
+        /// dt/2, s (RK4's half step).
+        pub half_dt: f32,
+        /// dt/6, s (RK4's final weights).
+        pub sixth_dt: f32,
+        /// Steps in the flight: horizon/dt (default 30,000; at most 2²⁴).
+        pub n_steps: u32,
+        /// Time the payload is added, s; f32::MAX when there is none.
+        pub t_payload: f32,
+        /// 1 − dt/τ of the reference prefilter 1/(τs+1) (0 when there is none;
+        /// default τ = 1 s).
+        pub prefilter_keep: f32,
+        /// N of the derivative filter kd·N·s/(s+N), rad/s (default 100; the
+        /// filter state is updated as f + dt·ė).
+        pub n_filter: f32,
+        /// 1/τ_m of the motor lag, 1/s; 0 = instantaneous rotors (default).
+        pub inv_motor_tau: f32,
+        /// |φ|, |θ| must stay below this, rad (π/2 − envelope.tilt_margin).
+        pub tilt_bound: f32,
+        /// |x − x_r|, |y − y_r|, |z − z_r| bound, m (default 10).
+        pub pos_bound: f32,
+        /// |ψ − ψ_r| bound, rad (default 3.14).
+        pub yaw_bound: f32,
+        /// Hover speed of the true plant's rotors, √(m·g/(4k)), rad/s: where
+        /// they start with motor lag.
+        pub omega_hover: f32,
+        /// Per reference axis x, y, z, ψ (m or rad): offset, step, step_at (s),
+        /// ramp (per s), ramp_at (s), amplitude, omega (rad/s), phase (rad), then
+        /// 2·amplitude·sin(omega·dt/2) (the sine's exact increment over one step
+        /// is that times cos(omega·t_mid + phase)), 3 pads.
+        pub reference: [[f32; 12]; 4],
+        /// Start x, y, z (m) and ψ (rad), hovering at rest.
+        pub initial: [f32; 4],
+        /// Per channel x, y, z, φ, θ, ψ: kp, ki, kd (Table 4), pad.
+        pub pid: [[f32; 4]; 6],
+        /// ITAE weight per channel (eq. 23; default 1, 1, 1, 0, 0, 1), then 2 pads.
+        pub weights: [f32; 8],
+        /// [`Mode`] code per channel, then 2 pads.
+        pub mode: [u32; 8],
+        /// Per family xy, z, att, yaw: see `anfis_layout`.
+        pub anfis: [AnfisBlock; 4],
+        /// Start φ, θ (rad), vx, vy, vz (m/s), p, q, r (rad/s).
+        pub initial_motion: [f32; 8],
+        /// Translational drag c_d, N·s/m: m·v̇ += c_d·(w − v) (default 0).
+        pub drag_translational: f32,
+        /// 1 when drag or wind is on (the kernel then adds the air terms), else 0.
+        pub air: u32,
+        /// Seed of the sensor noise (32 bits: the kernel hashes u32s).
+        pub noise_seed: u32,
+        /// 1 when any sensor noise σ is non-zero, else 0.
+        pub noise: u32,
+        /// Wind, m/s per earth axis x, y, z (`[WIND_*]` rows, each x, y, z, pad):
+        /// the mean w₀; the gust's amplitude·direction A·n̂; the gust's start t_g
+        /// (s), length L (s) and 2π/L (rad/s); then three (a, Ω, φ) sines per
+        /// axis, row `WIND_SINES + 3·axis + k` holding a (m/s), Ω (rad/s), φ (rad).
+        pub wind: [[f32; 4]; 12],
+        /// Sensor noise σ per `noise::NOISE_CHANNELS` (m, rad, m/s), then a pad.
+        pub noise_sigma: [f32; 8],
+    }
 }
 
 /// Rows of [`FlightParams::wind`].

@@ -1,0 +1,129 @@
+// GENERATED from quadtune's Rust declarations by src/backend/wgsl_prelude.rs:
+// do not edit. The flight shader is compiled as this file followed by
+// flight.wgsl. tests/gpu.rs regenerates it and fails on a difference;
+// QUADTUNE_BLESS=1 cargo test --release --test gpu rewrites it.
+
+// Per-scenario flight constants (src/kernel/params.rs).
+struct FlightParams {
+    g: f32,
+    mass_ctrl: f32,
+    inv_m: f32,
+    inv_m_pay: f32,
+    inv_jx: f32,
+    inv_jy: f32,
+    inv_jz: f32,
+    inv_jx_pay: f32,
+    inv_jy_pay: f32,
+    inv_jz_pay: f32,
+    ax: f32,
+    ay: f32,
+    az: f32,
+    k: f32,
+    kl: f32,
+    d: f32,
+    inv_4k: f32,
+    inv_2kl: f32,
+    inv_4d: f32,
+    omega_max_sq: f32,
+    dt: f32,
+    half_dt: f32,
+    sixth_dt: f32,
+    n_steps: u32,
+    t_payload: f32,
+    prefilter_keep: f32,
+    n_filter: f32,
+    inv_motor_tau: f32,
+    tilt_bound: f32,
+    pos_bound: f32,
+    yaw_bound: f32,
+    omega_hover: f32,
+    reference: array<array<f32, 12>, 4>,
+    initial: array<f32, 4>,
+    pid: array<array<f32, 4>, 6>,
+    weights: array<f32, 8>,
+    mode: array<u32, 8>,
+    anfis: array<array<f32, 40>, 4>,
+    initial_motion: array<f32, 8>,
+    drag_translational: f32,
+    air: u32,
+    noise_seed: u32,
+    noise: u32,
+    wind: array<array<f32, 4>, 12>,
+    noise_sigma: array<f32, 8>,
+}
+
+// One particle's PID gains and ANFIS (src/kernel/controller.rs).
+struct ParticleController {
+    pid: array<array<f32, 4>, 6>,
+    anfis: array<array<f32, 40>, 4>,
+}
+
+// One flight between chunks; rel_state in error coordinates (src/kernel/flight.rs).
+struct FlightState {
+    rel_state: array<f32, 12>,
+    integ: array<f32, 6>,
+    filt: array<f32, 6>,
+    pref: array<f32, 4>,
+    itae: array<f32, 6>,
+    block: array<f32, 6>,
+    step: u32,
+    status: u32,
+    diverged_at: u32,
+    cost: f32,
+    rotor: vec4<f32>,
+}
+
+// The per-dispatch uniform (src/backend/gpu.rs).
+struct Dispatch {
+    first_slot: u32,
+    slots: u32,
+    particles: u32,
+    steps: u32,
+}
+
+// `Status` codes.
+const FLYING: u32 = 0u;
+const FINISHED: u32 = 1u;
+const DIVERGED: u32 = 2u;
+const PRUNED: u32 = 3u;
+// `Mode` codes.
+const MODE_PID: u32 = 0u;
+const MODE_ANFIS: u32 = 1u;
+const MODE_ANFIS_I: u32 = 2u;
+// Steps per ITAE block, the divergence penalty, steps between pruning checks.
+const ITAE_BLOCK: u32 = 1000u;
+const PENALTY: f32 = 1e30f;
+const PRUNE_EVERY: u32 = 100u;
+// The ANFIS block of one family (src/kernel/anfis_layout.rs).
+const ANFIS_E_CENTRES: u32 = 0u;
+const ANFIS_E_WIDTHS: u32 = 3u;
+const ANFIS_DE_CENTRES: u32 = 6u;
+const ANFIS_DE_WIDTHS: u32 = 9u;
+const ANFIS_CONSEQUENTS: u32 = 12u;
+const ANFIS_FLOATS: u32 = 40u;
+// Rows of FlightParams.wind.
+const WIND_MEAN: u32 = 0u;
+const WIND_GUST: u32 = 1u;
+const WIND_GUST_TIMING: u32 = 2u;
+const WIND_SINES: u32 = 3u;
+// Invocations per workgroup; gains per particle (Ge, Gd, Gu × 4 families).
+const WORKGROUP_SIZE: u32 = 64u;
+const GAINS_STRIDE: u32 = 12u;
+// fmath (src/kernel/fmath.rs) and noise (src/kernel/noise.rs) constants.
+const LOG2E: f32 = 1.442695f;
+const LN2_HI: f32 = 0.69314575f;
+const LN2_LO: f32 = 1.4286068e-6f;
+const TWO_OVER_PI: f32 = 0.6366198f;
+const PIO2_HI: f32 = 1.5707855f;
+const PIO2_LO: f32 = 1.0804334e-5f;
+const TWO_M24: f32 = 5.9604645e-8f;
+const SQRT3: f32 = 1.7320508f;
+
+// Family (xy, z, att, yaw) and sign of each channel x, y, z, φ, θ, ψ
+// (src/channels.rs: CHANNEL_FAMILY, CHANNEL_SIGN).
+fn family(c: u32) -> u32 {
+    return select(select(select(select(select(3u, 2u, c == 4u), 2u, c == 3u), 1u, c == 2u), 0u, c == 1u), 0u, c == 0u);
+}
+fn channel_sign(c: u32) -> f32 {
+    return select(1.0f, -1.0f, c == 1u);
+}
