@@ -144,7 +144,7 @@ pub fn run(a: TuneArgs) -> Result<()> {
     let t = &run.timings;
     out(&results::table_markdown(&cfg, &run, results));
     out(&format!(
-        "\nswarm: {} flights of up to {} steps, {} particle-steps actually flown in {:.2} s ({:.2} M particle-steps/s); training {:.2} s; total {:.2} s\nwrote {}\n",
+        "\nswarm: {} flights of up to {} steps, {} particle-steps actually flown in {:.2} s ({:.2} M particle-steps/s); training {:.2} s; total {:.2} s\n",
         run.evaluations,
         cfg.steps(),
         run.steps_flown,
@@ -152,7 +152,6 @@ pub fn run(a: TuneArgs) -> Result<()> {
         info.run.particle_steps_per_s / 1e6,
         t.training_s,
         total,
-        a.out.display()
     ));
     if let Some(r) = run.robust.as_ref().filter(|r| r.evaluations > 0) {
         out(&format!(
@@ -164,5 +163,10 @@ pub fn run(a: TuneArgs) -> Result<()> {
             t.validation_s
         ));
     }
+    out(&format!(
+        "wrote {0}: results.json, table.md; the report: {1}\n",
+        a.out.display(),
+        a.out.join("report.html").display()
+    ));
     Ok(())
 }

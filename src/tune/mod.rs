@@ -24,6 +24,7 @@ pub mod beyond_report;
 pub mod overrides;
 pub mod problem;
 pub mod prune;
+pub mod report_page;
 pub mod results;
 pub mod run_info;
 pub mod search;

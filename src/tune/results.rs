@@ -467,10 +467,8 @@ pub fn write_all(dir: &Path, cfg: &Config, o: &TuneRun) -> Result<Results> {
     // The effective config: what `quadtune export --from` rebuilds the
     // tuned controller with.
     write_atomic(&dir.join("config.toml"), cfg.to_toml().as_bytes())?;
-    write_atomic(
-        &dir.join("table.md"),
-        table_markdown(cfg, o, &results).as_bytes(),
-    )?;
+    let table = table_markdown(cfg, o, &results);
+    write_atomic(&dir.join("table.md"), table.as_bytes())?;
     let named: Vec<(&str, &Recorded)> = o
         .flights
         .iter()
@@ -579,6 +577,7 @@ pub fn write_all(dir: &Path, cfg: &Config, o: &TuneRun) -> Result<Results> {
         }
     }
     super::beyond_report::write(dir, cfg, &o.beyond, robust_spaces(o))?;
+    super::report_page::write(dir, cfg, &table)?;
     o.families.write_dir(dir)?;
     for (f, fis) in o.families.fis.iter().enumerate() {
         let g = &o.best_gains[3 * f..3 * f + 3];
