@@ -6,7 +6,7 @@
 
 mod common;
 
-use common::{assert_bad_input, assert_ok, quadtune, small_config, tune_cmd};
+use common::{assert_bad_input, assert_ok, quadtune, read, small_config, tune_cmd};
 use quadtune::config::Config;
 use quadtune::deploy::closed_loop::{fly, Exchange};
 use quadtune::deploy::layout::{checksum, LAYOUT_VERSION, PARAMS_LEN};
@@ -388,4 +388,41 @@ fn export_writes_fis_files_and_refuses_bad_directories_in_one_line() {
         &o(str(tuned()), &["--controller", "pid", "--format", "fis"]),
         "no ANFIS",
     );
+}
+
+/// Exports are reproducible: the same tune, read from two directories,
+/// exports the same C bytes, and the header names the tune by its
+/// results' checksum and config, not by the path it was read from.
+#[test]
+fn two_exports_of_one_tune_from_different_directories_are_byte_identical() {
+    let dir = tempfile::tempdir().unwrap();
+    let copy = dir.path().join("elsewhere/copy-of-the-tune");
+    std::fs::create_dir_all(&copy).unwrap();
+    for e in std::fs::read_dir(tuned()).unwrap() {
+        let p = e.unwrap().path();
+        if p.is_file() {
+            std::fs::copy(&p, copy.join(p.file_name().unwrap())).unwrap();
+        }
+    }
+    let export = |from: &Path, to: &str| {
+        let out = dir.path().join(to);
+        assert_ok(&quadtune(&[
+            "export",
+            "--from",
+            str(from),
+            "--format",
+            "c",
+            "--out",
+            str(&out),
+        ]));
+        out
+    };
+    let (a, b) = (export(tuned(), "a"), export(&copy, "b"));
+    for f in ["quadtune_controller.h", "quadtune_controller.c"] {
+        let (x, y) = (read(&a.join(f)), read(&b.join(f)));
+        assert!(x == y, "{f} differs between the two directories");
+    }
+    let header = String::from_utf8(read(&a.join("quadtune_controller.h"))).unwrap();
+    assert!(header.contains("results.json FNV-1a "), "{header}");
+    assert!(!header.contains(str(tuned())) && !header.contains("copy-of-the-tune"));
 }

@@ -208,4 +208,54 @@ fn bad_optimize_input_is_one_line_and_exit_2() {
         &quadtune(&["optimize", "--function", "sphere", "--lambda", "1"]),
         "cmaes.lambda must be 0",
     );
+    // A budget that cannot pay for one batch is refused, not run to `inf`.
+    for (opt, batch) in [("cmaes", "CMA-ES batch of 10"), ("pso", "PSO batch of 40")] {
+        assert_bad_input(
+            &quadtune(&[
+                "optimize",
+                "--function",
+                "sphere",
+                "--optimizer",
+                opt,
+                "--evals",
+                "0",
+            ]),
+            &format!("--evals 0 is less than one {batch} evaluations"),
+        );
+    }
+}
+
+/// The run says why it stopped, and names the optimiser as people do.
+#[test]
+fn optimize_says_why_it_stopped() {
+    let v = optimize(&["--function", "sphere", "--dim", "4", "--evals", "100"]);
+    assert_eq!(v["stop"], "budget", "{v}");
+    assert!(v["evals"].as_u64().unwrap() <= 100);
+    let v = optimize(&[
+        "--function",
+        "sphere",
+        "--dim",
+        "4",
+        "--target",
+        "1e-3",
+        "--evals",
+        "100000",
+    ]);
+    assert_eq!(v["stop"], "target", "{v}");
+    assert!(v["best_f"].as_f64().unwrap() <= 1e-3);
+    let o = quadtune(&[
+        "optimize",
+        "--function",
+        "sphere",
+        "--optimizer",
+        "pso",
+        "--evals",
+        "80",
+    ]);
+    let line = String::from_utf8_lossy(&o.stdout).to_string();
+    assert!(
+        line.starts_with("sphere 10-D, PSO: ")
+            && line.contains("stopped because the evaluation budget was spent"),
+        "{line}"
+    );
 }

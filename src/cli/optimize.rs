@@ -5,10 +5,11 @@
 use super::output::out;
 use crate::error::{bad, bad_input};
 use crate::swarm::cmaes::{Cmaes, CmaesSettings};
+use crate::swarm::executor::Executor;
 use crate::swarm::functions::TestFunction;
 use crate::swarm::problem::BatchProblem;
 use crate::swarm::pso::{Pso, PsoSettings};
-use crate::swarm::solver::Solver;
+use crate::swarm::solver::{Solver, Stop};
 use crate::swarm::state::SolverState;
 use anyhow::Result;
 use serde::Serialize;
@@ -103,21 +104,34 @@ struct Report {
     evals: usize,
     evals_to_target: Option<usize>,
     target: Option<f64>,
+    /// Why the run stopped: iterations, budget or target.
+    stop: Stop,
     best_x: Vec<f64>,
 }
 
-/// Steps `solver` while the next batch fits the budget and the target is not reached.
+/// Runs `solver` through the executor: stops when the next batch would
+/// not fit the budget, the target is reached, or its iterations are done.
 fn run_budget<S: Solver>(
     solver: &S,
     p: &mut Counted,
     budget: usize,
-    batch: impl Fn(&S::State) -> usize,
-) -> Result<S::State> {
-    let mut st = solver.init(p)?;
-    while p.evals + batch(&st) <= budget && p.evals_to_target.is_none() && !solver.done(&st) {
-        solver.step(p, &mut st)?;
+    target: Option<f64>,
+) -> Result<(S::State, Stop)> {
+    let mut exec = Executor::new(solver, p).budget(budget);
+    if let Some(t) = target {
+        exec = exec.target(t);
     }
-    Ok(st)
+    exec.run_to_stop(None)
+}
+
+impl Optimizer {
+    /// The optimiser's name for people.
+    fn name(self) -> &'static str {
+        match self {
+            Optimizer::Pso => "PSO",
+            Optimizer::Cmaes => "CMA-ES",
+        }
+    }
 }
 
 pub fn run(a: OptimizeArgs) -> Result<()> {
@@ -140,7 +154,19 @@ pub fn run(a: OptimizeArgs) -> Result<()> {
         evals_to_target: None,
     };
     let width = hi - lo;
-    let (best_f, best_x) = match a.optimizer {
+    let batch = match a.optimizer {
+        Optimizer::Cmaes if a.lambda > 0 => a.lambda,
+        Optimizer::Cmaes => 4 + (3.0 * (a.dim as f64).ln()).floor() as usize,
+        Optimizer::Pso => a.particles,
+    };
+    if a.evals < batch.max(1) {
+        return Err(bad(format!(
+            "--evals {} is less than one {} batch of {batch} evaluations",
+            a.evals,
+            a.optimizer.name()
+        )));
+    }
+    let (best_f, best_x, stop) = match a.optimizer {
         Optimizer::Cmaes => {
             let settings = CmaesSettings {
                 lambda: a.lambda,
@@ -152,8 +178,8 @@ pub fn run(a: OptimizeArgs) -> Result<()> {
                 ..CmaesSettings::default()
             };
             let solver = Cmaes::new(settings).map_err(bad_input)?;
-            let st = run_budget(&solver, &mut p, a.evals, |s| s.lambda)?;
-            (st.best_cost(), st.best().to_vec())
+            let (st, stop) = run_budget(&solver, &mut p, a.evals, a.target)?;
+            (st.best_cost(), st.best().to_vec(), stop)
         }
         Optimizer::Pso => {
             let settings = PsoSettings {
@@ -164,8 +190,8 @@ pub fn run(a: OptimizeArgs) -> Result<()> {
             };
             settings.validate().map_err(bad_input)?;
             let solver = Pso::new(settings)?;
-            let st = run_budget(&solver, &mut p, a.evals, |_| a.particles)?;
-            (st.best_cost(), st.best().to_vec())
+            let (st, stop) = run_budget(&solver, &mut p, a.evals, a.target)?;
+            (st.best_cost(), st.best().to_vec(), stop)
         }
     };
     let r = Report {
@@ -177,23 +203,27 @@ pub fn run(a: OptimizeArgs) -> Result<()> {
         evals: p.evals,
         evals_to_target: p.evals_to_target,
         target: a.target,
+        stop,
         best_x,
     };
     if a.json {
         out(&(crate::fsutil::canonical_json(&r)? + "\n"));
     } else {
         out(&format!(
-            "{:?} {}-D, {:?}: best_f {:e} after {} evaluations{}\n",
-            r.function,
+            "{} {}-D, {}: best_f {:e} after {} evaluations{}; stopped because {}\n",
+            clap::ValueEnum::to_possible_value(&r.function)
+                .map(|v| v.get_name().to_string())
+                .unwrap_or_default(),
             r.dim,
-            r.optimizer,
+            r.optimizer.name(),
             r.best_f,
             r.evals,
             match (r.target, r.evals_to_target) {
                 (Some(t), Some(e)) => format!("; target {t:e} reached after {e}"),
                 (Some(t), None) => format!("; target {t:e} not reached"),
                 _ => String::new(),
-            }
+            },
+            r.stop
         ));
     }
     Ok(())

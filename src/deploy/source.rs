@@ -73,6 +73,13 @@ pub struct Selected {
     pub about: Vec<String>,
 }
 
+/// 64-bit FNV-1a of a file's bytes.
+fn fnv1a(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
+        (h ^ b as u64).wrapping_mul(0x0100_0000_01b3)
+    })
+}
+
 fn read_json(dir: &Path, name: &str) -> Result<Value> {
     let path = dir.join(name);
     let text = std::fs::read_to_string(&path).map_err(|e| {
@@ -184,9 +191,11 @@ pub fn from_config(cfg: Config, fis_dir: Option<&Path>, which: Deployable) -> Re
     let mut about = vec![format!(
         "controller {} from the config{}",
         which.name(),
-        fis_dir
-            .map(|d| format!(" and the ANFIS in {}", d.display()))
-            .unwrap_or_default()
+        if fis_dir.is_some() {
+            " and the ANFIS of --fis-dir"
+        } else {
+            ""
+        }
     )];
     about.extend(pid_lines(&fp));
     about.extend(gains_lines(&gains));
@@ -296,7 +305,14 @@ pub fn from_tune_output(dir: &Path, which: Deployable, config: Option<Config>) -
         }
     }
     let mut about = vec![
-        format!("controller {} from the tune output {}", which.name(), dir.display()),
+        // Named by what it holds, not where it was read: two exports of one
+        // tune from different directories are the same bytes.
+        format!(
+            "controller {} from a tune output: results.json FNV-1a {:016x}, config fingerprint {}",
+            which.name(),
+            fnv1a(&std::fs::read(dir.join("results.json"))?),
+            crate::tune::fingerprint(&cfg)
+        ),
         format!(
             "tuned flight ITAE x {:.6} y {:.6} z {:.6} (s^2 m), psi {:.3e} (s^2 rad); kernel dt {} s",
             flown[0], flown[1], flown[2], flown[5], cfg.sim.dt

@@ -417,6 +417,10 @@ impl Solver for Cmaes {
         st.iteration >= self.settings.iterations
     }
 
+    fn next_batch(&self, st: &CmaesState) -> usize {
+        st.lambda
+    }
+
     fn check_state(&self, problem: &dyn BatchProblem, s: &CmaesState) -> Result<()> {
         let n = checked_bounds(problem)?.0.len();
         let ok = s.mean.len() == n

@@ -1,15 +1,23 @@
-//! The executor: runs a [`Solver`] on a problem to the end, from a fresh or
-//! a resumed state, telling every observer after each iteration.
+//! The executor: runs a [`Solver`] on a problem until it stops — its
+//! iterations done, an evaluation budget spent or a target reached (it says
+//! which: [`Stop`]) — from a fresh or a resumed state, telling every
+//! observer after each iteration (or every k-th) and at the end. A signal
+//! stops a run through an observer's error (the tune's checkpointing
+//! observers), never half-way through a state.
 
 use super::observer::Observer;
 use super::problem::BatchProblem;
-use super::solver::Solver;
+use super::solver::{Solver, Stop};
+use super::state::SolverState;
 use anyhow::Result;
 
 pub struct Executor<'a, S: Solver> {
     solver: &'a S,
     problem: &'a mut dyn BatchProblem,
-    observers: Vec<&'a mut dyn Observer<S::State>>,
+    /// Each observer with how often it is told (every k-th iteration).
+    observers: Vec<(&'a mut dyn Observer<S::State>, usize)>,
+    budget: Option<usize>,
+    target: Option<f64>,
 }
 
 impl<'a, S: Solver> Executor<'a, S> {
@@ -18,19 +26,59 @@ impl<'a, S: Solver> Executor<'a, S> {
             solver,
             problem,
             observers: Vec::new(),
+            budget: None,
+            target: None,
         }
     }
 
-    /// Adds an observer; observers are told in the order they were added.
-    pub fn observe(mut self, o: &'a mut dyn Observer<S::State>) -> Self {
-        self.observers.push(o);
+    /// Adds an observer told after every iteration; observers are told in
+    /// the order they were added.
+    pub fn observe(self, o: &'a mut dyn Observer<S::State>) -> Self {
+        self.observe_every(o, 1)
+    }
+
+    /// Adds an observer told after every `k`-th iteration (k ≥ 1) and at the end.
+    pub fn observe_every(mut self, o: &'a mut dyn Observer<S::State>, k: usize) -> Self {
+        self.observers.push((o, k.max(1)));
         self
+    }
+
+    /// Stops before a batch that would take the evaluations past `evals`.
+    pub fn budget(mut self, evals: usize) -> Self {
+        self.budget = Some(evals);
+        self
+    }
+
+    /// Stops once the best value is at or below `target`.
+    pub fn target(mut self, target: f64) -> Self {
+        self.target = Some(target);
+        self
+    }
+
+    fn stop(&self, st: &S::State) -> Option<Stop> {
+        if self.target.is_some_and(|t| st.best_cost() <= t) {
+            Some(Stop::Target)
+        } else if self
+            .budget
+            .is_some_and(|b| st.evaluations() + self.solver.next_batch(st) > b)
+        {
+            Some(Stop::Budget)
+        } else if self.solver.done(st) {
+            Some(Stop::Iterations)
+        } else {
+            None
+        }
     }
 
     /// Iterates until the solver is done. `resume` is a state read back from a
     /// checkpoint (checked against the solver and problem); `None` starts afresh.
     /// An observer's error (a checkpoint that cannot be written) stops the run.
-    pub fn run(mut self, resume: Option<S::State>) -> Result<S::State> {
+    pub fn run(self, resume: Option<S::State>) -> Result<S::State> {
+        Ok(self.run_to_stop(resume)?.0)
+    }
+
+    /// [`Self::run`], saying why it stopped.
+    pub fn run_to_stop(mut self, resume: Option<S::State>) -> Result<(S::State, Stop)> {
         let mut state = match resume {
             Some(st) => {
                 self.solver.check_state(self.problem, &st)?;
@@ -38,15 +86,20 @@ impl<'a, S: Solver> Executor<'a, S> {
             }
             None => self.solver.init(self.problem)?,
         };
-        while !self.solver.done(&state) {
-            self.solver.step(self.problem, &mut state)?;
-            for o in self.observers.iter_mut() {
-                o.observe(&state)?;
+        let stop = loop {
+            if let Some(stop) = self.stop(&state) {
+                break stop;
             }
-        }
-        for o in self.observers.iter_mut() {
+            self.solver.step(self.problem, &mut state)?;
+            for (o, k) in self.observers.iter_mut() {
+                if state.iteration() % *k == 0 {
+                    o.observe(&state)?;
+                }
+            }
+        };
+        for (o, _) in self.observers.iter_mut() {
             o.finish(&state)?;
         }
-        Ok(state)
+        Ok((state, stop))
     }
 }

@@ -334,6 +334,10 @@ impl Solver for Pso {
         st.iteration >= self.settings.iterations
     }
 
+    fn next_batch(&self, _st: &PsoState) -> usize {
+        self.settings.particles
+    }
+
     fn check_state(&self, problem: &dyn BatchProblem, s: &PsoState) -> Result<()> {
         let dim = checked_bounds(problem)?.0.len();
         let n = self.settings.particles;

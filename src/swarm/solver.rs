@@ -19,8 +19,33 @@ pub trait Solver {
     fn init(&self, problem: &dyn BatchProblem) -> Result<Self::State>;
     /// One iteration: evaluate in one batch, update the state.
     fn step(&self, problem: &mut dyn BatchProblem, state: &mut Self::State) -> Result<()>;
-    /// The run is complete.
+    /// The run is complete: it has flown its iterations (or generations).
     fn done(&self, state: &Self::State) -> bool;
+    /// Points the next iteration evaluates (PSO: the swarm; CMA-ES: λ), so
+    /// an evaluation budget can stop before a batch that does not fit.
+    fn next_batch(&self, state: &Self::State) -> usize;
     /// Checks that a state read back from a checkpoint fits this solver and problem.
     fn check_state(&self, problem: &dyn BatchProblem, state: &Self::State) -> Result<()>;
+}
+
+/// Why a run stopped (the executor's answer; argmin's termination reason).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Stop {
+    /// The solver flew all its iterations or generations.
+    Iterations,
+    /// The next batch would exceed the evaluation budget.
+    Budget,
+    /// The best value reached the target.
+    Target,
+}
+
+impl std::fmt::Display for Stop {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Stop::Iterations => "its iterations were done",
+            Stop::Budget => "the evaluation budget was spent",
+            Stop::Target => "the target was reached",
+        })
+    }
 }
