@@ -426,3 +426,78 @@ fn two_exports_of_one_tune_from_different_directories_are_byte_identical() {
     assert!(header.contains("results.json FNV-1a "), "{header}");
     assert!(!header.contains(str(tuned())) && !header.contains("copy-of-the-tune"));
 }
+
+/// `simulate --from OUT --controller …` flies what the tune tuned, without
+/// copying gains by hand: on the tune's own flight, the costs it recorded,
+/// bit for bit; with a payload, another flight; a tuned controller without
+/// `--from`, or a directory that is not a tune, is one line, exit 2.
+#[test]
+fn simulate_from_a_tune_output_flies_the_tuned_controllers() {
+    let dir = tempfile::tempdir().unwrap();
+    let results: serde_json::Value =
+        serde_json::from_slice(&read(&tuned().join("results.json"))).unwrap();
+    let beyond: serde_json::Value =
+        serde_json::from_slice(&read(&tuned().join("beyond.json"))).unwrap();
+    for (which, recorded) in [
+        ("pso-anfis-i", &results["best_cost"]),
+        ("pso-pid", &beyond["spaces"]["pid"]["best_cost"]),
+        ("pso-anfis", &beyond["spaces"]["anfis"]["best_cost"]),
+    ] {
+        let sim = |extra: &[&str]| {
+            let out = dir.path().join(format!("{which}{}", extra.len()));
+            let mut a = vec![
+                "simulate",
+                "--from",
+                str(tuned()),
+                "--controller",
+                which,
+                "--out",
+                str(&out),
+            ];
+            a.extend_from_slice(extra);
+            assert_ok(&quadtune(&a));
+            let m: serde_json::Value =
+                serde_json::from_slice(&read(&out.join("metrics.json"))).unwrap();
+            m
+        };
+        let m = sim(&[]);
+        assert_eq!(m["status"], "finished", "{which}: {m}");
+        assert_eq!(
+            (m["cost"].as_f64().unwrap() as f32).to_bits(),
+            (recorded.as_f64().unwrap() as f32).to_bits(),
+            "{which} does not fly the cost the tune recorded"
+        );
+        let heavy = sim(&["--payload", "0.15", "--payload-at", "10"]);
+        assert_ne!(
+            heavy["cost"], m["cost"],
+            "{which}: the payload changed nothing"
+        );
+    }
+    let pso = |x: &serde_json::Value| x["PSO-ANFIS+I"]["x"]["itae"].as_f64().unwrap();
+    let m: serde_json::Value =
+        serde_json::from_slice(&read(&dir.path().join("pso-anfis-i0/metrics.json"))).unwrap();
+    assert_eq!(
+        m["channels"]["x"]["itae"].as_f64().unwrap(),
+        pso(&results["table"])
+    );
+    assert_bad_input(
+        &quadtune(&[
+            "simulate",
+            "--controller",
+            "pso-pid",
+            "--out",
+            str(dir.path()),
+        ]),
+        "is a tuned controller: name the tune output with --from OUT",
+    );
+    assert_bad_input(
+        &quadtune(&[
+            "simulate",
+            "--from",
+            str(dir.path()),
+            "--controller",
+            "pso-pid",
+        ]),
+        "not a tune output",
+    );
+}

@@ -2,9 +2,11 @@
 
 use super::options::ConfigOpt;
 use crate::controllers::{config_gains, flight_params, Controller, Families};
+use crate::deploy::{from_tune_output, Deployable};
 use crate::error::{bad, bad_input};
 use crate::fsutil::{ensure_dir, write_atomic};
 use crate::kernel::flight::Status;
+use crate::kernel::params::{FlightParams, Gains};
 use crate::report::{figures, table, trajectory};
 use crate::sim::metrics::StepMetrics;
 use crate::sim::record::fly_recorded;
@@ -13,33 +15,20 @@ use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum ControllerKind {
-    /// The paper's PID cascade (Table 4).
-    Pid,
-    /// The trained ANFIS in place of each PID (scaled by the config's [scaling]).
-    Anfis,
-    /// ANFIS plus the PID's integral (scaled by the config's [scaling]).
-    AnfisI,
-}
-
-impl ControllerKind {
-    fn controller(self) -> Controller {
-        match self {
-            ControllerKind::Pid => Controller::Pid,
-            ControllerKind::Anfis => Controller::Anfis,
-            ControllerKind::AnfisI => Controller::AnfisI,
-        }
-    }
-}
-
 #[derive(Debug, clap::Args)]
 pub struct SimulateArgs {
     #[command(flatten)]
     pub config: ConfigOpt,
-    /// Controller on every channel.
+    /// Controller on every channel. `pso-anfis-i`, `pso-pid` and `pso-anfis`
+    /// are tuned ones: they need `--from`.
     #[arg(long, value_enum, default_value = "pid")]
-    pub controller: ControllerKind,
+    pub controller: Deployable,
+    /// Fly the controller a `tune` wrote into this directory (the same
+    /// `--from` as `export`): its gains and ANFIS, checked against the
+    /// directory's results; the flight is the directory's config.toml, or
+    /// `--config`, with `--scenario` and `--payload` over it.
+    #[arg(long, value_name = "OUT", conflicts_with = "fis_dir")]
+    pub from: Option<PathBuf>,
     /// Relative payload mass added during the flight (e.g. 0.15); overrides payload.delta.
     #[arg(long, allow_negative_numbers = true)]
     pub payload: Option<f64>,
@@ -71,8 +60,55 @@ struct MetricsJson<'a> {
     channels: BTreeMap<&'a str, StepMetrics>,
 }
 
+/// The flight constants and gains of `a.controller` on `cfg`: a tuned
+/// controller from `--from` (its PID gains, ANFIS and modes over `cfg`'s
+/// flight), or one of the paper's from the config.
+fn controller_on(a: &SimulateArgs, cfg: &crate::config::Config) -> Result<(FlightParams, Gains)> {
+    if let Some(dir) = &a.from {
+        let sel = from_tune_output(dir, a.controller, None)?;
+        // The scenario, plant and nominal values are `cfg`'s; what the
+        // controller is comes from the tune.
+        let mut fp = flight_params(cfg, Controller::Pid, None).map_err(bad_input)?;
+        fp.pid = sel.fp.pid;
+        fp.anfis = sel.fp.anfis;
+        fp.mode = sel.fp.mode;
+        return Ok((fp, sel.gains));
+    }
+    let controller = match a.controller {
+        Deployable::Pid => Controller::Pid,
+        Deployable::Anfis => Controller::Anfis,
+        Deployable::AnfisI => Controller::AnfisI,
+        tuned => {
+            return Err(bad(format!(
+                "--controller {} is a tuned controller: name the tune output with --from OUT",
+                clap::ValueEnum::to_possible_value(&tuned)
+                    .map(|v| v.get_name().to_string())
+                    .unwrap_or_default()
+            )))
+        }
+    };
+    let families = match (controller, &a.fis_dir) {
+        (Controller::Pid, _) => None,
+        (_, Some(dir)) => Some(Families::load_dir(dir).map_err(bad_input)?),
+        (_, None) => Some(Families::train(cfg)?),
+    };
+    let params = flight_params(cfg, controller, families.as_ref()).map_err(bad_input)?;
+    Ok((params, config_gains(cfg, controller)))
+}
+
 pub fn run(a: SimulateArgs) -> Result<()> {
-    let mut cfg = a.config.load()?;
+    let mut cfg = match (&a.from, &a.config.config) {
+        // The tune's own flight unless another config is named.
+        (Some(dir), None) => {
+            crate::config::Config::load(&dir.join("config.toml")).map_err(|e| {
+                bad(format!(
+                    "{}: not a tune output with a config.toml ({e:#})",
+                    dir.display()
+                ))
+            })?
+        }
+        _ => a.config.load()?,
+    };
     if let Some(spec) = &a.scenario {
         let s = crate::ensemble::Ensemble::pick(spec)?;
         cfg = s.apply(&cfg).map_err(bad_input)?;
@@ -89,15 +125,12 @@ pub fn run(a: SimulateArgs) -> Result<()> {
     if a.csv_every == 0 {
         return Err(bad("--csv-every must be at least 1"));
     }
-    let controller = a.controller.controller();
-    let families = match (controller, &a.fis_dir) {
-        (Controller::Pid, _) => None,
-        (_, Some(dir)) => Some(Families::load_dir(dir).map_err(bad_input)?),
-        (_, None) => Some(Families::train(&cfg)?),
-    };
-    let params = flight_params(&cfg, controller, families.as_ref()).map_err(bad_input)?;
-    let name = controller.key();
-    let flight = fly_recorded(&params, &config_gains(&cfg, controller));
+    let (params, gains) = controller_on(&a, &cfg)?;
+    let name = clap::ValueEnum::to_possible_value(&a.controller)
+        .map(|v| v.get_name().to_string())
+        .unwrap_or_default();
+    let name = name.as_str();
+    let flight = fly_recorded(&params, &gains);
     let metrics = flight.metrics(&cfg);
     let status = flight.last.status().map_or("unknown", Status::name);
     super::output::out(&format!(

@@ -123,9 +123,7 @@ pub fn run(a: StudyArgs) -> Result<()> {
             String::new()
         }
     ));
-    let mut log = LogObserver {
-        out: std::io::stdout(),
-    };
+    let mut log = LogObserver::new(std::io::stdout());
     let mut observers: Vec<&mut dyn Observer<dyn SolverState>> = Vec::new();
     if a.verbose {
         observers.push(&mut log);

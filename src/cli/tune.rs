@@ -116,9 +116,7 @@ pub fn run(a: TuneArgs) -> Result<()> {
         )));
     }
     let start = Instant::now();
-    let mut log = LogObserver {
-        out: std::io::stdout(),
-    };
+    let mut log = LogObserver::new(std::io::stdout());
     let mut progress = ProgressObserver::new(cfg.optimizer_shape().1, 0);
     let mut observers: Vec<&mut dyn Observer<dyn SolverState>> = Vec::new();
     if !a.quiet {

@@ -41,9 +41,7 @@ pub fn run_tune_on(
         }
         None => None,
     };
-    let mut logger = LogObserver {
-        out: std::io::stdout(),
-    };
+    let mut logger = LogObserver::new(std::io::stdout());
     let mut observers: Vec<&mut dyn Observer<dyn SolverState>> = Vec::new();
     if log {
         observers.push(&mut logger);

@@ -5,6 +5,12 @@ use super::state::SolverState;
 use anyhow::Result;
 
 pub trait Observer<S: ?Sized> {
+    /// Called once before the run, with its name for people (e.g.
+    /// "scaling · PSO · robust on 64 scenarios"): a run that is one of
+    /// several says which it is.
+    fn start(&mut self, _run: &str) -> Result<()> {
+        Ok(())
+    }
     fn observe(&mut self, state: &S) -> Result<()>;
     /// Called once when the run ends.
     fn finish(&mut self, _state: &S) -> Result<()> {
@@ -47,9 +53,25 @@ impl<S: SolverState + ?Sized> Observer<S> for ProgressObserver {
 /// is not an error: the run must still finish writing its files.
 pub struct LogObserver<W: std::io::Write> {
     pub out: W,
+    /// The current run's name (from [`Observer::start`]), printed before
+    /// every line.
+    pub run: String,
+}
+
+impl<W: std::io::Write> LogObserver<W> {
+    pub fn new(out: W) -> Self {
+        LogObserver {
+            out,
+            run: String::new(),
+        }
+    }
 }
 
 impl<W: std::io::Write, S: SolverState + ?Sized> Observer<S> for LogObserver<W> {
+    fn start(&mut self, run: &str) -> Result<()> {
+        self.run = format!("[{run}] ");
+        Ok(())
+    }
     fn observe(&mut self, s: &S) -> Result<()> {
         if let Some(h) = s.history().last() {
             // With pruning the mean and diverged count are over the
@@ -60,8 +82,8 @@ impl<W: std::io::Write, S: SolverState + ?Sized> Observer<S> for LogObserver<W> 
             };
             let _ = writeln!(
                 self.out,
-                "iteration {:>3}: best {:.6}  mean {:.6}  diverged {}{pruned}",
-                h.iteration, h.best_cost, h.mean_cost, h.diverged
+                "{}iteration {:>3}: best {:.6}  mean {:.6}  diverged {}{pruned}",
+                self.run, h.iteration, h.best_cost, h.mean_cost, h.diverged
             );
         }
         Ok(())
@@ -73,6 +95,12 @@ impl<W: std::io::Write, S: SolverState + ?Sized> Observer<S> for LogObserver<W> 
 pub struct AnySolver<'a, 'b>(pub &'a mut [&'b mut dyn Observer<dyn SolverState>]);
 
 impl<St: SolverState + 'static> Observer<St> for AnySolver<'_, '_> {
+    fn start(&mut self, run: &str) -> Result<()> {
+        for o in self.0.iter_mut() {
+            o.start(run)?;
+        }
+        Ok(())
+    }
     fn observe(&mut self, s: &St) -> Result<()> {
         for o in self.0.iter_mut() {
             o.observe(s)?;

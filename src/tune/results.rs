@@ -537,7 +537,10 @@ pub fn write_all(dir: &Path, cfg: &Config, o: &TuneRun) -> Result<Results> {
     ];
     line_chart(
         &dir.join("convergence.png"),
-        "PSO convergence",
+        match cfg.tune.optimizer {
+            crate::config::OptimizerKind::Pso => "PSO convergence (the paper's swarm)",
+            crate::config::OptimizerKind::Cmaes => "CMA-ES convergence (the paper's 12 gains)",
+        },
         "iteration",
         "cost (weighted ITAE)",
         &conv,

@@ -132,6 +132,26 @@ impl Tuned {
     }
 }
 
+/// A run's name for people from its checkpoint id: the space, the
+/// optimiser and nominal or robust ("scaling · PSO · nominal",
+/// "pid · CMA-ES · robust on 64 scenarios").
+fn run_name(space: &str, opt: OptimizerKind) -> String {
+    let space = space.trim_end_matches(" with cmaes");
+    let kind = space.split_whitespace().next().unwrap_or(space);
+    let opt = match opt {
+        OptimizerKind::Pso => "PSO",
+        OptimizerKind::Cmaes => "CMA-ES",
+    };
+    let what = match space.split(" on ").nth(1) {
+        Some(rest) => format!(
+            "robust on {}",
+            rest.replace(" ensemble scenarios", " scenarios")
+        ),
+        None => "nominal".to_string(),
+    };
+    format!("{kind} · {opt} · {what}")
+}
+
 /// One optimiser run to the end (`tune.optimizer`), from its checkpoint
 /// when resuming and it exists.
 pub fn swarm(
@@ -188,6 +208,7 @@ where
         settings: solver.settings().clone(),
     });
     let mut shown = AnySolver(observers);
+    Observer::<S::State>::start(&mut shown, &run_name(space, cfg.tune.optimizer))?;
     let mut exec = Executor::new(solver, problem).observe(&mut shown);
     if let Some(c) = checkpointer.as_mut() {
         exec = exec.observe(c);

@@ -442,14 +442,16 @@ pub fn run(
                 resume: opts.resume,
                 stop: opts.stop.clone(),
             };
-            let tuned = swarm(
-                &rc,
-                &mut problem,
-                &space.describe(),
-                Some(&ck),
-                &run_opts,
-                observers,
-            )?;
+            let what = if robust {
+                format!(
+                    "{} on {} ensemble scenarios",
+                    space.describe(),
+                    scenarios.len()
+                )
+            } else {
+                space.describe()
+            };
+            let tuned = swarm(&rc, &mut problem, &what, Some(&ck), &run_opts, observers)?;
             let mut fly = |set: &[crate::kernel::params::FlightParams]| {
                 (!set.is_empty())
                     .then(|| fly_holdout(&mut *backend, &space, set, &tuned.best))
