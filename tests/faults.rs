@@ -347,7 +347,7 @@ impl Drop for Tmpfs {
 #[test]
 fn a_full_disk_loses_nothing() {
     let dir = tempfile::tempdir().unwrap();
-    let Some(fs) = Tmpfs::mount(&dir.path().join("disk"), "4m") else {
+    let Some(fs) = Tmpfs::mount(&dir.path().join("disk"), "16m") else {
         assert!(
             std::env::var_os("CI").is_none(),
             "CI runs as root and must be able to mount a tmpfs for this test"

@@ -4,7 +4,7 @@
 //! elsewhere a missing browser skips the browser test, saying so).
 
 mod common;
-use common::{assert_ok, quadtune, write_config};
+use common::{assert_ok, tune_cmd, write_config};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -18,15 +18,7 @@ fn small_robust_tune(dir: &Path) -> PathBuf {
          [ensemble]\ntraining = 2\nholdout = 3\nstress = true\nmass = [0.9, 1.1]\n",
     );
     let out = dir.join("out");
-    assert_ok(&quadtune(&[
-        "tune",
-        "--config",
-        cfg.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--device",
-        "cpu",
-    ]));
+    assert_ok(&tune_cmd(&cfg, &out, &["--device", "cpu"]));
     out
 }
 

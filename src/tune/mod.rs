@@ -8,6 +8,7 @@
 //! - [`beyond`]: the `pid` and `anfis` spaces tuned beside the paper's
 //!   ([`beyond_report`] reports them); [`study`]: the equal-budget study.
 //! - [`results`], [`summary`]: what a run writes (typed, computed once);
+//!   [`figures`]: its PNG figures; [`report_page`]: report.html;
 //!   [`run_info`]: run.json, and the whole output directory written at once.
 //! - [`validate`]: held-out and stress flights of every controller.
 //! - [`verify`], [`bench`]: the workloads `quadtune verify` and `bench` fly.
@@ -21,6 +22,7 @@ pub mod aggregate;
 pub mod bench;
 pub mod beyond;
 pub mod beyond_report;
+pub mod figures;
 pub mod overrides;
 pub mod problem;
 pub mod prune;

@@ -1,5 +1,6 @@
 //! What `tune` writes into its output directory (every file atomically):
-//! results.json, table.md, the figures, and the tuned controllers. Each
+//! results.json, table.md, the figures (`tune::figures`), the report
+//! (`tune::report_page`) and the tuned controllers. Each
 //! number is computed once, into [`Results`], which both results.json and
 //! table.md are made from.
 
@@ -13,11 +14,9 @@ use crate::controllers::{Controller, FamilyReport};
 use crate::ensemble::Split;
 use crate::fsutil::{canonical_json, nonfinite, write_atomic};
 use crate::kernel::flight::Status;
-use crate::report::figures::response_figures;
-use crate::report::plots::{box_plot, decimate, line_chart, nearest_rank, BoxGroup, Series};
+use crate::report::plots::nearest_rank;
 use crate::report::table::comparison_markdown;
 use crate::sim::metrics::StepMetrics;
-use crate::sim::record::Recorded;
 use crate::swarm::state::HistoryEntry;
 use anyhow::Result;
 use serde::Serialize;
@@ -469,115 +468,9 @@ pub fn write_all(dir: &Path, cfg: &Config, o: &TuneRun) -> Result<Results> {
     write_atomic(&dir.join("config.toml"), cfg.to_toml().as_bytes())?;
     let table = table_markdown(cfg, o, &results);
     write_atomic(&dir.join("table.md"), table.as_bytes())?;
-    let named: Vec<(&str, &Recorded)> = o
-        .flights
-        .iter()
-        .map(|f| (f.controller.name(), &f.flight))
-        .collect();
-    response_figures(dir, &named)?;
-    for (delta, flights) in &o.payload {
-        let mut series = vec![Series {
-            name: "reference",
-            points: decimate(
-                flights[0]
-                    .flight
-                    .samples
-                    .iter()
-                    .map(|s| (s.t as f64, s.raw[2] as f64))
-                    .collect(),
-                3000,
-            ),
-            thin: true,
-        }];
-        for f in flights {
-            series.push(Series {
-                name: f.controller.name(),
-                points: decimate(
-                    f.flight
-                        .samples
-                        .iter()
-                        .map(|s| (s.t as f64, s.state[2] as f64))
-                        .collect(),
-                    3000,
-                ),
-                thin: false,
-            });
-        }
-        let pct = (delta * 100.0).round();
-        line_chart(
-            &dir.join(format!("payload_z_{pct}.png")),
-            &format!("z with +{pct} % payload at {} s", cfg.payload.at),
-            "t (s)",
-            "z (m)",
-            &series,
-        )?;
-    }
-    let h = &o.state.history;
-    let conv = vec![
-        Series {
-            name: "best",
-            points: h
-                .iter()
-                .map(|e| (e.iteration as f64 + 1.0, e.best_cost))
-                .collect(),
-            thin: false,
-        },
-        Series {
-            name: if h.iter().any(|e| e.pruned.is_some()) {
-                "mean (non-diverged, flown to the end)"
-            } else {
-                "mean (non-diverged)"
-            },
-            points: h
-                .iter()
-                .map(|e| (e.iteration as f64 + 1.0, e.mean_cost))
-                .collect(),
-            thin: false,
-        },
-    ];
-    line_chart(
-        &dir.join("convergence.png"),
-        match cfg.tune.optimizer {
-            crate::config::OptimizerKind::Pso => "PSO convergence (the paper's swarm)",
-            crate::config::OptimizerKind::Cmaes => "CMA-ES convergence (the paper's 12 gains)",
-        },
-        "iteration",
-        "cost (weighted ITAE)",
-        &conv,
-    )?;
+    super::figures::write(dir, cfg, o)?;
     if let Some(r) = &o.robust {
         write_atomic(&dir.join("ensemble.json"), r.ensemble.to_json()?.as_bytes())?;
-        if !r.holdout.is_empty() {
-            let costs: Vec<Vec<f64>> = r
-                .holdout
-                .iter()
-                .map(|f| {
-                    f.weighted
-                        .iter()
-                        .filter(|x| x.status != Status::Diverged)
-                        .map(|x| x.cost as f64)
-                        .collect()
-                })
-                .collect();
-            let groups: Vec<BoxGroup> = r
-                .holdout
-                .iter()
-                .zip(&costs)
-                .map(|(f, c)| BoxGroup {
-                    name: format!("{} ({} div.)", f.name, f.diverged()),
-                    values: c,
-                })
-                .collect();
-            box_plot(
-                &dir.join("holdout_cost.png"),
-                &format!(
-                    "Held-out weighted ITAE ({} scenarios; diverged flights left out)",
-                    r.holdout[0].weighted.len()
-                ),
-                "weighted ITAE",
-                &groups,
-            )?;
-        }
     }
     super::beyond_report::write(dir, cfg, &o.beyond, robust_spaces(o))?;
     super::report_page::write(dir, cfg, &table)?;

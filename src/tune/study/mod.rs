@@ -27,13 +27,18 @@ use crate::controllers::Families;
 use crate::ensemble::{Scenario, Split};
 use crate::fsutil::{canonical_json, nonfinite, write_atomic};
 use crate::kernel::flight::Status;
-use crate::report::plots::{band_chart, nearest_rank, Band};
+use crate::report::plots::nearest_rank;
 use crate::swarm::observer::Observer;
 use crate::swarm::state::SolverState;
 use anyhow::{Context, Result};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
+
+mod report;
+mod shard;
+pub use report::{markdown, write};
+pub use shard::Shard;
 
 /// How one run did on the held-out scenarios.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -192,79 +197,6 @@ pub fn run_config(
 pub struct Timing {
     pub runs: Vec<(String, f64)>,
     pub total_s: f64,
-}
-
-/// Which share of the study's runs a process flies: the runs whose place in
-/// the fixed order (spaces × optimisers × seeds, as `[study]` lists them)
-/// is ≡ `index` mod `count`. `Shard::ALL` is the whole study.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Shard {
-    pub index: usize,
-    pub count: usize,
-}
-
-impl Shard {
-    pub const ALL: Shard = Shard { index: 0, count: 1 };
-
-    /// `I/N` with 0 ≤ I < N.
-    pub fn parse(s: &str) -> Result<Shard> {
-        let bad = || {
-            crate::error::bad(format!(
-                "--shard {s}: expected I/N with 0 <= I < N (e.g. 0/3), or auto"
-            ))
-        };
-        let (i, n) = s.split_once('/').ok_or_else(bad)?;
-        let (index, count) = (
-            i.trim().parse().map_err(|_| bad())?,
-            n.trim().parse().map_err(|_| bad())?,
-        );
-        if count == 0 || index >= count {
-            return Err(bad());
-        }
-        Ok(Shard { index, count })
-    }
-
-    /// The shard a job array gives this task: Slurm's
-    /// `SLURM_ARRAY_TASK_ID` (less `SLURM_ARRAY_TASK_MIN`) of
-    /// `SLURM_ARRAY_TASK_COUNT`, or a Kubernetes Indexed Job's
-    /// `JOB_COMPLETION_INDEX` of `shards` (`--shards N`; it also overrides
-    /// Slurm's count).
-    pub fn from_env(env: &dyn Fn(&str) -> Option<String>, shards: Option<usize>) -> Result<Shard> {
-        let num = |name: &str| -> Result<Option<usize>> {
-            env(name)
-                .map(|v| {
-                    v.trim().parse::<usize>().map_err(|_| {
-                        crate::error::bad(format!("--shard auto: {name}={v} is not a whole number"))
-                    })
-                })
-                .transpose()
-        };
-        let (index, count) = if let Some(id) = num("SLURM_ARRAY_TASK_ID")? {
-            let min = num("SLURM_ARRAY_TASK_MIN")?.unwrap_or(0);
-            let count = shards.or(num("SLURM_ARRAY_TASK_COUNT")?).ok_or_else(|| {
-                crate::error::bad(
-                    "--shard auto: SLURM_ARRAY_TASK_COUNT is not set (pass --shards N)",
-                )
-            })?;
-            (id.checked_sub(min).ok_or_else(|| {
-                crate::error::bad(format!("--shard auto: SLURM_ARRAY_TASK_ID {id} is below SLURM_ARRAY_TASK_MIN {min}"))
-            })?, count)
-        } else if let Some(i) = num("JOB_COMPLETION_INDEX")? {
-            let count = shards.ok_or_else(|| {
-                crate::error::bad("--shard auto with JOB_COMPLETION_INDEX needs --shards N (the Job's completions)")
-            })?;
-            (i, count)
-        } else {
-            return Err(crate::error::bad(
-                "--shard auto: neither SLURM_ARRAY_TASK_ID nor JOB_COMPLETION_INDEX is set (not in a job array?)",
-            ));
-        };
-        Shard::parse(&format!("{index}/{count}"))
-    }
-
-    fn takes(&self, order: usize) -> bool {
-        order % self.count == self.index
-    }
 }
 
 /// One run of the study, in its fixed order.
@@ -626,143 +558,4 @@ fn fly_holdout(
         diverged: r.iter().filter(|f| f.status == Status::Diverged).count(),
         scenarios: r.len(),
     })
-}
-
-fn cost_cell(v: f64) -> String {
-    if v >= crate::kernel::params::PENALTY as f64 {
-        "diverged".into()
-    } else {
-        format!("{v:.4}")
-    }
-}
-
-/// study.md: one row per combination; with an ensemble, a second table
-/// of each combination's held-out (and stress) flights.
-pub fn markdown(s: &Study) -> String {
-    let mut out = format!(
-        "# quadtune study: search spaces × optimisers at equal budget (docs/design.md §12)\n\n\
-         Every run: at most {} points × {} scenario(s){}; best weighted ITAE, median [q1, q3] over seeds (nearest rank). \
-         Particle-steps: steps actually flown per run (median over seeds; diverged and pruned flights stop early).\n\n",
-        s.budget_points,
-        s.scenarios,
-        if s.robust { " (ensemble training set), then flown on the held-out set" } else { "" }
-    );
-    out += "| controller | space | optimizer | dims | seeds | flights | particle-steps | best cost median | q1 | q3 | IQR |\n";
-    out += "|---|---|---|---|---|---|---|---|---|---|---|\n";
-    for c in &s.combinations {
-        let flights = c.runs.iter().map(|r| r.flights).max().unwrap_or(0);
-        out += &format!(
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
-            c.controller,
-            c.space,
-            opt_key(c.optimizer),
-            c.dimensions,
-            c.runs.len(),
-            flights,
-            format!("{:.3e}", c.steps_flown.median),
-            cost_cell(c.best_cost.median),
-            cost_cell(c.best_cost.q1),
-            cost_cell(c.best_cost.q3),
-            cost_cell(c.best_cost.iqr),
-        );
-    }
-    if !s.robust {
-        return out;
-    }
-    let scenarios = |f: fn(&StudyRun) -> Option<HeldOut>| {
-        s.combinations
-            .iter()
-            .flat_map(|c| c.runs.iter().filter_map(f))
-            .map(|h| h.scenarios)
-            .max()
-            .unwrap_or(0)
-    };
-    let (held, stress) = (scenarios(|r| r.holdout), scenarios(|r| r.stress));
-    out += &format!(
-        "\nEach run's best point on the {held} held-out scenarios{}: per seed its median and p90 cost \
-         (nearest rank, a diverged flight costs its penalty), then median [q1, q3] over seeds; \
-         diverged flights summed over seeds and per seed (median [min, max]).\n\n",
-        if stress > 0 { format!(" and the {stress} stress cases") } else { String::new() }
-    );
-    out += "| controller | optimizer | held-out median | [q1, q3] | held-out p90 | [q1, q3] | diverged (all seeds) | per seed | stress diverged (all seeds) |\n";
-    out += "|---|---|---|---|---|---|---|---|---|\n";
-    for c in &s.combinations {
-        let (Some(m), Some(p), Some(d), Some(ds)) = (
-            c.holdout_median,
-            c.holdout_p90,
-            c.holdout_diverged,
-            c.holdout_diverged_per_seed,
-        ) else {
-            continue;
-        };
-        let per: Vec<usize> = c
-            .runs
-            .iter()
-            .filter_map(|r| r.holdout.map(|h| h.diverged))
-            .collect();
-        let (lo, hi) = (
-            per.iter().min().copied().unwrap_or(0),
-            per.iter().max().copied().unwrap_or(0),
-        );
-        out += &format!(
-            "| {} | {} | {} | [{}, {}] | {} | [{}, {}] | {d} of {} | {} [{lo}, {hi}] | {} |\n",
-            c.controller,
-            opt_key(c.optimizer),
-            cost_cell(m.median),
-            cost_cell(m.q1),
-            cost_cell(m.q3),
-            cost_cell(p.median),
-            cost_cell(p.q1),
-            cost_cell(p.q3),
-            held * per.len(),
-            ds.median,
-            c.stress_diverged
-                .map(|n| format!("{n} of {}", stress * c.runs.len()))
-                .unwrap_or_else(|| "–".into()),
-        );
-    }
-    out
-}
-
-/// study.json, study.md and study_convergence.png (best cost so far against
-/// flights: median and inter-quartile band over seeds per combination).
-pub fn write(dir: &Path, s: &Study) -> Result<()> {
-    write_atomic(&dir.join("study.json"), canonical_json(s)?.as_bytes())?;
-    write_atomic(&dir.join("study.md"), markdown(s).as_bytes())?;
-    let names: Vec<String> = s
-        .combinations
-        .iter()
-        .map(|c| format!("{} ({})", c.space, opt_key(c.optimizer)))
-        .collect();
-    let bands: Vec<Band> = s
-        .combinations
-        .iter()
-        .zip(&names)
-        .map(|(c, name)| {
-            let iters = c
-                .runs
-                .iter()
-                .map(|r| r.convergence.len())
-                .min()
-                .unwrap_or(0);
-            let per = c.runs.first().map(|r| r.points_per_iteration).unwrap_or(0) * s.scenarios;
-            Band {
-                name,
-                points: (0..iters)
-                    .map(|i| {
-                        let o = OverSeeds::of(c.runs.iter().map(|r| r.convergence[i]));
-                        (((i + 1) * per) as f64, o.q1, o.median, o.q3)
-                    })
-                    .filter(|p| p.3 < crate::kernel::params::PENALTY as f64)
-                    .collect(),
-            }
-        })
-        .collect();
-    band_chart(
-        &dir.join("study_convergence.png"),
-        "Best cost against flights: median and IQR over seeds",
-        "flights",
-        "best weighted ITAE",
-        &bands,
-    )
 }
