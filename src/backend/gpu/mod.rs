@@ -16,10 +16,16 @@ use anyhow::{anyhow, bail, Context, Result};
 use bytemuck::{Pod, Zeroable};
 use std::borrow::Cow;
 
+mod adapter;
+mod pipelines;
+pub use adapter::{adapters, AdapterSummary};
+use adapter::{choose, summary};
+use pipelines::{build_pipeline, storage_entry, terms};
+
 /// The shader source, embedded.
 pub const FLIGHT_WGSL: &str = concat!(
-    include_str!("../../shaders/generated.wgsl"),
-    include_str!("../../shaders/flight.wgsl")
+    include_str!("../../../shaders/generated.wgsl"),
+    include_str!("../../../shaders/flight.wgsl")
 );
 /// Invocations per workgroup (the shader's `WORKGROUP_SIZE`, generated from this).
 pub const WORKGROUP: u32 = 64;
@@ -146,121 +152,6 @@ impl Default for GpuOptions {
     }
 }
 
-fn backends(api: Option<GpuApi>) -> wgpu::Backends {
-    match api {
-        None => wgpu::Backends::all(),
-        Some(GpuApi::Vulkan) => wgpu::Backends::VULKAN,
-        Some(GpuApi::Gl) => wgpu::Backends::GL,
-        Some(GpuApi::Metal) => wgpu::Backends::METAL,
-        Some(GpuApi::Dx12) => wgpu::Backends::DX12,
-    }
-}
-
-fn instance(api: Option<GpuApi>) -> wgpu::Instance {
-    let mut desc = wgpu::InstanceDescriptor::new_without_display_handle();
-    desc.backends = backends(api);
-    wgpu::Instance::new(desc)
-}
-
-/// Hardware first: discrete, integrated, virtual, then software.
-fn rank(t: wgpu::DeviceType) -> u32 {
-    match t {
-        wgpu::DeviceType::DiscreteGpu => 0,
-        wgpu::DeviceType::IntegratedGpu => 1,
-        wgpu::DeviceType::VirtualGpu => 2,
-        wgpu::DeviceType::Other => 3,
-        wgpu::DeviceType::Cpu => 4,
-    }
-}
-
-/// One adapter's description (`quadtune adapters`, `verify --json`).
-#[derive(Debug, Clone, serde::Serialize)]
-pub struct AdapterSummary {
-    pub name: String,
-    /// The PCI bus id the driver reports ("0000:3b:00.0"; empty where it has
-    /// none, e.g. a software adapter): the one safe key to a physical GPU
-    /// (identical cards share a name; CUDA's indices are not Vulkan's).
-    pub pci_bus_id: String,
-    pub backend: String,
-    pub device_type: String,
-    pub driver: String,
-    pub driver_info: String,
-    pub max_storage_buffer_binding_size: u64,
-    pub max_buffer_size: u64,
-    pub max_compute_workgroups_per_dimension: u32,
-    pub max_compute_invocations_per_workgroup: u32,
-}
-
-fn summary(a: &wgpu::Adapter) -> AdapterSummary {
-    let i = a.get_info();
-    let l = a.limits();
-    AdapterSummary {
-        pci_bus_id: i.device_pci_bus_id.clone(),
-        name: i.name,
-        backend: format!("{:?}", i.backend).to_lowercase(),
-        device_type: format!("{:?}", i.device_type),
-        driver: i.driver,
-        driver_info: i.driver_info,
-        max_storage_buffer_binding_size: l.max_storage_buffer_binding_size as u64,
-        max_buffer_size: l.max_buffer_size,
-        max_compute_workgroups_per_dimension: l.max_compute_workgroups_per_dimension,
-        max_compute_invocations_per_workgroup: l.max_compute_invocations_per_workgroup,
-    }
-}
-
-/// Every adapter wgpu finds (for the chosen API, or all).
-pub fn adapters(api: Option<GpuApi>) -> Vec<AdapterSummary> {
-    let inst = instance(api);
-    pollster::block_on(inst.enumerate_adapters(backends(api)))
-        .iter()
-        .map(summary)
-        .collect()
-}
-
-fn choose(opts: &GpuOptions) -> Result<wgpu::Adapter> {
-    let inst = instance(opts.api);
-    let mut all = pollster::block_on(inst.enumerate_adapters(backends(opts.api)));
-    if all.is_empty() {
-        bail!("no GPU adapter found (install a Vulkan driver, e.g. mesa-vulkan-drivers, or use --device cpu)");
-    }
-    if let Some(i) = opts.adapter_index {
-        if i >= all.len() {
-            bail!("adapter {i} does not exist ({} found)", all.len());
-        }
-        return Ok(all.swap_remove(i));
-    }
-    if opts.fallback {
-        all.retain(|a| a.get_info().device_type == wgpu::DeviceType::Cpu);
-        if all.is_empty() {
-            bail!("no software (fallback) adapter found");
-        }
-    }
-    if let Some(name) = &opts.adapter {
-        let want = name.to_lowercase();
-        let names: Vec<String> = all.iter().map(|a| a.get_info().name).collect();
-        all.retain(|a| a.get_info().name.to_lowercase().contains(&want));
-        if all.is_empty() {
-            bail!(
-                "no adapter matches --adapter {name:?} (found: {})",
-                names.join(", ")
-            );
-        }
-    }
-    // Stable choice: best rank, then Vulkan before GL, then enumeration order.
-    all.sort_by_key(|a| {
-        let i = a.get_info();
-        (
-            rank(i.device_type),
-            if i.backend == wgpu::Backend::Vulkan {
-                0
-            } else {
-                1
-            },
-        )
-    });
-    Ok(all.remove(0))
-}
-
 /// Buffers sized for one pair chunk, kept between batches.
 struct Buffers {
     params: wgpu::Buffer,
@@ -302,110 +193,10 @@ pub struct GpuBackend {
     pub shader_path: ShaderPath,
 }
 
-/// Realism terms a batch flies with, as bits of a pipeline index.
-const AIR: usize = 1;
-const NOISE: usize = 2;
-const LAG: usize = 4;
-/// Not a realism term: the particles fly their own controllers.
-const PER_PARTICLE: usize = 8;
-/// Nor this: the flights carry pruning thresholds.
-const PRUNE: usize = 16;
-
-/// The terms any scenario of `batch` uses, and its controllers.
-fn terms(batch: &Batch) -> usize {
-    let own = if batch.controllers.is_empty() {
-        0
-    } else {
-        PER_PARTICLE
-    } | if batch.thresholds.is_empty() {
-        0
-    } else {
-        PRUNE
-    };
-    batch.scenarios.iter().fold(own, |t, p| {
-        t | if p.air != 0 { AIR } else { 0 }
-            | if p.noise != 0 { NOISE } else { 0 }
-            | if p.inv_motor_tau != 0.0 { LAG } else { 0 }
-    })
-}
-
-/// The flight pipeline with the shader's overrides set from `terms` and the
-/// kernel variant; on the SPIR-V path a module of its own (the passthrough
-/// has no specialisation), its float results declared NoContraction.
-fn build_pipeline(
-    device: &wgpu::Device,
-    module: &wgpu::ShaderModule,
-    layout: &wgpu::PipelineLayout,
-    terms: usize,
-    kernel: Kernel,
-    path: ShaderPath,
-) -> Result<wgpu::ComputePipeline> {
-    let on = |bit: usize| if terms & bit != 0 { 1.0 } else { 0.0 };
-    let constants = [
-        ("AIR", on(AIR)),
-        ("NOISE", on(NOISE)),
-        ("LAG", on(LAG)),
-        ("PER_PARTICLE", on(PER_PARTICLE)),
-        ("PRUNE", on(PRUNE)),
-        ("OPAQUE", if kernel == Kernel::Exact { 1.0 } else { 0.0 }),
-    ];
-    let own;
-    let (module, constants): (&wgpu::ShaderModule, &[(&str, f64)]) = match path {
-        ShaderPath::Wgsl => (module, &constants),
-        ShaderPath::SpirvNoContraction => {
-            let (words, _) =
-                super::spirv::flight_spirv(FLIGHT_WGSL, &constants, kernel != Kernel::Fast)?;
-            let entry = [wgpu::PassthroughShaderEntryPoint {
-                name: Cow::Borrowed("main"),
-                workgroup_size: (WORKGROUP, 1, 1),
-            }];
-            // SAFETY: the words are naga's own SPIR-V output for a module it
-            // validated, plus NoContraction decorations (a valid SPIR-V
-            // annotation, `backend::spirv` tests its placement); its
-            // bindings are the ones the explicit layout declares.
-            own = unsafe {
-                device.create_shader_module_passthrough(wgpu::ShaderModuleDescriptorPassthrough {
-                    label: Some("flight.spv"),
-                    entry_points: Cow::Borrowed(&entry),
-                    spirv: Some(Cow::Owned(words)),
-                    ..Default::default()
-                })
-            };
-            (&own, &[])
-        }
-    };
-    Ok(
-        device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-            label: Some("flight"),
-            layout: Some(layout),
-            module,
-            entry_point: Some("main"),
-            compilation_options: wgpu::PipelineCompilationOptions {
-                constants,
-                ..Default::default()
-            },
-            cache: None,
-        }),
-    )
-}
-
 const STATE: u64 = std::mem::size_of::<FlightState>() as u64;
 const PARAMS: u64 = std::mem::size_of::<FlightParams>() as u64;
 const RESULT: u64 = std::mem::size_of::<FlightResult>() as u64;
 const CONTROLLER: u64 = std::mem::size_of::<ParticleController>() as u64;
-
-fn storage_entry(binding: u32, read_only: bool) -> wgpu::BindGroupLayoutEntry {
-    wgpu::BindGroupLayoutEntry {
-        binding,
-        visibility: wgpu::ShaderStages::COMPUTE,
-        ty: wgpu::BindingType::Buffer {
-            ty: wgpu::BufferBindingType::Storage { read_only },
-            has_dynamic_offset: false,
-            min_binding_size: None,
-        },
-        count: None,
-    }
-}
 
 impl GpuBackend {
     pub fn new(opts: &GpuOptions) -> Result<GpuBackend> {
