@@ -86,6 +86,24 @@ fn payload_flight_agrees_with_f64_model() {
     cfg.sim.horizon = 20.0;
     let f32_flight = fly_recorded(&FlightParams::pid(&cfg), &UNIT_GAINS);
     let f64_flight = fly_pid64(&cfg);
+    // Both flights are whole (no early divergence): the f32 one records the
+    // state at the start of each of its steps, the f64 one that and the
+    // final state, so the comparison below is step by step over all 20 s.
+    assert_eq!(
+        f32_flight.last.status(),
+        Some(quadtune::kernel::flight::Status::Finished),
+        "the f32 payload flight did not finish"
+    );
+    assert_eq!(
+        f32_flight.samples.len(),
+        cfg.steps() as usize,
+        "the f32 flight stopped early"
+    );
+    assert_eq!(
+        f64_flight.states.len(),
+        f32_flight.samples.len() + 1,
+        "the f64 flight stopped early"
+    );
     let mut worst = 0.0f64;
     for (s, a) in f32_flight.samples.iter().zip(&f64_flight.states) {
         worst = worst.max((s.state[2] as f64 - a[2]).abs());
