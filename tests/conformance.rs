@@ -9,6 +9,27 @@ fn require_gpu() -> bool {
     std::env::var_os("QUADTUNE_REQUIRE_GPU").is_some_and(|v| v == "1")
 }
 
+/// Whether a failed GPU command failed only for want of an adapter (then
+/// the test may skip, unless QUADTUNE_REQUIRE_GPU=1); anything else — a
+/// panic, a signal, another error — fails the test, with or without it.
+fn skipped_for_no_adapter(o: &std::process::Output) -> bool {
+    if o.status.success() {
+        return false;
+    }
+    let err = common::stderr(o);
+    let no_adapter = matches!(o.status.code(), Some(1) | Some(2))
+        && err.trim_end().lines().count() == 1
+        && err.contains("adapter");
+    assert!(
+        no_adapter,
+        "the GPU command crashed rather than finding no adapter: {:?}\n{err}",
+        o.status
+    );
+    assert!(!require_gpu(), "QUADTUNE_REQUIRE_GPU=1 but: {err}");
+    eprintln!("skipped: {}", err.trim_end());
+    true
+}
+
 #[test]
 fn verify_all_adapters_reports_every_adapter_with_its_shader_path() {
     let o = quadtune(&[
@@ -20,8 +41,7 @@ fn verify_all_adapters_reports_every_adapter_with_its_shader_path() {
         "--seed",
         "3",
     ]);
-    if !o.status.success() {
-        assert!(!require_gpu(), "{}", common::stderr(&o));
+    if skipped_for_no_adapter(&o) {
         return;
     }
     let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
@@ -64,8 +84,7 @@ fn bench_measures_each_kernel_variant_in_one_run() {
         "50",
         "--json",
     ]);
-    if !o.status.success() {
-        assert!(!require_gpu(), "{}", common::stderr(&o));
+    if skipped_for_no_adapter(&o) {
         return;
     }
     assert_ok(&o);
