@@ -109,6 +109,7 @@ fn headless(browser: &str, args: &[&str]) -> std::process::Output {
             "--headless",
             "--no-sandbox",
             "--disable-gpu",
+            "--disable-dev-shm-usage",
             "--hide-scrollbars",
         ])
         .args(args)
