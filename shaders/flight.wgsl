@@ -46,7 +46,7 @@ override OPAQUE: bool = true;
 override PRUNE: bool = false;
 
 
-// ---- kernel/fmath.rs twin ------------------------------------------------
+// ---- fmath (kernel/fmath.rs) ---------------------------------------------
 
 // Opaque identity. Mesa reassociates inexact add and multiply chains (it
 // turned p*e + q*de + r into p*e + (q*de + r) on llvmpipe 22.3), which the
@@ -107,7 +107,7 @@ fn sincos(x: f32) -> vec2<f32> {
     return vec2<f32>(sn, cs);
 }
 
-// ---- kernel/noise.rs twin ------------------------------------------------
+// ---- noise (kernel/noise.rs) ---------------------------------------------
 
 fn hash32(x_in: u32) -> u32 {
     var x = x_in;
@@ -137,7 +137,7 @@ fn irwin_hall(seed: u32, step: u32, channel: u32) -> f32 {
     return o(o(o(f32(sum) * TWO_M24) - 2.0f) * SQRT3);
 }
 
-// ---- the plant -----------------------------------------------------------
+// ---- state and reference (kernel/state.rs, kernel/reference.rs) --------
 
 struct S12 {
     v: array<f32, 12>,
@@ -187,6 +187,8 @@ fn reference_increment(fp: ptr<function, FlightParams>, i: u32, k: u32) -> f32 {
     let sc = sincos(axis[6] * t_mid + axis[7]);
     return o(jump + ramp) + axis[8] * sc.y;
 }
+
+// ---- plant and RK4 (kernel/plant.rs) -----------------------------------
 
 // Twin of kernel::flight::Air: the wind and c_d/m held over a step.
 struct Air {
@@ -297,33 +299,6 @@ fn rk4(fp: ptr<function, FlightParams>, state: array<f32, 12>, u: vec4<f32>, inv
     );
 }
 
-// Twin of kernel::fmath::sqrt: 1/√x from the bit-trick seed and three
-// Newton steps, then x·(1/√x) — no driver-precision `sqrt`.
-fn fsqrt(x: f32) -> f32 {
-    let xs = max(x, 1e-30f);
-    var y = bitcast<f32>(0x5f3759dfu - (bitcast<u32>(xs) >> 1u));
-    let half_x = o(0.5f * xs);
-    y = y * o(1.5f - o(half_x * o(y * y)));
-    y = y * o(1.5f - o(half_x * o(y * y)));
-    y = y * o(1.5f - o(half_x * o(y * y)));
-    return o(x * y);
-}
-
-// Twin of kernel::flight::omega_sq_command: the nominal Ma⁻¹, ωᵢ² clamped.
-fn omega_sq_command(fp: ptr<function, FlightParams>, thrust: f32, tau_phi: f32, tau_theta: f32, tau_psi: f32) -> vec4<f32> {
-    // Each rotor's share of the demand, in ω² (rad²/s²).
-    let lift = thrust * (*fp).inv_4k;
-    let roll = tau_phi * (*fp).inv_2kl;
-    let pitch = tau_theta * (*fp).inv_2kl;
-    let yaw = tau_psi * (*fp).inv_4d;
-    // ω₁² … ω₄², rotors 1–4 of eq. (13).
-    let w1 = min(max(o(lift - pitch) - yaw, 0.0f), (*fp).omega_max_sq);
-    let w2 = min(max(o(lift - roll) + yaw, 0.0f), (*fp).omega_max_sq);
-    let w3 = min(max(o(lift + pitch) - yaw, 0.0f), (*fp).omega_max_sq);
-    let w4 = min(max(o(lift + roll) + yaw, 0.0f), (*fp).omega_max_sq);
-    return vec4<f32>(w1, w2, w3, w4);
-}
-
 // Twin of kernel::flight::forces: the true Ma·Ωs.
 fn forces(fp: ptr<function, FlightParams>, w: vec4<f32>) -> vec4<f32> {
     return vec4<f32>(
@@ -393,7 +368,36 @@ fn rk4_lag(fp: ptr<function, FlightParams>, state: array<f32, 12>, rotor: vec4<f
     return out;
 }
 
-// ---- ANFIS (twin of kernel::flight::anfis) -------------------------------
+// ---- mixer (kernel/mixer.rs) ------------------------------------------
+
+// Twin of kernel::fmath::sqrt: 1/√x from the bit-trick seed and three
+// Newton steps, then x·(1/√x) — no driver-precision `sqrt`.
+fn fsqrt(x: f32) -> f32 {
+    let xs = max(x, 1e-30f);
+    var y = bitcast<f32>(0x5f3759dfu - (bitcast<u32>(xs) >> 1u));
+    let half_x = o(0.5f * xs);
+    y = y * o(1.5f - o(half_x * o(y * y)));
+    y = y * o(1.5f - o(half_x * o(y * y)));
+    y = y * o(1.5f - o(half_x * o(y * y)));
+    return o(x * y);
+}
+
+// Twin of kernel::flight::omega_sq_command: the nominal Ma⁻¹, ωᵢ² clamped.
+fn omega_sq_command(fp: ptr<function, FlightParams>, thrust: f32, tau_phi: f32, tau_theta: f32, tau_psi: f32) -> vec4<f32> {
+    // Each rotor's share of the demand, in ω² (rad²/s²).
+    let lift = thrust * (*fp).inv_4k;
+    let roll = tau_phi * (*fp).inv_2kl;
+    let pitch = tau_theta * (*fp).inv_2kl;
+    let yaw = tau_psi * (*fp).inv_4d;
+    // ω₁² … ω₄², rotors 1–4 of eq. (13).
+    let w1 = min(max(o(lift - pitch) - yaw, 0.0f), (*fp).omega_max_sq);
+    let w2 = min(max(o(lift - roll) + yaw, 0.0f), (*fp).omega_max_sq);
+    let w3 = min(max(o(lift + pitch) - yaw, 0.0f), (*fp).omega_max_sq);
+    let w4 = min(max(o(lift + roll) + yaw, 0.0f), (*fp).omega_max_sq);
+    return vec4<f32>(w1, w2, w3, w4);
+}
+
+// ---- anfis (kernel/anfis.rs) --------------------------------------------
 
 fn memberships(x: f32, block: array<f32, ANFIS_FLOATS>, centres: u32, widths: u32) -> vec3<f32> {
     let d0 = x - block[centres];
@@ -423,6 +427,8 @@ fn anfis(a: array<f32, ANFIS_FLOATS>, e: f32, de: f32) -> f32 {
     return num / den;
 }
 
+// ---- control (kernel/control.rs) ----------------------------------------
+
 fn control(fp: ptr<function, FlightParams>, g0: u32, c: u32, e: f32, de: f32, integ: f32) -> f32 {
     let pid = (*fp).pid[c];
     let kp = pid[0];
@@ -441,6 +447,8 @@ fn control(fp: ptr<function, FlightParams>, g0: u32, c: u32, e: f32, de: f32, in
     let u = sign * o(gu * out);
     return select(u, u + ki * integ, mode == MODE_ANFIS_I);
 }
+
+// ---- step (kernel/flight.rs) --------------------------------------------
 
 fn inside(fp: ptr<function, FlightParams>, state: array<f32, 12>, epsi: f32) -> bool {
     var finite = true;

@@ -58,7 +58,7 @@ struct ParticleController {
     anfis: array<array<f32, 40>, 4>,
 }
 
-// One flight between chunks; rel_state in error coordinates (src/kernel/flight.rs).
+// One flight between chunks; rel_state in error coordinates (src/kernel/state.rs).
 struct FlightState {
     rel_state: array<f32, 12>,
     integ: array<f32, 6>,

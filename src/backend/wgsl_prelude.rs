@@ -65,7 +65,7 @@ pub fn prelude() -> String {
     s += &FlightParams::declaration();
     s += "\n// One particle's PID gains and ANFIS (src/kernel/controller.rs).\n";
     s += &ParticleController::declaration();
-    s += "\n// One flight between chunks; rel_state in error coordinates (src/kernel/flight.rs).\n";
+    s += "\n// One flight between chunks; rel_state in error coordinates (src/kernel/state.rs).\n";
     s += &FlightState::declaration();
     s += "\n// The per-dispatch uniform (src/backend/gpu.rs).\n";
     s += &super::gpu::Dispatch::declaration();

@@ -499,3 +499,9 @@ mod tests {
         agrees::<F32x8>();
     }
 }
+
+/// A kernel constant as a lane (every lane the same value).
+#[inline(always)]
+pub(crate) fn c<L: Lane>(v: f32) -> L {
+    L::splat(v)
+}

@@ -1,13 +1,17 @@
 //! The flight kernel: the CPU twin of `shaders/flight.wgsl`, in one folder,
 //! so that a kernel change touches this folder and `shaders/` only.
 //!
-//! | file | shader section | holds |
+//! | file | shader section (in shaders/flight.wgsl's order) | holds |
 //! |---|---|---|
-//! | [`params`] | `struct FlightParams` | per-scenario constants, [`params::Mode`], gains |
-//! | [`anfis_layout`] | `ANFIS_*` constants, `anfis()` | the 40-float ANFIS block and its packing |
-//! | [`flight`] | `struct FlightState`, `step()` … `main()` | the closed loop, RK4, envelope, ITAE |
-//! | [`fmath`] | `o()`, `qexp()`, `sincos()` | shader-style elementary functions |
-//! | [`noise`] | `noise_hash()`, `irwin_hall()` | counter-based sensor noise |
+//! | [`params`], [`controller`], [`wgsl`] | shaders/generated.wgsl | the structs and constants, declared once |
+//! | [`fmath`] | `fmath` | `o()`, `qexp()`, `sincos()`, √: shader-style elementary functions |
+//! | [`noise`] | `noise` | counter-based sensor noise |
+//! | [`state`], [`reference`] | `state and reference` | [`state::Status`], [`state::FlightState`], the lanes, the start; references and their increments |
+//! | [`plant`] | `plant and RK4` | wind and drag, the rigid body, RK4, motor lag |
+//! | [`mixer`] | `mixer` | thrust and torques to clamped ω² |
+//! | [`anfis`], [`anfis_layout`] | `anfis` | the nine-rule ANFIS and its 40-float block |
+//! | [`control`] | `control` | one channel's PID or scaled ANFIS(+I) command |
+//! | [`flight`] | `step` | the envelope, ITAE, pruning, one step, `advance` |
 //! | [`lane`] | — | the number type the kernel is written over (1 or 8 lanes) |
 //!
 //! Every struct here that the GPU reads is declared once with
@@ -17,11 +21,17 @@
 //! `offset_of!` in `tests/gpu.rs`. The kernel reads the config (to build
 //! [`params::FlightParams`]) and the ANFIS library (to pack a trained FIS);
 //! nothing above it.
+pub mod anfis;
 pub mod anfis_layout;
+pub mod control;
 pub mod controller;
 pub mod flight;
 pub mod fmath;
 pub mod lane;
+pub mod mixer;
 pub mod noise;
 pub mod params;
+pub mod plant;
+pub mod reference;
+pub mod state;
 pub mod wgsl;
