@@ -125,12 +125,13 @@ fn run_budget<S: Solver>(
 }
 
 impl Optimizer {
-    /// The optimiser's name for people.
+    /// The optimiser's name for people (the same as `tune`'s).
     fn name(self) -> &'static str {
         match self {
-            Optimizer::Pso => "PSO",
-            Optimizer::Cmaes => "CMA-ES",
+            Optimizer::Pso => crate::config::OptimizerKind::Pso,
+            Optimizer::Cmaes => crate::config::OptimizerKind::Cmaes,
         }
+        .name()
     }
 }
 

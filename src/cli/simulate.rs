@@ -81,9 +81,7 @@ fn controller_on(a: &SimulateArgs, cfg: &crate::config::Config) -> Result<(Fligh
         tuned => {
             return Err(bad(format!(
                 "--controller {} is a tuned controller: name the tune output with --from OUT",
-                clap::ValueEnum::to_possible_value(&tuned)
-                    .map(|v| v.get_name().to_string())
-                    .unwrap_or_default()
+                tuned.key()
             )))
         }
     };
@@ -126,9 +124,7 @@ pub fn run(a: SimulateArgs) -> Result<()> {
         return Err(bad("--csv-every must be at least 1"));
     }
     let (params, gains) = controller_on(&a, &cfg)?;
-    let name = clap::ValueEnum::to_possible_value(&a.controller)
-        .map(|v| v.get_name().to_string())
-        .unwrap_or_default();
+    let name = a.controller.key();
     let name = name.as_str();
     let flight = fly_recorded(&params, &gains);
     let metrics = flight.metrics(&cfg);

@@ -15,6 +15,16 @@ pub enum OptimizerKind {
     Cmaes,
 }
 
+impl OptimizerKind {
+    /// The optimiser's name for people (console, report, figures).
+    pub fn name(self) -> &'static str {
+        match self {
+            OptimizerKind::Pso => "PSO",
+            OptimizerKind::Cmaes => "CMA-ES",
+        }
+    }
+}
+
 /// What a swarm searches (docs/design.md §12).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]

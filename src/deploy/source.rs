@@ -37,6 +37,13 @@ pub enum Deployable {
 }
 
 impl Deployable {
+    /// The command-line value (`pso-anfis-i`, …).
+    pub fn key(self) -> String {
+        clap::ValueEnum::to_possible_value(&self)
+            .map(|v| v.get_name().to_string())
+            .unwrap_or_default()
+    }
+
     /// The name in tables and results.
     pub fn name(self) -> &'static str {
         match self {

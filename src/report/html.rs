@@ -25,20 +25,20 @@ fn escape(s: &str) -> String {
 fn inline(s: &str) -> String {
     let mut out = String::new();
     let (mut bold, mut code) = (false, false);
-    let mut rest = escape(s);
-    while !rest.is_empty() {
+    let text = escape(s);
+    let mut rest = text.as_str();
+    while let Some(c) = rest.chars().next() {
         if let Some(r) = rest.strip_prefix("**") {
             out += if bold { "</b>" } else { "<b>" };
             bold = !bold;
-            rest = r.to_string();
+            rest = r;
         } else if let Some(r) = rest.strip_prefix('`') {
             out += if code { "</code>" } else { "<code>" };
             code = !code;
-            rest = r.to_string();
+            rest = r;
         } else {
-            let c = rest.chars().next().unwrap();
             out.push(c);
-            rest = rest[c.len_utf8()..].to_string();
+            rest = &rest[c.len_utf8()..];
         }
     }
     if code {

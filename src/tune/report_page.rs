@@ -42,7 +42,7 @@ pub fn write(dir: &Path, cfg: &Config, table_md: &str) -> Result<()> {
             "PSO, {} particles × {} iterations",
             cfg.pso.particles, cfg.pso.iterations
         ),
-        crate::config::OptimizerKind::Cmaes => "CMA-ES".to_string(),
+        other => other.name().to_string(),
     };
     let intro = format!(
         "quadtune {}: Housny et al. 2020 reproduced and extended — seed {}, {swarm}. \

@@ -138,10 +138,7 @@ impl Tuned {
 fn run_name(space: &str, opt: OptimizerKind) -> String {
     let space = space.trim_end_matches(" with cmaes");
     let kind = space.split_whitespace().next().unwrap_or(space);
-    let opt = match opt {
-        OptimizerKind::Pso => "PSO",
-        OptimizerKind::Cmaes => "CMA-ES",
-    };
+    let opt = opt.name();
     let what = match space.split(" on ").nth(1) {
         Some(rest) => format!(
             "robust on {}",
