@@ -6,7 +6,7 @@
 //!
 //! 0. [`error`]: bad input (exit 2), interrupted runs (128 + signal).
 //! 1. [`fsutil`], [`rng`], [`channels`], [`limits`]: atomic file writes,
-//!    locks and canonical JSON, the counter-based generator, the channel
+//!    locks and canonical JSON, an output directory's folders, the counter-based generator, the channel
 //!    vocabulary, the size limits checked before allocating.
 //! 2. [`anfis`], [`swarm`]: general libraries that know nothing of
 //!    quadrotors — a Sugeno ANFIS with Jang's hybrid learning and MATLAB

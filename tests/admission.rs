@@ -124,7 +124,7 @@ fn a_fis_with_a_tiny_width_is_refused_at_import() {
         "--out",
         fis_dir.to_str().unwrap(),
     ]));
-    let xy = fis_dir.join("xy.fis");
+    let xy = fis_dir.join("controllers/xy.fis");
     let text = std::fs::read_to_string(&xy).unwrap();
     let at = text.find("'gaussmf',[").unwrap() + "'gaussmf',[".len();
     let end = at + text[at..].find(' ').unwrap();

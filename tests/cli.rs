@@ -158,9 +158,9 @@ fn simulate_writes_metrics_trajectory_and_figures() {
         at(15.5)[3] < at(14.9)[3] - 1e-3,
         "the payload must pull z down"
     );
-    assert!(read(&a.join("response_x.png")).starts_with(b"\x89PNG"));
-    assert!(read(&a.join("rotors.png")).starts_with(b"\x89PNG"));
-    assert!(read(&a.join("wind.png")).starts_with(b"\x89PNG"));
+    assert!(read(&a.join("figures/response_x.png")).starts_with(b"\x89PNG"));
+    assert!(read(&a.join("figures/rotors.png")).starts_with(b"\x89PNG"));
+    assert!(read(&a.join("figures/wind.png")).starts_with(b"\x89PNG"));
     // Without lag the rotors are at their command: near hover, within ω_max.
     let hover = (0.65f64 * 9.81 / (4.0 * 3.13e-5)).sqrt();
     assert!(

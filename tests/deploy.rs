@@ -370,12 +370,7 @@ fn export_writes_fis_files_and_refuses_bad_directories_in_one_line() {
     );
     // A tune output whose config is not the one it was tuned with.
     let other = tempfile::tempdir().unwrap();
-    for e in std::fs::read_dir(tuned()).unwrap() {
-        let p = e.unwrap().path();
-        if p.is_file() {
-            std::fs::copy(&p, other.path().join(p.file_name().unwrap())).unwrap();
-        }
-    }
+    common::copy_dir(tuned(), other.path());
     let cfg = std::fs::read_to_string(other.path().join("config.toml")).unwrap();
     let changed = cfg.replacen("derivative_filter = 100.0", "derivative_filter = 90.0", 1);
     assert_ne!(cfg, changed, "the config names the derivative filter");
@@ -397,13 +392,7 @@ fn export_writes_fis_files_and_refuses_bad_directories_in_one_line() {
 fn two_exports_of_one_tune_from_different_directories_are_byte_identical() {
     let dir = tempfile::tempdir().unwrap();
     let copy = dir.path().join("elsewhere/copy-of-the-tune");
-    std::fs::create_dir_all(&copy).unwrap();
-    for e in std::fs::read_dir(tuned()).unwrap() {
-        let p = e.unwrap().path();
-        if p.is_file() {
-            std::fs::copy(&p, copy.join(p.file_name().unwrap())).unwrap();
-        }
-    }
+    common::copy_dir(tuned(), &copy);
     let export = |from: &Path, to: &str| {
         let out = dir.path().join(to);
         assert_ok(&quadtune(&[

@@ -232,35 +232,43 @@ fn simulate_replays_a_held_out_scenario_to_the_same_cost() {
     let v: serde_json::Value = serde_json::from_slice(&read(&out.join("results.json"))).unwrap();
     // One held-out scenario: its median is that flight's cost.
     let held = v["holdout"]["PID"]["cost"]["median"].as_f64().unwrap();
-    let e = Ensemble::load(&out.join("ensemble.json")).unwrap();
+    let e = Ensemble::load(&out.join("data/ensemble.json")).unwrap();
     let k = e
         .scenarios
         .iter()
         .position(|s| s.split == Split::Holdout)
         .unwrap();
-    let sim = dir.path().join("sim");
-    let o = quadtune(&[
-        "simulate",
-        "--config",
-        cfg_path.to_str().unwrap(),
-        "--scenario",
-        &format!("{}:{k}", out.join("ensemble.json").display()),
-        "--out",
-        sim.to_str().unwrap(),
-    ]);
-    assert_ok(&o);
-    assert!(
-        stdout(&o).contains("scenario holdout-0000"),
-        "{}",
-        stdout(&o)
-    );
-    let m: serde_json::Value = serde_json::from_slice(&read(&sim.join("metrics.json"))).unwrap();
-    // metrics.json prints the f32 cost shortest: the same f32.
-    assert_eq!(
-        (m["cost"].as_f64().unwrap() as f32).to_bits(),
-        (held as f32).to_bits(),
-        "replayed cost differs"
-    );
+    // The output directory (OUT:K) and the file itself (FILE:K) name the same scenario.
+    let file = out.join("data/ensemble.json");
+    for spec in [
+        format!("{}:{k}", out.display()),
+        format!("{}:{k}", file.display()),
+    ] {
+        let sim = dir.path().join("sim");
+        let o = quadtune(&[
+            "simulate",
+            "--config",
+            cfg_path.to_str().unwrap(),
+            "--scenario",
+            &spec,
+            "--out",
+            sim.to_str().unwrap(),
+        ]);
+        assert_ok(&o);
+        assert!(
+            stdout(&o).contains("scenario holdout-0000"),
+            "{}",
+            stdout(&o)
+        );
+        let m: serde_json::Value =
+            serde_json::from_slice(&read(&sim.join("metrics.json"))).unwrap();
+        // metrics.json prints the f32 cost shortest: the same f32.
+        assert_eq!(
+            (m["cost"].as_f64().unwrap() as f32).to_bits(),
+            (held as f32).to_bits(),
+            "{spec}: replayed cost differs"
+        );
+    }
     assert_eq!(
         held as f32 as f64, held,
         "results.json holds the flight's f32 cost"
@@ -315,10 +323,10 @@ fn the_robust_preset_and_the_count_overrides_drive_tune_and_bench() {
     ]);
     assert_ok(&o);
     assert!(stdout(&o).contains("on 2 training scenarios; 1 held-out scenarios and the stress set"));
-    let e = Ensemble::load(&out.join("ensemble.json")).unwrap();
+    let e = Ensemble::load(&out.join("data/ensemble.json")).unwrap();
     assert_eq!(e.of_split(Split::Training).len(), 2);
     assert_eq!(e.of_split(Split::Holdout).len(), 1);
-    assert!(out.join("holdout_cost.png").exists());
+    assert!(out.join("figures/holdout_cost.png").exists());
     let table = std::fs::read_to_string(out.join("table.md")).unwrap();
     assert!(table.contains("## Held-out validation (1 scenarios"));
     // PSO-PID and PSO-ANFIS tuned robustly too: in beyond.json and table.md.

@@ -69,7 +69,7 @@ fn sigint_leaves_a_complete_checkpoint_and_resume_gives_the_identical_result() {
 
     let out = dir.path().join("out");
     let child = spawn_tune(&cfg, &out, &[]);
-    wait_for(&out.join("checkpoint.json"));
+    wait_for(&out.join("checkpoints/checkpoint.json"));
     signal(&child, "INT");
     let o = child.wait_with_output().unwrap();
     let err = stderr(&o);
@@ -83,7 +83,7 @@ fn sigint_leaves_a_complete_checkpoint_and_resume_gives_the_identical_result() {
     assert!(!out.join("results.json").exists(), "stopped mid-swarm");
     // The checkpoint on disk is whole JSON of a completed iteration.
     let ck: serde_json::Value =
-        serde_json::from_slice(&read(&out.join("checkpoint.json"))).unwrap();
+        serde_json::from_slice(&read(&out.join("checkpoints/checkpoint.json"))).unwrap();
     let done = ck["state"]["iteration"].as_u64().unwrap();
     assert!(done >= 1 && done < 300, "iteration {done}");
 
@@ -131,14 +131,24 @@ fn kill_9_during_a_robust_run_and_resume_gives_the_identical_result() {
          drag_translational = [0.1, 0.3]\nwind_speed = [0.0, 3.0]\nnoise = [0.0, 1.0]\nstep_x = [-1.0, 1.0]\n\
          mining = { pool = 24, add = 1, every = 7, cap = 5 }\n",
     );
-    let (whole, out, ck) = killed_run(dir.path(), &cfg, "checkpoint_robust.json", Duration::ZERO);
-    assert!(whole.join("ensemble.json").exists());
+    let (whole, out, ck) = killed_run(
+        dir.path(),
+        &cfg,
+        "checkpoints/checkpoint_robust.json",
+        Duration::ZERO,
+    );
+    assert!(whole.join("data/ensemble.json").exists());
     assert!(!out.join("results.json").exists(), "killed mid-swarm");
     let done = ck["state"]["iteration"].as_u64().unwrap();
     assert!((1..120).contains(&done), "robust iteration {done}");
 
     assert_ok(&tune(&cfg, &out, &["--resume"]));
-    for f in ["results.json", "ensemble.json", "table.md", "beyond.json"] {
+    for f in [
+        "results.json",
+        "data/ensemble.json",
+        "table.md",
+        "beyond.json",
+    ] {
         assert!(
             read(&out.join(f)) == read(&whole.join(f)),
             "resumed {f} differs from the uninterrupted run's"
@@ -151,7 +161,8 @@ fn kill_9_during_a_robust_run_and_resume_gives_the_identical_result() {
     let mined = r["robust"]["mined"].as_array().unwrap();
     assert_eq!(mined.len(), 17, "{mined:?}");
     assert_eq!(mined[0]["iteration"], 7);
-    let e: serde_json::Value = serde_json::from_slice(&read(&whole.join("ensemble.json"))).unwrap();
+    let e: serde_json::Value =
+        serde_json::from_slice(&read(&whole.join("data/ensemble.json"))).unwrap();
     let pool: Vec<&serde_json::Value> = e["scenarios"]
         .as_array()
         .unwrap()
@@ -178,7 +189,7 @@ fn kill_9_during_a_cmaes_tune_and_resume_gives_the_identical_result() {
     let (whole, out, ck) = killed_run(
         dir.path(),
         &cfg,
-        "checkpoint.json",
+        "checkpoints/checkpoint.json",
         Duration::from_millis(50),
     );
     assert!(
@@ -207,13 +218,13 @@ fn a_signal_mid_iteration_stops_the_batch_and_resume_is_identical() {
     let cfg = small_config(dir.path(), 20.0, 400, 3);
     let out = dir.path().join("out");
     let child = spawn_tune(&cfg, &out, &[]);
-    wait_for(&out.join("checkpoint.json"));
+    wait_for(&out.join("checkpoints/checkpoint.json"));
     signal(&child, "INT");
     let o = child.wait_with_output().unwrap();
     let err = stderr(&o);
     assert_eq!(o.status.code(), Some(130), "{err}");
     let ck: serde_json::Value =
-        serde_json::from_slice(&read(&out.join("checkpoint.json"))).unwrap();
+        serde_json::from_slice(&read(&out.join("checkpoints/checkpoint.json"))).unwrap();
     assert_eq!(
         ck["state"]["iteration"], 1,
         "stopped inside iteration 2: {err}"
@@ -235,7 +246,7 @@ fn sigterm_exits_143_and_a_second_run_into_the_same_directory_is_refused() {
     let cfg = slow(dir.path());
     let out = dir.path().join("out");
     let first = spawn_tune(&cfg, &out, &[]);
-    wait_for(&out.join("checkpoint.json"));
+    wait_for(&out.join("checkpoints/checkpoint.json"));
     let second = tune(&cfg, &out, &[]);
     assert_bad_input(
         &second,
@@ -261,7 +272,7 @@ fn foreign_checkpoints_are_refused_saying_which_way_they_differ() {
     let cfg = small_config(dir.path(), 1.0, 4, 2);
     let out = dir.path().join("out");
     assert_ok(&tune(&cfg, &out, &[]));
-    let ck = out.join("checkpoint.json");
+    let ck = out.join("checkpoints/checkpoint.json");
     let good = String::from_utf8(read(&ck)).unwrap();
     let v: serde_json::Value = serde_json::from_str(&good).unwrap();
     let edit = |key: &str, value: serde_json::Value| {
@@ -360,7 +371,7 @@ fn a_full_disk_loses_nothing() {
     assert_ok(&tune(&cfg, &out, &[]));
     let (results, checkpoint) = (
         read(&out.join("results.json")),
-        read(&out.join("checkpoint.json")),
+        read(&out.join("checkpoints/checkpoint.json")),
     );
     // Fill the disk to the last byte.
     let filler = fs.0.join("filler");
@@ -383,7 +394,7 @@ fn a_full_disk_loses_nothing() {
         "results.json changed"
     );
     assert!(
-        read(&out.join("checkpoint.json")) == checkpoint,
+        read(&out.join("checkpoints/checkpoint.json")) == checkpoint,
         "checkpoint.json changed"
     );
     let leftovers: Vec<String> = std::fs::read_dir(&out)
@@ -419,7 +430,7 @@ fn kill_9_during_the_pid_and_anfis_swarms_and_resume_gives_the_identical_result(
                 "[sim]\nhorizon = 1.0\n[payload]\nat = 0.5\n[tune]\noptimizer = \"{optimizer}\"\nspaces = [\"scaling\", \"{space}\"]\n{length}"
             ),
         );
-        let file = format!("checkpoint_{space}.json");
+        let file = format!("checkpoints/checkpoint_{space}.json");
         let (whole, out, ck) = killed_run(dir.path(), &cfg, &file, Duration::from_millis(30));
         assert!(
             !out.join("beyond.json").exists(),
@@ -435,7 +446,9 @@ fn kill_9_during_the_pid_and_anfis_swarms_and_resume_gives_the_identical_result(
         assert_ok(&tune(&cfg, &out, &["--resume"]));
         let mut files = vec!["results.json".to_string(), "beyond.json".to_string()];
         if space == "anfis" {
-            files.extend(["xy", "z", "att", "yaw"].map(|f| format!("pso_anfis_{f}.fis")));
+            files.extend(
+                ["xy", "z", "att", "yaw"].map(|f| format!("controllers/pso_anfis_{f}.fis")),
+            );
         }
         for f in &files {
             assert!(

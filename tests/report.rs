@@ -51,7 +51,7 @@ fn the_report_holds_every_table_and_figure_and_nothing_external() {
         "a table of table.md is missing"
     );
     // Every figure the tune wrote, inlined.
-    let pngs = std::fs::read_dir(&out)
+    let pngs = std::fs::read_dir(out.join("figures"))
         .unwrap()
         .filter(|e| {
             e.as_ref()
@@ -69,7 +69,41 @@ fn the_report_holds_every_table_and_figure_and_nothing_external() {
         "convergence.png",
         "holdout_cost.png",
     ] {
-        assert!(out.join(name).exists(), "{name} not written");
+        assert!(
+            out.join("figures").join(name).exists(),
+            "{name} not written"
+        );
+    }
+    // One convergence figure per swarm, each captioned with its swarm.
+    let swarms = [
+        "scaling · PSO · nominal",
+        "pid · PSO · nominal",
+        "anfis · PSO · nominal",
+    ];
+    for label in swarms {
+        assert!(
+            html.contains(&format!("convergence of the swarm {label}")),
+            "{label}"
+        );
+    }
+    for space in ["scaling", "pid", "anfis"] {
+        let robust = format!("convergence of the swarm {space} · PSO · robust on 2 scenarios");
+        assert!(html.contains(&robust), "{robust}");
+    }
+    for suffix in [
+        "",
+        "_pid",
+        "_anfis",
+        "_robust",
+        "_robust_pid",
+        "_robust_anfis",
+    ] {
+        let png = out.join(format!("figures/convergence{suffix}.png"));
+        let csv = out.join(format!("data/convergence{suffix}.csv"));
+        assert!(
+            png.exists() && csv.exists(),
+            "convergence{suffix} not written"
+        );
     }
     for img in &imgs {
         assert!(

@@ -154,7 +154,8 @@ fn tune_space_anfis_keeps_its_bounds_and_exports_fis_that_load_back() {
     let (gains, ctl) = space.controller(&best).unwrap();
     let ctl = ctl.unwrap();
     for (f, name) in ["xy", "z", "att", "yaw"].iter().enumerate() {
-        let loaded = fis_file::load(&out.join(format!("pso_anfis_{name}.fis"))).unwrap();
+        let loaded =
+            fis_file::load(&out.join(format!("controllers/pso_anfis_{name}.fis"))).unwrap();
         for inp in &loaded.inputs {
             for mf in &inp.mfs {
                 let Mf::Gauss { sigma, .. } = *mf else {

@@ -3,7 +3,8 @@
 
 mod common;
 use common::{
-    assert_bad_input, assert_ok, quadtune, small_config, stderr, stdout, tune_cmd, write_config,
+    assert_bad_input, assert_ok, quadtune, read, small_config, stderr, stdout, tune_cmd,
+    write_config,
 };
 
 use quadtune::backend::cpu::CpuBackend;
@@ -150,20 +151,23 @@ fn tune_command_writes_the_whole_report() {
         "results.json",
         "table.md",
         "run.json",
-        "checkpoint.json",
-        "convergence.png",
-        "response_x.png",
-        "response_psi.png",
-        "payload_z_10.png",
-        "payload_z_15.png",
-        "xy.fis",
-        "tuned_xy.fis",
-        "tuned_yaw.json",
-        "att_data.csv",
+        "report.html",
+        "checkpoints/checkpoint.json",
+        "figures/convergence.png",
+        "figures/response_x.png",
+        "figures/response_psi.png",
+        "figures/payload_z_10.png",
+        "figures/payload_z_15.png",
+        "controllers/xy.fis",
+        "controllers/tuned_xy.fis",
+        "controllers/tuned_yaw.json",
+        "controllers/training.json",
+        "data/att_data.csv",
+        "data/convergence.csv",
     ] {
         assert!(out.join(f).exists(), "{f} missing");
     }
-    let tuned = quadtune::anfis::fis_file::load(&out.join("tuned_z.fis")).unwrap();
+    let tuned = quadtune::anfis::fis_file::load(&out.join("controllers/tuned_z.fis")).unwrap();
     assert_eq!(tuned.n_rules(), 9);
     // Resuming a finished run reproduces its results.
     let first = std::fs::read(out.join("results.json")).unwrap();
@@ -177,6 +181,105 @@ fn tune_command_writes_the_whole_report() {
 
 /// A particle diverging in one of its scenarios counts as diverged in the
 /// swarm's history, whatever the aggregate.
+/// Every file under `from`, copied to the top of `to`: the layout of an
+/// output directory before it had folders.
+fn flatten(from: &std::path::Path, to: &std::path::Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for e in std::fs::read_dir(from).unwrap() {
+        let p = e.unwrap().path();
+        if p.is_dir() {
+            flatten(&p, to);
+        } else {
+            std::fs::copy(&p, to.join(p.file_name().unwrap())).unwrap();
+        }
+    }
+}
+
+/// Every file of `dir` (a flat directory) by name.
+fn files(dir: &std::path::Path) -> std::collections::BTreeMap<String, Vec<u8>> {
+    std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| {
+            let p = e.unwrap().path();
+            let name = p.file_name().unwrap().to_string_lossy().into_owned();
+            (name, std::fs::read(&p).unwrap())
+        })
+        .collect()
+}
+
+/// An output written in the layout before folders (every file at the top) is
+/// still read: `export` gives byte for byte what it gives from today's layout,
+/// `simulate --from` and `--controllers`-style readers find the ANFIS, and
+/// `--resume` refuses it in one line that says how to go on.
+#[test]
+fn an_output_in_the_flat_layout_of_older_versions_is_still_read() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = small_config(dir.path(), 4.0, 6, 2);
+    let out = dir.path().join("out");
+    assert_ok(&tune_cmd(&cfg, &out, &["--device", "cpu"]));
+    let flat = dir.path().join("flat");
+    flatten(&out, &flat);
+    assert!(flat.join("checkpoint.json").is_file() && flat.join("xy.fis").is_file());
+    for (format, controller) in [
+        ("c", "pso-anfis-i"),
+        ("json", "pso-anfis-i"),
+        ("fis", "anfis"),
+    ] {
+        let export = |from: &std::path::Path, to: &str| {
+            let to = dir.path().join(to);
+            assert_ok(&quadtune(&[
+                "export",
+                "--from",
+                from.to_str().unwrap(),
+                "--controller",
+                controller,
+                "--format",
+                format,
+                "--out",
+                to.to_str().unwrap(),
+            ]));
+            files(&to)
+        };
+        let (new, old) = (
+            export(&out, &format!("new-{format}")),
+            export(&flat, &format!("old-{format}")),
+        );
+        assert!(!new.is_empty(), "{format}: nothing exported");
+        assert!(new == old, "{format}: the flat layout exports differently");
+    }
+    for from in [&out, &flat] {
+        let sim = dir.path().join("sim");
+        let o = quadtune(&[
+            "simulate",
+            "--from",
+            from.to_str().unwrap(),
+            "--controller",
+            "pso-anfis-i",
+            "--out",
+            sim.to_str().unwrap(),
+        ]);
+        assert_ok(&o);
+    }
+    let o = tune_cmd(&cfg, &flat, &["--device", "cpu", "--resume"]);
+    assert_bad_input(&o, "is the output of an older quadtune");
+    assert!(stderr(&o).contains("--checkpoint"), "{}", stderr(&o));
+    // Said how, it resumes there to the same results.
+    let ck = flat.join("checkpoint.json");
+    let o = tune_cmd(
+        &cfg,
+        &flat,
+        &[
+            "--device",
+            "cpu",
+            "--resume",
+            "--checkpoint",
+            ck.to_str().unwrap(),
+        ],
+    );
+    assert_ok(&o);
+    assert!(read(&flat.join("results.json")) == read(&out.join("results.json")));
+}
+
 #[test]
 fn a_particle_diverging_in_one_of_two_scenarios_counts_as_diverged() {
     use quadtune::config::{Aggregate, ScenarioConfig};
@@ -270,8 +373,8 @@ fn tune_rejects_bad_input() {
     let bad = write_config(dir.path(), "bad.toml", "[tune]\nlower = 5.0\nupper = 1.0\n");
     let o = quadtune(&["tune", "--config", bad.to_str().unwrap(), "--out", o_str]);
     assert_bad_input(&o, "tune.lower (5) must be below tune.upper (1)");
-    std::fs::create_dir_all(&out).unwrap();
-    std::fs::write(out.join("checkpoint.json"), "garbage").unwrap();
+    std::fs::create_dir_all(out.join("checkpoints")).unwrap();
+    std::fs::write(out.join("checkpoints/checkpoint.json"), "garbage").unwrap();
     let o = quadtune(&[
         "tune",
         "--resume",

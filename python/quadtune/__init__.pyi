@@ -168,7 +168,8 @@ def simulate(
     ``controller``: "pid" (default), "anfis" or "anfis-i" (scaled by the
     config's [scaling]); or ``point``, a (dim,) point of ``space``, flying
     that space's tuned controller ("pso-anfis-i", "pso-pid", "pso-anfis").
-    ``scenario``: "FILE:K", scenario K of an ensemble.json.
+    ``scenario``: "OUT:K" or "FILE:K", scenario K of a tune output's
+    ``data/ensemble.json`` or of an ensemble.json file.
 
     Returns float64 columns ``t`` (s), ``x y z`` (m), ``phi theta psi``
     (rad), ``vx vy vz`` (m/s), ``p q r`` (rad/s), ``omega1..omega4``

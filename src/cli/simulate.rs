@@ -35,12 +35,13 @@ pub struct SimulateArgs {
     /// Time the payload is added, s; overrides payload.at.
     #[arg(long, value_name = "SECONDS")]
     pub payload_at: Option<f64>,
-    /// Fly scenario K of an ensemble.json (`tune` writes OUT/ensemble.json):
-    /// its true plant, wind, noise, initial offsets, payload and reference
-    /// over the config (use the config the ensemble was drawn with).
-    #[arg(long, value_name = "FILE:K")]
+    /// Fly scenario K of a tune output OUT (its data/ensemble.json) or of an
+    /// ensemble.json FILE: its true plant, wind, noise, initial offsets,
+    /// payload and reference over the config (use the config the ensemble
+    /// was drawn with).
+    #[arg(long, value_name = "OUT:K|FILE:K")]
     pub scenario: Option<String>,
-    /// Output directory for metrics.json, trajectory.csv and the figures.
+    /// Output directory for metrics.json, trajectory.csv and figures/.
     #[arg(long, default_value = "out/simulate")]
     pub out: PathBuf,
     /// Load the four ANFIS from this directory (`train-controllers --out`)
@@ -146,8 +147,9 @@ pub fn run(a: SimulateArgs) -> Result<()> {
         serde_json::to_string_pretty(&json)?.as_bytes(),
     )?;
     trajectory::write_csv(&a.out.join("trajectory.csv"), &flight.samples, a.csv_every)?;
-    figures::response_figures(&a.out, &[(name, &flight)])?;
-    figures::realism_figures(&a.out, &flight)?;
+    let figs = crate::fsutil::outdir::folder(&a.out, crate::fsutil::outdir::FIGURES)?;
+    figures::response_figures(&figs, &[(name, &flight)])?;
+    figures::realism_figures(&figs, &flight)?;
     super::output::out(&format!("wrote {}\n", a.out.display()));
     Ok(())
 }

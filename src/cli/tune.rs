@@ -18,7 +18,8 @@ use std::time::Instant;
 pub struct TuneArgs {
     #[command(flatten)]
     pub config: ConfigOpt,
-    /// Output directory (results.json, table.md, figures, controllers).
+    /// Output directory: results.json, table.md, report.html at the top;
+    /// figures/, controllers/, data/, checkpoints/.
     #[arg(long, default_value = "out")]
     pub out: PathBuf,
     #[command(flatten)]
@@ -51,8 +52,9 @@ pub struct TuneArgs {
     /// swarm, bit for bit, fewer steps flown).
     #[arg(long, value_enum, value_name = "on|off")]
     pub prune: Option<super::options::Switch>,
-    /// Checkpoint written after every iteration (default OUT/checkpoint.json;
-    /// the robust swarm's beside it, OUT/checkpoint_robust.json).
+    /// Checkpoint written after every iteration (default
+    /// OUT/checkpoints/checkpoint.json; the other swarms' beside it,
+    /// checkpoint_robust.json, checkpoint_pid.json, …).
     #[arg(long, value_name = "FILE")]
     pub checkpoint: Option<PathBuf>,
     /// Continue from the checkpoint to the same result a whole run gives.
@@ -108,12 +110,23 @@ pub fn run(a: TuneArgs) -> Result<()> {
     let checkpoint = a
         .checkpoint
         .clone()
-        .unwrap_or_else(|| a.out.join("checkpoint.json"));
+        .unwrap_or_else(|| crate::fsutil::outdir::checkpoint(&a.out));
     if a.resume && !checkpoint.exists() {
+        if let Some(old) = a
+            .checkpoint
+            .is_none()
+            .then(|| crate::fsutil::outdir::old_checkpoint(&a.out))
+            .flatten()
+        {
+            return Err(bad(old));
+        }
         return Err(bad(format!(
             "--resume: no checkpoint at {}",
             checkpoint.display()
         )));
+    }
+    if let Some(dir) = checkpoint.parent().filter(|d| !d.as_os_str().is_empty()) {
+        crate::fsutil::ensure_dir(dir)?;
     }
     let start = Instant::now();
     let mut log = LogObserver::new(std::io::stdout());
@@ -162,7 +175,7 @@ pub fn run(a: TuneArgs) -> Result<()> {
         ));
     }
     out(&format!(
-        "wrote {0}: results.json, table.md; the report: {1}\n",
+        "wrote {0}: results.json, table.md, figures/, controllers/, data/, checkpoints/\nthe report: {1}\n",
         a.out.display(),
         a.out.join("report.html").display()
     ));

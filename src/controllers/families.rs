@@ -12,6 +12,7 @@ use crate::anfis::train::{genfis1, train, EpochRecord, MfKind, TrainOptions};
 use crate::anfis::{fis_file, Fis};
 use crate::channels::{CHANNEL_FAMILY, CHANNEL_SIGN, FAMILIES};
 use crate::config::{Config, TrainTarget};
+use crate::fsutil::outdir;
 use crate::fsutil::write_atomic;
 use crate::kernel::anfis_layout::{pack, AnfisBlock, NO_ANFIS};
 use crate::kernel::params::{FlightParams, UNIT_GAINS};
@@ -118,34 +119,39 @@ impl Families {
         Ok(out)
     }
 
-    /// Writes the four FIS (.fis + .json), their training data (when kept)
-    /// and report.json.
+    /// Writes the four FIS (`controllers/{xy,z,att,yaw}.fis` + `.json`),
+    /// their training report (`controllers/training.json`) and their
+    /// training data when kept (`data/{family}_data.csv`).
     pub fn write_dir(&self, dir: &Path) -> Result<()> {
+        let controllers = outdir::folder(dir, outdir::CONTROLLERS)?;
         for (f, fis) in self.fis.iter().enumerate() {
             let name = FAMILIES[f];
-            fis_file::save(fis, &dir.join(format!("{name}.fis")))?;
+            fis_file::save(fis, &controllers.join(format!("{name}.fis")))?;
             write_atomic(
-                &dir.join(format!("{name}.json")),
+                &controllers.join(format!("{name}.json")),
                 serde_json::to_string_pretty(fis)?.as_bytes(),
             )?;
             if let Some(data) = &self.data {
                 write_atomic(
-                    &dir.join(format!("{name}_data.csv")),
+                    &outdir::folder(dir, outdir::DATA)?.join(format!("{name}_data.csv")),
                     data[f].to_csv(&["e", "de", "u"]).as_bytes(),
                 )?;
             }
         }
         write_atomic(
-            &dir.join("report.json"),
+            &controllers.join("training.json"),
             serde_json::to_string_pretty(&self.reports)?.as_bytes(),
         )
     }
 
-    /// Loads `{xy,z,att,yaw}.fis` from a directory written by `train-controllers`.
+    /// Loads `{xy,z,att,yaw}.fis` from a directory written by
+    /// `train-controllers` or `tune` (its `controllers/`), or one holding
+    /// the four files at its top (an older output, or by hand).
     pub fn load_dir(dir: &Path) -> Result<Families> {
         let mut fis = Vec::new();
         for fam in FAMILIES {
-            fis.push(fis_file::load(&dir.join(format!("{fam}.fis")))?);
+            let path = outdir::find(dir, outdir::CONTROLLERS, &format!("{fam}.fis"));
+            fis.push(fis_file::load(&path)?);
         }
         Ok(Families {
             fis: four(fis)?,

@@ -46,8 +46,11 @@ pub fn run_tune_on(
     if log {
         observers.push(&mut logger);
     }
+    if let Some(dir) = out {
+        crate::fsutil::outdir::folder(dir, crate::fsutil::outdir::CHECKPOINTS)?;
+    }
     let opts = RunOptions {
-        checkpoint: out.map(|d| d.join("checkpoint.json")),
+        checkpoint: out.map(crate::fsutil::outdir::checkpoint),
         resume: false,
         stop: None,
     };

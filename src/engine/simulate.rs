@@ -50,7 +50,7 @@ fn point_controller(space: SpaceKind) -> &'static str {
 }
 
 /// Flies `controller` (or, with `point`, the point of `space`) over `cfg`,
-/// on scenario `scenario` (`FILE:K` of an ensemble.json) when given.
+/// on scenario `scenario` (`OUT:K` of a tune output or `FILE:K` of an ensemble.json) when given.
 pub fn simulate(
     cfg: &Config,
     controller_key: Option<&str>,

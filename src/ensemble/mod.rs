@@ -114,6 +114,9 @@ impl Scenario {
     }
 }
 
+/// What a tune output calls its drawn scenarios (in its `data/` folder).
+pub const ENSEMBLE_FILE: &str = "ensemble.json";
+
 /// The scenarios of a run, as `ensemble.json` holds them: training first,
 /// then held-out, then the stress set; K in `FILE:K` indexes this list.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -146,11 +149,14 @@ impl Ensemble {
         })
     }
 
-    /// Scenario K of `FILE:K` (the `simulate --scenario` argument).
+    /// Scenario K of `FILE:K` or `OUT:K` (the `simulate --scenario`
+    /// argument): FILE an ensemble.json, OUT a tune output directory (its
+    /// `data/ensemble.json`, or `ensemble.json` at the top as older outputs
+    /// have it).
     pub fn pick(spec: &str) -> Result<Scenario> {
         let (file, k) = spec.rsplit_once(':').ok_or_else(|| {
             bad(format!(
-                "--scenario {spec:?}: expected FILE:K (e.g. out/ensemble.json:3)"
+                "--scenario {spec:?}: expected OUT:K or FILE:K (e.g. out:3 or out/data/ensemble.json:3)"
             ))
         })?;
         let k: usize = k.parse().map_err(|_| {
@@ -158,7 +164,14 @@ impl Ensemble {
                 "--scenario {spec:?}: K must be a whole number ≥ 0, got {k:?}"
             ))
         })?;
-        let e = Ensemble::load(Path::new(file))?;
+        let path = match Path::new(file) {
+            d if d.is_dir() => {
+                crate::fsutil::outdir::find(d, crate::fsutil::outdir::DATA, ENSEMBLE_FILE)
+            }
+            f => f.to_path_buf(),
+        };
+        let e = Ensemble::load(&path)?;
+        let file = path.display();
         let n = e.scenarios.len();
         e.scenarios.into_iter().nth(k).ok_or_else(|| {
             bad(format!(

@@ -8,8 +8,8 @@ use anyhow::{Context, Result};
 use std::path::Path;
 
 /// A figure of the page.
-pub struct Figure<'a> {
-    pub caption: &'a str,
+pub struct Figure {
+    pub caption: String,
     /// PNG bytes.
     pub png: Vec<u8>,
 }
@@ -177,7 +177,7 @@ pub fn page(title: &str, intro: &str, tables_md: &str, figures: &[Figure]) -> St
     for f in figures {
         s += &format!(
             "<figure><img alt=\"{0}\" src=\"data:image/png;base64,{1}\"><figcaption>{0}</figcaption></figure>\n",
-            escape(f.caption),
+            escape(&f.caption),
             base64(&f.png)
         );
     }
@@ -185,9 +185,9 @@ pub fn page(title: &str, intro: &str, tables_md: &str, figures: &[Figure]) -> St
 }
 
 /// Reads a figure written by this run.
-pub fn figure<'a>(path: &Path, caption: &'a str) -> Result<Figure<'a>> {
+pub fn figure(path: &Path, caption: impl Into<String>) -> Result<Figure> {
     Ok(Figure {
-        caption,
+        caption: caption.into(),
         png: std::fs::read(path).with_context(|| format!("reading {}", path.display()))?,
     })
 }

@@ -324,3 +324,89 @@ pub fn band_chart(
         Ok(())
     })
 }
+
+/// A swarm's convergence: cost against iteration on a log₁₀ axis (the best
+/// cost falls by orders of magnitude, which a linear axis flattens against
+/// zero), integer iterations 1…n, the legend in its own strip under the plot
+/// so it never covers a curve. Points that are not positive are left out.
+pub fn convergence_chart(path: &Path, title: &str, y_label: &str, series: &[Series]) -> Result<()> {
+    register_font();
+    let ok = |y: f64| y.is_finite() && y > 0.0;
+    let mut n = 1.0f64;
+    let (mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY);
+    for s in series {
+        for &(x, y) in s.points.iter().filter(|p| ok(p.1)) {
+            n = n.max(x);
+            (y0, y1) = (y0.min(y), y1.max(y));
+        }
+    }
+    if !(y0 <= y1) {
+        (y0, y1) = (1.0, 10.0);
+    }
+    // Drawn in log₁₀ units, labelled with the costs themselves: plotters'
+    // own log axis draws no label inside a single decade, which a converged
+    // swarm usually spans.
+    let (y0, y1) = ((y0 / 1.25).log10(), (y1 * 1.25).log10());
+    let last = (n as i64).max(2);
+    crate::fsutil::write_atomic_with(path, |tmp| {
+        let root = BitMapBackend::new(tmp, (900, 560)).into_drawing_area();
+        let err = |e: &dyn std::fmt::Display| anyhow!("drawing {}: {e}", path.display());
+        root.fill(&WHITE).map_err(|e| err(&e))?;
+        let (plot, legend) = root.split_vertically(500);
+        let mut chart = ChartBuilder::on(&plot)
+            .caption(title, ("sans-serif", 22))
+            .margin(12)
+            .x_label_area_size(42)
+            .y_label_area_size(80)
+            .build_cartesian_2d(1i64..last, y0..y1)
+            .map_err(|e| err(&e))?;
+        chart
+            .configure_mesh()
+            .x_desc("iteration")
+            .y_desc(y_label)
+            .x_labels((last as usize).min(12))
+            .x_label_formatter(&|x| format!("{x}"))
+            .y_label_formatter(&|v| significant(10f64.powf(*v)))
+            .label_style(("sans-serif", 14))
+            .draw()
+            .map_err(|e| err(&e))?;
+        let mut x = 90;
+        for (i, s) in series.iter().enumerate() {
+            let color = PALETTE[i % PALETTE.len()];
+            let style = color.stroke_width(if s.thin { 1 } else { 2 });
+            chart
+                .draw_series(LineSeries::new(
+                    s.points
+                        .iter()
+                        .filter(|p| ok(p.1))
+                        .map(|&(x, y)| (x.round() as i64, y.log10())),
+                    style,
+                ))
+                .map_err(|e| err(&e))?;
+            legend
+                .draw(&PathElement::new(vec![(x, 30), (x + 26, 30)], style))
+                .map_err(|e| err(&e))?;
+            legend
+                .draw(&Text::new(
+                    s.name.to_string(),
+                    (x + 34, 22),
+                    ("sans-serif", 15),
+                ))
+                .map_err(|e| err(&e))?;
+            x += 60 + 8 * s.name.chars().count() as i32;
+        }
+        root.present().map_err(|e| err(&e))?;
+        Ok(())
+    })
+}
+
+/// A cost as a tick label: three significant digits, in scientific notation
+/// outside [0.01, 10⁵).
+fn significant(v: f64) -> String {
+    if (0.01..1e5).contains(&v.abs()) {
+        let decimals = (2 - v.abs().log10().floor() as i32).max(0) as usize;
+        format!("{v:.decimals$}")
+    } else {
+        format!("{v:.2e}")
+    }
+}

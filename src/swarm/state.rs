@@ -32,6 +32,12 @@ pub struct HistoryEntry {
     /// 0 if all failed); with pruning, of those flown to the end.
     #[serde(with = "crate::fsutil::nonfinite")]
     pub mean_cost: f64,
+    /// Median cost of the same particles as `mean_cost` (absent if all
+    /// failed, and in checkpoints written before it was kept). Kept in the
+    /// checkpoint and drawn in the convergence figures; the paper's
+    /// results.json leaves it out (its format is fixed).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub median_cost: Option<f64>,
     /// Particles whose cost counted as a failure (diverged flights); with
     /// pruning, of those flown to the end (a pruned particle that would have
     /// diverged later is not counted).
@@ -61,15 +67,29 @@ impl HistoryEntry {
         HistoryEntry {
             iteration,
             best_cost,
+            // Summed in the particles' order (the paper's results.json has
+            // these bits); the median sorts a copy.
             mean_cost: if ok.is_empty() {
                 0.0
             } else {
                 ok.iter().sum::<f64>() / ok.len() as f64
             },
+            median_cost: median(ok.clone()),
             diverged: costs.len() - ok.len(),
             pruned: None,
             steps: None,
         }
+    }
+}
+
+/// The median of `x` (the mean of the middle two for an even count); `None` when empty.
+fn median(mut x: Vec<f64>) -> Option<f64> {
+    x.sort_by(f64::total_cmp);
+    let n = x.len();
+    match n {
+        0 => None,
+        _ if n % 2 == 1 => Some(x[n / 2]),
+        _ => Some(0.5 * (x[n / 2 - 1] + x[n / 2])),
     }
 }
 
@@ -165,5 +185,24 @@ mod costs_serde {
             .into_iter()
             .map(|c| c.unwrap_or(f64::INFINITY))
             .collect())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_history_median_is_of_the_particles_that_did_not_fail() {
+        let fail = |c: f64| c.is_infinite();
+        let h = HistoryEntry::of(3, 1.0, &[5.0, f64::INFINITY, 1.0, 9.0], fail);
+        assert_eq!(
+            (h.median_cost, h.diverged, h.mean_cost),
+            (Some(5.0), 1, 5.0)
+        );
+        let h = HistoryEntry::of(0, 1.0, &[4.0, 1.0, 2.0, 8.0], fail);
+        assert_eq!(h.median_cost, Some(3.0));
+        let h = HistoryEntry::of(0, f64::INFINITY, &[f64::INFINITY; 3], fail);
+        assert_eq!((h.median_cost, h.mean_cost, h.diverged), (None, 0.0, 3));
     }
 }

@@ -112,8 +112,8 @@ impl SpaceSummary {
     }
 }
 
-/// Writes beyond.json and the tuned full ANFIS as MATLAB .fis files
-/// (`pso_anfis_{family}.fis`: Gu·A(Ge·e, Gd·ė), the scaling folded in, as
+/// Writes beyond.json and the tuned full ANFIS as MATLAB .fis files in
+/// `controllers/` (`pso_anfis_{family}.fis`: Gu·A(Ge·e, Gd·ė), the scaling folded in, as
 /// `tuned_{family}.fis` is for PSO-ANFIS+I); nothing without other spaces.
 pub fn write(dir: &Path, cfg: &Config, runs: &[SpaceRun], robust: &[RobustSpace]) -> Result<()> {
     if runs.is_empty() {
@@ -135,11 +135,15 @@ pub fn write(dir: &Path, cfg: &Config, runs: &[SpaceRun], robust: &[RobustSpace]
         .as_bytes(),
     )?;
     for r in runs.iter().filter(|r| r.space.kind == SpaceKind::Anfis) {
+        let controllers = crate::fsutil::outdir::folder(dir, crate::fsutil::outdir::CONTROLLERS)?;
         for (f, fis) in r.space.fis(&r.state.best).iter().enumerate() {
             let g = &r.gains[3 * f..3 * f + 3];
             let tuned = fis.scaled(&[g[0] as f64, g[1] as f64], g[2] as f64)?;
             let name = crate::channels::FAMILIES[f];
-            crate::anfis::fis_file::save(&tuned, &dir.join(format!("pso_anfis_{name}.fis")))?;
+            crate::anfis::fis_file::save(
+                &tuned,
+                &controllers.join(format!("pso_anfis_{name}.fis")),
+            )?;
         }
     }
     Ok(())

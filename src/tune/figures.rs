@@ -1,18 +1,21 @@
 //! The figures of a tune output (PNG, through `report::plots`): the
 //! responses (paper Figs. 6–11), the payload test (Fig. 12), the paper
-//! swarm's convergence and, with an ensemble, the held-out box plot.
+//! convergence of every swarm and, with an ensemble, the held-out box plot.
 
 use super::TuneRun;
 use crate::config::Config;
 use crate::kernel::flight::Status;
 use crate::report::figures::response_figures;
-use crate::report::plots::{box_plot, decimate, line_chart, BoxGroup, Series};
+use crate::report::plots::{box_plot, convergence_chart, decimate, line_chart, BoxGroup, Series};
 use crate::sim::record::Recorded;
+use crate::swarm::state::HistoryEntry;
 use anyhow::Result;
 use std::path::Path;
 
-/// Writes every figure of `o` into `dir`.
-pub fn write(dir: &Path, cfg: &Config, o: &TuneRun) -> Result<()> {
+/// Writes every figure of `o` into `out/figures/` and the convergence data
+/// they are drawn from into `out/data/`.
+pub fn write(out: &Path, cfg: &Config, o: &TuneRun) -> Result<()> {
+    let dir = &crate::fsutil::outdir::folder(out, crate::fsutil::outdir::FIGURES)?;
     let named: Vec<(&str, &Recorded)> = o
         .flights
         .iter()
@@ -56,39 +59,9 @@ pub fn write(dir: &Path, cfg: &Config, o: &TuneRun) -> Result<()> {
             &series,
         )?;
     }
-    let h = &o.state.history;
-    let conv = vec![
-        Series {
-            name: "best",
-            points: h
-                .iter()
-                .map(|e| (e.iteration as f64 + 1.0, e.best_cost))
-                .collect(),
-            thin: false,
-        },
-        Series {
-            name: if h.iter().any(|e| e.pruned.is_some()) {
-                "mean (non-diverged, flown to the end)"
-            } else {
-                "mean (non-diverged)"
-            },
-            points: h
-                .iter()
-                .map(|e| (e.iteration as f64 + 1.0, e.mean_cost))
-                .collect(),
-            thin: false,
-        },
-    ];
-    line_chart(
-        &dir.join("convergence.png"),
-        match cfg.tune.optimizer {
-            crate::config::OptimizerKind::Pso => "PSO convergence (the paper's swarm)",
-            crate::config::OptimizerKind::Cmaes => "CMA-ES convergence (the paper's 12 gains)",
-        },
-        "iteration",
-        "cost (weighted ITAE)",
-        &conv,
-    )?;
+    for sw in swarms(cfg, o) {
+        convergence(out, &sw)?;
+    }
     if let Some(r) = &o.robust {
         if !r.holdout.is_empty() {
             let costs: Vec<Vec<f64>> = r
@@ -123,4 +96,108 @@ pub fn write(dir: &Path, cfg: &Config, o: &TuneRun) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// One swarm of a run, as its convergence figure names it.
+pub struct Swarm<'a> {
+    /// `convergence{suffix}.png` / `.csv`: "" for the paper's swarm, then
+    /// as its checkpoint (`_pid`, `_robust`, `_robust_anfis`).
+    pub suffix: String,
+    /// "scaling · PSO · nominal", "pid · CMA-ES · robust on 64 scenarios".
+    pub label: String,
+    pub history: &'a [HistoryEntry],
+}
+
+/// Every swarm `o` ran, in the order they flew.
+pub fn swarms<'a>(cfg: &Config, o: &'a TuneRun) -> Vec<Swarm<'a>> {
+    let opt = cfg.tune.optimizer.name();
+    let swarm = |suffix: String, space: &str, what: &str, history| Swarm {
+        suffix,
+        label: format!("{space} · {opt} · {what}"),
+        history,
+    };
+    let mut out = vec![swarm(
+        String::new(),
+        "scaling",
+        "nominal",
+        &o.state.history[..],
+    )];
+    for r in &o.beyond {
+        let k = r.space.kind.key();
+        out.push(swarm(format!("_{k}"), k, "nominal", &r.state.history));
+    }
+    if let Some(r) = &o.robust {
+        let what = format!(
+            "robust on {} scenarios",
+            r.ensemble.of_split(crate::ensemble::Split::Training).len()
+        );
+        if let Some(st) = &r.state {
+            out.push(swarm("_robust".into(), "scaling", &what, &st.history));
+        }
+        for s in &r.spaces {
+            let k = s.space.kind.key();
+            out.push(swarm(format!("_robust_{k}"), k, &what, &s.state.history));
+        }
+    }
+    out
+}
+
+/// `figures/convergence{suffix}.png`: the best cost so far and the median
+/// (and mean) of the particles flown to the end, per iteration; and the
+/// same numbers as `data/convergence{suffix}.csv`.
+fn convergence(out: &Path, sw: &Swarm) -> Result<()> {
+    let h = sw.history;
+    let pruned = h.iter().any(|e| e.pruned.is_some());
+    let of = |f: &dyn Fn(&HistoryEntry) -> Option<f64>| -> Vec<(f64, f64)> {
+        h.iter()
+            .filter_map(|e| Some((e.iteration as f64 + 1.0, f(e)?)))
+            .collect()
+    };
+    let flown = if pruned { ", flown to the end" } else { "" };
+    let (median, mean) = (
+        format!("median of the particles (not diverged{flown})"),
+        "mean".to_string(),
+    );
+    let series = [
+        Series {
+            name: "best so far",
+            points: of(&|e| Some(e.best_cost)),
+            thin: false,
+        },
+        Series {
+            name: &median,
+            points: of(&|e| e.median_cost),
+            thin: false,
+        },
+        Series {
+            name: &mean,
+            points: of(&|e| Some(e.mean_cost).filter(|m| *m > 0.0)),
+            thin: true,
+        },
+    ];
+    let figures = crate::fsutil::outdir::folder(out, crate::fsutil::outdir::FIGURES)?;
+    convergence_chart(
+        &figures.join(format!("convergence{}.png", sw.suffix)),
+        &format!("Convergence: {}", sw.label),
+        "cost (weighted ITAE, log scale)",
+        &series,
+    )?;
+    let num = |v: Option<f64>| v.map(|v| format!("{v:e}")).unwrap_or_default();
+    let mut csv = String::from("iteration,best_cost,median_cost,mean_cost,diverged,pruned\n");
+    for e in h {
+        csv += &format!(
+            "{},{},{},{},{},{}\n",
+            e.iteration + 1,
+            num(Some(e.best_cost)),
+            num(e.median_cost),
+            num(Some(e.mean_cost)),
+            e.diverged,
+            e.pruned.map(|p| p.to_string()).unwrap_or_default()
+        );
+    }
+    let data = crate::fsutil::outdir::folder(out, crate::fsutil::outdir::DATA)?;
+    crate::fsutil::write_atomic(
+        &data.join(format!("convergence{}.csv", sw.suffix)),
+        csv.as_bytes(),
+    )
 }

@@ -6,9 +6,10 @@ use crate::report::html::{figure, page, Figure};
 use anyhow::Result;
 use std::path::Path;
 
-/// The figures a tune writes, in reading order, with their captions; a file
-/// that this run did not write (no ensemble, no payload test) is left out.
-const FIGURES: [(&str, &str); 12] = [
+/// The figures a tune writes before the convergence figures, in reading
+/// order, with their captions; a file this run did not write (no ensemble,
+/// no payload test) is left out.
+const FIGURES: [(&str, &str); 8] = [
     (
         "response_x.png",
         "x response of the four controllers (paper Fig. 6)",
@@ -20,23 +21,37 @@ const FIGURES: [(&str, &str); 12] = [
     ("response_psi.png", "ψ response (Fig. 11)"),
     ("payload_z_10.png", "z with a +10 % payload (Fig. 12)"),
     ("payload_z_15.png", "z with a +15 % payload (Fig. 12)"),
-    ("convergence.png", "convergence of the paper's swarm"),
-    ("holdout_cost.png", "held-out weighted ITAE per controller"),
-    ("rotors.png", "rotor speeds"),
-    ("wind.png", "wind"),
 ];
 
-/// The captioned figures of `dir` present now, in [`FIGURES`] order.
-pub fn figures(dir: &Path) -> Result<Vec<Figure<'static>>> {
+/// The held-out box plot, after the convergence figures.
+const HOLDOUT: (&str, &str) = ("holdout_cost.png", "held-out weighted ITAE per controller");
+
+/// The captioned figures of `out/figures/` present now: [`FIGURES`], one
+/// convergence figure per swarm of `swarms` (file suffix, label), then
+/// [`HOLDOUT`].
+pub fn figures(out: &Path, swarms: &[(String, String)]) -> Result<Vec<Figure>> {
+    let dir = out.join(crate::fsutil::outdir::FIGURES);
+    let convergence = swarms.iter().map(|(suffix, label)| {
+        (
+            format!("convergence{suffix}.png"),
+            format!("convergence of the swarm {label}"),
+        )
+    });
     FIGURES
         .iter()
+        .map(|(f, c)| (f.to_string(), c.to_string()))
+        .chain(convergence)
+        .chain(std::iter::once((
+            HOLDOUT.0.to_string(),
+            HOLDOUT.1.to_string(),
+        )))
         .filter(|(file, _)| dir.join(file).exists())
-        .map(|(file, caption)| figure(&dir.join(file), caption))
+        .map(|(file, caption)| figure(&dir.join(&file), caption))
         .collect()
 }
 
 /// Writes `dir/report.html` from the run's table.md and figures.
-pub fn write(dir: &Path, cfg: &Config, table_md: &str) -> Result<()> {
+pub fn write(dir: &Path, cfg: &Config, table_md: &str, swarms: &[(String, String)]) -> Result<()> {
     let swarm = match cfg.tune.optimizer {
         crate::config::OptimizerKind::Pso => format!(
             "PSO, {} particles × {} iterations",
@@ -50,6 +65,6 @@ pub fn write(dir: &Path, cfg: &Config, table_md: &str) -> Result<()> {
         env!("CARGO_PKG_VERSION"),
         cfg.pso.seed,
     );
-    let html = page("quadtune report", &intro, table_md, &figures(dir)?);
+    let html = page("quadtune report", &intro, table_md, &figures(dir, swarms)?);
     crate::fsutil::write_atomic(&dir.join("report.html"), html.as_bytes())
 }

@@ -12,6 +12,7 @@ use crate::channels::{CHANNELS, FAMILIES};
 use crate::config::{Config, OptimizerKind};
 use crate::controllers::{Controller, FamilyReport};
 use crate::ensemble::Split;
+use crate::fsutil::outdir;
 use crate::fsutil::{canonical_json, nonfinite, write_atomic};
 use crate::kernel::flight::Status;
 use crate::report::plots::nearest_rank;
@@ -169,7 +170,7 @@ pub struct HoldoutSummary {
     pub cost: Spread,
     pub diverged: usize,
     /// Names of the held-out scenarios it diverged in (replay one with
-    /// `simulate --scenario OUT/ensemble.json:K`).
+    /// `simulate --scenario OUT:K`).
     pub diverged_in: Vec<String>,
     pub scenarios: usize,
 }
@@ -256,7 +257,7 @@ impl Results {
             table: metrics_table(&run.flights),
             gains: tuned_gains(&run.best_gains),
             best_cost: run.state.best_cost,
-            history: run.state.history.clone(),
+            history: paper_history(&run.state.history),
             payload,
             payload_at_s: cfg.payload.at,
             training: run.families.reports.iter().map(Into::into).collect(),
@@ -273,7 +274,7 @@ impl Results {
                 Some(RobustSummary {
                     gains: tuned_gains(g),
                     best_cost: st.best_cost,
-                    history: st.history.clone(),
+                    history: paper_history(&st.history),
                     scenarios: n,
                     aggregate: cfg.cost.aggregate.to_string(),
                     flights: st.points * n,
@@ -408,7 +409,7 @@ fn robust_markdown(results: &Results) -> String {
                 sci(v.psi.p90)
             );
         }
-        s += "\nDiverged in (replay with `simulate --scenario OUT/ensemble.json:K`; K is the scenario's place in ensemble.json):\n\n";
+        s += "\nDiverged in (replay with `simulate --scenario OUT:K`; K is the scenario's place in data/ensemble.json):\n\n";
         for (name, v) in sorted_contenders(h) {
             let shown: Vec<&str> = v.diverged_in.iter().take(12).map(|n| n.as_str()).collect();
             let more = v.diverged_in.len().saturating_sub(shown.len());
@@ -451,6 +452,18 @@ fn robust_markdown(results: &Results) -> String {
     s
 }
 
+/// A swarm's history in results.json's fixed format: without the per-iteration
+/// median (kept in the checkpoints and drawn in the convergence figures), so
+/// the paper's default run writes the same results.json as before it was kept.
+fn paper_history(h: &[HistoryEntry]) -> Vec<HistoryEntry> {
+    h.iter()
+        .map(|e| HistoryEntry {
+            median_cost: None,
+            ..e.clone()
+        })
+        .collect()
+}
+
 /// Contenders in `validate::contenders` order (the map sorts by name).
 fn sorted_contenders<'a, V>(m: &'a BTreeMap<&'static str, V>) -> Vec<(&'static str, &'a V)> {
     super::validate::CONTENDERS
@@ -459,7 +472,8 @@ fn sorted_contenders<'a, V>(m: &'a BTreeMap<&'static str, V>) -> Vec<(&'static s
         .collect()
 }
 
-/// Writes everything into `dir`; returns the results it wrote.
+/// Writes everything into `dir` (the folders of [`crate::fsutil::outdir`]); returns
+/// the results it wrote.
 pub fn write_all(dir: &Path, cfg: &Config, o: &TuneRun) -> Result<Results> {
     let results = Results::new(cfg, o);
     write_atomic(&dir.join("results.json"), results.to_json()?.as_bytes())?;
@@ -470,18 +484,27 @@ pub fn write_all(dir: &Path, cfg: &Config, o: &TuneRun) -> Result<Results> {
     write_atomic(&dir.join("table.md"), table.as_bytes())?;
     super::figures::write(dir, cfg, o)?;
     if let Some(r) = &o.robust {
-        write_atomic(&dir.join("ensemble.json"), r.ensemble.to_json()?.as_bytes())?;
+        let data = outdir::folder(dir, outdir::DATA)?;
+        write_atomic(
+            &data.join(crate::ensemble::ENSEMBLE_FILE),
+            r.ensemble.to_json()?.as_bytes(),
+        )?;
     }
     super::beyond_report::write(dir, cfg, &o.beyond, robust_spaces(o))?;
-    super::report_page::write(dir, cfg, &table)?;
+    let swarms: Vec<(String, String)> = super::figures::swarms(cfg, o)
+        .into_iter()
+        .map(|s| (s.suffix, s.label))
+        .collect();
+    super::report_page::write(dir, cfg, &table, &swarms)?;
     o.families.write_dir(dir)?;
+    let controllers = outdir::folder(dir, outdir::CONTROLLERS)?;
     for (f, fis) in o.families.fis.iter().enumerate() {
         let g = &o.best_gains[3 * f..3 * f + 3];
         let tuned = fis.scaled(&[g[0] as f64, g[1] as f64], g[2] as f64)?;
         let name = FAMILIES[f];
-        fis_file::save(&tuned, &dir.join(format!("tuned_{name}.fis")))?;
+        fis_file::save(&tuned, &controllers.join(format!("tuned_{name}.fis")))?;
         write_atomic(
-            &dir.join(format!("tuned_{name}.json")),
+            &controllers.join(format!("tuned_{name}.json")),
             serde_json::to_string_pretty(&tuned)?.as_bytes(),
         )?;
     }

@@ -1,5 +1,7 @@
 //! File utilities every layer may use: atomic writes (temporary sibling,
-//! fsync, rename) and output directories.
+//! fsync, rename), output directories and their folders ([`outdir`]).
+
+pub mod outdir;
 
 use anyhow::{Context, Result};
 use std::io::Write;
