@@ -162,3 +162,133 @@ fn the_readme_is_a_guide_with_the_two_commands_first() {
         );
     }
 }
+
+/// The TOML table each config struct is read from.
+const SECTIONS: &[(&str, &str, &str)] = &[
+    ("src/config/plant.rs", "PlantConfig", "plant"),
+    ("src/config/plant.rs", "TruthConfig", "truth"),
+    ("src/config/disturbance.rs", "WindConfig", "wind"),
+    ("src/config/disturbance.rs", "NoiseConfig", "noise"),
+    ("src/config/flight.rs", "SimConfig", "sim"),
+    ("src/config/flight.rs", "PayloadConfig", "payload"),
+    ("src/config/flight.rs", "EnvelopeConfig", "envelope"),
+    ("src/config/flight.rs", "ReferenceConfig", "reference"),
+    ("src/config/controller.rs", "PidConfig", "pid"),
+    ("src/config/controller.rs", "AnfisConfig", "anfis"),
+    ("src/config/cost.rs", "ChannelWeights", "cost.weights"),
+    ("src/config/tune.rs", "TuneConfig", "tune"),
+    ("src/config/ensemble.rs", "EnsembleConfig", "ensemble"),
+    ("src/config/ensemble.rs", "MiningConfig", "ensemble.mining"),
+    ("src/config/space.rs", "SpaceConfig", "space"),
+    ("src/config/space.rs", "StudyConfig", "study"),
+    ("src/swarm/pso.rs", "PsoSettings", "pso"),
+    ("src/swarm/cmaes.rs", "CmaesSettings", "cmaes"),
+];
+
+/// (field, its doc comment) of `pub struct NAME { … }` in `src`.
+fn documented_fields(src: &str, name: &str) -> Vec<(String, String)> {
+    let start = src
+        .find(&format!("pub struct {name} {{"))
+        .unwrap_or_else(|| panic!("no struct {name}"));
+    let body = &src[start..start + src[start..].find("\n}").unwrap()];
+    let (mut out, mut doc) = (Vec::new(), String::new());
+    for line in body.lines().skip(1).map(str::trim) {
+        if let Some(d) = line.strip_prefix("///") {
+            doc += d;
+            doc.push(' ');
+        } else if let Some(f) = line.strip_prefix("pub ").and_then(|l| l.split(':').next()) {
+            out.push((f.trim().to_string(), std::mem::take(&mut doc)));
+        } else if !line.starts_with("#[") {
+            doc.clear();
+        }
+    }
+    out
+}
+
+/// What a doc comment says is the default: the phrase after "default " up
+/// to its closing parenthesis or semicolon, when it begins with a number,
+/// `true`/`false` or a `code` string ("0.65, Table 3", "0.10 and 0.15", "`pso`").
+fn stated_default(doc: &str) -> Option<String> {
+    let at = doc
+        .find("(default ")
+        .map(|i| i + 9)
+        .or_else(|| doc.find("; default ").map(|i| i + 10))?;
+    let phrase = doc[at..].split([')', ';']).next()?.trim();
+    let first = phrase.split([' ', ',', ':']).next()?.trim_end_matches('.');
+    let code = first.starts_with('`') && first.ends_with('`') && first.len() > 2;
+    (first.parse::<f64>().is_ok() || ["true", "false"].contains(&first) || code)
+        .then(|| phrase.to_string())
+}
+
+/// Whether the stated phrase says `v`: a scalar is the phrase's first word;
+/// a vector is every number of the phrase in order, or its one number for
+/// every element ("default 0" of [0, 0, 0]).
+fn matches(phrase: &str, v: &toml::Value) -> bool {
+    let first = phrase
+        .split([' ', ',', ':'])
+        .next()
+        .unwrap()
+        .trim_end_matches('.');
+    let number = |x: f64| first.parse::<f64>() == Ok(x);
+    match v {
+        toml::Value::Float(x) => number(*x),
+        toml::Value::Integer(i) => number(*i as f64),
+        toml::Value::Boolean(b) => first == b.to_string(),
+        toml::Value::String(s) => first.trim_matches('`') == s,
+        toml::Value::Array(a) => {
+            // The leading run of numbers ("0.10 and 0.15, paper Fig. 12" → 0.10, 0.15).
+            let stated: Vec<f64> = phrase
+                .split([' ', ','])
+                .map(|w| w.trim_end_matches(['.', ':']))
+                .filter(|w| !w.is_empty() && *w != "and")
+                .map_while(|w| w.parse().ok())
+                .collect();
+            let values: Vec<f64> = a
+                .iter()
+                .filter_map(|x| x.as_float().or(x.as_integer().map(|i| i as f64)))
+                .collect();
+            values.len() == a.len()
+                && !a.is_empty()
+                && (stated == values
+                    || (stated.len() == 1 && values.iter().all(|x| *x == stated[0])))
+        }
+        _ => true,
+    }
+}
+
+/// The rustdoc of every config field that states a default states the
+/// embedded config/default.toml's value (docs/config.md is generated from
+/// that file, so the TOML, the rustdoc and the reference cannot drift).
+#[test]
+fn every_default_the_rustdoc_states_is_the_embedded_configs() {
+    let defaults: toml::Value = toml::from_str(&text(&root().join("config/default.toml"))).unwrap();
+    let (mut checked, mut wrong) = (0, Vec::new());
+    for (file, name, section) in SECTIONS {
+        let src = text(&root().join(file));
+        let table = section.split('.').fold(&defaults, |t, k| &t[k]);
+        for (field, doc) in documented_fields(&src, name) {
+            let Some(stated) = stated_default(&doc) else {
+                continue;
+            };
+            let Some(value) = table.get(&field) else {
+                wrong.push(format!("{section}.{field}: not in default.toml"));
+                continue;
+            };
+            checked += 1;
+            if !matches(&stated, value) {
+                wrong.push(format!(
+                    "{section}.{field}: the rustdoc says \"default {stated}\", default.toml {value}"
+                ));
+            }
+        }
+    }
+    assert!(
+        wrong.is_empty(),
+        "rustdoc defaults that drifted:\n{}",
+        wrong.join("\n")
+    );
+    assert!(
+        checked >= 70,
+        "only {checked} stated defaults found: is the parser still reading the docs?"
+    );
+}

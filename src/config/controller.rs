@@ -1,0 +1,184 @@
+//! The controllers: `[pid]` (the cascade, paper Table 4), `[anfis]` (the
+//! four ANFIS' training, Table 2) and `[scaling]` (the gains `simulate`
+//! flies them with).
+
+use super::{finite, non_negative, positive};
+use crate::channels::{CHANNELS, FAMILIES};
+use anyhow::{bail, Result};
+use serde::{Deserialize, Serialize};
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PidGains {
+    /// Proportional gain (command unit per error unit).
+    pub kp: f64,
+    /// Integral gain (per error unit·s).
+    pub ki: f64,
+    /// Derivative gain (per error unit/s).
+    pub kd: f64,
+}
+
+/// Paper Table 4.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PidConfig {
+    /// N of the derivative filter kd·N·s/(s+N), rad/s (default 100; N·dt < 1).
+    pub derivative_filter: f64,
+    /// Per channel (Table 4): x, y → θ_d, φ_d (rad per m), z → thrust (N per
+    /// m), φ, θ, ψ → torque (N·m per rad).
+    pub x: PidGains,
+    /// y → φ_d, rad per m (Table 4: the signs mirror x's).
+    pub y: PidGains,
+    /// z → thrust about m·g, N per m.
+    pub z: PidGains,
+    /// φ → τφ, N·m per rad.
+    pub phi: PidGains,
+    /// θ → τθ, N·m per rad.
+    pub theta: PidGains,
+    /// ψ → τψ, N·m per rad.
+    pub psi: PidGains,
+}
+
+impl PidConfig {
+    /// Gains in channel order x, y, z, φ, θ, ψ.
+    pub fn channels(&self) -> [PidGains; 6] {
+        [self.x, self.y, self.z, self.phi, self.theta, self.psi]
+    }
+}
+
+impl PidConfig {
+    /// Finite gains; a derivative filter forward Euler keeps stable at `dt`.
+    pub(super) fn validate(&self, dt: f64) -> Result<()> {
+        positive("pid.derivative_filter", self.derivative_filter)?;
+        if self.derivative_filter * dt >= 1.0 {
+            bail!(
+                "pid.derivative_filter × sim.dt = {} must be below 1 for the forward-Euler filter to be stable",
+                self.derivative_filter * dt
+            );
+        }
+        for (name, g) in CHANNELS.iter().zip(self.channels()) {
+            finite(&format!("pid.{name}.kp"), g.kp)?;
+            finite(&format!("pid.{name}.ki"), g.ki)?;
+            finite(&format!("pid.{name}.kd"), g.kd)?;
+        }
+        Ok(())
+    }
+}
+
+/// ANFIS training of the four controller families (paper Table 2).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AnfisConfig {
+    /// Gaussian MFs per input (default 3; the flight kernel runs exactly 3).
+    pub mfs: u32,
+    /// Hybrid-learning epochs (default 20).
+    pub epochs: u32,
+    /// Stop once the training RMSE reaches this, in u's unit (default 0).
+    pub error_goal: f64,
+    /// Initial premise step size (default 0.01, MATLAB's; ×1.1 / ×0.9 rule).
+    pub initial_step: f64,
+    /// Fraction of the samples that train; the rest check (default 0.7).
+    pub split: f64,
+    /// Seeds the split (default 2020).
+    pub seed: u64,
+    /// Record (e, ė, u) every N-th step of the PID flight (default 10).
+    pub sample_every: u32,
+    /// What u is (default `pd`).
+    pub target: TrainTarget,
+    /// The premise step-size rule: `matlab` (MathWorks' exactly) or
+    /// `legacy` (quadtune 0.1's; the default, so the paper's default run
+    /// keeps its results byte for byte).
+    pub step_rule: crate::anfis::train::StepRule,
+}
+
+/// What the ANFIS learns from the PID flight.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum TrainTarget {
+    /// kp·e + kd·ė: the integral stays beside the ANFIS (ANFIS+I ≈ PID).
+    Pd,
+    /// kp·e + ki·∫e + kd·ė: the PID's whole output.
+    Total,
+}
+
+/// Input/output scaling gains of one family.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FamilyGains {
+    /// Input gain on e, dimensionless (1 = unscaled).
+    pub ge: f64,
+    /// Input gain on ė, dimensionless.
+    pub gd: f64,
+    /// Output gain, dimensionless.
+    pub gu: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScalingConfig {
+    /// Per family (default 1 everywhere: the unscaled ANFIS).
+    pub xy: FamilyGains,
+    /// The z family.
+    pub z: FamilyGains,
+    /// The attitude family (φ and θ).
+    pub att: FamilyGains,
+    /// The ψ family.
+    pub yaw: FamilyGains,
+}
+
+impl ScalingConfig {
+    /// The 12 gains in kernel order (Ge, Gd, Gu per family xy, z, att, yaw).
+    pub fn gains(&self) -> [f32; 12] {
+        let mut g = [0.0f32; 12];
+        for (f, fg) in self.families().iter().enumerate() {
+            g[3 * f] = fg.ge as f32;
+            g[3 * f + 1] = fg.gd as f32;
+            g[3 * f + 2] = fg.gu as f32;
+        }
+        g
+    }
+
+    /// Per family, in `channels::FAMILIES` order.
+    pub fn families(&self) -> [FamilyGains; 4] {
+        [self.xy, self.z, self.att, self.yaw]
+    }
+}
+
+impl AnfisConfig {
+    /// 3 MFs (the kernel's 3×3 rules), epochs within the limit, a split
+    /// that leaves both halves, a seed TOML can write.
+    pub(super) fn validate(&self) -> Result<()> {
+        let a = self;
+        if a.mfs != 3 {
+            bail!("anfis.mfs must be 3 for the flight controllers (the kernel runs 3×3 rules), got {}", a.mfs);
+        }
+        if a.epochs == 0 {
+            bail!("anfis.epochs must be at least 1");
+        }
+        non_negative("anfis.error_goal", a.error_goal)?;
+        positive("anfis.initial_step", a.initial_step)?;
+        if !(a.split > 0.0 && a.split < 1.0) {
+            bail!(
+                "anfis.split must be strictly between 0 and 1, got {}",
+                a.split
+            );
+        }
+        if a.sample_every == 0 {
+            bail!("anfis.sample_every must be at least 1");
+        }
+        crate::limits::admit_epochs("anfis.epochs", a.epochs as usize)?;
+        super::toml_seed("anfis.seed", a.seed)
+    }
+}
+
+impl ScalingConfig {
+    /// Finite gains.
+    pub(super) fn validate(&self) -> Result<()> {
+        for (name, fg) in FAMILIES.iter().zip(self.families()) {
+            finite(&format!("scaling.{name}.ge"), fg.ge)?;
+            finite(&format!("scaling.{name}.gd"), fg.gd)?;
+            finite(&format!("scaling.{name}.gu"), fg.gu)?;
+        }
+        Ok(())
+    }
+}
