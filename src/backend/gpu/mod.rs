@@ -9,18 +9,20 @@
 //! flight still flying means a dispatch was cut short, which is an error.
 
 use super::{Backend, Batch, FlightResult};
-use crate::kernel::controller::ParticleController;
-use crate::kernel::flight::{FlightState, Status};
-use crate::kernel::params::FlightParams;
-use anyhow::{anyhow, bail, Context, Result};
+use crate::kernel::flight::FlightState;
+use anyhow::{bail, Context, Result};
 use bytemuck::{Pod, Zeroable};
 use std::borrow::Cow;
 
 mod adapter;
+mod buffers;
+mod dispatch;
 mod pipelines;
 pub use adapter::{adapters, AdapterSummary};
 use adapter::{choose, summary};
-use pipelines::{build_pipeline, storage_entry, terms};
+use buffers::{Buffers, STATE};
+use dispatch::{check_complete, slots_to_pairs};
+use pipelines::{build_pipeline, storage_entry};
 
 /// The shader source, embedded.
 pub const FLIGHT_WGSL: &str = concat!(
@@ -45,14 +47,6 @@ crate::kernel::wgsl::wgsl_struct! {
         pub particles: u32,
         pub steps: u32,
     }
-}
-
-/// Slot-ordered results (scenario-major) → the batch's pair order
-/// (particle-major: pair = particle × scenarios + scenario).
-fn slots_to_pairs<T: Copy>(slots: &[T], particles: usize, scenarios: usize) -> Vec<T> {
-    (0..particles * scenarios)
-        .map(|pair| slots[(pair % scenarios) * particles + pair / scenarios])
-        .collect()
 }
 
 const _: () = assert!(std::mem::size_of::<Dispatch>() == 16);
@@ -152,23 +146,6 @@ impl Default for GpuOptions {
     }
 }
 
-/// Buffers sized for one pair chunk, kept between batches.
-struct Buffers {
-    params: wgpu::Buffer,
-    gains: wgpu::Buffer,
-    controllers: wgpu::Buffer,
-    states: wgpu::Buffer,
-    results: wgpu::Buffer,
-    /// One pruning threshold per slot of a chunk.
-    thresholds: wgpu::Buffer,
-    readback: wgpu::Buffer,
-    uniform: wgpu::Buffer,
-    bind_group: wgpu::BindGroup,
-    scenarios_cap: usize,
-    particles_cap: usize,
-    pairs_cap: usize,
-}
-
 pub struct GpuBackend {
     pub info: AdapterSummary,
     device: wgpu::Device,
@@ -192,11 +169,6 @@ pub struct GpuBackend {
     pub kernel: Kernel,
     pub shader_path: ShaderPath,
 }
-
-const STATE: u64 = std::mem::size_of::<FlightState>() as u64;
-const PARAMS: u64 = std::mem::size_of::<FlightParams>() as u64;
-const RESULT: u64 = std::mem::size_of::<FlightResult>() as u64;
-const CONTROLLER: u64 = std::mem::size_of::<ParticleController>() as u64;
 
 impl GpuBackend {
     pub fn new(opts: &GpuOptions) -> Result<GpuBackend> {
@@ -331,278 +303,6 @@ impl GpuBackend {
     pub fn pairs_per_dispatch(&self) -> usize {
         self.max_pairs
             .min(self.max_groups as usize * self.max_groups as usize * WORKGROUP as usize)
-    }
-
-    fn ensure_buffers(&mut self, scenarios: usize, particles: usize, pairs: usize) {
-        if let Some(b) = &self.buffers {
-            if b.scenarios_cap >= scenarios && b.particles_cap >= particles && b.pairs_cap >= pairs
-            {
-                return;
-            }
-        }
-        let (sc, pc, qc) = match &self.buffers {
-            Some(b) => (
-                b.scenarios_cap.max(scenarios),
-                b.particles_cap.max(particles),
-                b.pairs_cap.max(pairs),
-            ),
-            None => (scenarios, particles, pairs),
-        };
-        let buf = |label: &str, size: u64, usage: wgpu::BufferUsages| {
-            self.device.create_buffer(&wgpu::BufferDescriptor {
-                label: Some(label),
-                size: size.max(16),
-                usage,
-                mapped_at_creation: false,
-            })
-        };
-        use wgpu::BufferUsages as U;
-        let params = buf("params", sc as u64 * PARAMS, U::STORAGE | U::COPY_DST);
-        let gains = buf("gains", pc as u64 * 48, U::STORAGE | U::COPY_DST);
-        // At least one element: the binding is there even when unused.
-        let controllers = buf(
-            "controllers",
-            pc.max(1) as u64 * CONTROLLER,
-            U::STORAGE | U::COPY_DST,
-        );
-        let states = buf(
-            "states",
-            qc as u64 * STATE,
-            U::STORAGE | U::COPY_DST | U::COPY_SRC,
-        );
-        let results = buf("results", qc as u64 * RESULT, U::STORAGE | U::COPY_SRC);
-        let thresholds = buf("thresholds", qc as u64 * 4, U::STORAGE | U::COPY_DST);
-        let readback = buf("readback", qc as u64 * STATE, U::MAP_READ | U::COPY_DST);
-        let uniform = buf("dispatch", 16, U::UNIFORM | U::COPY_DST);
-        let bind_group = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("flight"),
-            layout: &self.layout,
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: params.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 1,
-                    resource: gains.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 2,
-                    resource: states.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 3,
-                    resource: uniform.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 4,
-                    resource: results.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 5,
-                    resource: controllers.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 6,
-                    resource: thresholds.as_entire_binding(),
-                },
-            ],
-        });
-        self.buffers = Some(Buffers {
-            params,
-            gains,
-            controllers,
-            states,
-            results,
-            thresholds,
-            readback,
-            uniform,
-            bind_group,
-            scenarios_cap: sc,
-            particles_cap: pc,
-            pairs_cap: qc,
-        });
-    }
-
-    /// Flies slots [first, first + n) and reads back their final states
-    /// (`full`) or only their results, as raw bytes.
-    fn run_chunk(
-        &mut self,
-        batch: &Batch,
-        first: usize,
-        n: usize,
-        n_steps: u32,
-        full: bool,
-    ) -> Result<Vec<u8>> {
-        let t = terms(batch);
-        if self.pipelines[t].is_none() {
-            let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
-            let p = build_pipeline(
-                &self.device,
-                &self.module,
-                &self.pipeline_layout,
-                t,
-                self.kernel,
-                self.shader_path,
-            )?;
-            if let Some(e) = pollster::block_on(scope.pop()) {
-                bail!("the flight shader does not build with realism terms {t:#b}: {e}");
-            }
-            self.pipelines[t] = Some(p);
-        }
-        let pipeline = self.pipelines[t].as_ref().expect("built above");
-        let b = self
-            .buffers
-            .as_ref()
-            .expect("buffers are allocated before a chunk");
-        let d = Dispatch {
-            first_slot: first as u32,
-            slots: n as u32,
-            particles: batch.gains.len() as u32,
-            steps: self.chunk_steps,
-        };
-        self.queue
-            .write_buffer(&b.uniform, 0, bytemuck::bytes_of(&d));
-        if !batch.thresholds.is_empty() {
-            // Slot s = scenario × particles + particle is pair
-            // particle × scenarios + scenario.
-            let (np, ns) = (batch.gains.len(), batch.scenarios.len());
-            let thr: Vec<f32> = (first..first + n)
-                .map(|slot| batch.thresholds[(slot % np) * ns + slot / np])
-                .collect();
-            self.queue
-                .write_buffer(&b.thresholds, 0, bytemuck::cast_slice(&thr));
-        }
-        let groups = (n as u32).div_ceil(WORKGROUP);
-        let gx = groups.min(self.max_groups);
-        let gy = groups.div_ceil(gx);
-        let dispatches = n_steps.div_ceil(self.chunk_steps).max(1);
-        let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let mut enc = self
-            .device
-            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
-                label: Some("flight"),
-            });
-        // Zeroed states (step 0) are initialised by the shader itself, so no
-        // initial state crosses the bus.
-        enc.clear_buffer(&b.states, 0, Some(n as u64 * STATE));
-        for _ in 0..dispatches {
-            let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
-                label: Some("chunk"),
-                timestamp_writes: None,
-            });
-            pass.set_pipeline(pipeline);
-            pass.set_bind_group(0, &b.bind_group, &[]);
-            pass.dispatch_workgroups(gx, gy, 1);
-        }
-        let bytes = n as u64 * if full { STATE } else { RESULT };
-        let src = if full { &b.states } else { &b.results };
-        enc.copy_buffer_to_buffer(src, 0, &b.readback, 0, bytes);
-        self.queue.submit([enc.finish()]);
-        if let Some(e) = pollster::block_on(scope.pop()) {
-            bail!("GPU dispatch failed: {e}");
-        }
-        let slice = b.readback.slice(..bytes);
-        let (tx, rx) = std::sync::mpsc::channel();
-        slice.map_async(wgpu::MapMode::Read, move |r| {
-            let _ = tx.send(r);
-        });
-        self.device
-            .poll(wgpu::PollType::Wait {
-                submission_index: None,
-                timeout: None,
-            })
-            .map_err(|e| anyhow!("waiting for the GPU failed: {e}"))?;
-        rx.recv()
-            .map_err(|_| anyhow!("GPU readback was dropped"))?
-            .map_err(|e| anyhow!("GPU readback failed: {e}"))?;
-        let out: Vec<u8> = {
-            let view = slice
-                .get_mapped_range()
-                .map_err(|e| anyhow!("GPU readback failed: {e}"))?;
-            view.to_vec()
-        };
-        b.readback.unmap();
-        Ok(out)
-    }
-}
-
-/// After the last dispatch no flight may still be flying: one that is means
-/// the driver cut a dispatch short.
-fn check_complete(batch: &Batch, flights: impl Iterator<Item = (u32, u32)>) -> Result<()> {
-    for (i, (status, step)) in flights.enumerate() {
-        if status == Status::Flying {
-            let p = &batch.scenarios[i % batch.scenarios.len()];
-            bail!(
-                "GPU dispatch was cut short: flight {i} stopped at step {step} of {} (the driver limits loop iterations; lower the dispatch chunk)",
-                p.n_steps
-            );
-        }
-    }
-    Ok(())
-}
-
-impl GpuBackend {
-    /// Flies the whole batch in pair chunks; returns the read-back bytes.
-    fn fly(&mut self, batch: &Batch, full: bool) -> Result<Vec<u8>> {
-        let pairs = batch.pairs();
-        if pairs == 0 {
-            return Ok(Vec::new());
-        }
-        batch.check()?;
-        // The largest per-particle binding: the gains, or the controllers.
-        let per_particle = if batch.controllers.is_empty() {
-            48
-        } else {
-            CONTROLLER
-        };
-        let gains_bytes = batch.gains.len() as u64 * per_particle;
-        let params_bytes = batch.scenarios.len() as u64 * PARAMS;
-        if gains_bytes.max(params_bytes) > self.max_binding {
-            return Err(crate::error::bad(format!(
-                "{} particles × {} scenarios exceed {}'s {} MiB storage binding (at most {} particles); split the swarm or use --device cpu",
-                batch.gains.len(),
-                batch.scenarios.len(),
-                self.info.name,
-                self.max_binding >> 20,
-                self.max_binding / per_particle
-            )));
-        }
-        if pairs > u32::MAX as usize {
-            bail!("{pairs} flights exceed one batch (at most {})", u32::MAX);
-        }
-        let chunk = self.pairs_per_dispatch().min(pairs);
-        self.ensure_buffers(batch.scenarios.len(), batch.gains.len(), chunk);
-        let b = self.buffers.as_ref().expect("allocated above");
-        self.queue
-            .write_buffer(&b.params, 0, bytemuck::cast_slice(batch.scenarios));
-        self.queue
-            .write_buffer(&b.gains, 0, bytemuck::cast_slice(batch.gains));
-        if !batch.controllers.is_empty() {
-            self.queue
-                .write_buffer(&b.controllers, 0, bytemuck::cast_slice(batch.controllers));
-        }
-        let n_steps = batch.scenarios.iter().map(|p| p.n_steps).max().unwrap_or(0);
-        let mut out = Vec::with_capacity(
-            pairs
-                * if full {
-                    STATE as usize
-                } else {
-                    RESULT as usize
-                },
-        );
-        let mut first = 0;
-        while first < pairs {
-            if let Some(f) = self.stop.as_deref() {
-                if f.load(std::sync::atomic::Ordering::SeqCst) != 0 {
-                    return Err(super::stopped(f));
-                }
-            }
-            let n = chunk.min(pairs - first);
-            out.extend(self.run_chunk(batch, first, n, n_steps, full)?);
-            first += n;
-        }
-        Ok(out)
     }
 }
 
