@@ -1,7 +1,9 @@
 //! Property-based tests of everything quadtune reads: arbitrary bytes and
 //! structured mutations of config TOML, CSV, `.fis`, model JSON and
-//! checkpoints give `Ok` or a clean error — never a panic — and the round
-//! trips (`.fis` write → read, checkpoint write → read) are identities.
+//! checkpoints give `Ok` or a clean error — one non-empty line, never a
+//! panic — and the round trips (`.fis` write → read, checkpoint write →
+//! read) are identities. Through the command line, a refused input exits 2
+//! with that one line on stderr, nothing on stdout and nothing written.
 //! Seeded and bounded (a few hundred cases each) so CI stays fast and a
 //! failure reproduces.
 
@@ -17,6 +19,19 @@ use quadtune::swarm::problem::FnProblem;
 use quadtune::swarm::pso::{Pso, PsoSettings};
 use quadtune::swarm::solver::Solver;
 use quadtune::swarm::state::PsoState;
+
+mod common;
+
+/// A refusal as a user sees it: one line, not empty, no panic.
+fn clean<T>(r: &anyhow::Result<T>) -> Result<(), TestCaseError> {
+    if let Err(e) = r {
+        let msg = format!("{e:#}");
+        prop_assert!(!msg.trim().is_empty(), "an empty error");
+        prop_assert!(!msg.contains('\n'), "more than one line: {}", msg);
+        prop_assert!(!msg.contains("panicked"), "{}", msg);
+    }
+    Ok(())
+}
 
 /// The checkpoint identity these tests write and expect.
 fn id(fingerprint: &str) -> checkpoint::CheckpointId {
@@ -85,13 +100,11 @@ fn any_config_text_is_ok_or_a_clean_error() {
     let default = quadtune::config::DEFAULT_TOML.to_string();
     let mut r = runner(300, 1);
     r.run(&mutated(default.clone()), |text| {
-        let _ = quadtune::config::Config::from_toml_str(&text, "fuzz");
-        Ok(())
+        clean(&quadtune::config::Config::from_toml_str(&text, "fuzz"))
     })
     .unwrap();
     r.run(&".{0,400}", |text| {
-        let _ = quadtune::config::Config::from_toml_str(&text, "fuzz");
-        Ok(())
+        clean(&quadtune::config::Config::from_toml_str(&text, "fuzz"))
     })
     .unwrap();
     // Every value of the default replaced, one at a time, by an odd one.
@@ -132,7 +145,9 @@ fn csv_text() -> impl Strategy<Value = String> {
 fn any_csv_is_ok_or_a_clean_error() {
     let mut r = runner(400, 2);
     r.run(&csv_text(), |text| {
-        if let Ok(d) = DataSet::parse_csv(&text) {
+        let parsed = DataSet::parse_csv(&text);
+        clean(&parsed)?;
+        if let Ok(d) = parsed {
             prop_assert!(d.n_inputs >= 1 && !d.is_empty());
             prop_assert!(d.x.iter().chain(&d.y).all(|v| v.is_finite()));
         }
@@ -140,8 +155,7 @@ fn any_csv_is_ok_or_a_clean_error() {
     })
     .unwrap();
     r.run(&proptest::collection::vec(any::<u8>(), 0..300), |bytes| {
-        let _ = DataSet::parse_csv(&String::from_utf8_lossy(&bytes));
-        Ok(())
+        clean(&DataSet::parse_csv(&String::from_utf8_lossy(&bytes)))
     })
     .unwrap();
 }
@@ -205,7 +219,9 @@ fn fis_files_round_trip_and_any_mutation_is_ok_or_a_clean_error() {
     };
     let text = fis_file::to_fis_text(&valid);
     r.run(&mutated(text), |t| {
-        if let Ok(f) = fis_file::parse(&t) {
+        let parsed = fis_file::parse(&t);
+        clean(&parsed)?;
+        if let Ok(f) = parsed {
             prop_assert!(f.validate().is_ok());
         }
         Ok(())
@@ -213,7 +229,9 @@ fn fis_files_round_trip_and_any_mutation_is_ok_or_a_clean_error() {
     .unwrap();
     let json = serde_json::to_string(&valid).unwrap();
     r.run(&mutated(json), |t| {
-        if let Ok(f) = fis_file::parse_json(&t) {
+        let parsed = fis_file::parse_json(&t);
+        clean(&parsed)?;
+        if let Ok(f) = parsed {
             prop_assert!(f.validate().is_ok());
         }
         Ok(())
@@ -221,9 +239,8 @@ fn fis_files_round_trip_and_any_mutation_is_ok_or_a_clean_error() {
     .unwrap();
     r.run(&proptest::collection::vec(any::<u8>(), 0..400), |bytes| {
         let t = String::from_utf8_lossy(&bytes);
-        let _ = fis_file::parse(&t);
-        let _ = fis_file::parse_json(&t);
-        Ok(())
+        clean(&fis_file::parse(&t))?;
+        clean(&fis_file::parse_json(&t))
     })
     .unwrap();
 }
@@ -287,7 +304,9 @@ fn checkpoints_round_trip_and_any_mutation_is_ok_or_a_clean_error() {
     let mut r = runner(300, 6);
     r.run(&mutated(text), |t| {
         std::fs::write(&path, t).unwrap();
-        if let Ok(st) = checkpoint::load::<PsoSettings, PsoState>(&path, &id("fp"), &settings) {
+        let loaded = checkpoint::load::<PsoSettings, PsoState>(&path, &id("fp"), &settings);
+        clean(&loaded)?;
+        if let Ok(st) = loaded {
             // Whatever loads is either refused by the solver or runs cleanly.
             if pso.check_state(&problem, &st).is_ok() {
                 let mut p = FnProblem::new(vec![-1.0; 2], vec![2.0; 2], |x: &[f64]| x[0]);
@@ -297,4 +316,105 @@ fn checkpoints_round_trip_and_any_mutation_is_ok_or_a_clean_error() {
         Ok(())
     })
     .unwrap();
+}
+
+/// Mutated configs, CSVs and `.fis` files through the command line: what the
+/// library refuses, the binary refuses with exit 2, the library's message as
+/// its one line on stderr, nothing on stdout, and nothing written where it
+/// was told to write.
+#[test]
+fn refused_inputs_exit_2_with_one_line_and_write_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("input");
+    let out = dir.path().join("out");
+    let refused = |o: &std::process::Output, msg: &str| -> Result<(), TestCaseError> {
+        let err = common::stderr(o);
+        prop_assert_eq!(o.status.code(), Some(2), "{}", err);
+        prop_assert_eq!(err.trim_end().lines().count(), 1, "{}", err);
+        prop_assert!(err.contains(msg.trim()), "{:?} lacks {:?}", err, msg);
+        prop_assert!(o.stdout.is_empty(), "stdout: {}", common::stdout(o));
+        prop_assert!(!out.exists(), "{} was written", out.display());
+        Ok(())
+    };
+    let s = |p: &std::path::Path| p.to_str().unwrap().to_string();
+    let (refusals, cases) = (std::cell::Cell::new(0), std::cell::Cell::new(0));
+    // Configs: tune refuses before it writes anything.
+    let mut r = runner(40, 7);
+    r.run(
+        &mutated(quadtune::config::DEFAULT_TOML.to_string()),
+        |text| {
+            cases.set(cases.get() + 1);
+            std::fs::write(&file, &text).unwrap();
+            match quadtune::config::Config::from_toml_str(&text, &s(&file)) {
+                Err(e) => {
+                    refusals.set(refusals.get() + 1);
+                    let o = common::quadtune(&[
+                        "tune",
+                        "--config",
+                        &s(&file),
+                        "--out",
+                        &s(&out),
+                        "--quiet",
+                    ]);
+                    refused(&o, &format!("{e:#}"))
+                }
+                Ok(_) => {
+                    let o = common::quadtune(&["config", "--config", &s(&file)]);
+                    prop_assert_eq!(o.status.code(), Some(0), "{}", common::stderr(&o));
+                    Ok(())
+                }
+            }
+        },
+    )
+    .unwrap();
+    // Training data: train refuses and writes no model.
+    let model = out.join("m.fis");
+    let mut r = runner(40, 8);
+    r.run(&csv_text(), |text| {
+        cases.set(cases.get() + 1);
+        std::fs::write(&file, &text).unwrap();
+        if let Err(e) = DataSet::parse_csv(&text) {
+            refusals.set(refusals.get() + 1);
+            let o = common::quadtune(&["train", "--data", &s(&file), "--out", &s(&model)]);
+            refused(&o, &format!("{e:#}"))?;
+        }
+        Ok(())
+    })
+    .unwrap();
+    // A controller's .fis: simulate refuses and writes no flight.
+    let fis_dir = dir.path().join("fis");
+    common::assert_ok(&common::quadtune(&[
+        "train-controllers",
+        "--out",
+        &s(&fis_dir),
+    ]));
+    let xy = fis_dir.join("controllers/xy.fis");
+    let good = std::fs::read_to_string(&xy).unwrap();
+    let mut r = runner(40, 9);
+    r.run(&mutated(good), |text| {
+        cases.set(cases.get() + 1);
+        std::fs::write(&xy, &text).unwrap();
+        if let Err(e) = fis_file::parse(&text) {
+            refusals.set(refusals.get() + 1);
+            let o = common::quadtune(&[
+                "simulate",
+                "--controller",
+                "anfis",
+                "--fis-dir",
+                &s(&fis_dir),
+                "--out",
+                &s(&out),
+            ]);
+            let msg = format!("{e:#}");
+            // The command names the file before the parser's message.
+            refused(&o, msg.rsplit(": ").next().unwrap())?;
+        }
+        Ok(())
+    })
+    .unwrap();
+    let (refusals, cases) = (refusals.get(), cases.get());
+    assert!(
+        refusals * 3 >= cases,
+        "{refusals} of {cases} mutations refused: too few to test refusals"
+    );
 }
