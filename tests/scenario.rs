@@ -29,18 +29,33 @@ fn pid_flight_reproduces_table6_x_and_y() {
     assert!((16.5..18.5).contains(&x.settling_time_s.unwrap()), "{x:?}");
 }
 
+/// Recording a flight does not change it: the recorded flight ends in the
+/// bits the batch backend's unrecorded flight of the same scenario ends in,
+/// on the paper's scenario and with a payload (was: one flight flown twice,
+/// which a pure function passes trivially).
 #[test]
-fn two_flights_are_bit_identical() {
-    let cfg = Config::default();
-    let p = FlightParams::pid(&cfg);
-    let a = fly_recorded(&p, &UNIT_GAINS);
-    let b = fly_recorded(&p, &UNIT_GAINS);
-    assert_eq!(bytemuck::bytes_of(&a.last), bytemuck::bytes_of(&b.last));
-    assert!(a
-        .samples
-        .iter()
-        .zip(&b.samples)
-        .all(|(x, y)| x.state.map(f32::to_bits) == y.state.map(f32::to_bits)));
+fn a_recorded_flight_is_the_batch_backends_flight_bit_for_bit() {
+    use quadtune::backend::{cpu::CpuBackend, Backend, Batch};
+    let mut cfg = Config::default();
+    for delta in [0.0, 0.15] {
+        cfg.payload.delta = delta;
+        let p = FlightParams::pid(&cfg);
+        let recorded = fly_recorded(&p, &UNIT_GAINS);
+        let flown = CpuBackend::new(1)
+            .unwrap()
+            .run(&Batch::new(std::slice::from_ref(&p), &[UNIT_GAINS]))
+            .unwrap();
+        assert_eq!(
+            bytemuck::bytes_of(&recorded.last),
+            bytemuck::bytes_of(&flown[0]),
+            "payload {delta}"
+        );
+        assert_eq!(
+            recorded.samples.len(),
+            p.n_steps as usize,
+            "payload {delta}"
+        );
+    }
 }
 
 fn helix() -> Config {

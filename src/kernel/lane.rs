@@ -481,16 +481,32 @@ mod tests {
     use super::*;
 
     /// The vector lanes' conversion-free pow2i and quadrant give the scalar
-    /// reference's bits on every input the kernel can hand them.
+    /// reference's bits on every input the kernel can hand them, each lane
+    /// holding a different input and every lane read (a lane mixed up with
+    /// its neighbour, or one lane computed for all, fails).
     fn agrees<L: Lane>() {
-        for n in -126..=127 {
-            let v = L::pow2i(L::splat(n as f32)).lane(L::WIDTH - 1);
-            assert_eq!(v.to_bits(), f32::pow2i(n as f32).to_bits(), "pow2i({n})");
+        for n0 in (-126..=127).step_by(L::WIDTH) {
+            let n = |i: usize| (n0 + i as i32).min(127);
+            let v = L::pow2i(L::from_fn(|i| n(i) as f32));
+            for i in 0..L::WIDTH {
+                let want = f32::pow2i(n(i) as f32).to_bits();
+                assert_eq!(v.lane(i).to_bits(), want, "pow2i({}) in lane {i}", n(i));
+            }
         }
-        for m in [0.0f32, -0.0, 1.0, 2.0, 3.0] {
-            let (a, b, c) = L::quadrant(L::splat(m));
-            let want = f32::quadrant(m);
-            assert_eq!((a.lane(0), b.lane(0), c.lane(0)), want, "quadrant({m})");
+        let ms = [0.0f32, -0.0, 1.0, 2.0, 3.0];
+        // Every rotation of the inputs over the lanes.
+        for r in 0..ms.len() {
+            let m = |i: usize| ms[(i + r) % ms.len()];
+            let (a, b, c) = L::quadrant(L::from_fn(m));
+            for i in 0..L::WIDTH {
+                let want = f32::quadrant(m(i));
+                assert_eq!(
+                    (a.lane(i), b.lane(i), c.lane(i)),
+                    want,
+                    "quadrant({}) in lane {i}",
+                    m(i)
+                );
+            }
         }
     }
 
