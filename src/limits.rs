@@ -30,6 +30,8 @@ pub const MAX_CSV_BYTES: u64 = 1 << 30;
 pub const MAX_CONFIG_BYTES: u64 = 1 << 20;
 /// Size of a `.fis` or FIS JSON file.
 pub const MAX_FIS_BYTES: u64 = 1 << 26;
+/// CPU threads one backend starts (`--threads`; 0 = one per core).
+pub const MAX_THREADS: usize = 1024;
 /// Size of a checkpoint (a 2²⁴-particle swarm in 12 dimensions is ~10 GB).
 pub const MAX_CHECKPOINT_BYTES: u64 = 1 << 35;
 
@@ -142,6 +144,14 @@ pub fn admit_epochs(option: &str, epochs: usize) -> Result<()> {
     }
     if epochs > MAX_EPOCHS {
         bail!("{option} is {epochs}; at most {MAX_EPOCHS} epochs are allowed");
+    }
+    Ok(())
+}
+
+/// A CPU thread count within its limit (0 = one per core).
+pub fn admit_threads(option: &str, threads: usize) -> Result<()> {
+    if threads > MAX_THREADS {
+        bail!("{option} is {threads}; at most {MAX_THREADS} CPU threads are allowed (0 = one per core)");
     }
     Ok(())
 }

@@ -92,6 +92,94 @@ fn bad_flags_are_rejected() {
     let o = quadtune(&["simulate", "--controller", "lqr"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("invalid value 'lqr'"));
+    // Budget-like numbers: refused in one line, before anything is written.
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let o_str = out.to_str().unwrap();
+    for (args, needle) in [
+        (
+            vec!["tune", "--threads", "100000"],
+            "at most 1024 CPU threads",
+        ),
+        (
+            vec!["tune", "--particles", "0"],
+            "pso.particles must be at least 1",
+        ),
+        (
+            vec!["tune", "--iterations", "0"],
+            "pso.iterations must be at least 1",
+        ),
+        (
+            vec!["study", "--seeds", "0"],
+            "study.seeds must be at least 1",
+        ),
+        (
+            vec!["study", "--flights", "0"],
+            "study.flights must be at least 1",
+        ),
+        (
+            vec!["simulate", "--csv-every", "0"],
+            "--csv-every must be at least 1",
+        ),
+    ] {
+        let mut a = args.clone();
+        a.extend(["--out", o_str]);
+        assert_bad_input(&quadtune(&a), needle);
+        assert!(!out.exists(), "{args:?} wrote {o_str}");
+    }
+    for (args, needle) in [
+        (
+            vec!["--evals", "0"],
+            "--evals 0 is less than one CMA-ES batch",
+        ),
+        (
+            vec!["--optimizer", "pso", "--particles", "0"],
+            "pso.particles must be at least 1",
+        ),
+        (vec!["--target", "nan"], "--target must be a finite number"),
+        (vec!["--target", "inf"], "--target must be a finite number"),
+        (vec!["--tol=-1"], "--tol must be a finite number ≥ 0"),
+        (
+            vec!["--tol", "1e-9", "--tol-window", "0"],
+            "--tol-window must be at least 1",
+        ),
+        (vec!["--dim", "0"], "--dim must be in 1..=10000"),
+    ] {
+        let mut a = vec!["optimize", "--function", "sphere"];
+        a.extend(args);
+        assert_bad_input(&quadtune(&a), needle);
+    }
+    for args in [
+        vec!["bench", "--steps", "0"],
+        vec!["bench", "--particles", "0"],
+        vec!["bench", "--ensemble", "0"],
+        vec!["verify", "--ensemble", "0"],
+    ] {
+        assert_bad_input(&quadtune(&args), "must be at least 1");
+    }
+}
+
+/// `optimize --tol`: stops once the best value stalls, and says so.
+#[test]
+fn optimize_stops_on_tolerance_and_says_why() {
+    let o = quadtune(&[
+        "optimize",
+        "--function",
+        "rastrigin",
+        "--optimizer",
+        "pso",
+        "--tol",
+        "1e-9",
+        "--tol-window",
+        "5",
+        "--evals",
+        "100000",
+        "--json",
+    ]);
+    assert_ok(&o);
+    let r: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(r["stop"], "tolerance", "{r}");
+    assert!(r["evals"].as_u64().unwrap() < 100_000, "{r}");
 }
 
 #[test]

@@ -272,6 +272,60 @@ fn observers_see_every_iteration_and_their_errors_stop_the_run() {
     );
 }
 
+/// Raises a "signal" (stores 15 in the flag) when it sees iteration `at`.
+struct Raiser<'a> {
+    flag: &'a std::sync::atomic::AtomicUsize,
+    at: usize,
+    seen: usize,
+}
+
+impl<St: quadtune::swarm::state::SolverState> Observer<St> for Raiser<'_> {
+    fn observe(&mut self, s: &St) -> anyhow::Result<()> {
+        self.seen = s.iteration();
+        if s.iteration() == self.at {
+            self.flag.store(15, std::sync::atomic::Ordering::SeqCst);
+        }
+        Ok(())
+    }
+}
+
+/// The executor says why it stopped: a signal stops it after the iteration
+/// its observers saw (not before, not in the middle), a stalled best value
+/// stops it after the window, and either way the state is whole.
+#[test]
+fn the_executor_stops_on_a_signal_and_on_tolerance_and_says_so() {
+    use quadtune::swarm::solver::Stop;
+    use quadtune::swarm::state::SolverState;
+    let pso = Pso::new(settings(6, 50, 1)).unwrap();
+    let flag = std::sync::atomic::AtomicUsize::new(0);
+    let mut raiser = Raiser {
+        flag: &flag,
+        at: 3,
+        seen: 0,
+    };
+    let mut p = FnProblem::new(vec![-1.0; 2], vec![1.0; 2], sphere);
+    let (st, why) = Executor::new(&pso, &mut p)
+        .observe(&mut raiser)
+        .stop_on(&flag)
+        .run_to_stop(None)
+        .unwrap();
+    assert_eq!((why, st.iteration(), raiser.seen), (Stop::Signal(15), 3, 3));
+    assert_eq!(st.history().len(), 3);
+    assert_eq!(why.to_string(), "SIGTERM asked it to stop");
+    // A flat function: the best never improves, so the run stops after the
+    // window (5) plus the first iteration.
+    let mut flat = FnProblem::new(vec![-1.0; 2], vec![1.0; 2], |_: &[f64]| 1.0);
+    let (st, why) = Executor::new(&pso, &mut flat)
+        .tolerance(0.0, 5)
+        .run_to_stop(None)
+        .unwrap();
+    assert_eq!((why, st.iteration()), (Stop::Tolerance, 6));
+    // Without either, its iterations.
+    let mut p = FnProblem::new(vec![-1.0; 2], vec![1.0; 2], sphere);
+    let (st, why) = Executor::new(&pso, &mut p).run_to_stop(None).unwrap();
+    assert_eq!((why, st.iteration()), (Stop::Iterations, 50));
+}
+
 /// Costs above 10 are failures: they are counted and left out of the mean.
 struct Failing;
 

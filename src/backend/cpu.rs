@@ -66,6 +66,7 @@ impl CpuBackend {
     }
 
     pub fn with_width(threads: usize, width: Width) -> Result<CpuBackend> {
+        crate::limits::admit_threads("--threads", threads).map_err(crate::error::bad_input)?;
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .build()

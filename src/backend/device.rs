@@ -21,6 +21,9 @@ pub fn select(
     threads: usize,
     gpu: &gpu::GpuOptions,
 ) -> Result<Box<dyn Backend + Send>> {
+    // Refused whichever device runs: a wrong count should not wait for the
+    // day the GPU is missing to be found.
+    crate::limits::admit_threads("--threads", threads).map_err(crate::error::bad_input)?;
     match device {
         Device::Cpu => Ok(Box::new(cpu::CpuBackend::new(threads)?)),
         Device::Gpu => match gpu::GpuBackend::new(gpu) {

@@ -40,6 +40,13 @@ pub struct OptimizeArgs {
     /// Stop once the best value reaches this, and report the evaluations it took.
     #[arg(long, allow_negative_numbers = true)]
     pub target: Option<f64>,
+    /// Stop once the best value has improved by no more than this over the
+    /// last --tol-window iterations (pycma's tolfun, on the best so far).
+    #[arg(long)]
+    pub tol: Option<f64>,
+    /// Iterations (PSO) or generations (CMA-ES) --tol looks back over.
+    #[arg(long, default_value_t = 20)]
+    pub tol_window: usize,
     /// Box per coordinate (default: the function's usual one).
     #[arg(long, allow_negative_numbers = true)]
     pub lower: Option<f64>,
@@ -104,22 +111,25 @@ struct Report {
     evals: usize,
     evals_to_target: Option<usize>,
     target: Option<f64>,
-    /// Why the run stopped: iterations, budget or target.
+    /// Why the run stopped: iterations, budget, target or tolerance.
     stop: Stop,
     best_x: Vec<f64>,
 }
 
 /// Runs `solver` through the executor: stops when the next batch would
-/// not fit the budget, the target is reached, or its iterations are done.
+/// not fit the budget, the target is reached, the best value stalls
+/// (`--tol`), or its iterations are done.
 fn run_budget<S: Solver>(
     solver: &S,
     p: &mut Counted,
-    budget: usize,
-    target: Option<f64>,
+    a: &OptimizeArgs,
 ) -> Result<(S::State, Stop)> {
-    let mut exec = Executor::new(solver, p).budget(budget);
-    if let Some(t) = target {
+    let mut exec = Executor::new(solver, p).budget(a.evals);
+    if let Some(t) = a.target {
         exec = exec.target(t);
+    }
+    if let Some(tol) = a.tol {
+        exec = exec.tolerance(tol, a.tol_window);
     }
     exec.run_to_stop(None)
 }
@@ -145,6 +155,15 @@ pub fn run(a: OptimizeArgs) -> Result<()> {
         return Err(bad(format!(
             "--lower ({lo}) must be below --upper ({hi}), both finite"
         )));
+    }
+    if let Some(t) = a.target.filter(|t| !t.is_finite()) {
+        return Err(bad(format!("--target must be a finite number, got {t}")));
+    }
+    if let Some(t) = a.tol.filter(|t| !(t.is_finite() && *t >= 0.0)) {
+        return Err(bad(format!("--tol must be a finite number ≥ 0, got {t}")));
+    }
+    if a.tol_window == 0 {
+        return Err(bad("--tol-window must be at least 1".to_string()));
     }
     let mut p = Counted {
         f: a.function,
@@ -179,7 +198,7 @@ pub fn run(a: OptimizeArgs) -> Result<()> {
                 ..CmaesSettings::default()
             };
             let solver = Cmaes::new(settings).map_err(bad_input)?;
-            let (st, stop) = run_budget(&solver, &mut p, a.evals, a.target)?;
+            let (st, stop) = run_budget(&solver, &mut p, &a)?;
             (st.best_cost(), st.best().to_vec(), stop)
         }
         Optimizer::Pso => {
@@ -191,7 +210,7 @@ pub fn run(a: OptimizeArgs) -> Result<()> {
             };
             settings.validate().map_err(bad_input)?;
             let solver = Pso::new(settings)?;
-            let (st, stop) = run_budget(&solver, &mut p, a.evals, a.target)?;
+            let (st, stop) = run_budget(&solver, &mut p, &a)?;
             (st.best_cost(), st.best().to_vec(), stop)
         }
     };

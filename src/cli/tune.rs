@@ -92,10 +92,12 @@ pub fn run(a: TuneArgs) -> Result<()> {
         prune: a.prune.map(|s| s == super::options::Switch::On),
     };
     let cfg = a.config.load_with(|cfg| overrides.apply(cfg))?;
+    // The device before the directory: a bad --threads or --adapter leaves
+    // nothing behind.
+    let mut backend = a.device.backend()?;
     ensure_dir(&a.out)?;
     // One run per output directory: a second one is refused, naming the first.
     let _lock = lock_dir(&a.out, "tune")?;
-    let mut backend = a.device.backend()?;
     out(&format!("device: {}\n", backend.describe()));
     let e = &cfg.ensemble;
     if e.is_on() {

@@ -1,15 +1,17 @@
 //! The executor: runs a [`Solver`] on a problem until it stops — its
-//! iterations done, an evaluation budget spent or a target reached (it says
-//! which: [`Stop`]) — from a fresh or a resumed state, telling every
-//! observer after each iteration (or every k-th) and at the end. A signal
-//! stops a run through an observer's error (the tune's checkpointing
-//! observers), never half-way through a state.
+//! iterations done, an evaluation budget spent, a target reached, the best
+//! value no longer improving or a signal noted (it says which: [`Stop`]) —
+//! from a fresh or a resumed state, telling every observer after each
+//! iteration (or every k-th) and at the end. A signal stops a run between
+//! iterations, after the observers (a checkpointer among them) have seen the
+//! last one: never half-way through a state.
 
 use super::observer::Observer;
 use super::problem::BatchProblem;
 use super::solver::{Solver, Stop};
 use super::state::SolverState;
 use anyhow::Result;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 pub struct Executor<'a, S: Solver> {
     solver: &'a S,
@@ -18,6 +20,9 @@ pub struct Executor<'a, S: Solver> {
     observers: Vec<(&'a mut dyn Observer<S::State>, usize)>,
     budget: Option<usize>,
     target: Option<f64>,
+    /// (tolerance, window): see [`Executor::tolerance`].
+    tolerance: Option<(f64, usize)>,
+    signal: Option<&'a AtomicUsize>,
 }
 
 impl<'a, S: Solver> Executor<'a, S> {
@@ -28,6 +33,8 @@ impl<'a, S: Solver> Executor<'a, S> {
             observers: Vec::new(),
             budget: None,
             target: None,
+            tolerance: None,
+            signal: None,
         }
     }
 
@@ -55,9 +62,33 @@ impl<'a, S: Solver> Executor<'a, S> {
         self
     }
 
+    /// Stops once the best value has improved by no more than `tol` over the
+    /// last `window` iterations (window ≥ 1).
+    pub fn tolerance(mut self, tol: f64, window: usize) -> Self {
+        self.tolerance = Some((tol, window.max(1)));
+        self
+    }
+
+    /// Stops after the iteration in flight once `flag` is non-zero (a signal
+    /// handler stores the signal's number there): [`Stop::Signal`].
+    pub fn stop_on(mut self, flag: &'a AtomicUsize) -> Self {
+        self.signal = Some(flag);
+        self
+    }
+
+    fn stalled(&self, st: &S::State) -> bool {
+        let Some((tol, window)) = self.tolerance else {
+            return false;
+        };
+        let h = st.history();
+        h.len() > window && h[h.len() - 1 - window].best_cost - st.best_cost() <= tol
+    }
+
     fn stop(&self, st: &S::State) -> Option<Stop> {
         if self.target.is_some_and(|t| st.best_cost() <= t) {
             Some(Stop::Target)
+        } else if self.stalled(st) {
+            Some(Stop::Tolerance)
         } else if self
             .budget
             .is_some_and(|b| st.evaluations() + self.solver.next_batch(st) > b)
@@ -95,6 +126,12 @@ impl<'a, S: Solver> Executor<'a, S> {
                 if state.iteration() % *k == 0 {
                     o.observe(&state)?;
                 }
+            }
+            // Only after an iteration its observers saw: a checkpointer has
+            // written the state this stop leaves.
+            match self.signal.map(|f| f.load(Ordering::SeqCst)) {
+                Some(sig) if sig != 0 => break Stop::Signal(sig as i32),
+                _ => {}
             }
         };
         for (o, _) in self.observers.iter_mut() {

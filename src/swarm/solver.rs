@@ -38,6 +38,12 @@ pub enum Stop {
     Budget,
     /// The best value reached the target.
     Target,
+    /// The best value improved by no more than the tolerance over the last
+    /// window of iterations (pycma's `tolfun`, on the best so far).
+    Tolerance,
+    /// A signal (its number: SIGINT 2, SIGTERM 15) asked the run to stop;
+    /// it stopped after the iteration in flight, every observer told.
+    Signal(i32),
 }
 
 impl std::fmt::Display for Stop {
@@ -46,6 +52,10 @@ impl std::fmt::Display for Stop {
             Stop::Iterations => "its iterations were done",
             Stop::Budget => "the evaluation budget was spent",
             Stop::Target => "the target was reached",
+            Stop::Tolerance => "the best value stopped improving (tolerance)",
+            Stop::Signal(2) => "SIGINT asked it to stop",
+            Stop::Signal(15) => "SIGTERM asked it to stop",
+            Stop::Signal(_) => "a signal asked it to stop",
         })
     }
 }

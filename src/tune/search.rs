@@ -11,11 +11,11 @@ use crate::swarm::cmaes::Cmaes;
 use crate::swarm::executor::Executor;
 use crate::swarm::observer::{AnySolver, Observer};
 use crate::swarm::pso::Pso;
-use crate::swarm::solver::Solver;
+use crate::swarm::solver::{Solver, Stop};
 use crate::swarm::state::{HistoryEntry, SolverState};
 use anyhow::Result;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::AtomicUsize;
 use std::sync::Arc;
 
 /// How a tuning run is carried out (not what it computes).
@@ -27,32 +27,6 @@ pub struct RunOptions {
     /// Set to a signal number (by a SIGINT/SIGTERM handler): the swarm stops
     /// after the iteration in flight, once its checkpoint is on disk.
     pub stop: Option<Arc<AtomicUsize>>,
-}
-
-/// Stops the run with [`Interrupted`] once a signal has been noted; runs
-/// after the checkpointer, so the checkpoint of the last iteration is complete.
-struct StopObserver<'a> {
-    flag: &'a AtomicUsize,
-    checkpoint: Option<&'a Path>,
-}
-
-impl<St: SolverState> Observer<St> for StopObserver<'_> {
-    fn observe(&mut self, s: &St) -> Result<()> {
-        let signal = self.flag.load(Ordering::SeqCst) as i32;
-        if signal == 0 {
-            return Ok(());
-        }
-        Err(Interrupted {
-            signal,
-            message: format!(
-                "interrupted by {} after iteration {}; {}",
-                signal_name(signal),
-                s.iteration(),
-                resume_hint(self.checkpoint)
-            ),
-        }
-        .into())
-    }
 }
 
 fn signal_name(signal: i32) -> &'static str {
@@ -210,28 +184,37 @@ where
     if let Some(c) = checkpointer.as_mut() {
         exec = exec.observe(c);
     }
-    let mut stop = opts
-        .stop
-        .as_deref()
-        .map(|flag| StopObserver { flag, checkpoint });
-    if let Some(s) = stop.as_mut() {
-        exec = exec.observe(s);
+    if let Some(flag) = opts.stop.as_deref() {
+        exec = exec.stop_on(flag);
     }
-    let st = exec
-        .run(resume)
-        .map_err(|e| match e.downcast_ref::<Interrupted>() {
-            // Stopped by the backend mid-batch: the last checkpoint is the
-            // previous iteration's, complete.
-            Some(i) if i.message.is_empty() => Interrupted {
-                signal: i.signal,
-                message: format!(
-                    "interrupted by {} during an iteration; {}",
-                    signal_name(i.signal),
-                    resume_hint(checkpoint)
-                ),
-            }
-            .into(),
-            _ => e,
-        })?;
+    let (st, why) =
+        exec.run_to_stop(resume)
+            .map_err(|e| match e.downcast_ref::<Interrupted>() {
+                // Stopped by the backend mid-batch: the last checkpoint is the
+                // previous iteration's, complete.
+                Some(i) if i.message.is_empty() => Interrupted {
+                    signal: i.signal,
+                    message: format!(
+                        "interrupted by {} during an iteration; {}",
+                        signal_name(i.signal),
+                        resume_hint(checkpoint)
+                    ),
+                }
+                .into(),
+                _ => e,
+            })?;
+    if let Stop::Signal(signal) = why {
+        // Stopped between iterations: the checkpoint is this state's.
+        return Err(Interrupted {
+            signal,
+            message: format!(
+                "interrupted by {} after iteration {}; {}",
+                signal_name(signal),
+                st.iteration(),
+                resume_hint(checkpoint)
+            ),
+        }
+        .into());
+    }
     Ok(Tuned::of(&st))
 }
