@@ -128,7 +128,7 @@ fn ensemble_json_round_trips_exactly_and_picks_by_index() {
     let err = |s: &str| format!("{:#}", Ensemble::pick(s).unwrap_err());
     assert!(err(&format!("{}:11", path.display())).contains("holds 11 scenarios (K = 0..10)"));
     assert!(err(&format!("{}:x", path.display())).contains("K must be a whole number"));
-    assert!(err("no-colon").contains("expected FILE:K"));
+    assert!(err("no-colon").contains("expected OUT:K or FILE:K"));
 }
 
 #[test]
