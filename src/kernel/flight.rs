@@ -179,6 +179,36 @@ fn finish<L: Lane>(fp: &FlightParams, st: &mut FlightLanes<L>) {
     st.flying = L::M::splat(false);
 }
 
+/// What the cascade computed in one step: the prefiltered references (as
+/// their distance to the raw ones) `q` = x, y, z, ψ; the errors `e` and
+/// their filtered rates `de` per channel x, y, z, φ, θ, ψ; the commands `u`
+/// = θ_d, φ_d, u_z, τφ, τθ, τψ.
+struct Cascade<L> {
+    q: [L; 4],
+    e: [L; 6],
+    de: [L; 6],
+    u: [L; 6],
+}
+
+/// What the plant is driven with over one step (the mixer's output and the
+/// step's payload, wind and drag).
+struct Drive<L> {
+    /// ω² commanded by the mixer, clamped.
+    omega_sq: [L; 4],
+    /// The rotors lag their command (`plant.motor_tau` > 0).
+    lag: bool,
+    /// Thrust and torques the rotors apply now.
+    u: [L; 4],
+    /// What the rotors are commanded: ω² without lag, ω with it.
+    omega_cmd: [L; 4],
+    inv_m: L,
+    inv_j: [L; 3],
+    air: Air,
+}
+
+/// One step of every flying lane, by phase: the envelope, `sense`, `cascade`,
+/// the command check, `drive`, the observer's sample, `integrate`,
+/// `accumulate` (the shader's `step` is the same phases in the same order).
 #[inline(always)]
 fn step<L: Lane, O: StepObserver, P: ControlSource<L>, const REALISM: bool>(
     fp: &FlightParams,
@@ -200,10 +230,38 @@ fn step<L: Lane, O: StepObserver, P: ControlSource<L>, const REALISM: bool>(
     if !st.flying.any() {
         return;
     }
-    // What the controller measures: the true x̃ ỹ z̃ φ θ ψ and ż, plus σ·n
-    // when there is sensor noise (the same n for every lane: one scenario).
     let noise = REALISM && fp.noise != 0;
-    let sensed: [L; 7] = if noise {
+    let sensed = sense(fp, &state, k, noise);
+    let psi_ctrl = if noise { sensed[5] - c(rpsi) } else { psi_rel };
+    let cmd = cascade(fp, ctl, g, st, &sensed, psi_ctrl);
+    // A command that is not finite (an overflow in a flight about to leave
+    // the envelope) ends the flight here, before it reaches the ω² clamp:
+    // WGSL leaves min/max of NaN to the implementation (docs/design.md §13).
+    let mut bad_cmd = L::M::splat(false);
+    for u in cmd.u {
+        bad_cmd = bad_cmd | u.non_finite();
+    }
+    let bad_cmd = st.flying & bad_cmd;
+    if bad_cmd.any() {
+        diverge(fp, st, bad_cmd, k);
+        if !st.flying.any() {
+            return;
+        }
+    }
+    let drive = drive::<L, REALISM>(fp, st, t, &cmd.u);
+    if O::ACTIVE {
+        sample(fp, obs, t, rpsi, &state, &cmd, &drive, st);
+    }
+    let d = integrate(fp, st, &state, &drive, k);
+    accumulate(fp, st, t, k, &cmd, &d, &state, psi_rel);
+    st.step = k + 1;
+}
+
+/// What the controller measures: the true x̃ ỹ z̃ φ θ ψ and ż, plus σ·n
+/// when there is sensor noise (the same n for every lane: one scenario).
+#[inline(always)]
+fn sense<L: Lane>(fp: &FlightParams, state: &[L; 12], k: u32, noise: bool) -> [L; 7] {
+    if noise {
         let n = |ch: usize| {
             c::<L>(o(
                 fp.noise_sigma[ch] * irwin_hall(fp.noise_seed, k, ch as u32)
@@ -215,9 +273,20 @@ fn step<L: Lane, O: StepObserver, P: ControlSource<L>, const REALISM: bool>(
         [
             state[0], state[1], state[2], state[3], state[4], state[5], state[8],
         ]
-    };
-    let psi_ctrl = if noise { sensed[5] - c(rpsi) } else { psi_rel };
-    // Prefilter (update, then use), as its distance to the raw reference.
+    }
+}
+
+/// The cascade on what was sensed: the prefilter (its state at the step's
+/// start), then x, y → θ_d, φ_d; z → u_z; φ, θ, ψ → torques.
+#[inline(always)]
+fn cascade<L: Lane, P: ControlSource<L>>(
+    fp: &FlightParams,
+    ctl: &P,
+    g: &[L; 12],
+    st: &FlightLanes<L>,
+    sensed: &[L; 7],
+    psi_ctrl: L,
+) -> Cascade<L> {
     let keep = c::<L>(fp.prefilter_keep);
     let qx = keep * st.pref[0];
     let qy = keep * st.pref[1];
@@ -243,29 +312,28 @@ fn step<L: Lane, O: StepObserver, P: ControlSource<L>, const REALISM: bool>(
     let epsi = qpsi - psi_ctrl;
     let depsi = n_filt * (epsi - st.filt[5]);
     let tau_psi = control(fp, ctl, g, 5, epsi, depsi, st.integ[5]);
-    let thrust = c::<L>(o(fp.mass_ctrl * fp.g)) + uz;
-    // A command that is not finite (an overflow in a flight about to leave
-    // the envelope) ends the flight here, before it reaches the ω² clamp:
-    // WGSL leaves min/max of NaN to the implementation (docs/design.md §13).
-    let bad_cmd = st.flying
-        & (theta_d.non_finite()
-            | phi_d.non_finite()
-            | uz.non_finite()
-            | tau_phi.non_finite()
-            | tau_theta.non_finite()
-            | tau_psi.non_finite());
-    if bad_cmd.any() {
-        diverge(fp, st, bad_cmd, k);
-        if !st.flying.any() {
-            return;
-        }
+    Cascade {
+        q: [qx, qy, qz, qpsi],
+        e: [ex, ey, ez, ephi, eth, epsi],
+        de: [dex, dey, dez, dephi, deth, depsi],
+        u: [theta_d, phi_d, uz, tau_phi, tau_theta, tau_psi],
     }
-    let live = st.flying;
+}
 
-    let omega_sq = omega_sq_command(fp, thrust, tau_phi, tau_theta, tau_psi);
+/// The mixer on the commands, the rotors (at their command, or lagging it),
+/// and the step's payload, wind and drag.
+#[inline(always)]
+fn drive<L: Lane, const REALISM: bool>(
+    fp: &FlightParams,
+    st: &FlightLanes<L>,
+    t: f32,
+    u: &[L; 6],
+) -> Drive<L> {
+    let thrust = c::<L>(o(fp.mass_ctrl * fp.g)) + u[2];
+    let omega_sq = omega_sq_command(fp, thrust, u[3], u[4], u[5]);
     let lag = REALISM && fp.inv_motor_tau != 0.0;
     // Without lag the rotors are at their command; with it, at their state.
-    let (u, omega_cmd) = if lag {
+    let (applied, omega_cmd) = if lag {
         let cmd = each_of(omega_sq, sqrt);
         (forces(fp, &each_of(st.rotor, |w| o(w * w))), cmd)
     } else {
@@ -273,7 +341,6 @@ fn step<L: Lane, O: StepObserver, P: ControlSource<L>, const REALISM: bool>(
     };
     let pay = t >= fp.t_payload;
     let inv_m_now = select(fp.inv_m, fp.inv_m_pay, pay);
-    let inv_m = c(inv_m_now);
     let air = if REALISM && fp.air != 0 {
         Air {
             on: true,
@@ -283,64 +350,106 @@ fn step<L: Lane, O: StepObserver, P: ControlSource<L>, const REALISM: bool>(
     } else {
         Air::NONE
     };
-    let inv_j = [
-        c(select(fp.inv_jx, fp.inv_jx_pay, pay)),
-        c(select(fp.inv_jy, fp.inv_jy_pay, pay)),
-        c(select(fp.inv_jz, fp.inv_jz_pay, pay)),
-    ];
-    if O::ACTIVE {
-        let raw = [
-            reference(fp, 0, t),
-            reference(fp, 1, t),
-            reference(fp, 2, t),
-            rpsi,
-        ];
-        let l0 = |v: L| v.lane(0);
-        let mut abs = state.map(l0);
-        abs[0] = raw[0] + abs[0];
-        abs[1] = raw[1] + abs[1];
-        abs[2] = raw[2] + abs[2];
-        obs.sample(&Sample {
-            t,
-            state: abs,
-            raw,
-            pref: [
-                raw[0] + l0(qx),
-                raw[1] + l0(qy),
-                raw[2] + l0(qz),
-                rpsi + l0(qpsi),
-            ],
-            phi_d: l0(phi_d),
-            theta_d: l0(theta_d),
-            e: [ex, ey, ez, ephi, eth, epsi].map(l0),
-            de: [dex, dey, dez, dephi, deth, depsi].map(l0),
-            integ: st.integ.map(l0),
-            u: [theta_d, phi_d, uz, tau_phi, tau_theta, tau_psi].map(l0),
-            applied: u.map(l0),
-            rotor: if lag {
-                st.rotor.map(l0)
-            } else {
-                omega_sq.map(|w| sqrt(w).lane(0))
-            },
-            wind: air.wind,
-        });
+    Drive {
+        omega_sq,
+        lag,
+        u: applied,
+        omega_cmd,
+        inv_m: c(inv_m_now),
+        inv_j: [
+            c(select(fp.inv_jx, fp.inv_jx_pay, pay)),
+            c(select(fp.inv_jy, fp.inv_jy_pay, pay)),
+            c(select(fp.inv_jz, fp.inv_jz_pay, pay)),
+        ],
+        air,
     }
-    let (mut next, rotor_next) = if lag {
-        rk4_lag(fp, &state, &st.rotor, &omega_cmd, inv_m, &inv_j, &air)
+}
+
+/// Lane 0's step for the observer (a recorded flight), in absolute coordinates.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn sample<L: Lane, O: StepObserver>(
+    fp: &FlightParams,
+    obs: &mut O,
+    t: f32,
+    rpsi: f32,
+    state: &[L; 12],
+    cmd: &Cascade<L>,
+    drive: &Drive<L>,
+    st: &FlightLanes<L>,
+) {
+    let raw = [
+        reference(fp, 0, t),
+        reference(fp, 1, t),
+        reference(fp, 2, t),
+        rpsi,
+    ];
+    let l0 = |v: L| v.lane(0);
+    let mut abs = state.map(l0);
+    abs[0] = raw[0] + abs[0];
+    abs[1] = raw[1] + abs[1];
+    abs[2] = raw[2] + abs[2];
+    let q = cmd.q.map(l0);
+    obs.sample(&Sample {
+        t,
+        state: abs,
+        raw,
+        pref: [raw[0] + q[0], raw[1] + q[1], raw[2] + q[2], rpsi + q[3]],
+        phi_d: l0(cmd.u[1]),
+        theta_d: l0(cmd.u[0]),
+        e: cmd.e.map(l0),
+        de: cmd.de.map(l0),
+        integ: st.integ.map(l0),
+        u: cmd.u.map(l0),
+        applied: drive.u.map(l0),
+        rotor: if drive.lag {
+            st.rotor.map(l0)
+        } else {
+            drive.omega_sq.map(|w| sqrt(w).lane(0))
+        },
+        wind: drive.air.wind,
+    });
+}
+
+/// One RK4 step with the input held, back in error coordinates; a lane whose
+/// result is not finite does not take it (it freezes at its last finite state
+/// and counts as diverged after this step — the step at which the envelope
+/// check would have found it — identically on every backend). Returns the
+/// step's reference increments x, y, z, ψ.
+#[inline(always)]
+fn integrate<L: Lane>(
+    fp: &FlightParams,
+    st: &mut FlightLanes<L>,
+    state: &[L; 12],
+    drive: &Drive<L>,
+    k: u32,
+) -> [f32; 4] {
+    let live = st.flying;
+    let (mut next, rotor_next) = if drive.lag {
+        rk4_lag(
+            fp,
+            state,
+            &st.rotor,
+            &drive.omega_cmd,
+            drive.inv_m,
+            &drive.inv_j,
+            &drive.air,
+        )
     } else {
-        (rk4(fp, &state, &u, inv_m, &inv_j, &air), st.rotor)
+        (
+            rk4(fp, state, &drive.u, drive.inv_m, &drive.inv_j, &drive.air),
+            st.rotor,
+        )
     };
-    let dx = reference_increment(fp, 0, k);
-    let dy = reference_increment(fp, 1, k);
-    let dz = reference_increment(fp, 2, k);
-    let dpsi = reference_increment(fp, 3, k);
-    next[0] = next[0] - c(dx);
-    next[1] = next[1] - c(dy);
-    next[2] = next[2] - c(dz);
-    // A step whose result is not finite is not taken: the flight freezes
-    // at its last finite state and counts as diverged after this step (the
-    // step at which the envelope check would have found it), identically on
-    // every backend.
+    let d = [
+        reference_increment(fp, 0, k),
+        reference_increment(fp, 1, k),
+        reference_increment(fp, 2, k),
+        reference_increment(fp, 3, k),
+    ];
+    next[0] = next[0] - c(d[0]);
+    next[1] = next[1] - c(d[1]);
+    next[2] = next[2] - c(d[2]);
     let mut bad_next = L::M::splat(false);
     for v in next.iter().chain(rotor_next.iter()) {
         bad_next = bad_next | v.non_finite();
@@ -351,30 +460,53 @@ fn step<L: Lane, O: StepObserver, P: ControlSource<L>, const REALISM: bool>(
     }
     let live = st.flying;
     st.rotor = each(|i| select(st.rotor[i], rotor_next[i], live));
-    let keep_if = |new: L, old: L| select(old, new, live);
-    st.rel_state = each(|i| keep_if(next[i], state[i]));
+    st.rel_state = each(|i| select(state[i], next[i], live));
+    d
+}
 
+/// The lanes still flying update their integrators, derivative filters and
+/// prefilter (forward Euler, from the step's start), and the ITAE against
+/// the raw reference (φ, θ against their commands), left rule, in blocks.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn accumulate<L: Lane>(
+    fp: &FlightParams,
+    st: &mut FlightLanes<L>,
+    t: f32,
+    k: u32,
+    cmd: &Cascade<L>,
+    d: &[f32; 4],
+    state: &[L; 12],
+    psi_rel: L,
+) {
+    let live = st.flying;
+    let keep_if = |new: L, old: L| select(old, new, live);
     let dt = c::<L>(fp.dt);
-    let es = [ex, ey, ez, ephi, eth, epsi];
+    let es = cmd.e;
     st.integ = each(|i| keep_if(st.integ[i] + dt * es[i], st.integ[i]));
     // f ← f + dt·ė with ė = N·(e − f) from above: forward Euler of f' = N(e − f),
     // exact at DC. o(ė) keeps Mesa from seeing f + dt·N·(e − f), a lerp shape it
     // turns into flrp (rounded differently on llvmpipe). z has no filter.
-    let des = [dex, dey, dez, dephi, deth, depsi];
+    let des = cmd.de;
     for i in [0, 1, 3, 4, 5] {
         st.filt[i] = keep_if(st.filt[i] + dt * o(des[i]), st.filt[i]);
     }
-    let prefs = [qx - c(dx), qy - c(dy), qz - c(dz), qpsi - c(dpsi)];
+    let q = cmd.q;
+    let prefs = [
+        q[0] - c(d[0]),
+        q[1] - c(d[1]),
+        q[2] - c(d[2]),
+        q[3] - c(d[3]),
+    ];
     st.pref = each(|i| keep_if(prefs[i], st.pref[i]));
 
-    // ITAE against the raw reference (φ, θ against their commands), left rule.
     let t_dt = c::<L>(o(t * fp.dt));
     let errs = [
         state[0],
         state[1],
         state[2],
-        phi_d - state[3],
-        theta_d - state[4],
+        cmd.u[1] - state[3],
+        cmd.u[0] - state[4],
         psi_rel,
     ];
     let block: [L; 6] = each(|i| st.block[i] + t_dt * errs[i].abs());
@@ -388,5 +520,4 @@ fn step<L: Lane, O: StepObserver, P: ControlSource<L>, const REALISM: bool>(
             st.block[i] = keep_if(block[i], st.block[i]);
         }
     }
-    st.step = k + 1;
 }
