@@ -522,6 +522,29 @@ fn finish(fp: ptr<function, FlightParams>, st: ptr<function, FlightState>) {
     (*st).cost = cost;
 }
 
+// Twin of kernel::flight::Cascade: prefiltered references q (x, y, z, ψ, as
+// their distance to the raw ones), errors e and rates de per channel, and
+// the commands u = θ_d, φ_d, u_z, τφ, τθ, τψ.
+struct Cascade {
+    q: vec4<f32>,
+    e: array<f32, 6>,
+    de: array<f32, 6>,
+    u: array<f32, 6>,
+}
+
+// Twin of kernel::flight::Drive (without ω², which only the CPU's recorded
+// sample reads).
+struct Drive {
+    lag: bool,
+    u: vec4<f32>,
+    omega_cmd: vec4<f32>,
+    inv_m: f32,
+    inv_j: vec3<f32>,
+    air: Air,
+}
+
+// One step, by phase, as kernel::flight::step: the envelope, sense, cascade,
+// the command check, drive, integrate, accumulate.
 fn step(fp: ptr<function, FlightParams>, g0: u32, st: ptr<function, FlightState>) {
     let k = (*st).step;
     let t = o(f32(k) * (*fp).dt);
@@ -533,10 +556,33 @@ fn step(fp: ptr<function, FlightParams>, g0: u32, st: ptr<function, FlightState>
         diverge(fp, st, k);
         return;
     }
-    // What the controller measures (twin of `sensed` in kernel::flight::step).
-    var sensed = array<f32, 7>(state[0], state[1], state[2], state[3], state[4], state[5], state[8]);
+    let noise = NOISE && (*fp).noise != 0u;
+    let sensed = sense(fp, state, k, noise);
     var psi_ctrl = psi_rel;
-    if (NOISE && (*fp).noise != 0u) {
+    if (noise) {
+        psi_ctrl = sensed[5] - rpsi;
+    }
+    let cmd = cascade(fp, g0, st, sensed, psi_ctrl);
+    // A non-finite command ends the flight before the ω² clamp (min/max of
+    // NaN is the implementation's; twin of kernel::flight::step).
+    if (non_finite(cmd.u[0]) || non_finite(cmd.u[1]) || non_finite(cmd.u[2]) || non_finite(cmd.u[3])
+        || non_finite(cmd.u[4]) || non_finite(cmd.u[5])) {
+        diverge(fp, st, k);
+        return;
+    }
+    let dr = drive(fp, st, t, cmd.u);
+    let d = integrate(fp, st, state, dr, k);
+    if ((*st).status != FLYING) {
+        return;
+    }
+    accumulate(fp, st, t, k, cmd, d, state, psi_rel);
+    (*st).step = k + 1u;
+}
+
+// What the controller measures (twin of kernel::flight::sense).
+fn sense(fp: ptr<function, FlightParams>, state: array<f32, 12>, k: u32, noise: bool) -> array<f32, 7> {
+    var sensed = array<f32, 7>(state[0], state[1], state[2], state[3], state[4], state[5], state[8]);
+    if (noise) {
         sensed[0] = o(state[0] + o((*fp).noise_sigma[0] * irwin_hall((*fp).noise_seed, k, 0u)));
         sensed[1] = o(state[1] + o((*fp).noise_sigma[1] * irwin_hall((*fp).noise_seed, k, 1u)));
         sensed[2] = o(state[2] + o((*fp).noise_sigma[2] * irwin_hall((*fp).noise_seed, k, 2u)));
@@ -544,8 +590,12 @@ fn step(fp: ptr<function, FlightParams>, g0: u32, st: ptr<function, FlightState>
         sensed[4] = o(state[4] + o((*fp).noise_sigma[4] * irwin_hall((*fp).noise_seed, k, 4u)));
         sensed[5] = o(state[5] + o((*fp).noise_sigma[5] * irwin_hall((*fp).noise_seed, k, 5u)));
         sensed[6] = o(state[8] + o((*fp).noise_sigma[6] * irwin_hall((*fp).noise_seed, k, 6u)));
-        psi_ctrl = sensed[5] - rpsi;
     }
+    return sensed;
+}
+
+// The cascade on what was sensed (twin of kernel::flight::cascade).
+fn cascade(fp: ptr<function, FlightParams>, g0: u32, st: ptr<function, FlightState>, sensed: array<f32, 7>, psi_ctrl: f32) -> Cascade {
     let keep = (*fp).prefilter_keep;
     let qx = keep * (*st).pref[0];
     let qy = keep * (*st).pref[1];
@@ -571,25 +621,28 @@ fn step(fp: ptr<function, FlightParams>, g0: u32, st: ptr<function, FlightState>
     let epsi = qpsi - psi_ctrl;
     let depsi = n_filt * (epsi - (*st).filt[5]);
     let tau_psi = control(fp, g0, 5u, epsi, depsi, (*st).integ[5]);
-    let thrust = o((*fp).mass_ctrl * (*fp).g) + uz;
-    // A non-finite command ends the flight before the ω² clamp (min/max of
-    // NaN is the implementation's; twin of kernel::flight::step).
-    if (non_finite(theta_d) || non_finite(phi_d) || non_finite(uz) || non_finite(tau_phi)
-        || non_finite(tau_theta) || non_finite(tau_psi)) {
-        diverge(fp, st, k);
-        return;
-    }
+    return Cascade(
+        vec4<f32>(qx, qy, qz, qpsi),
+        array<f32, 6>(ex, ey, ez, ephi, eth, epsi),
+        array<f32, 6>(dex, dey, dez, dephi, deth, depsi),
+        array<f32, 6>(theta_d, phi_d, uz, tau_phi, tau_theta, tau_psi),
+    );
+}
 
-    let omega_sq = omega_sq_command(fp, thrust, tau_phi, tau_theta, tau_psi);
+// The mixer, the rotors, the step's payload, wind and drag (twin of
+// kernel::flight::drive).
+fn drive(fp: ptr<function, FlightParams>, st: ptr<function, FlightState>, t: f32, u: array<f32, 6>) -> Drive {
+    let thrust = o((*fp).mass_ctrl * (*fp).g) + u[2];
+    let omega_sq = omega_sq_command(fp, thrust, u[3], u[4], u[5]);
     let lag = LAG && (*fp).inv_motor_tau != 0.0f;
     // Without lag the rotors are at their command; with it, at their state.
-    var u: vec4<f32>;
+    var applied: vec4<f32>;
     var omega_cmd = omega_sq;
     if (lag) {
         omega_cmd = vec4<f32>(fsqrt(omega_sq.x), fsqrt(omega_sq.y), fsqrt(omega_sq.z), fsqrt(omega_sq.w));
-        u = forces(fp, square4((*st).rotor));
+        applied = forces(fp, square4((*st).rotor));
     } else {
-        u = forces(fp, omega_sq);
+        applied = forces(fp, omega_sq);
     }
     let pay = t >= (*fp).t_payload;
     let inv_m = select((*fp).inv_m, (*fp).inv_m_pay, pay);
@@ -602,24 +655,32 @@ fn step(fp: ptr<function, FlightParams>, g0: u32, st: ptr<function, FlightState>
     if (AIR && (*fp).air != 0u) {
         air = Air(true, vec3<f32>(wind(fp, 0u, t), wind(fp, 1u, t), wind(fp, 2u, t)), o((*fp).drag_translational * inv_m));
     }
+    return Drive(lag, applied, omega_cmd, inv_m, inv_j, air);
+}
+
+// One RK4 step with the input held, back in error coordinates; a result that
+// is not finite is not taken: the flight freezes at its last finite state,
+// diverged after this step (twin of kernel::flight::integrate). Returns the
+// step's reference increments x, y, z, ψ.
+fn integrate(fp: ptr<function, FlightParams>, st: ptr<function, FlightState>, state: array<f32, 12>, dr: Drive, k: u32) -> vec4<f32> {
     var next: array<f32, 12>;
     var rotor_next = (*st).rotor;
-    if (lag) {
-        let both = rk4_lag(fp, state, (*st).rotor, omega_cmd, inv_m, inv_j, air);
+    if (dr.lag) {
+        let both = rk4_lag(fp, state, (*st).rotor, dr.omega_cmd, dr.inv_m, dr.inv_j, dr.air);
         next = both.s;
         rotor_next = both.w;
     } else {
-        next = rk4(fp, state, u, inv_m, inv_j, air);
+        next = rk4(fp, state, dr.u, dr.inv_m, dr.inv_j, dr.air);
     }
-    let dx = reference_increment(fp, 0u, k);
-    let dy = reference_increment(fp, 1u, k);
-    let dz = reference_increment(fp, 2u, k);
-    let dpsi = reference_increment(fp, 3u, k);
-    next[0] = next[0] - dx;
-    next[1] = next[1] - dy;
-    next[2] = next[2] - dz;
-    // A step whose result is not finite is not taken: the flight freezes at
-    // its last finite state, diverged after this step (twin of the CPU's).
+    let d = vec4<f32>(
+        reference_increment(fp, 0u, k),
+        reference_increment(fp, 1u, k),
+        reference_increment(fp, 2u, k),
+        reference_increment(fp, 3u, k),
+    );
+    next[0] = next[0] - d.x;
+    next[1] = next[1] - d.y;
+    next[2] = next[2] - d.z;
     var bad_next = non_finite(rotor_next.x) || non_finite(rotor_next.y)
         || non_finite(rotor_next.z) || non_finite(rotor_next.w);
     bad_next = bad_next || non_finite(next[0]) || non_finite(next[1]) || non_finite(next[2]);
@@ -629,35 +690,40 @@ fn step(fp: ptr<function, FlightParams>, g0: u32, st: ptr<function, FlightState>
     if (bad_next) {
         diverge(fp, st, k + 1u);
         (*st).step = k + 1u;
-        return;
+        return d;
     }
     (*st).rotor = rotor_next;
     (*st).rel_state = next;
+    return d;
+}
 
+// Integrators, derivative filters, prefilter and the ITAE's block (twin of
+// kernel::flight::accumulate).
+fn accumulate(fp: ptr<function, FlightParams>, st: ptr<function, FlightState>, t: f32, k: u32, cmd: Cascade, d: vec4<f32>, state: array<f32, 12>, psi_rel: f32) {
     let dt = (*fp).dt;
-    (*st).integ[0] = (*st).integ[0] + dt * ex;
-    (*st).integ[1] = (*st).integ[1] + dt * ey;
-    (*st).integ[2] = (*st).integ[2] + dt * ez;
-    (*st).integ[3] = (*st).integ[3] + dt * ephi;
-    (*st).integ[4] = (*st).integ[4] + dt * eth;
-    (*st).integ[5] = (*st).integ[5] + dt * epsi;
+    (*st).integ[0] = (*st).integ[0] + dt * cmd.e[0];
+    (*st).integ[1] = (*st).integ[1] + dt * cmd.e[1];
+    (*st).integ[2] = (*st).integ[2] + dt * cmd.e[2];
+    (*st).integ[3] = (*st).integ[3] + dt * cmd.e[3];
+    (*st).integ[4] = (*st).integ[4] + dt * cmd.e[4];
+    (*st).integ[5] = (*st).integ[5] + dt * cmd.e[5];
     // f + dt * o(de), not f + dn * (e - f): Mesa turns that lerp shape into flrp.
-    (*st).filt[0] = (*st).filt[0] + dt * o(dex);
-    (*st).filt[1] = (*st).filt[1] + dt * o(dey);
-    (*st).filt[3] = (*st).filt[3] + dt * o(dephi);
-    (*st).filt[4] = (*st).filt[4] + dt * o(deth);
-    (*st).filt[5] = (*st).filt[5] + dt * o(depsi);
-    (*st).pref[0] = qx - dx;
-    (*st).pref[1] = qy - dy;
-    (*st).pref[2] = qz - dz;
-    (*st).pref[3] = qpsi - dpsi;
+    (*st).filt[0] = (*st).filt[0] + dt * o(cmd.de[0]);
+    (*st).filt[1] = (*st).filt[1] + dt * o(cmd.de[1]);
+    (*st).filt[3] = (*st).filt[3] + dt * o(cmd.de[3]);
+    (*st).filt[4] = (*st).filt[4] + dt * o(cmd.de[4]);
+    (*st).filt[5] = (*st).filt[5] + dt * o(cmd.de[5]);
+    (*st).pref[0] = cmd.q.x - d.x;
+    (*st).pref[1] = cmd.q.y - d.y;
+    (*st).pref[2] = cmd.q.z - d.z;
+    (*st).pref[3] = cmd.q.w - d.w;
 
     let t_dt = o(t * dt);
     (*st).block[0] = (*st).block[0] + t_dt * abs(state[0]);
     (*st).block[1] = (*st).block[1] + t_dt * abs(state[1]);
     (*st).block[2] = (*st).block[2] + t_dt * abs(state[2]);
-    (*st).block[3] = (*st).block[3] + t_dt * abs(phi_d - state[3]);
-    (*st).block[4] = (*st).block[4] + t_dt * abs(theta_d - state[4]);
+    (*st).block[3] = (*st).block[3] + t_dt * abs(cmd.u[1] - state[3]);
+    (*st).block[4] = (*st).block[4] + t_dt * abs(cmd.u[0] - state[4]);
     (*st).block[5] = (*st).block[5] + t_dt * abs(psi_rel);
     if ((k + 1u) % ITAE_BLOCK == 0u) {
         (*st).itae[0] = (*st).itae[0] + (*st).block[0];
@@ -673,7 +739,6 @@ fn step(fp: ptr<function, FlightParams>, g0: u32, st: ptr<function, FlightState>
         (*st).block[4] = 0.0f;
         (*st).block[5] = 0.0f;
     }
-    (*st).step = k + 1u;
 }
 
 @compute @workgroup_size(WORKGROUP_SIZE)
