@@ -114,13 +114,11 @@ pub fn run(a: TuneArgs) -> Result<()> {
         .clone()
         .unwrap_or_else(|| crate::fsutil::outdir::checkpoint(&a.out));
     if a.resume && !checkpoint.exists() {
-        if let Some(old) = a
-            .checkpoint
-            .is_none()
-            .then(|| crate::fsutil::outdir::old_checkpoint(&a.out))
-            .flatten()
-        {
-            return Err(bad(old));
+        // Only the default path can be an older output's.
+        if a.checkpoint.is_none() {
+            if let Some(old) = crate::fsutil::outdir::old_checkpoint(&a.out) {
+                return Err(bad(old));
+            }
         }
         return Err(bad(format!(
             "--resume: no checkpoint at {}",

@@ -124,6 +124,10 @@ impl Families {
     /// training data when kept (`data/{family}_data.csv`).
     pub fn write_dir(&self, dir: &Path) -> Result<()> {
         let controllers = outdir::folder(dir, outdir::CONTROLLERS)?;
+        let data_dir = match self.data {
+            Some(_) => Some(outdir::folder(dir, outdir::DATA)?),
+            None => None,
+        };
         for (f, fis) in self.fis.iter().enumerate() {
             let name = FAMILIES[f];
             fis_file::save(fis, &controllers.join(format!("{name}.fis")))?;
@@ -131,9 +135,9 @@ impl Families {
                 &controllers.join(format!("{name}.json")),
                 serde_json::to_string_pretty(fis)?.as_bytes(),
             )?;
-            if let Some(data) = &self.data {
+            if let (Some(data), Some(data_dir)) = (&self.data, &data_dir) {
                 write_atomic(
-                    &outdir::folder(dir, outdir::DATA)?.join(format!("{name}_data.csv")),
+                    &data_dir.join(format!("{name}_data.csv")),
                     data[f].to_csv(&["e", "de", "u"]).as_bytes(),
                 )?;
             }

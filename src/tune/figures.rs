@@ -14,8 +14,9 @@ use std::path::Path;
 
 /// Writes every figure of `o` into `out/figures/` and the convergence data
 /// they are drawn from into `out/data/`.
-pub fn write(out: &Path, cfg: &Config, o: &TuneRun) -> Result<()> {
+pub fn write(out: &Path, cfg: &Config, o: &TuneRun, swarms: &[Swarm]) -> Result<()> {
     let dir = &crate::fsutil::outdir::folder(out, crate::fsutil::outdir::FIGURES)?;
+    let data = &crate::fsutil::outdir::folder(out, crate::fsutil::outdir::DATA)?;
     let named: Vec<(&str, &Recorded)> = o
         .flights
         .iter()
@@ -59,8 +60,8 @@ pub fn write(out: &Path, cfg: &Config, o: &TuneRun) -> Result<()> {
             &series,
         )?;
     }
-    for sw in swarms(cfg, o) {
-        convergence(out, &sw)?;
+    for sw in swarms {
+        convergence(dir, data, sw)?;
     }
     if let Some(r) = &o.robust {
         if !r.holdout.is_empty() {
@@ -110,10 +111,10 @@ pub struct Swarm<'a> {
 
 /// Every swarm `o` ran, in the order they flew.
 pub fn swarms<'a>(cfg: &Config, o: &'a TuneRun) -> Vec<Swarm<'a>> {
-    let opt = cfg.tune.optimizer.name();
+    let opt = cfg.tune.optimizer;
     let swarm = |suffix: String, space: &str, what: &str, history| Swarm {
         suffix,
-        label: format!("{space} · {opt} · {what}"),
+        label: super::search::swarm_label(space, opt, what),
         history,
     };
     let mut out = vec![swarm(
@@ -145,7 +146,7 @@ pub fn swarms<'a>(cfg: &Config, o: &'a TuneRun) -> Vec<Swarm<'a>> {
 /// `figures/convergence{suffix}.png`: the best cost so far and the median
 /// (and mean) of the particles flown to the end, per iteration; and the
 /// same numbers as `data/convergence{suffix}.csv`.
-fn convergence(out: &Path, sw: &Swarm) -> Result<()> {
+fn convergence(figures: &Path, data: &Path, sw: &Swarm) -> Result<()> {
     let h = sw.history;
     let pruned = h.iter().any(|e| e.pruned.is_some());
     let of = |f: &dyn Fn(&HistoryEntry) -> Option<f64>| -> Vec<(f64, f64)> {
@@ -175,7 +176,6 @@ fn convergence(out: &Path, sw: &Swarm) -> Result<()> {
             thin: true,
         },
     ];
-    let figures = crate::fsutil::outdir::folder(out, crate::fsutil::outdir::FIGURES)?;
     convergence_chart(
         &figures.join(format!("convergence{}.png", sw.suffix)),
         &format!("Convergence: {}", sw.label),
@@ -195,7 +195,6 @@ fn convergence(out: &Path, sw: &Swarm) -> Result<()> {
             e.pruned.map(|p| p.to_string()).unwrap_or_default()
         );
     }
-    let data = crate::fsutil::outdir::folder(out, crate::fsutil::outdir::DATA)?;
     crate::fsutil::write_atomic(
         &data.join(format!("convergence{}.csv", sw.suffix)),
         csv.as_bytes(),

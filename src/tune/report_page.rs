@@ -1,6 +1,7 @@
 //! report.html of a tune output: table.md's tables and every figure of the
 //! run, in one self-contained page (`report::html`).
 
+use super::figures::Swarm;
 use crate::config::Config;
 use crate::report::html::{figure, page, Figure};
 use anyhow::Result;
@@ -27,14 +28,14 @@ const FIGURES: [(&str, &str); 8] = [
 const HOLDOUT: (&str, &str) = ("holdout_cost.png", "held-out weighted ITAE per controller");
 
 /// The captioned figures of `out/figures/` present now: [`FIGURES`], one
-/// convergence figure per swarm of `swarms` (file suffix, label), then
+/// convergence figure per swarm of `swarms`, then
 /// [`HOLDOUT`].
-pub fn figures(out: &Path, swarms: &[(String, String)]) -> Result<Vec<Figure>> {
+pub fn figures(out: &Path, swarms: &[Swarm]) -> Result<Vec<Figure>> {
     let dir = out.join(crate::fsutil::outdir::FIGURES);
-    let convergence = swarms.iter().map(|(suffix, label)| {
+    let convergence = swarms.iter().map(|s| {
         (
-            format!("convergence{suffix}.png"),
-            format!("convergence of the swarm {label}"),
+            format!("convergence{}.png", s.suffix),
+            format!("convergence of the swarm {}", s.label),
         )
     });
     FIGURES
@@ -51,7 +52,7 @@ pub fn figures(out: &Path, swarms: &[(String, String)]) -> Result<Vec<Figure>> {
 }
 
 /// Writes `dir/report.html` from the run's table.md and figures.
-pub fn write(dir: &Path, cfg: &Config, table_md: &str, swarms: &[(String, String)]) -> Result<()> {
+pub fn write(dir: &Path, cfg: &Config, table_md: &str, swarms: &[Swarm]) -> Result<()> {
     let swarm = match cfg.tune.optimizer {
         crate::config::OptimizerKind::Pso => format!(
             "PSO, {} particles × {} iterations",

@@ -482,7 +482,9 @@ pub fn write_all(dir: &Path, cfg: &Config, o: &TuneRun) -> Result<Results> {
     write_atomic(&dir.join("config.toml"), cfg.to_toml().as_bytes())?;
     let table = table_markdown(cfg, o, &results);
     write_atomic(&dir.join("table.md"), table.as_bytes())?;
-    super::figures::write(dir, cfg, o)?;
+    // Every swarm of the run, once: its figure and its place in the report.
+    let swarms = super::figures::swarms(cfg, o);
+    super::figures::write(dir, cfg, o, &swarms)?;
     if let Some(r) = &o.robust {
         let data = outdir::folder(dir, outdir::DATA)?;
         write_atomic(
@@ -491,10 +493,6 @@ pub fn write_all(dir: &Path, cfg: &Config, o: &TuneRun) -> Result<Results> {
         )?;
     }
     super::beyond_report::write(dir, cfg, &o.beyond, robust_spaces(o))?;
-    let swarms: Vec<(String, String)> = super::figures::swarms(cfg, o)
-        .into_iter()
-        .map(|s| (s.suffix, s.label))
-        .collect();
     super::report_page::write(dir, cfg, &table, &swarms)?;
     o.families.write_dir(dir)?;
     let controllers = outdir::folder(dir, outdir::CONTROLLERS)?;

@@ -106,13 +106,17 @@ impl Tuned {
     }
 }
 
-/// A run's name for people from its checkpoint id: the space, the
-/// optimiser and nominal or robust ("scaling · PSO · nominal",
+/// A swarm's name for people, on the console and in the report: the space,
+/// the optimiser and nominal or robust ("scaling · PSO · nominal",
 /// "pid · CMA-ES · robust on 64 scenarios").
+pub fn swarm_label(space: &str, opt: OptimizerKind, what: &str) -> String {
+    format!("{space} · {} · {what}", opt.name())
+}
+
+/// [`swarm_label`] from a run's checkpoint id.
 fn run_name(space: &str, opt: OptimizerKind) -> String {
     let space = space.trim_end_matches(" with cmaes");
     let kind = space.split_whitespace().next().unwrap_or(space);
-    let opt = opt.name();
     let what = match space.split(" on ").nth(1) {
         Some(rest) => format!(
             "robust on {}",
@@ -120,7 +124,7 @@ fn run_name(space: &str, opt: OptimizerKind) -> String {
         ),
         None => "nominal".to_string(),
     };
-    format!("{kind} · {opt} · {what}")
+    swarm_label(kind, opt, &what)
 }
 
 /// One optimiser run to the end (`tune.optimizer`), from its checkpoint
