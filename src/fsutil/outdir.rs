@@ -8,13 +8,14 @@
 //!   results.json  table.md  report.html  config.toml  run.json  …
 //!   figures/      every PNG (responses, payload, convergence, held-out)
 //!   controllers/  the ANFIS as MATLAB .fis and JSON (trained, tuned)
-//!   data/         the training data (CSV)
+//!   data/         training data, convergence per swarm (CSV), ensemble.json
 //!   checkpoints/  one per swarm, what `tune --resume` continues from
 //! ```
 //!
 //! Readers look in the folder first and then at the top, where quadtune
 //! before this layout (or a person by hand) put the same file, so an older
-//! output directory still works as `--controllers` and `export --from`.
+//! output directory still works as `--fis-dir`, `export --from` and
+//! `simulate --from`.
 
 use anyhow::Result;
 use std::path::{Path, PathBuf};
@@ -23,7 +24,8 @@ use std::path::{Path, PathBuf};
 pub const FIGURES: &str = "figures";
 /// The ANFIS controllers as `.fis` and `.json`.
 pub const CONTROLLERS: &str = "controllers";
-/// The training data, one CSV per family.
+/// The training data (one CSV per family), each swarm's convergence, the
+/// drawn scenarios.
 pub const DATA: &str = "data";
 /// The swarms' checkpoints.
 pub const CHECKPOINTS: &str = "checkpoints";
