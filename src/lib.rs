@@ -20,20 +20,20 @@
 //! 6. [`controllers`] (the paper's four controllers and their training) and
 //!    [`report`] (tables, CSV, figures).
 //! 7. [`tune`]: the whole paper as a pipeline, and `verify`'s pipeline.
-//! 8. [`deploy`]: a tuned controller on its own, exported as C99 and JSON;
-//!    [`engine`]: the batch evaluator and the commands as functions, what
-//!    the Python package calls.
-//! 9. [`cli`]: the `quadtune` command line.
+//! 8. [`export`]: a tuned controller on its own, exported as C99, JSON and .fis.
+//! 9. [`engine`]: the one application layer — `simulate`, `tune`, the
+//!    batch evaluator — that the command line and the Python package call.
+//! 10. [`cli`]: the `quadtune` command line.
 pub mod anfis;
 pub mod backend;
 pub mod channels;
 pub mod cli;
 pub mod config;
 pub mod controllers;
-pub mod deploy;
 pub mod engine;
 pub mod ensemble;
 pub mod error;
+pub mod export;
 pub mod fsutil;
 pub mod kernel;
 pub mod limits;

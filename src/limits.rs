@@ -39,6 +39,9 @@ pub const MAX_CHECKPOINT_BYTES: u64 = 1 << 35;
 /// 176-byte final state the CPU backend collects and its 16-byte result,
 /// or the GPU's 416 bytes of buffers, with room for the host's copies.
 pub const BYTES_PER_FLIGHT: u64 = 640;
+/// Per drawn scenario held for a batch: its flight constants (the plant,
+/// the cascade's gains, four packed ANFIS) and its flight's buffers.
+pub const BYTES_PER_SCENARIO: u64 = 8 * 1024;
 /// Per particle and search dimension: position, velocity, personal best.
 pub const BYTES_PER_PARTICLE_DIM: u64 = 3 * 8;
 /// Per particle besides: three vectors' headers, costs, gains.

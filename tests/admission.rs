@@ -111,6 +111,25 @@ fn config_sizes_are_refused_with_the_field_named() {
         &quadtune(&["simulate", "--config", cfg.to_str().unwrap()]),
         "anfis.epochs is 99999999; at most 1000000",
     );
+    // The mining pool is a scenario count like the others: refused before
+    // the pool is drawn (it once aborted on a 672 GB allocation).
+    let out = dir.path().join("mined");
+    let cfg = write_config(
+        dir.path(),
+        "pool.toml",
+        "[ensemble]\ntraining = 4\nholdout = 4\nmining = { pool = 1000000000, add = 4, every = 2, cap = 16 }\n",
+    );
+    assert_bad_input(
+        &quadtune(&[
+            "tune",
+            "--config",
+            cfg.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]),
+        "ensemble.mining.pool is 1000000000; at most 65536 scenarios are allowed",
+    );
+    assert!(!out.exists(), "nothing may be written for bad input");
 }
 
 /// A controller directory whose FIS has a width 1/(2σ²) would overflow in

@@ -175,8 +175,24 @@ fn a_robust_run_is_identical_with_one_and_two_threads_and_reports_every_controll
     let h = &v["holdout"];
     // Every space of tune.spaces is tuned nominally and robustly, and all
     // nine controllers are validated.
-    assert_eq!(quadtune::tune::validate::CONTENDERS.len(), 9);
-    for c in quadtune::tune::validate::CONTENDERS {
+    let names = quadtune::tune::validate::contender_names();
+    assert_eq!(
+        names,
+        [
+            "PID",
+            "ANFIS",
+            "ANFIS+I",
+            "PSO-ANFIS+I (nominal)",
+            "PSO-ANFIS+I (robust)",
+            "PSO-PID (nominal)",
+            "PSO-PID (robust)",
+            "PSO-ANFIS (nominal)",
+            "PSO-ANFIS (robust)"
+        ]
+    );
+    assert_eq!(h.as_object().unwrap().len(), names.len());
+    for c in &names {
+        let c = c.as_str();
         for ch in ["x", "y", "z", "psi", "cost"] {
             let s = &h[c][ch];
             let (m, p, x) = (s["median"].as_f64(), s["p90"].as_f64(), s["max"].as_f64());

@@ -388,10 +388,13 @@ fn a_seeded_pso_run_is_identical_on_both_backends() {
     let a = tune::run(&cfg, &mut CpuBackend::new(2).unwrap(), &none, &mut []).unwrap();
     let b = tune::run(&cfg, &mut g, &none, &mut []).unwrap();
     assert_eq!(
-        a.best_gains.map(f32::to_bits),
-        b.best_gains.map(f32::to_bits)
+        a.best_gains().map(f32::to_bits),
+        b.best_gains().map(f32::to_bits)
     );
-    assert_eq!(a.state.best_cost.to_bits(), b.state.best_cost.to_bits());
+    assert_eq!(
+        a.paper().state.best_cost.to_bits(),
+        b.paper().state.best_cost.to_bits()
+    );
     assert!(
         results::Results::new(&cfg, &a).to_json().unwrap()
             == results::Results::new(&cfg, &b).to_json().unwrap(),

@@ -15,7 +15,8 @@ const LAYERS: &[&[&str]] = &[
     &["sim", "backend"],
     &["controllers", "report"],
     &["tune"],
-    &["deploy", "engine"],
+    &["export"],
+    &["engine"],
     &["cli"],
 ];
 
@@ -286,4 +287,34 @@ fn no_two_files_import_each_other_in_a_circle() {
     let flight = src().join("kernel/flight.rs");
     assert!(t.edges[&flight].contains(&src().join("kernel/params.rs")));
     assert!(t.edges[&src().join("tune/search.rs")].contains(&src().join("swarm/executor.rs")));
+}
+
+/// The Python package is a front end like the CLI: it reaches the library
+/// through `engine` alone (what it needs is re-exported there).
+#[test]
+fn the_python_package_imports_nothing_below_the_engine() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("python/src");
+    let mut files = Vec::new();
+    rust_files(&dir, &mut files);
+    assert!(files.len() >= 5, "python/src read: {files:?}");
+    let mut seen = 0;
+    let mut wrong = Vec::new();
+    for file in &files {
+        for path in paths_after(&code(file), "quadtune::") {
+            seen += 1;
+            if path[0] != "engine" {
+                wrong.push(format!(
+                    "{}: quadtune::{}",
+                    file.strip_prefix(&dir).unwrap().display(),
+                    path.join("::")
+                ));
+            }
+        }
+    }
+    assert!(seen > 10, "the scan found only {seen} quadtune:: paths");
+    assert!(
+        wrong.is_empty(),
+        "python/src imports below the engine:\n{}",
+        wrong.join("\n")
+    );
 }

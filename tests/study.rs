@@ -280,6 +280,22 @@ fn shards_merge_into_the_unsharded_study_byte_for_byte() {
     for f in ["study.json", "study.md", "study_convergence.png"] {
         assert!(read(&whole.join(f)) == read(&merged.join(f)), "{f} differs");
     }
+    // The shards' directories alone: the run files record their study.
+    let bare = dir.path().join("bare");
+    let mut args: Vec<&str> = vec!["study", "--out", bare.to_str().unwrap(), "--merge"];
+    args.extend(shards.iter().map(|p| p.to_str().unwrap()));
+    assert_ok(
+        &Command::new(env!("CARGO_BIN_EXE_quadtune"))
+            .args(&args)
+            .output()
+            .unwrap(),
+    );
+    for f in ["study.json", "study.md", "study_convergence.png"] {
+        assert!(
+            read(&whole.join(f)) == read(&bare.join(f)),
+            "{f} differs (merged without --config)"
+        );
+    }
     // Slurm's array variables pick the same shard as --shard 1/3.
     let auto = dir.path().join("auto");
     let o = Command::new(env!("CARGO_BIN_EXE_quadtune"))
@@ -363,6 +379,14 @@ fn a_merge_refuses_missing_and_foreign_runs_and_resume_checks_them_too() {
         &["--merge", a.to_str().unwrap(), b.to_str().unwrap()],
     );
     assert_bad_input(&o, "belongs to another study configuration");
+    // Without --config the run files say which study they are: two studies
+    // are refused, naming a run of each.
+    let o = Command::new(env!("CARGO_BIN_EXE_quadtune"))
+        .args(["study", "--out", merged.to_str().unwrap(), "--merge"])
+        .args([a.to_str().unwrap(), b.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert_bad_input(&o, "are runs of different studies");
     // --resume does not trust it either.
     for e in std::fs::read_dir(b.join("runs")).unwrap() {
         let p = e.unwrap().path();

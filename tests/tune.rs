@@ -124,10 +124,10 @@ fn killed_during_iteration_3_then_resumed_gives_the_same_gains() {
     };
     let resumed = tune::run(&cfg, &mut CpuBackend::new(1).unwrap(), &again, &mut []).unwrap();
     assert_eq!(
-        resumed.best_gains.map(f32::to_bits),
-        whole.best_gains.map(f32::to_bits)
+        resumed.best_gains().map(f32::to_bits),
+        whole.best_gains().map(f32::to_bits)
     );
-    assert_eq!(resumed.state, whole.state);
+    assert_eq!(resumed.paper().state, whole.paper().state);
     let (r, w) = (
         results::Results::new(&cfg, &resumed).to_json().unwrap(),
         results::Results::new(&cfg, &whole).to_json().unwrap(),
@@ -311,7 +311,8 @@ fn a_particle_diverging_in_one_of_two_scenarios_counts_as_diverged() {
     }
     let o = tune::run(&cfg, &mut backend, &no_checkpoint(), &mut []).unwrap();
     assert_eq!(
-        o.state.history[0].diverged, 4,
+        o.paper().state.history[0].diverged,
+        4,
         "every particle fails the heavy scenario"
     );
 }

@@ -50,6 +50,6 @@ pub fn source(config: Option<&Bound<'_, PyAny>>, preset: Option<String>) -> PyRe
 pub fn load(
     source: &ConfigSource,
     overrides: &Overrides,
-) -> Result<quadtune::config::Config, Failure> {
+) -> Result<quadtune::engine::Config, Failure> {
     load_config(source, overrides).map_err(Failure::config)
 }

@@ -13,7 +13,7 @@
 
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
-use quadtune::error::BadInput;
+use quadtune::engine::BadInput;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
 pyo3::create_exception!(

@@ -3,20 +3,19 @@
 //! `quadtune tune` and `quadtune config`.
 
 use crate::config;
+use crate::conversions::Wrap;
 use crate::errors::{guard, Failure};
 use numpy::{IntoPyArray, PyArray1};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use quadtune::config::OptimizerKind;
-use quadtune::engine::spec::{space_kind, DeviceSpec, Overrides};
-use quadtune::error::bad;
-use quadtune::tune::overrides::TuneOverrides;
+use quadtune::engine::spec::{DeviceSpec, Overrides};
+use quadtune::engine::{self as engine, Controller, OptimizerKind, SpaceKind, TuneOverrides};
 use std::path::PathBuf;
 
 /// The embedded defaults, commented: every key with its unit and source.
 #[pyfunction]
 pub fn default_config() -> &'static str {
-    quadtune::config::DEFAULT_TOML
+    engine::DEFAULT_TOML
 }
 
 fn column<'py>(py: Python<'py>, v: impl Iterator<Item = f32>) -> Bound<'py, PyArray1<f64>> {
@@ -29,18 +28,17 @@ fn column<'py>(py: Python<'py>, v: impl Iterator<Item = f32>) -> Bound<'py, PyAr
 /// psi_ref` and their prefiltered values `x_filt`…, plus `metrics` per
 /// channel, `cost`, `status`, `controller`, `scenario`.
 #[pyfunction]
-#[pyo3(signature = (config=None, controller=None, point=None, space="scaling", scenario=None, *, preset=None))]
+#[pyo3(signature = (config=None, controller=None, point=None, space=Wrap(SpaceKind::Scaling), scenario=None, *, preset=None))]
 pub fn simulate<'py>(
     py: Python<'py>,
     config: Option<&Bound<'py, PyAny>>,
-    controller: Option<String>,
+    controller: Option<Wrap<Controller>>,
     point: Option<&Bound<'py, PyAny>>,
-    space: &str,
+    space: Wrap<SpaceKind>,
     scenario: Option<String>,
     preset: Option<String>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let source = config::source(config, preset)?;
-    let space = space_kind(space).map_err(Failure::from)?;
     let point = match point {
         Some(p) if !p.is_none() => {
             let v: Vec<f64> = py
@@ -56,13 +54,14 @@ pub fn simulate<'py>(
     let sim = py.detach(|| {
         guard(|| {
             let cfg = config::load(&source, &Overrides::default())?;
-            Ok(quadtune::engine::simulate::simulate(
-                &cfg,
-                controller.as_deref(),
-                point.as_deref(),
-                space,
-                scenario.as_deref(),
-            )?)
+            let req = engine::simulate::Request {
+                controller: controller.map(|c| c.0),
+                point: point.as_deref(),
+                space: Some(space.0),
+                scenario: scenario.as_deref(),
+                ..Default::default()
+            };
+            Ok(engine::simulate::simulate(&cfg, &req)?)
         })
     })?;
     let s = &sim.flight.samples;
@@ -82,7 +81,7 @@ pub fn simulate<'py>(
             column(py, s.iter().map(|x| x.rotor[i])),
         )?;
     }
-    for (i, axis) in quadtune::channels::REFERENCE_AXES.iter().enumerate() {
+    for (i, axis) in engine::REFERENCE_AXES.iter().enumerate() {
         out.set_item(
             format!("{axis}_ref"),
             column(py, s.iter().map(|x| x.raw[i])),
@@ -104,17 +103,9 @@ pub fn simulate<'py>(
     out.set_item("metrics", metrics)?;
     out.set_item("cost", sim.flight.last.cost as f64)?;
     out.set_item("status", sim.status())?;
-    out.set_item("controller", &sim.controller)?;
+    out.set_item("controller", sim.controller.key())?;
     out.set_item("scenario", &sim.scenario)?;
     Ok(out)
-}
-
-fn optimizer(s: &str) -> Result<OptimizerKind, Failure> {
-    match s {
-        "pso" => Ok(OptimizerKind::Pso),
-        "cmaes" => Ok(OptimizerKind::Cmaes),
-        _ => Err(bad(format!("unknown optimizer '{s}' (expected: pso, cmaes)")).into()),
-    }
 }
 
 /// The whole paper (`quadtune tune`): returns results.json's contents as a
@@ -134,8 +125,8 @@ pub fn tune<'py>(
     particles: Option<usize>,
     iterations: Option<usize>,
     seed: Option<u64>,
-    optimizer: Option<String>,
-    space: Option<Vec<String>>,
+    optimizer: Option<Wrap<OptimizerKind>>,
+    space: Option<Vec<Wrap<SpaceKind>>>,
     ensemble: Option<usize>,
     holdout: Option<usize>,
     _fan_out: Option<Py<PyAny>>,
@@ -146,13 +137,8 @@ pub fn tune<'py>(
         particles,
         iterations,
         seed,
-        optimizer: optimizer.as_deref().map(self::optimizer).transpose()?,
-        spaces: space
-            .unwrap_or_default()
-            .iter()
-            .map(|s| space_kind(s))
-            .collect::<anyhow::Result<Vec<_>>>()
-            .map_err(Failure::from)?,
+        optimizer: optimizer.map(|o| o.0),
+        spaces: space.unwrap_or_default().into_iter().map(|s| s.0).collect(),
         ensemble,
         holdout,
         prune: None,
@@ -163,16 +149,21 @@ pub fn tune<'py>(
             let mut cfg = config::load(&source, &Overrides::default())?;
             overrides.apply(&mut cfg);
             cfg.validate().map_err(Failure::config)?;
-            let backend = match _fan_out {
+            let mut backend = match _fan_out {
                 Some(f) => remote_backend(f, _backend_name.unwrap_or_else(|| "remote".into())),
                 None => device.open()?,
             };
-            Ok(quadtune::engine::run_tune::run_tune_on(
-                &cfg,
-                backend,
-                out.as_deref(),
-                log,
-            )?)
+            let mut logger = engine::LogObserver::new(std::io::stdout());
+            let mut observers: Vec<&mut dyn engine::Observer<dyn engine::SolverState>> = Vec::new();
+            if log {
+                observers.push(&mut logger);
+            }
+            let job = engine::tune::Job {
+                out: out.as_deref(),
+                ..Default::default()
+            };
+            let tuned = engine::tune::tune(&cfg, backend.as_mut(), &job, &mut observers)?;
+            Ok(tuned.results.to_json()?)
         })
     })?;
     py.import("json")?.call_method1("loads", (json,))
@@ -182,12 +173,12 @@ pub fn tune<'py>(
 /// of the scaling space (for python/benches/boundary.py: the same batch).
 #[pyfunction]
 pub fn _bench_points<'py>(py: Python<'py>, n: usize) -> PyResult<Bound<'py, numpy::PyArray2<f64>>> {
-    let flat: Vec<f64> = quadtune::backend::bench::bench_swarm(n, 7)
+    let flat: Vec<f64> = engine::bench_swarm(n, 7)
         .iter()
         .flatten()
         .map(|g| *g as f64)
         .collect();
-    let a = numpy::ndarray::Array2::from_shape_vec((n, quadtune::channels::SCALING_GAINS), flat)
+    let a = numpy::ndarray::Array2::from_shape_vec((n, engine::SCALING_GAINS), flat)
         .map_err(|e| pyo3::exceptions::PyValueError::new_err(e.to_string()))?;
     Ok(a.into_pyarray(py))
 }
@@ -195,9 +186,9 @@ pub fn _bench_points<'py>(py: Python<'py>, n: usize) -> PyResult<Bound<'py, nump
 /// A backend whose batches go to the Python callable `fan_out(scenarios:
 /// bytes, gains: bytes, controllers: bytes, full: bool) -> bytes` (the Ray
 /// driver), called with the GIL held.
-fn remote_backend(fan_out: Py<PyAny>, name: String) -> Box<dyn quadtune::backend::Backend + Send> {
+fn remote_backend(fan_out: Py<PyAny>, name: String) -> Box<dyn engine::Backend + Send> {
     use pyo3::types::PyBytes;
-    Box::new(quadtune::engine::remote::RemoteBackend::new(
+    Box::new(engine::remote::RemoteBackend::new(
         name,
         Box::new(move |b| {
             Python::attach(|py| -> PyResult<Vec<u8>> {
@@ -220,7 +211,7 @@ fn remote_backend(fan_out: Py<PyAny>, name: String) -> Box<dyn quadtune::backend
 /// A bare backend a worker flies encoded batches on (`quadtune.ray`).
 #[pyclass(module = "quadtune", frozen)]
 pub struct Backend {
-    inner: std::sync::Mutex<Option<Box<dyn quadtune::backend::Backend + Send>>>,
+    inner: std::sync::Mutex<Option<Box<dyn engine::Backend + Send>>>,
     name: String,
 }
 
@@ -263,13 +254,13 @@ impl Backend {
                 let b = g
                     .as_mut()
                     .ok_or_else(|| Failure::Input("this Backend is closed".into()))?;
-                let batch = quadtune::engine::remote::EncodedBatch {
+                let batch = engine::remote::EncodedBatch {
                     scenarios: &scenarios,
                     gains: &gains,
                     controllers: &controllers,
                     full,
                 };
-                Ok(quadtune::engine::remote::fly_encoded(b.as_mut(), &batch)?)
+                Ok(engine::remote::fly_encoded(b.as_mut(), &batch)?)
             })
         })?;
         Ok(pyo3::types::PyBytes::new(py, &out))
@@ -284,5 +275,5 @@ impl Backend {
 /// (bytes of one particle's gains, bytes of one particle's controller).
 #[pyfunction]
 pub fn _record_sizes() -> (usize, usize) {
-    quadtune::engine::remote::record_sizes()
+    engine::remote::record_sizes()
 }

@@ -5,6 +5,7 @@
 //! messages, and no Rust panic let through (see [`errors`]).
 
 mod config;
+mod conversions;
 mod errors;
 mod functions;
 mod points;

@@ -7,6 +7,7 @@
 //! global.
 
 use crate::config;
+use crate::conversions::Wrap;
 use crate::errors::{guard, Failure};
 use crate::points;
 use numpy::ndarray::{Array2, Array3};
@@ -14,10 +15,9 @@ use numpy::{IntoPyArray, PyArray1};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
-use quadtune::controllers::Families;
 use quadtune::engine::problem::{is_diverged, Flights};
-use quadtune::engine::spec::{space_kind, DeviceSpec, Overrides, ProblemSpec, ScenarioSet};
-use quadtune::error::bad_input;
+use quadtune::engine::spec::{DeviceSpec, Overrides, ProblemSpec, ScenarioSet};
+use quadtune::engine::{bad_input, Families, SpaceKind};
 use std::sync::{Mutex, MutexGuard};
 
 /// What never changes after construction: read without the lock.
@@ -118,13 +118,13 @@ fn closed() -> Failure {
 impl Problem {
     /// See `quadtune/__init__.pyi` for the documented signature.
     #[new]
-    #[pyo3(signature = (config=None, *, preset=None, space="scaling", device="auto", threads=None, adapter=None, ensemble=None, holdout=None, scenarios="training", aggregate=None, fis_dir=None))]
+    #[pyo3(signature = (config=None, *, preset=None, space=Wrap(SpaceKind::Scaling), device="auto", threads=None, adapter=None, ensemble=None, holdout=None, scenarios="training", aggregate=None, fis_dir=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
         config: Option<&Bound<'_, PyAny>>,
         preset: Option<String>,
-        space: &str,
+        space: Wrap<SpaceKind>,
         device: &str,
         threads: Option<usize>,
         adapter: Option<String>,
@@ -140,7 +140,7 @@ impl Problem {
             holdout,
             aggregate,
         };
-        let space = space_kind(space).map_err(Failure::from)?;
+        let space = space.0;
         let set: ScenarioSet = scenarios.parse().map_err(Failure::from)?;
         let device = DeviceSpec::of(device, threads, adapter, None);
         let spec = py.detach(|| {
@@ -451,7 +451,7 @@ pub fn _aggregate<'py>(
     diverged: numpy::PyReadonlyArray2<'py, bool>,
     diverged_value: Option<f64>,
 ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-    let agg: quadtune::config::Aggregate = aggregate
+    let agg: quadtune::engine::Aggregate = aggregate
         .parse()
         .map_err(|e| Failure::Input(format!("aggregate: {e}")))?;
     let (c, d) = (flight_cost.as_array(), diverged.as_array());
@@ -461,15 +461,15 @@ pub fn _aggregate<'py>(
         ));
     }
     let s = c.shape()[1];
-    let flights: Vec<quadtune::backend::FlightResult> = c
+    let flights: Vec<quadtune::engine::FlightResult> = c
         .iter()
         .zip(d.iter())
-        .map(|(&cost, &div)| quadtune::backend::FlightResult {
+        .map(|(&cost, &div)| quadtune::engine::FlightResult {
             cost: cost as f32,
             status: if div {
-                quadtune::kernel::flight::Status::Diverged as u32
+                quadtune::engine::Status::Diverged as u32
             } else {
-                quadtune::kernel::flight::Status::Finished as u32
+                quadtune::engine::Status::Finished as u32
             },
             step: 0,
             diverged_at: 0,
@@ -482,7 +482,7 @@ pub fn _aggregate<'py>(
 /// name, backend, device_type, pci_bus_id.
 #[pyfunction]
 pub fn _adapters(py: Python<'_>) -> PyResult<Vec<Bound<'_, PyDict>>> {
-    let list = py.detach(|| quadtune::backend::gpu::adapters(None));
+    let list = py.detach(|| quadtune::engine::adapters(None));
     list.iter()
         .enumerate()
         .map(|(i, a)| {

@@ -228,15 +228,19 @@ fn tune_phase(
     }
     // With `[ensemble]` on (e.g. `--preset robust`) the robust swarm's
     // problem: the paper's gains on the training ensemble.
+    let spec = crate::tune::SwarmSpec {
+        space: crate::config::SpaceKind::Scaling,
+        scenarios: if cfg.ensemble.training > 0 {
+            crate::tune::Scenarios::Robust(cfg.ensemble.training)
+        } else {
+            crate::tune::Scenarios::Nominal
+        },
+        optimizer: cfg.tune.optimizer,
+    };
     let params = if cfg.ensemble.training > 0 {
         let ens = crate::ensemble::sample::ensemble(cfg)?;
         let training = ens.of_split(crate::ensemble::Split::Training);
-        crate::tune::problem::scenario_params(
-            cfg,
-            fam,
-            crate::controllers::Controller::AnfisI,
-            &training,
-        )?
+        crate::tune::problem::scenario_params(cfg, fam, spec.controller(), &training)?
     } else {
         crate::tune::problem::tuning_scenarios(cfg, fam)?
     };
@@ -251,7 +255,7 @@ fn tune_phase(
         let st = crate::tune::search::swarm(
             &c,
             &mut p,
-            "bench --tune",
+            &spec,
             None,
             &crate::tune::RunOptions::default(),
             &mut [],

@@ -1,13 +1,15 @@
 //! `quadtune export`: a tuned controller as C99 source, a JSON parameter
-//! file or MATLAB .fis files (see `deploy`).
+//! file or MATLAB .fis files (see `crate::export`).
 
-use crate::deploy::{c_source, from_config, from_tune_output, params_file, Deployable, Selected};
+use crate::controllers::{Controller, Export};
+use crate::export::{c_source, from_config, from_tune_output, params_file, Selected};
 use crate::fsutil::{ensure_dir, write_atomic};
 use anyhow::Result;
 use std::path::PathBuf;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum Format {
+    // The catalogue's exports (controllers::Export), as `--format` spells them.
     /// quadtune_controller.h and .c (C99, no allocation, no libm).
     C,
     /// quadtune_controller.json: the parameter block with a version and checksum.
@@ -31,7 +33,7 @@ pub struct ExportArgs {
     pub fis_dir: Option<PathBuf>,
     /// Which controller.
     #[arg(long, value_enum, default_value = "pso-anfis-i")]
-    pub controller: Deployable,
+    pub controller: Controller,
     #[arg(long, value_enum, default_value = "c")]
     pub format: Format,
     /// Directory for the files (created if missing).
@@ -39,7 +41,27 @@ pub struct ExportArgs {
     pub out: PathBuf,
 }
 
+impl Format {
+    fn export(self) -> Export {
+        match self {
+            Format::C => Export::C,
+            Format::Json => Export::Json,
+            Format::Fis => Export::Fis,
+        }
+    }
+}
+
 pub fn run(a: ExportArgs) -> Result<()> {
+    if !a.controller.entry().exports.contains(&a.format.export()) {
+        let why = match a.format {
+            Format::Fis => "no ANFIS to write as .fis".to_string(),
+            other => format!("no {other:?} export"),
+        };
+        return Err(crate::error::bad(format!(
+            "{} has {why}",
+            a.controller.name()
+        )));
+    }
     let cfg = match &a.config {
         Some(p) => Some(crate::config::Config::load(p).map_err(crate::error::bad_input)?),
         None => None,
@@ -78,7 +100,7 @@ fn write(sel: &Selected, format: Format, out: &std::path::Path) -> Result<Vec<St
             Ok(vec!["quadtune_controller.json".into()])
         }
         Format::Fis => {
-            let fis = crate::deploy::source::scaled_fis(sel)?;
+            let fis = crate::export::source::scaled_fis(sel)?;
             let mut names = Vec::new();
             for (fam, f) in crate::channels::FAMILIES.iter().zip(fis) {
                 let name = format!("{fam}.fis");

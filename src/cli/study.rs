@@ -58,7 +58,7 @@ pub struct StudyArgs {
 }
 
 pub fn run(a: StudyArgs) -> Result<()> {
-    let cfg = a.config.load_with(|cfg| {
+    let overrides = |cfg: &mut crate::config::Config| {
         if !a.space.is_empty() {
             cfg.study.spaces = a.space.clone();
         }
@@ -74,7 +74,14 @@ pub fn run(a: StudyArgs) -> Result<()> {
         if let Some(p) = a.particles {
             cfg.pso.particles = p;
         }
-    })?;
+    };
+    // A merge without --config or --preset merges the study its run files
+    // record; with one, that study's runs (others are refused by fingerprint).
+    let cfg = if !a.merge.is_empty() && a.config.config.is_none() && a.config.preset.is_none() {
+        super::options::with_overrides(study::merged_config(&a.merge)?, overrides)?
+    } else {
+        a.config.load_with(overrides)?
+    };
     ensure_dir(&a.out)?;
     if !a.merge.is_empty() {
         let _lock = lock_dir(&a.out, "study --merge")?;

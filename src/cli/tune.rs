@@ -2,17 +2,15 @@
 
 use super::options::ConfigOpt;
 use super::output::out;
-use crate::error::bad;
-use crate::fsutil::{ensure_dir, lock_dir};
+use crate::engine;
 use crate::swarm::observer::{LogObserver, Observer, ProgressObserver};
 use crate::swarm::state::SolverState;
-use crate::tune::{self, results, RunOptions};
+use crate::tune::{self, results};
 use anyhow::Result;
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::sync::atomic::AtomicUsize;
 use std::sync::Arc;
-use std::time::Instant;
 
 #[derive(Debug, clap::Args)]
 pub struct TuneArgs {
@@ -95,9 +93,6 @@ pub fn run(a: TuneArgs) -> Result<()> {
     // The device before the directory: a bad --threads or --adapter leaves
     // nothing behind.
     let mut backend = a.device.backend()?;
-    ensure_dir(&a.out)?;
-    // One run per output directory: a second one is refused, naming the first.
-    let _lock = lock_dir(&a.out, "tune")?;
     out(&format!("device: {}\n", backend.describe()));
     let e = &cfg.ensemble;
     if e.is_on() {
@@ -109,26 +104,6 @@ pub fn run(a: TuneArgs) -> Result<()> {
             if e.stress { " and the stress set" } else { "" }
         ));
     }
-    let checkpoint = a
-        .checkpoint
-        .clone()
-        .unwrap_or_else(|| crate::fsutil::outdir::checkpoint(&a.out));
-    if a.resume && !checkpoint.exists() {
-        // Only the default path can be an older output's.
-        if a.checkpoint.is_none() {
-            if let Some(old) = crate::fsutil::outdir::old_checkpoint(&a.out) {
-                return Err(bad(old));
-            }
-        }
-        return Err(bad(format!(
-            "--resume: no checkpoint at {}",
-            checkpoint.display()
-        )));
-    }
-    if let Some(dir) = checkpoint.parent().filter(|d| !d.as_os_str().is_empty()) {
-        crate::fsutil::ensure_dir(dir)?;
-    }
-    let start = Instant::now();
     let mut log = LogObserver::new(std::io::stdout());
     let mut progress = ProgressObserver::new(cfg.optimizer_shape().1, 0);
     let mut observers: Vec<&mut dyn Observer<dyn SolverState>> = Vec::new();
@@ -138,39 +113,39 @@ pub fn run(a: TuneArgs) -> Result<()> {
     if std::io::stderr().is_terminal() {
         observers.push(&mut progress);
     }
-    let opts = RunOptions {
-        checkpoint: Some(checkpoint),
+    let job = engine::tune::Job {
+        out: Some(&a.out),
+        checkpoint: a.checkpoint.clone(),
         resume: a.resume,
         stop: Some(stop_on_signals()?),
     };
-    let run = tune::run(&cfg, backend.as_mut(), &opts, &mut observers).map_err(|e| {
-        if e.is::<crate::error::BadInput>() || e.is::<crate::error::Interrupted>() {
-            e
-        } else {
-            e.context("tuning failed")
-        }
-    })?;
-    let info = tune::run_info::write(&a.out, &cfg, &run, &backend.describe(), start)?;
-    let (results, total) = (&info.results, info.run.total_s);
+    let tuned = engine::tune::tune(&cfg, backend.as_mut(), &job, &mut observers)?;
+    let (run, results) = (&tuned.run, &tuned.results);
+    let info = tuned
+        .info
+        .as_ref()
+        .expect("a tune into a directory writes run.json");
+    let total = info.total_s;
     let t = &run.timings;
-    out(&results::table_markdown(&cfg, &run, results));
+    out(&results::table_markdown(&cfg, run, results));
     out(&format!(
         "\nswarm: {} flights of up to {} steps, {} particle-steps actually flown in {:.2} s ({:.2} M particle-steps/s); training {:.2} s; total {:.2} s\n",
-        run.evaluations,
+        run.paper().evaluations,
         cfg.steps(),
-        run.steps_flown,
+        run.paper().steps_flown,
         t.swarm_s,
-        info.run.particle_steps_per_s / 1e6,
+        info.particle_steps_per_s / 1e6,
         t.training_s,
         total,
     ));
-    if let Some(r) = run.robust.as_ref().filter(|r| r.evaluations > 0) {
+    let robust = run.swarm(crate::config::SpaceKind::Scaling, true);
+    if let Some(r) = robust.filter(|r| r.evaluations > 0) {
         out(&format!(
             "robust swarm: {} flights, {} particle-steps in {:.2} s ({:.2} M particle-steps/s); validation {:.2} s\n",
             r.evaluations,
             r.steps_flown,
-            t.robust_swarm_s,
-            r.steps_flown as f64 / t.robust_swarm_s.max(1e-9) / 1e6,
+            r.swarm_s,
+            r.steps_flown as f64 / r.swarm_s.max(1e-9) / 1e6,
             t.validation_s
         ));
     }

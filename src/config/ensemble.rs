@@ -112,6 +112,19 @@ impl MiningConfig {
         if !self.is_on() {
             return Ok(());
         }
+        // The pool is drawn and flown as one batch of scenarios: admitted
+        // like any other scenario count, before anything is allocated.
+        if self.pool > crate::limits::MAX_SCENARIOS {
+            bail!(
+                "ensemble.mining.pool is {}; at most {} scenarios are allowed",
+                self.pool,
+                crate::limits::MAX_SCENARIOS
+            );
+        }
+        crate::limits::admit_memory(
+            &format!("ensemble.mining.pool = {} scenarios", self.pool),
+            (self.pool as u64).saturating_mul(crate::limits::BYTES_PER_SCENARIO),
+        )?;
         if self.add == 0 || self.add > self.pool {
             bail!(
                 "ensemble.mining.add must be between 1 and the pool ({}), got {}",

@@ -20,6 +20,7 @@ pub mod disturbance;
 pub mod ensemble;
 pub mod flight;
 mod merge;
+pub mod optimizers;
 pub mod plant;
 pub mod reference;
 pub mod space;
@@ -32,9 +33,10 @@ pub use disturbance::{NoiseConfig, NoiseSigma, WindAxis, WindConfig, WindSine};
 pub use ensemble::EnsembleConfig;
 pub use flight::{AxisReference, EnvelopeConfig, PayloadConfig, ReferenceConfig, SimConfig};
 use merge::{conform, merge, one_line, toml_error};
+pub use optimizers::{OptimizerKind, OPTIMIZERS};
 pub use plant::{PlantConfig, TruthConfig};
 use serde::{Deserialize, Serialize};
-pub use space::{OptimizerKind, SpaceConfig, SpaceKind, StudyConfig};
+pub use space::{SpaceConfig, SpaceKind, StudyConfig};
 use std::path::Path;
 pub use tune::{ScenarioConfig, TuneConfig};
 
@@ -181,9 +183,10 @@ impl Config {
             crate::channels::SCALING_GAINS,
         )?;
         self.tune.validate()?;
-        if self.ensemble.mining.is_on() && self.tune.optimizer != OptimizerKind::Pso {
+        if self.ensemble.mining.is_on() && !self.tune.optimizer.entry().keeps_personal_bests {
             bail!(
-                "ensemble.mining needs tune.optimizer = \"pso\" (it re-scores the personal bests)"
+                "ensemble.mining needs an optimizer with personal bests to re-score, not tune.optimizer = \"{}\"",
+                self.tune.optimizer
             );
         }
         self.space.validate()?;
@@ -209,10 +212,7 @@ impl Config {
     /// [`Config::optimizer_shape`] in a `dim`-dimensional space (CMA-ES's
     /// default λ grows with the dimension).
     pub fn optimizer_shape_for(&self, dim: usize) -> (usize, usize) {
-        match self.tune.optimizer {
-            OptimizerKind::Pso => (self.pso.particles, self.pso.iterations),
-            OptimizerKind::Cmaes => (self.cmaes.lambda_for(dim), self.cmaes.iterations),
-        }
+        (self.tune.optimizer.entry().shape)(self, dim)
     }
 
     /// Number of RK4 steps in one flight.

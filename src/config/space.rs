@@ -1,29 +1,10 @@
-//! What is searched and how (docs/design.md §12): the search spaces, the optimisers,
+//! What is searched (docs/design.md §12): the search spaces,
 //! `[space]` (the bounds of the `pid` and `anfis` spaces) and `[study]` (the
 //! fair comparison of spaces × optimisers at equal budget).
 
+use super::OptimizerKind;
 use anyhow::{bail, Result};
 use serde::{Deserialize, Serialize};
-
-/// The optimiser `tune` runs.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
-#[serde(rename_all = "lowercase")]
-pub enum OptimizerKind {
-    /// The particle swarm (`[pso]`; paper §3.6).
-    Pso,
-    /// Hansen's CMA-ES (`[cmaes]`; docs/design.md §12).
-    Cmaes,
-}
-
-impl OptimizerKind {
-    /// The optimiser's name for people (console, report, figures).
-    pub fn name(self) -> &'static str {
-        match self {
-            OptimizerKind::Pso => "PSO",
-            OptimizerKind::Cmaes => "CMA-ES",
-        }
-    }
-}
 
 /// What a swarm searches (docs/design.md §12).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, clap::ValueEnum)]
@@ -49,15 +30,18 @@ impl SpaceKind {
             SpaceKind::Anfis => "anfis",
         }
     }
+}
 
-    /// The tuned controller's name in tables (PSO-… whatever the optimiser:
-    /// the paper's naming).
-    pub fn controller_name(self) -> &'static str {
-        match self {
-            SpaceKind::Scaling => "PSO-ANFIS+I",
-            SpaceKind::Pid => "PSO-PID",
-            SpaceKind::Anfis => "PSO-ANFIS",
-        }
+impl SpaceKind {
+    /// The space spelled `key`, or a one-line refusal listing the keys.
+    pub fn from_key(key: &str) -> Result<SpaceKind, String> {
+        SpaceKind::ALL
+            .into_iter()
+            .find(|k| k.key() == key)
+            .ok_or_else(|| {
+                let keys: Vec<&str> = SpaceKind::ALL.iter().map(|k| k.key()).collect();
+                format!("unknown space '{key}' (expected: {})", keys.join(", "))
+            })
     }
 }
 
@@ -142,7 +126,7 @@ impl Default for StudyConfig {
     fn default() -> Self {
         StudyConfig {
             spaces: SpaceKind::ALL.to_vec(),
-            optimizers: vec![OptimizerKind::Pso, OptimizerKind::Cmaes],
+            optimizers: OptimizerKind::ALL.to_vec(),
             seeds: 5,
             seed: 2020,
             flights: 2500,

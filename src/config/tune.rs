@@ -2,7 +2,8 @@
 //! optimiser and the search spaces, exact pruning.
 
 use super::finite;
-use super::space::{self, OptimizerKind, SpaceKind};
+use super::space::{self, SpaceKind};
+use super::OptimizerKind;
 use anyhow::{bail, Result};
 use serde::{Deserialize, Serialize};
 

@@ -1,7 +1,6 @@
-//! The engine as a library: what the Python package (`python/`) calls, one
-//! level above `tune`, beside `deploy`. Everything here goes through the
-//! code paths the command line uses, so a number from Python is the CLI's
-//! number, bit for bit.
+//! The one application layer, above `tune` and `export`: the command line
+//! and the Python package (`python/`) both call it, so a number from
+//! Python is the CLI's number, bit for bit.
 //!
 //! - [`spec`]: what a [`Problem`] is built from (a plain, serialisable value:
 //!   a pickled Python `Problem` is its spec, trained ANFIS included).
@@ -10,17 +9,33 @@
 //!   swarm's own aggregation.
 //! - [`points`]: a caller's rows checked against the space (finite, inside
 //!   the box) with messages that name the row and the coordinate.
-//! - [`simulate`]: one recorded flight of a controller or of a point.
-//! - [`run_tune`]: the whole of `quadtune tune`, optionally into a directory.
+//! - [`simulate`]: one recorded flight of a controller or of a point —
+//!   `quadtune simulate` and Python's `simulate`.
+//! - [`tune`]: the whole of `quadtune tune`, optionally into a directory —
+//!   the command and Python's `tune`.
 //! - [`remote`]: a backend whose batches fly on other machines (Ray), and
 //!   the worker's side of it.
 
 pub mod points;
 pub mod problem;
 pub mod remote;
-pub mod run_tune;
 pub mod simulate;
 pub mod spec;
+pub mod tune;
 
 pub use problem::Problem;
 pub use spec::{ConfigSource, DeviceSpec, ProblemSpec, ScenarioSet};
+
+// The types and constants a front end needs besides the engine's own, so
+// that the Python package imports nothing below this layer.
+pub use crate::backend::bench::bench_swarm;
+pub use crate::backend::gpu::adapters;
+pub use crate::backend::{Backend, FlightResult};
+pub use crate::channels::{REFERENCE_AXES, SCALING_GAINS};
+pub use crate::config::{Aggregate, Config, OptimizerKind, SpaceKind, DEFAULT_TOML};
+pub use crate::controllers::{Controller, Families};
+pub use crate::error::{bad, bad_input, BadInput};
+pub use crate::kernel::flight::Status;
+pub use crate::swarm::observer::{LogObserver, Observer};
+pub use crate::swarm::state::SolverState;
+pub use crate::tune::overrides::TuneOverrides;

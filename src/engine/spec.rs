@@ -97,14 +97,7 @@ impl std::str::FromStr for ScenarioSet {
 
 /// Parses a space name as the CLI spells it.
 pub fn space_kind(s: &str) -> Result<SpaceKind> {
-    SpaceKind::ALL
-        .into_iter()
-        .find(|k| k.key() == s)
-        .ok_or_else(|| {
-            bad(format!(
-                "unknown space '{s}' (expected: scaling, pid, anfis)"
-            ))
-        })
+    SpaceKind::from_key(s).map_err(bad)
 }
 
 /// Where the flights fly: `--device`, `--threads`, `--adapter`.

@@ -24,7 +24,7 @@ pub(crate) fn omega_sq_command<L: Lane>(
 }
 
 /// Ma⁻¹U before the rotor limits: ω₁² … ω₄² (rad²/s²), rotors 1–4 of
-/// eq. (13). Shared with the deployable controller (`deploy`).
+/// eq. (13). Shared with the deployable controller (`export`).
 #[inline(always)]
 pub fn omega_sq_demand<L: Lane>(
     fp: &FlightParams,

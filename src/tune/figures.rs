@@ -110,37 +110,15 @@ pub struct Swarm<'a> {
 }
 
 /// Every swarm `o` ran, in the order they flew.
-pub fn swarms<'a>(cfg: &Config, o: &'a TuneRun) -> Vec<Swarm<'a>> {
-    let opt = cfg.tune.optimizer;
-    let swarm = |suffix: String, space: &str, what: &str, history| Swarm {
-        suffix,
-        label: super::search::swarm_label(space, opt, what),
-        history,
-    };
-    let mut out = vec![swarm(
-        String::new(),
-        "scaling",
-        "nominal",
-        &o.state.history[..],
-    )];
-    for r in &o.beyond {
-        let k = r.space.kind.key();
-        out.push(swarm(format!("_{k}"), k, "nominal", &r.state.history));
-    }
-    if let Some(r) = &o.robust {
-        let what = format!(
-            "robust on {} scenarios",
-            r.ensemble.of_split(crate::ensemble::Split::Training).len()
-        );
-        if let Some(st) = &r.state {
-            out.push(swarm("_robust".into(), "scaling", &what, &st.history));
-        }
-        for s in &r.spaces {
-            let k = s.space.kind.key();
-            out.push(swarm(format!("_robust_{k}"), k, &what, &s.state.history));
-        }
-    }
-    out
+pub fn swarms(o: &TuneRun) -> Vec<Swarm<'_>> {
+    o.swarms
+        .iter()
+        .map(|s| Swarm {
+            suffix: s.spec.suffix(),
+            label: s.spec.label(),
+            history: &s.state.history,
+        })
+        .collect()
 }
 
 /// `figures/convergence{suffix}.png`: the best cost so far and the median

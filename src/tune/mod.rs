@@ -4,9 +4,11 @@
 //! PID, ANFIS, ANFIS+I and PSO-ANFIS+I → the payload test (Fig. 12).
 //!
 //! - [`problem`]: the tuning problem the swarm minimises; [`space`]: what it searches.
-//! - [`search`]: one optimiser run to the end (checkpoints, resume, signals).
-//! - [`beyond`]: the `pid` and `anfis` spaces tuned beside the paper's
-//!   ([`beyond_report`] reports them); [`study`]: the equal-budget study.
+//! - [`swarms`]: the swarms a run flies as values ([`SwarmSpec`]: space,
+//!   scenarios, optimiser), each flown by [`swarms::fly`];
+//!   [`search`]: one optimiser run to the end (checkpoints, resume, signals).
+//! - [`spaces_report`]: beyond.json, the spaces tuned beside the paper's;
+//!   [`study`]: the equal-budget study.
 //! - [`results`], [`summary`]: what a run writes (typed, computed once);
 //!   [`figures`]: its PNG figures; [`report_page`]: report.html;
 //!   [`run_info`]: run.json, and the whole output directory written at once.
@@ -20,8 +22,6 @@
 
 pub mod aggregate;
 pub mod bench;
-pub mod beyond;
-pub mod beyond_report;
 pub mod figures;
 pub mod overrides;
 pub mod problem;
@@ -31,13 +31,16 @@ pub mod results;
 pub mod run_info;
 pub mod search;
 pub mod space;
+pub mod spaces_report;
 pub mod study;
 pub mod summary;
+pub mod swarms;
 pub mod validate;
 pub mod verify;
 
-pub use search::{fingerprint, robust_checkpoint, sibling_checkpoint, RunOptions, Tuned};
+pub use search::{fingerprint, sibling_checkpoint, RunOptions, Tuned};
 pub use summary::gains_by_family;
+pub use swarms::{Scenarios, SwarmRun, SwarmSpec};
 
 use crate::backend::Backend;
 use crate::config::{Config, SpaceKind};
@@ -49,39 +52,30 @@ use crate::sim::record::{fly_recorded, Recorded};
 use crate::swarm::observer::Observer;
 use crate::swarm::state::SolverState;
 use anyhow::Result;
-use problem::TuneProblem;
-use search::swarm;
 use std::time::Instant;
 
 /// Seconds spent per phase (reported, never part of results.json).
 #[derive(Debug, Clone, Default, serde::Serialize)]
 pub struct Timings {
     pub training_s: f64,
+    /// The paper's swarm.
     pub swarm_s: f64,
     pub comparison_s: f64,
-    /// The robust swarm (0 without an ensemble).
+    /// The robust swarms and the ensemble's draw (0 without an ensemble).
     pub robust_swarm_s: f64,
     /// Held-out and stress flights.
     pub validation_s: f64,
 }
 
-/// The robust swarm's outcome and the flights on held-out and stress scenarios.
+/// The ensemble and every controller's flights on its held-out and stress
+/// scenarios (the robust swarms are among [`TuneRun::swarms`]).
 pub struct RobustRun {
-    /// The drawn scenarios (ensemble.json).
+    /// The drawn scenarios (ensemble.json), and the mined ones.
     pub ensemble: crate::ensemble::Ensemble,
-    /// The swarm on the training scenarios (None when `ensemble.training` is 0).
-    pub state: Option<Tuned>,
-    pub gains: Option<Gains>,
     /// Per contender, on the held-out set (with per-channel ITAE).
     pub holdout: Vec<validate::SetFlights>,
     /// Per contender, on the stress set.
     pub stress: Vec<validate::SetFlights>,
-    /// Particle-steps the robust swarm flew.
-    pub steps_flown: u64,
-    pub evaluations: usize,
-    /// The `pid` and `anfis` spaces of `tune.spaces` tuned on the same
-    /// training scenarios, in `tune.spaces` order.
-    pub spaces: Vec<beyond::RobustSpace>,
 }
 
 /// One controller's recorded flight and its Table 6 metrics, computed once.
@@ -96,36 +90,60 @@ pub struct ControllerFlight {
 /// Everything a tuning run produces.
 pub struct TuneRun {
     pub families: Families,
-    pub state: Tuned,
-    pub best_gains: Gains,
-    /// The four controllers' nominal flights, in `Controller::ALL` order.
+    /// Every swarm, in flight order ([`SwarmSpec::plan`]); the first is the paper's.
+    pub swarms: Vec<SwarmRun>,
+    /// Table 6's four controllers' nominal flights, in its column order.
     pub flights: Vec<ControllerFlight>,
     /// Payload test: (δ, the four controllers' flights).
     pub payload: Vec<(f64, Vec<ControllerFlight>)>,
-    /// Flights the swarm flew.
-    pub evaluations: usize,
-    /// Particle-steps the swarm actually flew (a diverged flight stops early).
-    pub steps_flown: u64,
     pub timings: Timings,
     /// With `[ensemble]` on.
     pub robust: Option<RobustRun>,
-    /// The other spaces of `tune.spaces`, tuned beside the paper's (docs/design.md §12).
-    pub beyond: Vec<beyond::SpaceRun>,
+}
+
+impl TuneRun {
+    /// The paper's swarm (scaling gains, nominal scenarios).
+    pub fn paper(&self) -> &SwarmRun {
+        self.swarms
+            .iter()
+            .find(|s| s.spec.is_paper())
+            .expect("every run flies the paper's swarm")
+    }
+
+    /// The paper's tuned scaling gains (PSO-ANFIS+I's).
+    pub fn best_gains(&self) -> Gains {
+        self.paper().gains
+    }
+
+    /// The swarm of `space`, nominal or robust, if the run flew it.
+    pub fn swarm(&self, space: SpaceKind, robust: bool) -> Option<&SwarmRun> {
+        self.swarms
+            .iter()
+            .find(|s| s.spec.space == space && s.spec.is_robust() == robust)
+    }
+
+    /// The swarms of the spaces beside the paper's, nominal or robust, in flight order.
+    pub fn others(&self, robust: bool) -> Vec<&SwarmRun> {
+        self.swarms
+            .iter()
+            .filter(|s| s.spec.space != SpaceKind::Scaling && s.spec.is_robust() == robust)
+            .collect()
+    }
 }
 
 /// The gains a controller flies with in the comparison.
 pub fn gains_for(c: Controller, best: &Gains) -> Gains {
-    match c {
-        Controller::PsoAnfisI => *best,
-        _ => UNIT_GAINS,
+    if c.entry().tuned_in == Some(SpaceKind::Scaling) {
+        *best
+    } else {
+        UNIT_GAINS
     }
 }
 
-/// Flies the four controllers on `cfg`'s scenario, recording every step.
+/// Flies Table 6's four controllers on `cfg`'s scenario, recording every step.
 pub fn fly_all(cfg: &Config, fam: &Families, best: &Gains) -> Result<Vec<ControllerFlight>> {
-    Controller::ALL
-        .iter()
-        .map(|&controller| {
+    Controller::table6()
+        .map(|controller| {
             let params = flight_params(cfg, controller, Some(fam))?;
             let flight = fly_recorded(&params, &gains_for(controller, best));
             let metrics = flight.metrics(cfg);
@@ -140,38 +158,34 @@ pub fn fly_all(cfg: &Config, fam: &Families, best: &Gains) -> Result<Vec<Control
 
 /// The pool scenarios the robust swarms mined, each once with every
 /// (space, iteration) that mined it, by pool index: ensemble.json's record.
-fn mined_scenarios(cfg: &Config, r: &RobustRun) -> Result<Vec<crate::ensemble::Scenario>> {
+fn mined_scenarios(cfg: &Config, swarms: &[SwarmRun]) -> Vec<crate::ensemble::Scenario> {
     use crate::ensemble::{sample, MinedBy, Split};
     let mut by_index: std::collections::BTreeMap<usize, Vec<MinedBy>> = Default::default();
-    let swarms = r
-        .state
-        .iter()
-        .map(|st| (SpaceKind::Scaling, st))
-        .chain(r.spaces.iter().map(|x| (x.space.kind, &x.state)));
-    for (kind, st) in swarms {
-        for m in &st.mined {
+    for sw in swarms.iter().filter(|s| s.spec.is_robust()) {
+        for m in &sw.state.mined {
             for &k in &m.scenarios {
                 by_index.entry(k).or_default().push(MinedBy {
-                    space: kind.key().to_string(),
+                    space: sw.spec.space.key().to_string(),
                     iteration: m.iteration,
                 });
             }
         }
     }
-    Ok(by_index
+    by_index
         .into_iter()
         .map(|(k, mined)| {
             let mut s = sample::draw(cfg, Split::Pool, k);
             s.mined = mined;
             s
         })
-        .collect())
+        .collect()
 }
 
-/// Runs the whole paper on `backend`. `observers` see the swarm after every
-/// iteration; the checkpoint (if any) is written after them. With
-/// `[ensemble]` on, the robust swarm follows (its checkpoint beside the
-/// nominal one, see [`robust_checkpoint`]) and then the validation flights.
+/// Runs the whole paper on `backend`: the ANFIS trained, every swarm of
+/// [`SwarmSpec::plan`] flown in order (observers see each after every
+/// iteration; its checkpoint, if any, is written after them, beside
+/// `opts.checkpoint` as [`SwarmSpec::checkpoint`] names it), Table 6 and
+/// the payload test, then with `[ensemble]` on the validation flights.
 pub fn run(
     cfg: &Config,
     backend: &mut dyn Backend,
@@ -185,89 +199,46 @@ pub fn run(
     let families = Families::train(cfg)?;
     let training_s = t0.elapsed().as_secs_f64();
 
-    let t1 = Instant::now();
+    let mut ensemble = cfg
+        .ensemble
+        .is_on()
+        .then(|| crate::ensemble::sample::ensemble(cfg))
+        .transpose()?;
+    let training: Vec<&crate::ensemble::Scenario> = ensemble
+        .as_ref()
+        .map(|e| e.of_split(crate::ensemble::Split::Training))
+        .unwrap_or_default();
     backend.set_stop(opts.stop.clone());
-    let space = format!("scaling ({} dimensions)", problem::DIMENSIONS);
-    let mut problem = TuneProblem::new(cfg, &families, backend)?;
-    let state = swarm(
-        cfg,
-        &mut problem,
-        &space,
-        opts.checkpoint.as_deref(),
-        opts,
-        observers,
-    )?;
-    let evaluations = problem.evaluations;
-    let steps_flown = problem.steps_flown;
-    let swarm_s = t1.elapsed().as_secs_f64();
-    let best_gains: Gains = std::array::from_fn(|i| state.best[i] as f32);
-
-    let mut extra = Vec::new();
-    for &kind in cfg.tune.spaces.iter().filter(|k| **k != SpaceKind::Scaling) {
-        extra.push(beyond::tune_space(
+    let mut swarms = Vec::new();
+    for spec in SwarmSpec::plan(cfg, training.len()) {
+        let sw = swarms::fly(
             cfg,
             &families,
-            kind,
+            spec,
+            &training,
             &mut *backend,
             opts,
             observers,
-        )?);
-    }
-
-    let t_robust = Instant::now();
-    let mut robust = None;
-    if cfg.ensemble.is_on() {
-        let ensemble = crate::ensemble::sample::ensemble(cfg)?;
-        let mut r = RobustRun {
-            ensemble,
-            state: None,
-            gains: None,
-            holdout: Vec::new(),
-            stress: Vec::new(),
-            steps_flown: 0,
-            evaluations: 0,
-            spaces: Vec::new(),
-        };
-        let training = r.ensemble.of_split(crate::ensemble::Split::Training);
-        if !training.is_empty() {
-            let params = problem::scenario_params(cfg, &families, Controller::AnfisI, &training)?;
-            let mut p = TuneProblem::on(params, cfg, &mut *backend).with_mining(
-                cfg,
-                &families,
-                Controller::AnfisI,
-            )?;
-            let checkpoint = opts.checkpoint.as_deref().map(robust_checkpoint);
-            let st = swarm(
-                cfg,
-                &mut p,
-                &format!("{space} on {} ensemble scenarios", training.len()),
-                checkpoint.as_deref(),
-                opts,
-                observers,
-            )?;
-            r.steps_flown = p.steps_flown;
-            r.evaluations = p.evaluations;
-            r.gains = Some(std::array::from_fn(|i| st.best[i] as f32));
-            r.state = Some(st);
-            for &kind in cfg.tune.spaces.iter().filter(|k| **k != SpaceKind::Scaling) {
-                r.spaces.push(beyond::tune_space_robust(
-                    cfg,
-                    &families,
-                    kind,
-                    &training,
-                    &mut *backend,
-                    opts,
-                    observers,
-                )?);
-            }
-            r.ensemble.scenarios.extend(mined_scenarios(cfg, &r)?);
-        }
-        robust = Some(r);
+        )?;
+        swarms.push(sw);
     }
     backend.set_stop(None);
-    let robust_swarm_s = t_robust.elapsed().as_secs_f64();
+    if let Some(e) = ensemble.as_mut() {
+        e.scenarios.extend(mined_scenarios(cfg, &swarms));
+    }
+    let swarm_s = swarms
+        .iter()
+        .find(|s| s.spec.is_paper())
+        .map_or(0.0, |s| s.swarm_s);
+    let robust_swarm_s = swarms
+        .iter()
+        .filter(|s| s.spec.is_robust())
+        .map(|s| s.swarm_s)
+        .sum();
 
     let t2 = Instant::now();
+    // The plan's first swarm is the paper's.
+    let best_gains = swarms[0].gains;
     let flights = fly_all(cfg, &families, &best_gains)?;
     let mut payload = Vec::new();
     for &delta in &cfg.tune.payload_test {
@@ -278,28 +249,27 @@ pub fn run(
     let comparison_s = t2.elapsed().as_secs_f64();
 
     let t3 = Instant::now();
-    if let Some(r) = robust.as_mut() {
-        let mut who = validate::contenders(&best_gains, r.gains.as_ref());
-        for x in &extra {
-            who.push(x.contender(false));
+    let robust = match ensemble {
+        None => None,
+        Some(ensemble) => {
+            let who = validate::contenders(&swarms);
+            let holdout = ensemble.of_split(crate::ensemble::Split::Holdout);
+            let holdout = validate::fly_set(cfg, &families, &mut *backend, &who, &holdout, true)?.0;
+            let stress = ensemble.of_split(crate::ensemble::Split::Stress);
+            let stress = validate::fly_set(cfg, &families, &mut *backend, &who, &stress, false)?.0;
+            Some(RobustRun {
+                ensemble,
+                holdout,
+                stress,
+            })
         }
-        for x in &r.spaces {
-            who.push(x.contender());
-        }
-        let holdout = r.ensemble.of_split(crate::ensemble::Split::Holdout);
-        r.holdout = validate::fly_set(cfg, &families, &mut *backend, &who, &holdout, true)?.0;
-        let stress = r.ensemble.of_split(crate::ensemble::Split::Stress);
-        r.stress = validate::fly_set(cfg, &families, &mut *backend, &who, &stress, false)?.0;
-    }
+    };
     let validation_s = t3.elapsed().as_secs_f64();
     Ok(TuneRun {
         families,
-        state,
-        best_gains,
+        swarms,
         flights,
         payload,
-        evaluations,
-        steps_flown,
         timings: Timings {
             training_s,
             swarm_s,
@@ -308,6 +278,5 @@ pub fn run(
             validation_s,
         },
         robust,
-        beyond: extra,
     })
 }

@@ -9,7 +9,7 @@ use super::validate::SetFlights;
 use super::{gains_by_family, ControllerFlight, TuneRun};
 use crate::anfis::fis_file;
 use crate::channels::{CHANNELS, FAMILIES};
-use crate::config::{Config, OptimizerKind};
+use crate::config::{Config, OptimizerKind, SpaceKind};
 use crate::controllers::{Controller, FamilyReport};
 use crate::ensemble::Split;
 use crate::fsutil::outdir;
@@ -121,10 +121,10 @@ pub struct Results {
     pub robust: Option<RobustSummary>,
     /// Controller → held-out spread (docs/design.md §11).
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub holdout: Option<BTreeMap<&'static str, HoldoutSummary>>,
+    pub holdout: Option<BTreeMap<String, HoldoutSummary>>,
     /// Stress case → controller → outcome (docs/design.md §11).
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub stress: Option<BTreeMap<String, BTreeMap<&'static str, StressSummary>>>,
+    pub stress: Option<BTreeMap<String, BTreeMap<String, StressSummary>>>,
 }
 
 /// Median, 90th percentile (both nearest rank) and maximum of a cost over
@@ -255,9 +255,9 @@ impl Results {
         Results {
             paper: "Housny, Chater & El Fadil, ASTESJ 5(5):526-535, 2020",
             table: metrics_table(&run.flights),
-            gains: tuned_gains(&run.best_gains),
-            best_cost: run.state.best_cost,
-            history: paper_history(&run.state.history),
+            gains: tuned_gains(&run.best_gains()),
+            best_cost: run.paper().state.best_cost,
+            history: paper_history(&run.paper().state.history),
             payload,
             payload_at_s: cfg.payload.at,
             training: run.families.reports.iter().map(Into::into).collect(),
@@ -265,21 +265,18 @@ impl Results {
                 particles: cfg.optimizer_shape().0,
                 iterations: cfg.optimizer_shape().1,
                 scenarios: cfg.tune.scenarios.len(),
-                flights: run.state.points * cfg.tune.scenarios.len(),
-                optimizer: (cfg.tune.optimizer == OptimizerKind::Cmaes).then_some("cmaes"),
+                flights: run.paper().flights,
+                optimizer: (cfg.tune.optimizer != OptimizerKind::PAPER)
+                    .then_some(cfg.tune.optimizer.key()),
             },
-            robust: run.robust.as_ref().and_then(|r| {
-                let (st, g) = (r.state.as_ref()?, r.gains.as_ref()?);
-                let n = r.ensemble.of_split(Split::Training).len();
-                Some(RobustSummary {
-                    gains: tuned_gains(g),
-                    best_cost: st.best_cost,
-                    history: paper_history(&st.history),
-                    scenarios: n,
-                    aggregate: cfg.cost.aggregate.to_string(),
-                    flights: st.points * n,
-                    mined: st.mined.clone(),
-                })
+            robust: run.swarm(SpaceKind::Scaling, true).map(|r| RobustSummary {
+                gains: tuned_gains(&r.gains),
+                best_cost: r.state.best_cost,
+                history: paper_history(&r.state.history),
+                scenarios: r.scenarios,
+                aggregate: cfg.cost.aggregate.to_string(),
+                flights: r.flights,
+                mined: r.state.mined.clone(),
             }),
             holdout: run
                 .robust
@@ -289,7 +286,7 @@ impl Results {
                     let held = r.ensemble.of_split(Split::Holdout);
                     r.holdout
                         .iter()
-                        .map(|f| (f.name, HoldoutSummary::of(f, &held)))
+                        .map(|f| (f.name.clone(), HoldoutSummary::of(f, &held)))
                         .collect()
                 }),
             stress: run
@@ -307,7 +304,7 @@ impl Results {
                                 .iter()
                                 .map(|f| {
                                     (
-                                        f.name,
+                                        f.name.clone(),
                                         StressSummary {
                                             cost: f.weighted[k].cost,
                                             diverged: f.weighted[k].status == Status::Diverged,
@@ -334,7 +331,7 @@ impl Results {
 
 /// table.md: Table 6 (ours, and the paper's), Table 5's analogue, the payload test.
 pub fn table_markdown(cfg: &Config, run: &TuneRun, results: &Results) -> String {
-    let names: Vec<&str> = Controller::ALL.iter().map(|c| c.name()).collect();
+    let names: Vec<&str> = Controller::table6().map(Controller::name).collect();
     // Table 6 compares the position channels.
     let xyz = &CHANNELS[..3];
     let mut s = String::from("# quadtune: the paper's Table 6, reproduced\n\n## Ours\n\n");
@@ -350,7 +347,7 @@ pub fn table_markdown(cfg: &Config, run: &TuneRun, results: &Results) -> String 
         }
     });
     s += "\n## Tuned scaling gains (Table 5's analogue)\n\n| family | Ge | Gd | Gu |\n|---|---|---|---|\n";
-    for (fam, g) in gains_by_family(&run.best_gains) {
+    for (fam, g) in gains_by_family(&run.best_gains()) {
         s += &format!("| {fam} | {:.4} | {:.4} | {:.4} |\n", g[0], g[1], g[2]);
     }
     s += &format!("\nBest cost (weighted ITAE): {:.6}\n", results.best_cost);
@@ -371,7 +368,7 @@ pub fn table_markdown(cfg: &Config, run: &TuneRun, results: &Results) -> String 
             }
         }
     }
-    s += &super::beyond_report::markdown(&run.beyond, robust_spaces(run), &run.flights);
+    s += &super::spaces_report::markdown(&run.others(false), &run.others(true), &run.flights);
     s += &robust_markdown(results);
     s
 }
@@ -443,7 +440,7 @@ fn robust_markdown(results: &Results) -> String {
             if let Some(per) = st.get(case) {
                 let cells: Vec<String> = names
                     .iter()
-                    .map(|n| per.get(n).map(|v| sci(v.cost as f64)).unwrap_or_default())
+                    .map(|n| per.get(*n).map(|v| sci(v.cost as f64)).unwrap_or_default())
                     .collect();
                 s += &format!("| {case} | {} |\n", cells.join(" | "));
             }
@@ -464,11 +461,11 @@ fn paper_history(h: &[HistoryEntry]) -> Vec<HistoryEntry> {
         .collect()
 }
 
-/// Contenders in `validate::contenders` order (the map sorts by name).
-fn sorted_contenders<'a, V>(m: &'a BTreeMap<&'static str, V>) -> Vec<(&'static str, &'a V)> {
-    super::validate::CONTENDERS
-        .iter()
-        .filter_map(|n| m.get_key_value(n).map(|(k, v)| (*k, v)))
+/// Contenders in report order ([`super::validate::contender_names`]; the map sorts by name).
+fn sorted_contenders<V>(m: &BTreeMap<String, V>) -> Vec<(&str, &V)> {
+    super::validate::contender_names()
+        .into_iter()
+        .filter_map(|n| m.get_key_value(&n).map(|(k, v)| (k.as_str(), v)))
         .collect()
 }
 
@@ -483,7 +480,7 @@ pub fn write_all(dir: &Path, cfg: &Config, o: &TuneRun) -> Result<Results> {
     let table = table_markdown(cfg, o, &results);
     write_atomic(&dir.join("table.md"), table.as_bytes())?;
     // Every swarm of the run, once: its figure and its place in the report.
-    let swarms = super::figures::swarms(cfg, o);
+    let swarms = super::figures::swarms(o);
     super::figures::write(dir, cfg, o, &swarms)?;
     if let Some(r) = &o.robust {
         let data = outdir::folder(dir, outdir::DATA)?;
@@ -492,12 +489,12 @@ pub fn write_all(dir: &Path, cfg: &Config, o: &TuneRun) -> Result<Results> {
             r.ensemble.to_json()?.as_bytes(),
         )?;
     }
-    super::beyond_report::write(dir, cfg, &o.beyond, robust_spaces(o))?;
+    super::spaces_report::write(dir, cfg, &o.others(false), &o.others(true))?;
     super::report_page::write(dir, cfg, &table, &swarms)?;
     o.families.write_dir(dir)?;
     let controllers = outdir::folder(dir, outdir::CONTROLLERS)?;
     for (f, fis) in o.families.fis.iter().enumerate() {
-        let g = &o.best_gains[3 * f..3 * f + 3];
+        let g = &o.best_gains()[3 * f..3 * f + 3];
         let tuned = fis.scaled(&[g[0] as f64, g[1] as f64], g[2] as f64)?;
         let name = FAMILIES[f];
         fis_file::save(&tuned, &controllers.join(format!("tuned_{name}.fis")))?;
@@ -507,12 +504,4 @@ pub fn write_all(dir: &Path, cfg: &Config, o: &TuneRun) -> Result<Results> {
         )?;
     }
     Ok(results)
-}
-
-/// The `pid` and `anfis` spaces' robust swarms of a run (none without `[ensemble]`).
-fn robust_spaces(o: &TuneRun) -> &[super::beyond::RobustSpace] {
-    o.robust
-        .as_ref()
-        .map(|r| r.spaces.as_slice())
-        .unwrap_or(&[])
 }

@@ -56,6 +56,7 @@ pub fn write(
 ) -> Result<Written> {
     let results = results::write_all(dir, cfg, run)?;
     let t = &run.timings;
+    let robust = run.swarm(crate::config::SpaceKind::Scaling, true);
     let info = RunInfo {
         device: device.to_string(),
         total_s: start.elapsed().as_secs_f64(),
@@ -64,12 +65,12 @@ pub fn write(
         comparison_s: t.comparison_s,
         robust_swarm_s: t.robust_swarm_s,
         validation_s: t.validation_s,
-        robust_flights: run.robust.as_ref().map_or(0, |r| r.evaluations),
-        robust_particle_steps: run.robust.as_ref().map_or(0, |r| r.steps_flown),
-        flights: run.evaluations,
+        robust_flights: robust.map_or(0, |r| r.evaluations),
+        robust_particle_steps: robust.map_or(0, |r| r.steps_flown),
+        flights: run.paper().evaluations,
         steps_per_flight: cfg.steps(),
-        particle_steps: run.steps_flown,
-        particle_steps_per_s: run.steps_flown as f64 / t.swarm_s.max(1e-9),
+        particle_steps: run.paper().steps_flown,
+        particle_steps_per_s: run.paper().steps_flown as f64 / t.swarm_s.max(1e-9),
     };
     write_atomic(&dir.join("run.json"), canonical_json(&info)?.as_bytes())?;
     Ok(Written { results, run: info })

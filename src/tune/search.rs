@@ -4,6 +4,7 @@
 //! beyond the paper and `study` all search through [`swarm`].
 
 use super::problem::TuneProblem;
+use super::swarms::SwarmSpec;
 use crate::config::{Config, OptimizerKind};
 use crate::error::{bad, bad_input, Interrupted};
 use crate::swarm::checkpoint::{self, CheckpointId, Checkpointer};
@@ -60,12 +61,6 @@ pub fn fingerprint(cfg: &Config) -> String {
     format!("{h:016x}")
 }
 
-/// The checkpoint of the robust swarm beside the nominal one's:
-/// `checkpoint.json` → `checkpoint_robust.json`.
-pub fn robust_checkpoint(path: &Path) -> PathBuf {
-    sibling_checkpoint(path, "robust")
-}
-
 /// `checkpoint.json` → `checkpoint_{suffix}.json`.
 pub fn sibling_checkpoint(path: &Path, suffix: &str) -> PathBuf {
     let stem = path
@@ -106,55 +101,34 @@ impl Tuned {
     }
 }
 
-/// A swarm's name for people, on the console and in the report: the space,
-/// the optimiser and nominal or robust ("scaling · PSO · nominal",
-/// "pid · CMA-ES · robust on 64 scenarios").
-pub fn swarm_label(space: &str, opt: OptimizerKind, what: &str) -> String {
-    format!("{space} · {} · {what}", opt.name())
-}
-
-/// [`swarm_label`] from a run's checkpoint id.
-fn run_name(space: &str, opt: OptimizerKind) -> String {
-    let space = space.trim_end_matches(" with cmaes");
-    let kind = space.split_whitespace().next().unwrap_or(space);
-    let what = match space.split(" on ").nth(1) {
-        Some(rest) => format!(
-            "robust on {}",
-            rest.replace(" ensemble scenarios", " scenarios")
-        ),
-        None => "nominal".to_string(),
-    };
-    swarm_label(kind, opt, &what)
-}
-
 /// One optimiser run to the end (`tune.optimizer`), from its checkpoint
 /// when resuming and it exists.
 pub fn swarm(
     cfg: &Config,
     problem: &mut TuneProblem,
-    space: &str,
+    spec: &SwarmSpec,
     checkpoint: Option<&Path>,
     opts: &RunOptions,
     observers: &mut [&mut dyn Observer<dyn SolverState>],
 ) -> Result<Tuned> {
-    match cfg.tune.optimizer {
+    // One arm per catalogued optimiser (config::optimizers).
+    match spec.optimizer {
         OptimizerKind::Pso => {
             let solver = Pso::new(cfg.pso.clone())?;
-            run_solver(&solver, cfg, problem, space, checkpoint, opts, observers)
+            solve(&solver, cfg, problem, spec, checkpoint, opts, observers)
         }
         OptimizerKind::Cmaes => {
             let solver = Cmaes::new(cfg.cmaes.clone()).map_err(bad_input)?;
-            let space = format!("{space} with cmaes");
-            run_solver(&solver, cfg, problem, &space, checkpoint, opts, observers)
+            solve(&solver, cfg, problem, spec, checkpoint, opts, observers)
         }
     }
 }
 
-fn run_solver<S: Solver>(
+fn solve<S: Solver>(
     solver: &S,
     cfg: &Config,
     problem: &mut TuneProblem,
-    space: &str,
+    spec: &SwarmSpec,
     checkpoint: Option<&Path>,
     opts: &RunOptions,
     observers: &mut [&mut dyn Observer<dyn SolverState>],
@@ -164,7 +138,7 @@ where
 {
     let id = CheckpointId {
         producer: format!("quadtune {}", env!("CARGO_PKG_VERSION")),
-        space: space.to_string(),
+        space: spec.checkpoint_id(problem.space.dim()),
         fingerprint: fingerprint(cfg),
     };
     let resume = match checkpoint {
@@ -183,7 +157,7 @@ where
         settings: solver.settings().clone(),
     });
     let mut shown = AnySolver(observers);
-    Observer::<S::State>::start(&mut shown, &run_name(space, cfg.tune.optimizer))?;
+    Observer::<S::State>::start(&mut shown, &spec.label())?;
     let mut exec = Executor::new(solver, problem).observe(&mut shown);
     if let Some(c) = checkpointer.as_mut() {
         exec = exec.observe(c);

@@ -39,7 +39,8 @@ pub struct Space {
     pub kind: SpaceKind,
     pub lower: Vec<f64>,
     pub upper: Vec<f64>,
-    /// The controller the flights are built for (its kernel modes).
+    /// The controller a point is (PSO-ANFIS+I, PSO-PID, PSO-ANFIS): the
+    /// flights are built for its kernel modes.
     pub controller: Controller,
     /// The scenario's controller: what `pid` scales and `anfis` reshapes.
     base: ParticleController,
@@ -60,7 +61,7 @@ impl Space {
             kind: SpaceKind::Scaling,
             lower: vec![cfg.tune.lower; SCALING_GAINS],
             upper: vec![cfg.tune.upper; SCALING_GAINS],
-            controller: Controller::AnfisI,
+            controller: Controller::tuned_in(SpaceKind::Scaling),
             base: ParticleController::default(),
             pid0: cfg.pid.channels().map(|g| [g.kp, g.ki, g.kd]),
             fis0: None,
@@ -73,10 +74,7 @@ impl Space {
         if kind == SpaceKind::Scaling {
             return Ok(Space::scaling(cfg));
         }
-        let controller = match kind {
-            SpaceKind::Pid => Controller::Pid,
-            _ => Controller::AnfisI,
-        };
+        let controller = Controller::tuned_in(kind);
         let base = ParticleController::of(&flight_params(cfg, controller, Some(fam))?);
         let pid0 = cfg.pid.channels().map(|g| [g.kp, g.ki, g.kd]);
         let sc = &cfg.space;

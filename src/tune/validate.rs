@@ -6,8 +6,9 @@
 //! not depend on the weights), so each scenario is flown once weighted and
 //! once per reported channel, all in the controller's one batch.
 
+use super::swarms::{Scenarios, SwarmRun, SwarmSpec};
 use crate::backend::{Backend, Batch, FlightResult};
-use crate::config::Config;
+use crate::config::{Config, SpaceKind};
 use crate::controllers::{Controller, Families};
 use crate::ensemble::Scenario;
 use crate::kernel::params::{FlightParams, Gains, UNIT_GAINS};
@@ -17,39 +18,34 @@ use anyhow::{bail, Result};
 /// index (x, y, z, ψ).
 pub const HOLDOUT_CHANNELS: [(&str, usize); 4] = [("x", 0), ("y", 1), ("z", 2), ("psi", 5)];
 
-/// Validation's controllers, in report order (results.json keys). The
-/// PSO-PID and PSO-ANFIS ones fly when `tune.spaces` tunes those spaces
-/// (robust: with `[ensemble]` training scenarios).
-pub const CONTENDERS: [&str; 9] = [
-    "PID",
-    "ANFIS",
-    "ANFIS+I",
-    "PSO-ANFIS+I (nominal)",
-    "PSO-ANFIS+I (robust)",
-    "PSO-PID (nominal)",
-    "PSO-PID (robust)",
-    "PSO-ANFIS (nominal)",
-    "PSO-ANFIS (robust)",
-];
+/// Validation's controllers in report order (results.json's keys): the
+/// untuned ones of Table 6, then per space its controller tuned nominally
+/// and robustly ("PSO-PID (nominal)", "PSO-PID (robust)").
+pub fn contender_names() -> Vec<String> {
+    let untuned = untuned().map(|c| c.name().to_string());
+    let tuned = SpaceKind::ALL.into_iter().flat_map(|space| {
+        [Scenarios::Nominal, Scenarios::Robust(1)].map(|scenarios| {
+            SwarmSpec {
+                space,
+                scenarios,
+                optimizer: crate::config::OptimizerKind::PAPER,
+            }
+            .results_key()
+        })
+    });
+    untuned.chain(tuned).collect()
+}
 
-/// The results.json key of space `kind`'s controller tuned nominally or robustly.
-pub fn space_contender(kind: crate::config::SpaceKind, robust: bool) -> &'static str {
-    use crate::config::SpaceKind::*;
-    match (kind, robust) {
-        (Scaling, false) => CONTENDERS[3],
-        (Scaling, true) => CONTENDERS[4],
-        (Pid, false) => CONTENDERS[5],
-        (Pid, true) => CONTENDERS[6],
-        (Anfis, false) => CONTENDERS[7],
-        (Anfis, true) => CONTENDERS[8],
-    }
+/// Table 6's controllers that nothing tunes (PID, ANFIS, ANFIS+I).
+fn untuned() -> impl Iterator<Item = Controller> {
+    Controller::table6().filter(|c| !c.is_tuned())
 }
 
 /// A controller as validation flies it.
 #[derive(Debug, Clone)]
 pub struct Contender {
-    /// results.json key: "PID", …, "PSO-ANFIS+I (nominal)", "PSO-ANFIS+I (robust)".
-    pub name: &'static str,
+    /// results.json key: "PID", …, "PSO-ANFIS+I (nominal)", "PSO-PID (robust)".
+    pub name: String,
     pub controller: Controller,
     pub gains: Gains,
     /// The PID gains and ANFIS flown in place of the scenario's (a point of
@@ -57,50 +53,26 @@ pub struct Contender {
     pub own: Option<crate::kernel::controller::ParticleController>,
 }
 
-/// Table 4's PID, the ANFIS, ANFIS+I, the nominal-tuned PSO-ANFIS+I and,
-/// when a robust swarm ran, the robust-tuned one.
-pub fn contenders(nominal: &Gains, robust: Option<&Gains>) -> Vec<Contender> {
-    let mut v = vec![
-        Contender {
-            name: CONTENDERS[0],
-            controller: Controller::Pid,
+/// Table 4's PID, the ANFIS and ANFIS+I, then every swarm's tuned
+/// controller: the paper's space's first (nominal, robust), then the others'.
+pub fn contenders(swarms: &[SwarmRun]) -> Vec<Contender> {
+    let mut tuned: Vec<&SwarmRun> = swarms.iter().collect();
+    tuned.sort_by_key(|s| s.spec.space != SpaceKind::Scaling);
+    untuned()
+        .map(|controller| Contender {
+            name: controller.name().to_string(),
+            controller,
             gains: UNIT_GAINS,
             own: None,
-        },
-        Contender {
-            name: CONTENDERS[1],
-            controller: Controller::Anfis,
-            gains: UNIT_GAINS,
-            own: None,
-        },
-        Contender {
-            name: CONTENDERS[2],
-            controller: Controller::AnfisI,
-            gains: UNIT_GAINS,
-            own: None,
-        },
-        Contender {
-            name: CONTENDERS[3],
-            controller: Controller::PsoAnfisI,
-            gains: *nominal,
-            own: None,
-        },
-    ];
-    if let Some(g) = robust {
-        v.push(Contender {
-            name: CONTENDERS[4],
-            controller: Controller::PsoAnfisI,
-            gains: *g,
-            own: None,
-        });
-    }
-    v
+        })
+        .chain(tuned.into_iter().map(SwarmRun::contender))
+        .collect()
 }
 
 /// One controller's flights on a set, per scenario.
 #[derive(Debug, Clone)]
 pub struct SetFlights {
-    pub name: &'static str,
+    pub name: String,
     /// The weighted flight (cost = weighted ITAE, or the divergence penalty).
     pub weighted: Vec<FlightResult>,
     /// Per scenario, the ITAE of x, y, z, ψ (penalty when diverged); empty
@@ -167,7 +139,7 @@ pub fn fly_set(
             Vec::new()
         };
         out.push(SetFlights {
-            name: c.name,
+            name: c.name.clone(),
             weighted: r[..n].to_vec(),
             channels,
         });

@@ -21,6 +21,7 @@
 use super::problem::{scenario_params, tuning_scenarios_of, TuneProblem};
 use super::search::{swarm, RunOptions};
 use super::space::Space;
+use super::swarms::{Scenarios, SwarmSpec};
 use crate::backend::{Backend, Batch};
 use crate::config::{Config, OptimizerKind, SpaceKind};
 use crate::controllers::Families;
@@ -159,14 +160,7 @@ pub struct Study {
 /// Where a study writes its runs.
 fn run_file(dir: &Path, space: SpaceKind, opt: OptimizerKind, seed: u64) -> PathBuf {
     dir.join("runs")
-        .join(format!("{space}-{}-{seed}.json", opt_key(opt)))
-}
-
-pub fn opt_key(o: OptimizerKind) -> &'static str {
-    match o {
-        OptimizerKind::Pso => "pso",
-        OptimizerKind::Cmaes => "cmaes",
-    }
+        .join(format!("{space}-{}-{seed}.json", opt.key()))
 }
 
 /// `cfg` for one run: the optimiser, the seed, and the length that spends
@@ -182,13 +176,9 @@ pub fn run_config(
     c.tune.optimizer = opt;
     c.pso.seed = seed;
     c.cmaes.seed = seed;
-    match opt {
-        OptimizerKind::Pso => c.pso.iterations = (budget / c.pso.particles).max(1),
-        OptimizerKind::Cmaes => {
-            super::beyond::cmaes_budget(&mut c, dim, budget);
-            c.cmaes.restarts = 0;
-        }
-    }
+    (opt.entry().fit_budget)(&mut c, dim, budget);
+    // A study's run is one search: CMA-ES without restarts.
+    c.cmaes.restarts = 0;
     c
 }
 
@@ -213,7 +203,7 @@ impl RunKey {
         format!(
             "{} × {} seed {}",
             self.space,
-            opt_key(self.optimizer),
+            self.optimizer.key(),
             self.seed
         )
     }
@@ -253,6 +243,10 @@ pub struct RunFile {
     pub producer: String,
     /// The study's configuration fingerprint (`tune::fingerprint`).
     pub fingerprint: String,
+    /// The study's whole configuration (`Config::to_toml`), so that the
+    /// runs of one study merge from their directories alone.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub config: Option<String>,
     pub run: StudyRun,
 }
 
@@ -293,7 +287,7 @@ pub fn read_run(file: &Path, key: &RunKey, fingerprint: &str) -> Result<StudyRun
             "{} holds run {} × {} seed {}, not {}",
             file.display(),
             r.space,
-            opt_key(r.optimizer),
+            r.optimizer.key(),
             r.seed,
             key.name()
         )));
@@ -374,16 +368,16 @@ pub fn run(
                 resume: opts.resume,
                 stop: opts.stop.clone(),
             };
-            let what = if robust {
-                format!(
-                    "{} on {} ensemble scenarios",
-                    space.describe(),
-                    scenarios.len()
-                )
-            } else {
-                space.describe()
+            let spec = SwarmSpec {
+                space: kind,
+                scenarios: if robust {
+                    Scenarios::Robust(scenarios.len())
+                } else {
+                    Scenarios::Nominal
+                },
+                optimizer: opt,
             };
-            let tuned = swarm(&rc, &mut problem, &what, Some(&ck), &run_opts, observers)?;
+            let tuned = swarm(&rc, &mut problem, &spec, Some(&ck), &run_opts, observers)?;
             let mut fly = |set: &[crate::kernel::params::FlightParams]| {
                 (!set.is_empty())
                     .then(|| fly_holdout(&mut *backend, &space, set, &tuned.best))
@@ -406,6 +400,7 @@ pub fn run(
             let kept = RunFile {
                 producer: producer(),
                 fingerprint: fingerprint.clone(),
+                config: Some(cfg.to_toml()),
                 run: r.clone(),
             };
             write_atomic(&file, canonical_json(&kept)?.as_bytes())?;
@@ -428,32 +423,89 @@ pub fn run(
     Ok((runs, timing))
 }
 
+/// The directories holding `runs/` for `--merge DIR…` (a shard's output
+/// directory, or its `runs/` itself), each checked to have one.
+fn runs_dirs(dirs: &[PathBuf]) -> Result<Vec<PathBuf>> {
+    dirs.iter()
+        .map(|d| {
+            let home = if d.file_name().is_some_and(|n| n == "runs") && !d.join("runs").is_dir() {
+                d.parent().map(Path::to_path_buf).unwrap_or_default()
+            } else {
+                d.clone()
+            };
+            if home.join("runs").is_dir() {
+                Ok(home)
+            } else {
+                Err(crate::error::bad(format!(
+                    "--merge {}: no runs/ directory there (a shard's --out, or its runs/)",
+                    d.display()
+                )))
+            }
+        })
+        .collect()
+}
+
+/// The configuration of the study whose runs `dirs` hold, read from the
+/// run files themselves: every run file there must be of one study (one
+/// fingerprint), so runs of different studies are refused, naming two.
+pub fn merged_config(dirs: &[PathBuf]) -> Result<Config> {
+    let mut files = Vec::new();
+    for d in runs_dirs(dirs)? {
+        let mut here: Vec<PathBuf> = std::fs::read_dir(d.join("runs"))
+            .with_context(|| format!("reading {}", d.join("runs").display()))
+            .map_err(crate::error::bad_input)?
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.extension().is_some_and(|x| x == "json"))
+            .collect();
+        here.sort();
+        files.extend(here);
+    }
+    let mut first: Option<(PathBuf, RunFile)> = None;
+    for file in files {
+        let text = std::fs::read_to_string(&file)
+            .with_context(|| format!("reading {}", file.display()))
+            .map_err(crate::error::bad_input)?;
+        let f: RunFile = serde_json::from_str(&text).map_err(|e| {
+            crate::error::bad(format!(
+                "{} is not a run file of this quadtune ({e})",
+                file.display()
+            ))
+        })?;
+        match &first {
+            None => first = Some((file, f)),
+            Some((a, fa)) if fa.fingerprint != f.fingerprint => {
+                return Err(crate::error::bad(format!(
+                    "{} and {} are runs of different studies (fingerprints {} and {}): merge each study on its own",
+                    a.display(),
+                    file.display(),
+                    fa.fingerprint,
+                    f.fingerprint
+                )))
+            }
+            Some(_) => {}
+        }
+    }
+    let Some((file, f)) = first else {
+        return Err(crate::error::bad(
+            "--merge: the directories hold no run files (runs/*.json)",
+        ));
+    };
+    let Some(text) = f.config else {
+        return Err(crate::error::bad(format!(
+            "{} does not record its study's configuration: pass the study's --config to merge it",
+            file.display()
+        )));
+    };
+    Config::from_toml_str(&text, &file.display().to_string()).map_err(crate::error::bad_input)
+}
+
 /// The runs of `cfg`'s study gathered from the `runs/` of each directory in
 /// `dirs` (a shard's output directory, or a `runs/` directory itself):
 /// every run present, from this configuration and version; a run found
 /// twice must be byte for byte the same file.
 pub fn gather(cfg: &Config, dirs: &[PathBuf]) -> Result<Vec<StudyRun>> {
     let fingerprint = super::fingerprint(cfg);
-    let runs_dirs: Vec<PathBuf> = dirs
-        .iter()
-        .map(|d| {
-            if d.join("runs").is_dir() {
-                d.clone()
-            } else if d.file_name().is_some_and(|n| n == "runs") && d.is_dir() {
-                d.parent().map(Path::to_path_buf).unwrap_or_default()
-            } else {
-                d.clone()
-            }
-        })
-        .collect();
-    for (d, orig) in runs_dirs.iter().zip(dirs) {
-        if !d.join("runs").is_dir() {
-            return Err(crate::error::bad(format!(
-                "--merge {}: no runs/ directory there (a shard's --out, or its runs/)",
-                orig.display()
-            )));
-        }
-    }
+    let runs_dirs = runs_dirs(dirs)?;
     let mut out = Vec::new();
     for key in plan(cfg) {
         let found: Vec<PathBuf> = runs_dirs
@@ -501,7 +553,7 @@ pub fn assemble(cfg: &Config, runs: &[StudyRun]) -> Result<Study> {
             space: kind,
             optimizer: opt,
             dimensions: chunk[0].best.len(),
-            controller: kind.controller_name(),
+            controller: crate::controllers::Controller::tuned_in(kind).name(),
             best_cost: OverSeeds::of(runs.iter().map(|r| r.best_cost)),
             holdout_median: robust
                 .then(|| OverSeeds::of(runs.iter().filter_map(|r| r.holdout.map(|h| h.median)))),

@@ -1,6 +1,6 @@
 //! study.md and study_convergence.png from a study's runs.
 
-use super::{opt_key, HeldOut, OverSeeds, Study, StudyRun};
+use super::{HeldOut, OverSeeds, Study, StudyRun};
 use crate::fsutil::{canonical_json, write_atomic};
 use crate::report::plots::{band_chart, Band};
 use anyhow::Result;
@@ -33,7 +33,7 @@ pub fn markdown(s: &Study) -> String {
             "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
             c.controller,
             c.space,
-            opt_key(c.optimizer),
+            c.optimizer.key(),
             c.dimensions,
             c.runs.len(),
             flights,
@@ -85,7 +85,7 @@ pub fn markdown(s: &Study) -> String {
         out += &format!(
             "| {} | {} | {} | [{}, {}] | {} | [{}, {}] | {d} of {} | {} [{lo}, {hi}] | {} |\n",
             c.controller,
-            opt_key(c.optimizer),
+            c.optimizer.key(),
             cost_cell(m.median),
             cost_cell(m.q1),
             cost_cell(m.q3),
@@ -110,7 +110,7 @@ pub fn write(dir: &Path, s: &Study) -> Result<()> {
     let names: Vec<String> = s
         .combinations
         .iter()
-        .map(|c| format!("{} ({})", c.space, opt_key(c.optimizer)))
+        .map(|c| format!("{} ({})", c.space, c.optimizer.key()))
         .collect();
     let bands: Vec<Band> = s
         .combinations

@@ -8,9 +8,10 @@ mod common;
 
 use common::{assert_bad_input, assert_ok, quadtune, read, small_config, tune_cmd};
 use quadtune::config::Config;
-use quadtune::deploy::closed_loop::{fly, Exchange};
-use quadtune::deploy::layout::{checksum, LAYOUT_VERSION, PARAMS_LEN};
-use quadtune::deploy::{from_tune_output, params_file, Cascade, Command, Deployable, Params};
+use quadtune::controllers::Controller;
+use quadtune::export::closed_loop::{fly, Exchange};
+use quadtune::export::layout::{checksum, LAYOUT_VERSION, PARAMS_LEN};
+use quadtune::export::{from_tune_output, params_file, Command, Onboard, Params};
 use quadtune::sim::record::fly_recorded;
 use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
@@ -42,8 +43,8 @@ fn noisy(cfg: &Config) -> Config {
     c
 }
 
-fn rust_loop(cfg: &Config, params: &Params) -> quadtune::deploy::closed_loop::LoopFlight {
-    let mut c = Cascade::new(params).unwrap();
+fn rust_loop(cfg: &Config, params: &Params) -> quadtune::export::closed_loop::LoopFlight {
+    let mut c = Onboard::new(params).unwrap();
     fly(cfg, &mut |m, r, dt| Ok(c.step(m, r, dt))).unwrap()
 }
 
@@ -142,22 +143,16 @@ fn run_c(exe: &Path, args: &[&str], steps: &[Exchange]) -> (Vec<u32>, String) {
 #[test]
 fn exported_c_is_bit_identical_to_the_rust_controller_over_a_noisy_30_s_flight() {
     for which in [
-        Deployable::Pid,
-        Deployable::AnfisI,
-        Deployable::PsoAnfisI,
-        Deployable::PsoPid,
-        Deployable::PsoAnfis,
+        Controller::Pid,
+        Controller::AnfisI,
+        Controller::PsoAnfisI,
+        Controller::PsoPid,
+        Controller::PsoAnfis,
     ] {
         let sel = from_tune_output(tuned(), which, None).unwrap();
         let flight = rust_loop(&noisy(&sel.cfg), &sel.params);
         assert_eq!(flight.steps.len(), 30_000);
-        let key = match which {
-            Deployable::Pid => "pid",
-            Deployable::AnfisI => "anfis-i",
-            Deployable::PsoAnfisI => "pso-anfis-i",
-            Deployable::PsoPid => "pso-pid",
-            _ => "pso-anfis",
-        };
+        let key = which.key();
         let (got, _) = run_c(&compiled(key), &[], &flight.steps);
         let want: Vec<u32> = flight
             .steps
@@ -215,10 +210,10 @@ impl Lockstep {
 #[test]
 fn the_rust_and_c_controllers_fly_the_tuned_itae_on_the_f64_plant() {
     for which in [
-        Deployable::Pid,
-        Deployable::PsoAnfisI,
-        Deployable::PsoPid,
-        Deployable::PsoAnfis,
+        Controller::Pid,
+        Controller::PsoAnfisI,
+        Controller::PsoPid,
+        Controller::PsoAnfis,
     ] {
         let sel = from_tune_output(tuned(), which, None).unwrap();
         let kernel = fly_recorded(&sel.fp, &sel.gains).itae();
@@ -247,7 +242,7 @@ fn the_rust_and_c_controllers_fly_the_tuned_itae_on_the_f64_plant() {
                 which.name()
             );
         }
-        if which == Deployable::PsoAnfisI {
+        if which == Controller::PsoAnfisI {
             // The C controller in lockstep with the plant flies the same loop, bit for bit.
             let exe = compiled("pso-anfis-i");
             let mut child = std::process::Command::new(&exe)
@@ -290,12 +285,12 @@ fn json_parameters_round_trip_and_load_into_the_c_controller() {
     ]));
     let text = std::fs::read_to_string(dir.path().join("quadtune_controller.json")).unwrap();
     let pid = params_file::from_json(&text).unwrap();
-    let sel = from_tune_output(tuned(), Deployable::Pid, None).unwrap();
+    let sel = from_tune_output(tuned(), Controller::Pid, None).unwrap();
     assert_eq!(pid.0.map(f32::to_bits), sel.params.0.map(f32::to_bits));
     // A changed number no longer matches the checksum.
     let v: serde_json::Value = serde_json::from_str(&text).unwrap();
     let mut bad = v.clone();
-    let kp = quadtune::deploy::layout::PID; // x's kp: never zero
+    let kp = quadtune::export::layout::PID; // x's kp: never zero
     bad["params"][kp] = serde_json::json!(v["params"][kp].as_f64().unwrap() * 1.5);
     let err = params_file::from_json(&bad.to_string())
         .unwrap_err()
@@ -312,8 +307,8 @@ fn json_parameters_round_trip_and_load_into_the_c_controller() {
     let (got, log) = run_c(&exe, &[str(&ok)], steps);
     assert!(log.contains("qt_load 0"), "{log}");
     assert_eq!(got, want);
-    let tuned_sel = from_tune_output(tuned(), Deployable::PsoAnfisI, None).unwrap();
-    let mut c = Cascade::new(&tuned_sel.params).unwrap();
+    let tuned_sel = from_tune_output(tuned(), Controller::PsoAnfisI, None).unwrap();
+    let mut c = Onboard::new(&tuned_sel.params).unwrap();
     let kept: Vec<u32> = steps
         .iter()
         .flat_map(|s| out_words(&c.step(&s.meas, &s.reference, s.dt)))

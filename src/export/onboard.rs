@@ -120,20 +120,20 @@ impl Params {
 
 /// The controller with its state (prefilters, derivative filters, integrals).
 #[derive(Debug, Clone)]
-pub struct Cascade {
+pub struct Onboard {
     fp: FlightParams,
     gains: Gains,
     prefilter_tau: f32,
     state: [f32; STATE_LEN],
 }
 
-impl Cascade {
+impl Onboard {
     /// A controller at rest (`qt_init`): the first step sets the prefilters
     /// to the measured x, y, z, ψ, as the kernel's flight starts them.
-    pub fn new(params: &Params) -> Result<Cascade> {
+    pub fn new(params: &Params) -> Result<Onboard> {
         params.check()?;
         let (fp, gains) = params.flight();
-        Ok(Cascade {
+        Ok(Onboard {
             fp,
             gains,
             prefilter_tau: params.0[PREFILTER_TAU],

@@ -1,10 +1,10 @@
 //! The deployable controller flown in closed loop on the f64 plant
 //! (`model::plant_f64`, the independent ground truth), whatever implements
-//! it: [`super::Cascade`] in Rust, or the exported C through a pipe (the
+//! it: [`super::Onboard`] in Rust, or the exported C through a pipe (the
 //! tests). Sensor noise uses the kernel's generator and the config's σ and
 //! seed, so a flight here sees the samples a kernel flight sees.
 
-use super::cascade::Command;
+use super::onboard::Command;
 use crate::config::Config;
 use crate::kernel::noise::irwin_hall;
 use crate::model::cascade_f64::{initial_state64, reference64, wind64, Plants64};

@@ -4,8 +4,8 @@
 //! keep in sync with src/kernel/fmath.rs and flight.rs); this fills in the
 //! parameter block, the layout's offsets and the header comment.
 
-use super::cascade::Params;
 use super::layout::{checksum, LAYOUT_VERSION, NAMED, STATE_LEN};
+use super::onboard::Params;
 use crate::kernel::fmath::{LN2_HI, LN2_LO, LOG2E};
 use anyhow::{bail, Result};
 

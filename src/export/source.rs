@@ -6,11 +6,11 @@
 //! its ITAE compared with what the directory's results say it flew, so a
 //! directory that does not hold what it claims is refused.
 
-use super::cascade::Params;
+use super::onboard::Params;
 use crate::anfis::Fis;
 use crate::channels::{CHANNELS, FAMILIES};
-use crate::config::{Config, SpaceKind};
-use crate::controllers::{config_gains, flight_params, Controller, Families};
+use crate::config::Config;
+use crate::controllers::{config_gains, flight_params, Controller, Families, Source};
 use crate::error::bad;
 use crate::kernel::flight::{advance, init_state};
 use crate::kernel::params::{FlightParams, Gains, UNIT_GAINS};
@@ -19,57 +19,9 @@ use anyhow::{Context, Result};
 use serde_json::Value;
 use std::path::Path;
 
-/// The controllers quadtune can export.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum Deployable {
-    /// The paper's PID cascade (Table 4).
-    Pid,
-    /// The trained ANFIS (the config's [scaling], 1 = unscaled).
-    Anfis,
-    /// ANFIS plus the PID's integral (the config's [scaling]).
-    AnfisI,
-    /// ANFIS+I with the tuned scaling gains (results.json).
-    PsoAnfisI,
-    /// The tuned PID (beyond.json, `tune.spaces` with "pid").
-    PsoPid,
-    /// The tuned full ANFIS (beyond.json, `tune.spaces` with "anfis").
-    PsoAnfis,
-}
-
-impl Deployable {
-    /// The command-line value (`pso-anfis-i`, …).
-    pub fn key(self) -> String {
-        clap::ValueEnum::to_possible_value(&self)
-            .map(|v| v.get_name().to_string())
-            .unwrap_or_default()
-    }
-
-    /// The name in tables and results.
-    pub fn name(self) -> &'static str {
-        match self {
-            Deployable::Pid => "PID",
-            Deployable::Anfis => "ANFIS",
-            Deployable::AnfisI => "ANFIS+I",
-            Deployable::PsoAnfisI => "PSO-ANFIS+I",
-            Deployable::PsoPid => "PSO-PID",
-            Deployable::PsoAnfis => "PSO-ANFIS",
-        }
-    }
-
-    fn paper(self) -> Option<Controller> {
-        match self {
-            Deployable::Pid => Some(Controller::Pid),
-            Deployable::Anfis => Some(Controller::Anfis),
-            Deployable::AnfisI => Some(Controller::AnfisI),
-            Deployable::PsoAnfisI => Some(Controller::PsoAnfisI),
-            _ => None,
-        }
-    }
-}
-
 /// A controller ready to export, with the kernel flight it came from.
 pub struct Selected {
-    pub which: Deployable,
+    pub which: Controller,
     pub cfg: Config,
     pub fp: FlightParams,
     pub gains: Gains,
@@ -112,7 +64,7 @@ fn number(v: &Value, path: &[&str], file: &str) -> Result<f64> {
 
 fn select(
     cfg: Config,
-    which: Deployable,
+    which: Controller,
     fp: FlightParams,
     gains: Gains,
     fis: Option<Vec<Fis>>,
@@ -178,20 +130,21 @@ fn pid_lines(fp: &FlightParams) -> Vec<String> {
 /// The controller `which` from a config and, for the ANFIS ones, a
 /// directory of trained families (`train-controllers --out`; none: trained
 /// here on the config's PID flight). Scaling gains: the config's [scaling].
-pub fn from_config(cfg: Config, fis_dir: Option<&Path>, which: Deployable) -> Result<Selected> {
-    let Some(c) = which.paper().filter(|c| *c != Controller::PsoAnfisI) else {
+pub fn from_config(cfg: Config, fis_dir: Option<&Path>, which: Controller) -> Result<Selected> {
+    if which.is_tuned() {
         return Err(bad(format!(
             "{} is a tuned controller: export it with --from a tune output directory",
             which.name()
         )));
-    };
-    let fam = match (c, fis_dir) {
-        (Controller::Pid, _) => None,
-        (_, Some(d)) => Some(
+    }
+    let c = which;
+    let fam = match (c.has_anfis(), fis_dir) {
+        (false, _) => None,
+        (true, Some(d)) => Some(
             Families::load_dir(d)
                 .with_context(|| format!("loading the ANFIS from {}", d.display()))?,
         ),
-        (_, None) => Some(Families::train(&cfg)?),
+        (true, None) => Some(Families::train(&cfg)?),
     };
     let fp = flight_params(&cfg, c, fam.as_ref())?;
     let gains = config_gains(&cfg, c);
@@ -212,7 +165,7 @@ pub fn from_config(cfg: Config, fis_dir: Option<&Path>, which: Deployable) -> Re
 
 /// The controller `which` as `tune` left it in `dir`; `config` replaces
 /// the directory's config.toml (for outputs written before it was saved).
-pub fn from_tune_output(dir: &Path, which: Deployable, config: Option<Config>) -> Result<Selected> {
+pub fn from_tune_output(dir: &Path, which: Controller, config: Option<Config>) -> Result<Selected> {
     if !dir.is_dir() {
         return Err(bad(format!("{}: no such directory", dir.display())));
     }
@@ -237,9 +190,9 @@ pub fn from_tune_output(dir: &Path, which: Deployable, config: Option<Config>) -
         }
     };
     let fam = Families::load_dir(dir).map_err(|e| bad(format!("{}: {e:#}", dir.display())))?;
-    let (fp, gains, recorded_table, fis) = match which.paper() {
-        Some(c) => {
-            let gains = if c == Controller::PsoAnfisI {
+    let (fp, gains, recorded_table, fis) = match which.entry().source {
+        Source::Config | Source::Results => {
+            let gains = if which.entry().source == Source::Results {
                 collect(std::array::from_fn(|i| {
                     let key = ["ge", "gd", "gu"][i % 3];
                     number(&results, &["gains", FAMILIES[i / 3], key], "results.json")
@@ -249,20 +202,19 @@ pub fn from_tune_output(dir: &Path, which: Deployable, config: Option<Config>) -
                 // The comparison flies the untuned ones unscaled.
                 UNIT_GAINS
             };
-            let fis = (c != Controller::Pid).then(|| fam.fis.to_vec());
+            let fis = which.has_anfis().then(|| fam.fis.to_vec());
             (
-                flight_params(&cfg, c, Some(&fam))?,
+                flight_params(&cfg, which, Some(&fam))?,
                 gains,
-                results["table"][c.name()].clone(),
+                results["table"][which.name()].clone(),
                 fis,
             )
         }
-        None => {
-            let kind = if which == Deployable::PsoPid {
-                SpaceKind::Pid
-            } else {
-                SpaceKind::Anfis
-            };
+        Source::Spaces => {
+            let kind = which
+                .entry()
+                .tuned_in
+                .expect("a controller kept in beyond.json has a space");
             let beyond = read_json(dir, "beyond.json")?;
             let entry = &beyond["spaces"][kind.key()];
             let best: Vec<f64> = entry["best"]
@@ -291,7 +243,7 @@ pub fn from_tune_output(dir: &Path, which: Deployable, config: Option<Config>) -
             if let Some(c) = ctl {
                 fp = c.apply(&fp);
             }
-            let fis = (kind == SpaceKind::Anfis).then(|| space.fis(&best));
+            let fis = which.has_anfis().then(|| space.fis(&best));
             (fp, gains, entry["table"].clone(), fis)
         }
     };

@@ -4,8 +4,8 @@
 //! old file. The numbers are the parameter block in layout order; the
 //! offsets are named beside them.
 
-use super::cascade::Params;
 use super::layout::{checksum, LAYOUT_VERSION, NAMED, PARAMS_LEN};
+use super::onboard::Params;
 use anyhow::{bail, Context, Result};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;

@@ -1,10 +1,11 @@
-//! beyond.json, the tuned full ANFIS as .fis files, and table.md's
-//! "beyond the paper" section (docs/design.md §12), from [`super::beyond`]'s runs.
+//! The spaces tuned beside the paper's (docs/design.md §12): beyond.json,
+//! the tuned full ANFIS as .fis files, and table.md's "beyond the paper"
+//! section, from the run's swarms of those spaces.
 
-use super::beyond::{RobustSpace, SpaceRun};
 use super::summary::{tuned_gains, PayloadSummary, TunedGains};
+use super::swarms::SwarmRun;
 use super::ControllerFlight;
-use crate::config::{Config, OptimizerKind, SpaceKind};
+use crate::config::{Config, SpaceKind};
 use crate::sim::metrics::StepMetrics;
 use anyhow::Result;
 use std::collections::BTreeMap;
@@ -71,7 +72,7 @@ fn pid_map(pid: [[f64; 3]; 6]) -> BTreeMap<&'static str, PidGains> {
 }
 
 impl RobustSpaceSummary {
-    pub fn of(cfg: &Config, r: &RobustSpace) -> RobustSpaceSummary {
+    pub fn of(cfg: &Config, r: &SwarmRun) -> RobustSpaceSummary {
         RobustSpaceSummary {
             scenarios: r.scenarios,
             aggregate: cfg.cost.aggregate.to_string(),
@@ -86,20 +87,22 @@ impl RobustSpaceSummary {
 }
 
 impl SpaceSummary {
-    pub fn of(cfg: &Config, r: &SpaceRun, robust: Option<&RobustSpace>) -> SpaceSummary {
+    /// A nominal swarm `r` of a space beside the paper's (its best flown),
+    /// with the same space's robust swarm when one ran.
+    pub fn of(cfg: &Config, r: &SwarmRun, robust: Option<&SwarmRun>) -> Result<SpaceSummary> {
+        let Some(flown) = &r.flown else {
+            anyhow::bail!("the {} swarm's best was not flown", r.spec.label());
+        };
         let pid = r.space.pid_gains(&r.state.best);
-        SpaceSummary {
-            controller: r.space.kind.controller_name(),
-            optimizer: match cfg.tune.optimizer {
-                OptimizerKind::Pso => "pso",
-                OptimizerKind::Cmaes => "cmaes",
-            },
+        Ok(SpaceSummary {
+            controller: r.spec.controller().name(),
+            optimizer: r.spec.optimizer.key(),
             dimensions: r.space.dim(),
             best_cost: r.state.best_cost,
             flights: r.flights,
             history: r.state.history.clone(),
-            table: r.metrics.iter().cloned().collect(),
-            payload: r
+            table: flown.metrics.iter().cloned().collect(),
+            payload: flown
                 .payload
                 .iter()
                 .map(|(d, f)| (format!("{d}"), PayloadSummary::of(f, cfg.payload.at)))
@@ -108,24 +111,27 @@ impl SpaceSummary {
             gains: (r.space.kind == SpaceKind::Anfis).then(|| tuned_gains(&r.gains)),
             best: r.state.best.clone(),
             robust: robust.map(|x| RobustSpaceSummary::of(cfg, x)),
-        }
+        })
     }
 }
 
 /// Writes beyond.json and the tuned full ANFIS as MATLAB .fis files in
 /// `controllers/` (`pso_anfis_{family}.fis`: Gu·A(Ge·e, Gd·ė), the scaling folded in, as
 /// `tuned_{family}.fis` is for PSO-ANFIS+I); nothing without other spaces.
-pub fn write(dir: &Path, cfg: &Config, runs: &[SpaceRun], robust: &[RobustSpace]) -> Result<()> {
+pub fn write(dir: &Path, cfg: &Config, runs: &[&SwarmRun], robust: &[&SwarmRun]) -> Result<()> {
     if runs.is_empty() {
         return Ok(());
     }
     let spaces: BTreeMap<&str, SpaceSummary> = runs
         .iter()
         .map(|r| {
-            let rb = robust.iter().find(|x| x.space.kind == r.space.kind);
-            (r.space.kind.key(), SpaceSummary::of(cfg, r, rb))
+            let rb = robust
+                .iter()
+                .find(|x| x.space.kind == r.space.kind)
+                .copied();
+            Ok((r.space.kind.key(), SpaceSummary::of(cfg, r, rb)?))
         })
-        .collect();
+        .collect::<Result<_>>()?;
     crate::fsutil::write_atomic(
         &dir.join("beyond.json"),
         crate::fsutil::canonical_json(&serde_json::json!({
@@ -150,23 +156,22 @@ pub fn write(dir: &Path, cfg: &Config, runs: &[SpaceRun], robust: &[RobustSpace]
 }
 
 /// table.md's section: Table 6's PID and PSO-ANFIS+I beside the spaces tuned here.
-pub fn markdown(runs: &[SpaceRun], robust: &[RobustSpace], paper: &[ControllerFlight]) -> String {
+pub fn markdown(runs: &[&SwarmRun], robust: &[&SwarmRun], paper: &[ControllerFlight]) -> String {
     if runs.is_empty() {
         return String::new();
     }
     let picked: Vec<(&str, &[(&'static str, StepMetrics)])> = paper
         .iter()
         .filter(|f| {
-            matches!(
-                f.controller,
-                crate::controllers::Controller::Pid | crate::controllers::Controller::PsoAnfisI
-            )
+            // The PID the paper starts from and the controller it tunes.
+            f.controller.flies() == crate::kernel::params::Mode::Pid
+                || f.controller.entry().tuned_in == Some(SpaceKind::Scaling)
         })
         .map(|f| (f.controller.name(), f.metrics.as_slice()))
-        .chain(
-            runs.iter()
-                .map(|r| (r.space.kind.controller_name(), r.metrics.as_slice())),
-        )
+        .chain(runs.iter().filter_map(|r| {
+            let flown = r.flown.as_ref()?;
+            Some((r.spec.controller().name(), flown.metrics.as_slice()))
+        }))
         .collect();
     let names: Vec<&str> = picked.iter().map(|p| p.0).collect();
     let mut s = String::from(
@@ -183,7 +188,7 @@ pub fn markdown(runs: &[SpaceRun], robust: &[RobustSpace], paper: &[ControllerFl
     for r in runs {
         s += &format!(
             "| {} | {} | {:.6} | {} |\n",
-            r.space.kind.controller_name(),
+            r.spec.controller().name(),
             r.space.dim(),
             r.state.best_cost,
             r.flights
@@ -194,7 +199,7 @@ pub fn markdown(runs: &[SpaceRun], robust: &[RobustSpace], paper: &[ControllerFl
         for r in robust {
             s += &format!(
                 "| {} | {} | {} | {} | {} |\n",
-                r.space.kind.controller_name(),
+                r.spec.controller().name(),
                 r.space.dim(),
                 r.scenarios,
                 super::summary::sci(r.state.best_cost),

@@ -1,0 +1,304 @@
+//! The controllers quadtune flies, tunes and exports: one entry each, and
+//! every table, command-line value, results key and export reads its
+//! controller's facts here (docs/design.md §3, "adding a cascade").
+//!
+//! A controller is a cascade (the structure a vehicle runs: the paper's
+//! six-channel loop today), what each of its channels flies (the kernel's
+//! [`Mode`]), whether a search space tunes it and where a tune output keeps
+//! its tuned numbers.
+
+use crate::config::SpaceKind;
+use crate::kernel::params::Mode;
+
+/// The controller structure a vehicle runs (docs/design.md §3).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Cascade {
+    /// The paper's cascade: x, y, z, φ, θ, ψ each a PID, ANFIS or ANFIS+I
+    /// channel at the integrator's rate (Housny et al. 2020, Fig. 3).
+    Paper,
+}
+
+impl Cascade {
+    /// The config spelling.
+    pub fn key(self) -> &'static str {
+        match self {
+            Cascade::Paper => "paper",
+        }
+    }
+}
+
+/// Where a tune output keeps a controller's numbers.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Source {
+    /// Nothing tuned: the config's PID (and `[scaling]` for the ANFIS ones)
+    /// with the trained ANFIS.
+    Config,
+    /// results.json's tuned scaling gains (the paper's swarm).
+    Results,
+    /// beyond.json's tuned point of the controller's space.
+    Spaces,
+}
+
+/// What `quadtune export` can write of a controller.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Export {
+    /// quadtune_controller.h and .c.
+    C,
+    /// quadtune_controller.json.
+    Json,
+    /// The four ANFIS as MATLAB .fis files.
+    Fis,
+}
+
+/// One controller's entry.
+#[derive(Debug)]
+pub struct Entry {
+    pub controller: Controller,
+    /// The command-line and config spelling (`pso-pid`).
+    pub key: &'static str,
+    /// The name in tables, figures and results.json (`PSO-PID`).
+    pub name: &'static str,
+    /// One line for `--help`.
+    pub help: &'static str,
+    pub cascade: Cascade,
+    /// What every channel flies.
+    pub flies: Mode,
+    /// The search space whose points are this controller, if one tunes it.
+    pub tuned_in: Option<SpaceKind>,
+    /// Where a tune output keeps its numbers.
+    pub source: Source,
+    /// One of Table 6's four columns (the paper's comparison).
+    pub table6: bool,
+    pub exports: &'static [Export],
+}
+
+/// Every controller, by key: see [`CONTROLLERS`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Controller {
+    Pid,
+    Anfis,
+    AnfisI,
+    PsoAnfisI,
+    PsoPid,
+    PsoAnfis,
+}
+
+const WITH_FIS: &[Export] = &[Export::C, Export::Json, Export::Fis];
+const WITHOUT_FIS: &[Export] = &[Export::C, Export::Json];
+
+/// The catalogue, in [`Controller`]'s order (Table 6's four first).
+pub const CONTROLLERS: [Entry; 6] = [
+    Entry {
+        controller: Controller::Pid,
+        key: "pid",
+        name: "PID",
+        help: "The paper's PID cascade (Table 4)",
+        cascade: Cascade::Paper,
+        flies: Mode::Pid,
+        tuned_in: None,
+        source: Source::Config,
+        table6: true,
+        exports: WITHOUT_FIS,
+    },
+    Entry {
+        controller: Controller::Anfis,
+        key: "anfis",
+        name: "ANFIS",
+        help: "The trained ANFIS in place of each PID (the config's [scaling], 1 = unscaled)",
+        cascade: Cascade::Paper,
+        flies: Mode::Anfis,
+        tuned_in: None,
+        source: Source::Config,
+        table6: true,
+        exports: WITH_FIS,
+    },
+    Entry {
+        controller: Controller::AnfisI,
+        key: "anfis-i",
+        name: "ANFIS+I",
+        help: "ANFIS plus the PID's integral action (the config's [scaling])",
+        cascade: Cascade::Paper,
+        flies: Mode::AnfisI,
+        tuned_in: None,
+        source: Source::Config,
+        table6: true,
+        exports: WITH_FIS,
+    },
+    Entry {
+        controller: Controller::PsoAnfisI,
+        key: "pso-anfis-i",
+        name: "PSO-ANFIS+I",
+        help: "ANFIS+I with the tuned scaling gains (Ge, Gd, Gu) per family (results.json)",
+        cascade: Cascade::Paper,
+        flies: Mode::AnfisI,
+        tuned_in: Some(SpaceKind::Scaling),
+        source: Source::Results,
+        table6: true,
+        exports: WITH_FIS,
+    },
+    Entry {
+        controller: Controller::PsoPid,
+        key: "pso-pid",
+        name: "PSO-PID",
+        help: "The tuned PID (beyond.json, tune.spaces with \"pid\")",
+        cascade: Cascade::Paper,
+        flies: Mode::Pid,
+        tuned_in: Some(SpaceKind::Pid),
+        source: Source::Spaces,
+        table6: false,
+        exports: WITHOUT_FIS,
+    },
+    Entry {
+        controller: Controller::PsoAnfis,
+        key: "pso-anfis",
+        name: "PSO-ANFIS",
+        help: "The tuned full ANFIS (beyond.json, tune.spaces with \"anfis\")",
+        cascade: Cascade::Paper,
+        flies: Mode::AnfisI,
+        tuned_in: Some(SpaceKind::Anfis),
+        source: Source::Spaces,
+        table6: false,
+        exports: WITH_FIS,
+    },
+];
+
+const ALL: [Controller; 6] = [
+    Controller::Pid,
+    Controller::Anfis,
+    Controller::AnfisI,
+    Controller::PsoAnfisI,
+    Controller::PsoPid,
+    Controller::PsoAnfis,
+];
+
+impl Controller {
+    /// Every controller, in catalogue order.
+    pub const ALL: [Controller; 6] = ALL;
+
+    /// Table 6's four, in its column order.
+    pub fn table6() -> impl Iterator<Item = Controller> {
+        CONTROLLERS
+            .iter()
+            .filter(|e| e.table6)
+            .map(|e| e.controller)
+    }
+
+    pub fn entry(self) -> &'static Entry {
+        &CONTROLLERS[self as usize]
+    }
+
+    pub fn key(self) -> &'static str {
+        self.entry().key
+    }
+
+    pub fn name(self) -> &'static str {
+        self.entry().name
+    }
+
+    pub fn flies(self) -> Mode {
+        self.entry().flies
+    }
+
+    /// Whether it flies trained ANFIS (every mode but the PID's).
+    pub fn has_anfis(self) -> bool {
+        self.flies() != Mode::Pid
+    }
+
+    /// Whether its numbers come from a tune output.
+    pub fn is_tuned(self) -> bool {
+        self.entry().source != Source::Config
+    }
+
+    /// The controller a point of `space` is.
+    pub fn tuned_in(space: SpaceKind) -> Controller {
+        CONTROLLERS
+            .iter()
+            .find(|e| e.tuned_in == Some(space))
+            .map(|e| e.controller)
+            .expect("every space tunes one catalogued controller")
+    }
+
+    /// The controller spelled `key`, or a one-line refusal listing the keys.
+    pub fn from_key(key: &str) -> Result<Controller, String> {
+        CONTROLLERS
+            .iter()
+            .find(|e| e.key == key)
+            .map(|e| e.controller)
+            .ok_or_else(|| format!("unknown controller '{key}' (expected: {})", keys(|_| true)))
+    }
+}
+
+/// The keys of the controllers `keep` keeps, comma-separated (for messages).
+pub fn keys(keep: impl Fn(&Entry) -> bool) -> String {
+    CONTROLLERS
+        .iter()
+        .filter(|e| keep(e))
+        .map(|e| e.key)
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+impl std::fmt::Display for Controller {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.key())
+    }
+}
+
+impl clap::ValueEnum for Controller {
+    fn value_variants<'a>() -> &'a [Self] {
+        &ALL
+    }
+
+    fn to_possible_value(&self) -> Option<clap::builder::PossibleValue> {
+        Some(clap::builder::PossibleValue::new(self.key()).help(self.entry().help))
+    }
+}
+
+impl serde::Serialize for Controller {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(self.key())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_catalogue_is_in_the_enum_s_order_with_unique_keys_and_names() {
+        for (i, e) in CONTROLLERS.iter().enumerate() {
+            assert_eq!(e.controller as usize, i, "{} out of order", e.key);
+            assert_eq!(Controller::ALL[i], e.controller);
+            assert_eq!(Controller::from_key(e.key), Ok(e.controller));
+            assert!(CONTROLLERS[..i]
+                .iter()
+                .all(|o| o.key != e.key && o.name != e.name));
+            // A tuned controller has a space; an untuned one none.
+            assert_eq!(
+                e.tuned_in.is_some(),
+                e.source != Source::Config,
+                "{}",
+                e.key
+            );
+            // Only the ANFIS ones have .fis files.
+            assert_eq!(
+                e.exports.contains(&Export::Fis),
+                e.flies != Mode::Pid,
+                "{}",
+                e.key
+            );
+        }
+        for s in SpaceKind::ALL {
+            assert_eq!(Controller::tuned_in(s).entry().tuned_in, Some(s));
+        }
+        assert_eq!(
+            Controller::table6()
+                .map(Controller::name)
+                .collect::<Vec<_>>(),
+            ["PID", "ANFIS", "ANFIS+I", "PSO-ANFIS+I"]
+        );
+        assert!(Controller::from_key("nope")
+            .unwrap_err()
+            .contains("expected: pid, anfis"));
+    }
+}

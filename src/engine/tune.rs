@@ -1,0 +1,107 @@
+//! The whole of `quadtune tune`, the one implementation behind the command
+//! line and Python's `tune`: the paper's pipeline ([`crate::tune::run`])
+//! and, into an output directory, everything it writes
+//! ([`crate::tune::run_info::write`]: results.json, config.toml, table.md,
+//! report.html, figures/, controllers/, data/, checkpoints/, run.json),
+//! one run per directory (locked).
+
+use crate::backend::Backend;
+use crate::config::Config;
+use crate::error::{bad, BadInput, Interrupted};
+use crate::fsutil::{ensure_dir, lock_dir, outdir};
+use crate::swarm::observer::Observer;
+use crate::swarm::state::SolverState;
+use crate::tune::results::Results;
+use crate::tune::run_info::RunInfo;
+use crate::tune::{self, RunOptions, TuneRun};
+use anyhow::Result;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicUsize;
+use std::sync::Arc;
+use std::time::Instant;
+
+/// How a tune is carried out (what it computes is the config's).
+#[derive(Debug, Default)]
+pub struct Job<'a> {
+    /// Where everything is written (none: nothing is).
+    pub out: Option<&'a Path>,
+    /// The paper swarm's checkpoint (default `OUT/checkpoints/checkpoint.json`;
+    /// the other swarms' beside it).
+    pub checkpoint: Option<PathBuf>,
+    /// Continue from the checkpoints to the result a whole run gives.
+    pub resume: bool,
+    /// Set to a signal number to stop after the iteration in flight.
+    pub stop: Option<Arc<AtomicUsize>>,
+}
+
+/// A finished tune.
+pub struct Tuned {
+    pub run: TuneRun,
+    pub results: Results,
+    /// run.json's content (written with the output).
+    pub info: Option<RunInfo>,
+}
+
+/// Tunes `cfg` on `backend`; `observers` see every swarm after every iteration.
+pub fn tune(
+    cfg: &Config,
+    backend: &mut dyn Backend,
+    job: &Job,
+    observers: &mut [&mut dyn Observer<dyn SolverState>],
+) -> Result<Tuned> {
+    let start = Instant::now();
+    let _lock = match job.out {
+        Some(dir) => {
+            ensure_dir(dir)?;
+            // One run per output directory: a second one is refused, naming the first.
+            Some(lock_dir(dir, "tune")?)
+        }
+        None => None,
+    };
+    let checkpoint = job
+        .checkpoint
+        .clone()
+        .or_else(|| job.out.map(outdir::checkpoint));
+    if job.resume {
+        match (&checkpoint, job.out) {
+            (None, _) => return Err(bad("--resume needs a checkpoint file (--checkpoint)")),
+            (Some(c), out) if !c.exists() => {
+                // Only the default path can be an older output's.
+                if let (None, Some(dir)) = (&job.checkpoint, out) {
+                    if let Some(old) = outdir::old_checkpoint(dir) {
+                        return Err(bad(old));
+                    }
+                }
+                return Err(bad(format!("--resume: no checkpoint at {}", c.display())));
+            }
+            _ => {}
+        }
+    }
+    if let Some(dir) = checkpoint
+        .as_deref()
+        .and_then(Path::parent)
+        .filter(|d| !d.as_os_str().is_empty())
+    {
+        ensure_dir(dir)?;
+    }
+    let opts = RunOptions {
+        checkpoint,
+        resume: job.resume,
+        stop: job.stop.clone(),
+    };
+    let run = tune::run(cfg, backend, &opts, observers).map_err(|e| {
+        if e.is::<BadInput>() || e.is::<Interrupted>() {
+            e
+        } else {
+            e.context("tuning failed")
+        }
+    })?;
+    let (results, info) = match job.out {
+        Some(dir) => {
+            let w = tune::run_info::write(dir, cfg, &run, &backend.describe(), start)?;
+            (w.results, Some(w.run))
+        }
+        None => (Results::new(cfg, &run), None),
+    };
+    Ok(Tuned { run, results, info })
+}
