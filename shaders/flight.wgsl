@@ -427,8 +427,20 @@ fn anfis(a: array<f32, ANFIS_FLOATS>, e: f32, de: f32) -> f32 {
     return num / den;
 }
 
-// ---- control (kernel/control.rs) ----------------------------------------
+// ---- cascade: paper (kernel/cascades/paper.rs) ---------------------------
 
+// Twin of kernel::cascades::paper::CascadeOut: prefiltered references q (x,
+// y, z, ψ, as their distance to the raw ones), errors e and rates de per
+// channel, and the commands u = θ_d, φ_d, u_z, τφ, τθ, τψ.
+struct CascadeOut {
+    q: vec4<f32>,
+    e: array<f32, 6>,
+    de: array<f32, 6>,
+    u: array<f32, 6>,
+}
+
+// One channel's command: PID, or the scaled ANFIS(+I) (twin of
+// kernel::cascades::paper::control).
 fn control(fp: ptr<function, FlightParams>, g0: u32, c: u32, e: f32, de: f32, integ: f32) -> f32 {
     let pid = (*fp).pid[c];
     let kp = pid[0];
@@ -446,6 +458,60 @@ fn control(fp: ptr<function, FlightParams>, g0: u32, c: u32, e: f32, de: f32, in
     let sign = channel_sign(c);
     let u = sign * o(gu * out);
     return select(u, u + ki * integ, mode == MODE_ANFIS_I);
+}
+
+// What the cascade commands from what was sensed (twin of
+// kernel::cascades::paper::command).
+fn paper_command(fp: ptr<function, FlightParams>, g0: u32, st: ptr<function, FlightState>, sensed: array<f32, 7>, psi_ctrl: f32) -> CascadeOut {
+    let keep = (*fp).prefilter_keep;
+    let qx = keep * (*st).pref[0];
+    let qy = keep * (*st).pref[1];
+    let qz = keep * (*st).pref[2];
+    let qpsi = keep * (*st).pref[3];
+
+    let n_filt = (*fp).n_filter;
+    let ex = qx - sensed[0];
+    let dex = n_filt * (ex - (*st).filt[0]);
+    let theta_d = control(fp, g0, 0u, ex, dex, (*st).integ[0]);
+    let ey = qy - sensed[1];
+    let dey = n_filt * (ey - (*st).filt[1]);
+    let phi_d = control(fp, g0, 1u, ey, dey, (*st).integ[1]);
+    let ez = qz - sensed[2];
+    let dez = -sensed[6];
+    let uz = control(fp, g0, 2u, ez, dez, (*st).integ[2]);
+    let ephi = phi_d - sensed[3];
+    let dephi = n_filt * (ephi - (*st).filt[3]);
+    let tau_phi = control(fp, g0, 3u, ephi, dephi, (*st).integ[3]);
+    let eth = theta_d - sensed[4];
+    let deth = n_filt * (eth - (*st).filt[4]);
+    let tau_theta = control(fp, g0, 4u, eth, deth, (*st).integ[4]);
+    let epsi = qpsi - psi_ctrl;
+    let depsi = n_filt * (epsi - (*st).filt[5]);
+    let tau_psi = control(fp, g0, 5u, epsi, depsi, (*st).integ[5]);
+    return CascadeOut(
+        vec4<f32>(qx, qy, qz, qpsi),
+        array<f32, 6>(ex, ey, ez, ephi, eth, epsi),
+        array<f32, 6>(dex, dey, dez, dephi, deth, depsi),
+        array<f32, 6>(theta_d, phi_d, uz, tau_phi, tau_theta, tau_psi),
+    );
+}
+
+// The cascade's own state after the step: the integrators and the
+// derivative filters (twin of kernel::cascades::paper::update).
+fn paper_update(fp: ptr<function, FlightParams>, st: ptr<function, FlightState>, cmd: CascadeOut) {
+    let dt = (*fp).dt;
+    (*st).integ[0] = (*st).integ[0] + dt * cmd.e[0];
+    (*st).integ[1] = (*st).integ[1] + dt * cmd.e[1];
+    (*st).integ[2] = (*st).integ[2] + dt * cmd.e[2];
+    (*st).integ[3] = (*st).integ[3] + dt * cmd.e[3];
+    (*st).integ[4] = (*st).integ[4] + dt * cmd.e[4];
+    (*st).integ[5] = (*st).integ[5] + dt * cmd.e[5];
+    // f + dt * o(de), not f + dn * (e - f): Mesa turns that lerp shape into flrp.
+    (*st).filt[0] = (*st).filt[0] + dt * o(cmd.de[0]);
+    (*st).filt[1] = (*st).filt[1] + dt * o(cmd.de[1]);
+    (*st).filt[3] = (*st).filt[3] + dt * o(cmd.de[3]);
+    (*st).filt[4] = (*st).filt[4] + dt * o(cmd.de[4]);
+    (*st).filt[5] = (*st).filt[5] + dt * o(cmd.de[5]);
 }
 
 // ---- step (kernel/flight.rs) --------------------------------------------
@@ -522,16 +588,6 @@ fn finish(fp: ptr<function, FlightParams>, st: ptr<function, FlightState>) {
     (*st).cost = cost;
 }
 
-// Twin of kernel::flight::Cascade: prefiltered references q (x, y, z, ψ, as
-// their distance to the raw ones), errors e and rates de per channel, and
-// the commands u = θ_d, φ_d, u_z, τφ, τθ, τψ.
-struct Cascade {
-    q: vec4<f32>,
-    e: array<f32, 6>,
-    de: array<f32, 6>,
-    u: array<f32, 6>,
-}
-
 // Twin of kernel::flight::Drive (without ω², which only the CPU's recorded
 // sample reads).
 struct Drive {
@@ -562,7 +618,7 @@ fn step(fp: ptr<function, FlightParams>, g0: u32, st: ptr<function, FlightState>
     if (noise) {
         psi_ctrl = sensed[5] - rpsi;
     }
-    let cmd = cascade(fp, g0, st, sensed, psi_ctrl);
+    let cmd = paper_command(fp, g0, st, sensed, psi_ctrl);
     // A non-finite command ends the flight before the ω² clamp (min/max of
     // NaN is the implementation's; twin of kernel::flight::step).
     if (non_finite(cmd.u[0]) || non_finite(cmd.u[1]) || non_finite(cmd.u[2]) || non_finite(cmd.u[3])
@@ -592,41 +648,6 @@ fn sense(fp: ptr<function, FlightParams>, state: array<f32, 12>, k: u32, noise: 
         sensed[6] = o(state[8] + o((*fp).noise_sigma[6] * irwin_hall((*fp).noise_seed, k, 6u)));
     }
     return sensed;
-}
-
-// The cascade on what was sensed (twin of kernel::flight::cascade).
-fn cascade(fp: ptr<function, FlightParams>, g0: u32, st: ptr<function, FlightState>, sensed: array<f32, 7>, psi_ctrl: f32) -> Cascade {
-    let keep = (*fp).prefilter_keep;
-    let qx = keep * (*st).pref[0];
-    let qy = keep * (*st).pref[1];
-    let qz = keep * (*st).pref[2];
-    let qpsi = keep * (*st).pref[3];
-
-    let n_filt = (*fp).n_filter;
-    let ex = qx - sensed[0];
-    let dex = n_filt * (ex - (*st).filt[0]);
-    let theta_d = control(fp, g0, 0u, ex, dex, (*st).integ[0]);
-    let ey = qy - sensed[1];
-    let dey = n_filt * (ey - (*st).filt[1]);
-    let phi_d = control(fp, g0, 1u, ey, dey, (*st).integ[1]);
-    let ez = qz - sensed[2];
-    let dez = -sensed[6];
-    let uz = control(fp, g0, 2u, ez, dez, (*st).integ[2]);
-    let ephi = phi_d - sensed[3];
-    let dephi = n_filt * (ephi - (*st).filt[3]);
-    let tau_phi = control(fp, g0, 3u, ephi, dephi, (*st).integ[3]);
-    let eth = theta_d - sensed[4];
-    let deth = n_filt * (eth - (*st).filt[4]);
-    let tau_theta = control(fp, g0, 4u, eth, deth, (*st).integ[4]);
-    let epsi = qpsi - psi_ctrl;
-    let depsi = n_filt * (epsi - (*st).filt[5]);
-    let tau_psi = control(fp, g0, 5u, epsi, depsi, (*st).integ[5]);
-    return Cascade(
-        vec4<f32>(qx, qy, qz, qpsi),
-        array<f32, 6>(ex, ey, ez, ephi, eth, epsi),
-        array<f32, 6>(dex, dey, dez, dephi, deth, depsi),
-        array<f32, 6>(theta_d, phi_d, uz, tau_phi, tau_theta, tau_psi),
-    );
 }
 
 // The mixer, the rotors, the step's payload, wind and drag (twin of
@@ -699,20 +720,9 @@ fn integrate(fp: ptr<function, FlightParams>, st: ptr<function, FlightState>, st
 
 // Integrators, derivative filters, prefilter and the ITAE's block (twin of
 // kernel::flight::accumulate).
-fn accumulate(fp: ptr<function, FlightParams>, st: ptr<function, FlightState>, t: f32, k: u32, cmd: Cascade, d: vec4<f32>, state: array<f32, 12>, psi_rel: f32) {
+fn accumulate(fp: ptr<function, FlightParams>, st: ptr<function, FlightState>, t: f32, k: u32, cmd: CascadeOut, d: vec4<f32>, state: array<f32, 12>, psi_rel: f32) {
+    paper_update(fp, st, cmd);
     let dt = (*fp).dt;
-    (*st).integ[0] = (*st).integ[0] + dt * cmd.e[0];
-    (*st).integ[1] = (*st).integ[1] + dt * cmd.e[1];
-    (*st).integ[2] = (*st).integ[2] + dt * cmd.e[2];
-    (*st).integ[3] = (*st).integ[3] + dt * cmd.e[3];
-    (*st).integ[4] = (*st).integ[4] + dt * cmd.e[4];
-    (*st).integ[5] = (*st).integ[5] + dt * cmd.e[5];
-    // f + dt * o(de), not f + dn * (e - f): Mesa turns that lerp shape into flrp.
-    (*st).filt[0] = (*st).filt[0] + dt * o(cmd.de[0]);
-    (*st).filt[1] = (*st).filt[1] + dt * o(cmd.de[1]);
-    (*st).filt[3] = (*st).filt[3] + dt * o(cmd.de[3]);
-    (*st).filt[4] = (*st).filt[4] + dt * o(cmd.de[4]);
-    (*st).filt[5] = (*st).filt[5] + dt * o(cmd.de[5]);
     (*st).pref[0] = cmd.q.x - d.x;
     (*st).pref[1] = cmd.q.y - d.y;
     (*st).pref[2] = cmd.q.z - d.z;

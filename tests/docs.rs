@@ -173,6 +173,7 @@ const SECTIONS: &[(&str, &str, &str)] = &[
     ("src/config/flight.rs", "PayloadConfig", "payload"),
     ("src/config/flight.rs", "EnvelopeConfig", "envelope"),
     ("src/config/flight.rs", "ReferenceConfig", "reference"),
+    ("src/config/controller.rs", "ControllerConfig", "controller"),
     ("src/config/controller.rs", "PidConfig", "pid"),
     ("src/config/controller.rs", "AnfisConfig", "anfis"),
     ("src/config/cost.rs", "ChannelWeights", "cost.weights"),

@@ -34,7 +34,7 @@ fn cases() -> Vec<(&'static str, FlightParams, Option<u32>)> {
         // … and through Gd·ė the ANFIS memberships become NaN (exp of NaN).
         ("climb 3e38, ANFIS+I", with(&anfis, 4, 3e38), Some(0)),
         // p = 1e25: RK4's stage angles reach ~1e21 rad (a sin/cos of a huge
-        // argument, whose quadrant used to be a float→int out of range); the
+        // argument, whose quadrant must not be a float→int out of range); the
         // step stays finite and the envelope ends the flight next step.
         ("roll rate 1e25, PID", with(&pid, 5, 1e25), None),
         ("an ordinary flight", pid, None),

@@ -1,4 +1,4 @@
-//! The f32 kernel against the independent f64 model (docs/design.md §8, issue 2).
+//! The f32 kernel against the independent f64 model (docs/design.md §8).
 
 use nalgebra::Vector4;
 use quadtune::config::Config;

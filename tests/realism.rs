@@ -1,4 +1,4 @@
-//! Plant realism (docs/design.md §10, issue 11): a true plant the controller does not
+//! Plant realism (docs/design.md §10): a true plant the controller does not
 //! know and a disturbed start — in the f32 kernel against the independent
 //! f64 model, and in the direction physics says.
 

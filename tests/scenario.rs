@@ -31,8 +31,8 @@ fn pid_flight_reproduces_table6_x_and_y() {
 
 /// Recording a flight does not change it: the recorded flight ends in the
 /// bits the batch backend's unrecorded flight of the same scenario ends in,
-/// on the paper's scenario and with a payload (was: one flight flown twice,
-/// which a pure function passes trivially).
+/// on the paper's scenario and with a payload (two independent paths, not
+/// one pure function run twice, which would pass trivially).
 #[test]
 fn a_recorded_flight_is_the_batch_backends_flight_bit_for_bit() {
     use quadtune::backend::{cpu::CpuBackend, Backend, Batch};

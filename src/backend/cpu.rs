@@ -10,9 +10,9 @@
 //! CPUs it was measured on (Zen 4: 6.3 vs 15.2 M particle-steps/s; an Intel
 //! Xeon: 5.2 vs 11.0 on one thread), its 512-bit values moving through
 //! memory. Making it pay needs mask registers and inlined lane operations,
-//! checked on an AVX-512 machine, which this project's machines no longer
-//! are; a type that only costs build time and is slower where it runs was
-//! removed rather than kept as an option nobody should pick.
+//! checked on an AVX-512 machine, which this project's machines are not;
+//! so there is no such type: it would only cost build time and be slower
+//! where it runs.
 
 use super::{Backend, Batch};
 use crate::kernel::controller::{ParticleController, PerLane};

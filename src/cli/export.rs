@@ -32,7 +32,7 @@ pub struct ExportArgs {
     #[arg(long, value_name = "DIR")]
     pub fis_dir: Option<PathBuf>,
     /// Which controller.
-    #[arg(long, value_enum, default_value = "pso-anfis-i")]
+    #[arg(long, value_enum, default_value_t = Controller::PsoAnfisI)]
     pub controller: Controller,
     #[arg(long, value_enum, default_value = "c")]
     pub format: Format,

@@ -3,6 +3,7 @@
 //! a controller.
 
 use super::output::out;
+use crate::config::OptimizerKind;
 use crate::error::{bad, bad_input};
 use crate::swarm::cmaes::{Cmaes, CmaesSettings};
 use crate::swarm::executor::Executor;
@@ -14,15 +15,6 @@ use crate::swarm::state::SolverState;
 use anyhow::Result;
 use serde::Serialize;
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Optimizer {
-    /// The particle swarm (SPSO-2011 constants, as `tune`).
-    Pso,
-    /// Hansen's (μ/μ_w, λ)-CMA-ES.
-    Cmaes,
-}
-
 #[derive(Debug, clap::Args)]
 pub struct OptimizeArgs {
     #[arg(long, value_enum)]
@@ -30,8 +22,8 @@ pub struct OptimizeArgs {
     /// Dimensions.
     #[arg(long, default_value_t = 10)]
     pub dim: usize,
-    #[arg(long, value_enum, default_value = "cmaes")]
-    pub optimizer: Optimizer,
+    #[arg(long, value_enum, default_value_t = OptimizerKind::Cmaes)]
+    pub optimizer: OptimizerKind,
     /// Budget: evaluations at most (whole generations/iterations only).
     #[arg(long, default_value_t = 10_000)]
     pub evals: usize,
@@ -105,7 +97,7 @@ impl BatchProblem for Counted {
 struct Report {
     function: TestFunction,
     dim: usize,
-    optimizer: Optimizer,
+    optimizer: OptimizerKind,
     seed: u64,
     best_f: f64,
     evals: usize,
@@ -132,17 +124,6 @@ fn run_budget<S: Solver>(
         exec = exec.tolerance(tol, a.tol_window);
     }
     exec.run_to_stop(None)
-}
-
-impl Optimizer {
-    /// The optimiser's name for people (the same as `tune`'s).
-    fn name(self) -> &'static str {
-        match self {
-            Optimizer::Pso => crate::config::OptimizerKind::Pso,
-            Optimizer::Cmaes => crate::config::OptimizerKind::Cmaes,
-        }
-        .name()
-    }
 }
 
 pub fn run(a: OptimizeArgs) -> Result<()> {
@@ -175,9 +156,9 @@ pub fn run(a: OptimizeArgs) -> Result<()> {
     };
     let width = hi - lo;
     let batch = match a.optimizer {
-        Optimizer::Cmaes if a.lambda > 0 => a.lambda,
-        Optimizer::Cmaes => 4 + (3.0 * (a.dim as f64).ln()).floor() as usize,
-        Optimizer::Pso => a.particles,
+        OptimizerKind::Cmaes if a.lambda > 0 => a.lambda,
+        OptimizerKind::Cmaes => 4 + (3.0 * (a.dim as f64).ln()).floor() as usize,
+        OptimizerKind::Pso => a.particles,
     };
     if a.evals < batch.max(1) {
         return Err(bad(format!(
@@ -187,7 +168,7 @@ pub fn run(a: OptimizeArgs) -> Result<()> {
         )));
     }
     let (best_f, best_x, stop) = match a.optimizer {
-        Optimizer::Cmaes => {
+        OptimizerKind::Cmaes => {
             let settings = CmaesSettings {
                 lambda: a.lambda,
                 sigma0: a.sigma0.map_or(0.3, |s| s / width),
@@ -201,7 +182,7 @@ pub fn run(a: OptimizeArgs) -> Result<()> {
             let (st, stop) = run_budget(&solver, &mut p, &a)?;
             (st.best_cost(), st.best().to_vec(), stop)
         }
-        Optimizer::Pso => {
+        OptimizerKind::Pso => {
             let settings = PsoSettings {
                 particles: a.particles,
                 iterations: (a.evals / a.particles.max(1)).max(1),

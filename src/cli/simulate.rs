@@ -19,7 +19,7 @@ pub struct SimulateArgs {
     pub config: ConfigOpt,
     /// Controller on every channel. `pso-anfis-i`, `pso-pid` and `pso-anfis`
     /// are tuned ones: they need `--from`.
-    #[arg(long, value_enum, default_value = "pid")]
+    #[arg(long, value_enum, default_value_t = Controller::Pid)]
     pub controller: Controller,
     /// Fly the controller a `tune` wrote into this directory (the same
     /// `--from` as `export`): its gains and ANFIS, checked against the

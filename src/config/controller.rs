@@ -1,11 +1,63 @@
-//! The controllers: `[pid]` (the cascade, paper Table 4), `[anfis]` (the
-//! four ANFIS' training, Table 2) and `[scaling]` (the gains `simulate`
-//! flies them with).
+//! The controllers: `[controller]` (which cascade flies), `[pid]` (the
+//! paper cascade's gains, Table 4), `[anfis]` (the four ANFIS' training,
+//! Table 2) and `[scaling]` (the gains `simulate` flies them with).
 
 use super::{finite, non_negative, positive};
 use crate::channels::{CHANNELS, FAMILIES};
 use anyhow::{bail, Result};
 use serde::{Deserialize, Serialize};
+
+/// The controller structure a vehicle runs (docs/design.md §3): its kernel
+/// file and shader section, its parameters, its controllers in the
+/// catalogue (`controllers::catalogue`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Cascade {
+    /// The paper's cascade: x, y, z, φ, θ, ψ each a PID, ANFIS or ANFIS+I
+    /// channel at the integrator's rate (Housny et al. 2020, Fig. 3).
+    Paper,
+}
+
+const CASCADES: [Cascade; 1] = [Cascade::Paper];
+
+impl Cascade {
+    /// The config spelling.
+    pub fn key(self) -> &'static str {
+        match self {
+            Cascade::Paper => "paper",
+        }
+    }
+
+    pub fn from_key(key: &str) -> Result<Cascade, String> {
+        CASCADES
+            .into_iter()
+            .find(|c| c.key() == key)
+            .ok_or_else(|| {
+                let keys: Vec<&str> = CASCADES.iter().map(|c| c.key()).collect();
+                format!("unknown cascade '{key}' (expected: {})", keys.join(", "))
+            })
+    }
+}
+
+impl Serialize for Cascade {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(self.key())
+    }
+}
+
+impl<'de> Deserialize<'de> for Cascade {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let key = String::deserialize(d)?;
+        Cascade::from_key(&key).map_err(serde::de::Error::custom)
+    }
+}
+
+/// `[controller]`: what flies.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControllerConfig {
+    /// The cascade every flight flies and every swarm tunes (default `paper`).
+    pub cascade: Cascade,
+}
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

@@ -27,7 +27,10 @@ pub mod space;
 pub mod tune;
 
 use anyhow::{anyhow, bail, Result};
-pub use controller::{AnfisConfig, FamilyGains, PidConfig, PidGains, ScalingConfig, TrainTarget};
+pub use controller::{
+    AnfisConfig, Cascade, ControllerConfig, FamilyGains, PidConfig, PidGains, ScalingConfig,
+    TrainTarget,
+};
 pub use cost::{Aggregate, ChannelWeights, CostConfig};
 pub use disturbance::{NoiseConfig, NoiseSigma, WindAxis, WindConfig, WindSine};
 pub use ensemble::EnsembleConfig;
@@ -63,6 +66,8 @@ pub struct Config {
     pub envelope: EnvelopeConfig,
     /// The reference trajectory per axis and its prefilter.
     pub reference: ReferenceConfig,
+    /// Which cascade flies (docs/design.md §3).
+    pub controller: ControllerConfig,
     /// The PID cascade (paper Table 4).
     pub pid: PidConfig,
     /// The tuning cost: ITAE weights and scenario aggregation.

@@ -7,25 +7,8 @@
 //! [`Mode`]), whether a search space tunes it and where a tune output keeps
 //! its tuned numbers.
 
-use crate::config::SpaceKind;
+use crate::config::{Cascade, SpaceKind};
 use crate::kernel::params::Mode;
-
-/// The controller structure a vehicle runs (docs/design.md §3).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum Cascade {
-    /// The paper's cascade: x, y, z, φ, θ, ψ each a PID, ANFIS or ANFIS+I
-    /// channel at the integrator's rate (Housny et al. 2020, Fig. 3).
-    Paper,
-}
-
-impl Cascade {
-    /// The config spelling.
-    pub fn key(self) -> &'static str {
-        match self {
-            Cascade::Paper => "paper",
-        }
-    }
-}
 
 /// Where a tune output keeps a controller's numbers.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

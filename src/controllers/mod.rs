@@ -6,7 +6,7 @@
 pub mod catalogue;
 pub mod families;
 
-pub use catalogue::{Cascade, Controller, Export, Source, CONTROLLERS};
+pub use catalogue::{Controller, Export, Source, CONTROLLERS};
 pub use families::{training_data, Families, FamilyReport};
 
 use crate::config::Config;
@@ -20,6 +20,14 @@ pub fn flight_params(
     controller: Controller,
     families: Option<&Families>,
 ) -> Result<FlightParams> {
+    let cascade = controller.entry().cascade;
+    if cascade != cfg.controller.cascade {
+        return Err(crate::error::bad(format!(
+            "controller {controller} belongs to the {} cascade, not [controller] cascade = \"{}\"",
+            cascade.key(),
+            cfg.controller.cascade.key()
+        )));
+    }
     let anfis = match (controller.has_anfis(), families) {
         (false, _) => [NO_ANFIS; 4],
         (true, Some(f)) => f.packed()?,

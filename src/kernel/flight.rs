@@ -27,6 +27,7 @@
 //! swamp the error and its filtered derivative, and the f32 ITAE would drift
 //! 1e-3 from the f64 model; in error coordinates it keeps full precision.
 
+use super::cascades::paper::{self, CascadeOut};
 use super::controller::{ControlSource, Shared};
 use super::fmath::{o, select, sqrt};
 use super::lane::{each, each_of, Lane, Mask};
@@ -34,7 +35,7 @@ use super::noise::irwin_hall;
 use super::params::{FlightParams, Gains, ITAE_BLOCK, PENALTY, PRUNE_EVERY};
 
 pub use super::anfis::*;
-pub use super::control::*;
+pub use super::cascades::paper::channel_command;
 pub(crate) use super::lane::c;
 pub use super::mixer::*;
 pub use super::plant::*;
@@ -179,17 +180,6 @@ fn finish<L: Lane>(fp: &FlightParams, st: &mut FlightLanes<L>) {
     st.flying = L::M::splat(false);
 }
 
-/// What the cascade computed in one step: the prefiltered references (as
-/// their distance to the raw ones) `q` = x, y, z, ψ; the errors `e` and
-/// their filtered rates `de` per channel x, y, z, φ, θ, ψ; the commands `u`
-/// = θ_d, φ_d, u_z, τφ, τθ, τψ.
-struct Cascade<L> {
-    q: [L; 4],
-    e: [L; 6],
-    de: [L; 6],
-    u: [L; 6],
-}
-
 /// What the plant is driven with over one step (the mixer's output and the
 /// step's payload, wind and drag).
 struct Drive<L> {
@@ -233,7 +223,7 @@ fn step<L: Lane, O: StepObserver, P: ControlSource<L>, const REALISM: bool>(
     let noise = REALISM && fp.noise != 0;
     let sensed = sense(fp, &state, k, noise);
     let psi_ctrl = if noise { sensed[5] - c(rpsi) } else { psi_rel };
-    let cmd = cascade(fp, ctl, g, st, &sensed, psi_ctrl);
+    let cmd = paper::command(fp, ctl, g, st, &sensed, psi_ctrl);
     // A command that is not finite (an overflow in a flight about to leave
     // the envelope) ends the flight here, before it reaches the ω² clamp:
     // WGSL leaves min/max of NaN to the implementation (docs/design.md §13).
@@ -273,50 +263,6 @@ fn sense<L: Lane>(fp: &FlightParams, state: &[L; 12], k: u32, noise: bool) -> [L
         [
             state[0], state[1], state[2], state[3], state[4], state[5], state[8],
         ]
-    }
-}
-
-/// The cascade on what was sensed: the prefilter (its state at the step's
-/// start), then x, y → θ_d, φ_d; z → u_z; φ, θ, ψ → torques.
-#[inline(always)]
-fn cascade<L: Lane, P: ControlSource<L>>(
-    fp: &FlightParams,
-    ctl: &P,
-    g: &[L; 12],
-    st: &FlightLanes<L>,
-    sensed: &[L; 7],
-    psi_ctrl: L,
-) -> Cascade<L> {
-    let keep = c::<L>(fp.prefilter_keep);
-    let qx = keep * st.pref[0];
-    let qy = keep * st.pref[1];
-    let qz = keep * st.pref[2];
-    let qpsi = keep * st.pref[3];
-
-    let n_filt = c::<L>(fp.n_filter);
-    let ex = qx - sensed[0];
-    let dex = n_filt * (ex - st.filt[0]);
-    let theta_d = control(fp, ctl, g, 0, ex, dex, st.integ[0]);
-    let ey = qy - sensed[1];
-    let dey = n_filt * (ey - st.filt[1]);
-    let phi_d = control(fp, ctl, g, 1, ey, dey, st.integ[1]);
-    let ez = qz - sensed[2];
-    let dez = -sensed[6];
-    let uz = control(fp, ctl, g, 2, ez, dez, st.integ[2]);
-    let ephi = phi_d - sensed[3];
-    let dephi = n_filt * (ephi - st.filt[3]);
-    let tau_phi = control(fp, ctl, g, 3, ephi, dephi, st.integ[3]);
-    let eth = theta_d - sensed[4];
-    let deth = n_filt * (eth - st.filt[4]);
-    let tau_theta = control(fp, ctl, g, 4, eth, deth, st.integ[4]);
-    let epsi = qpsi - psi_ctrl;
-    let depsi = n_filt * (epsi - st.filt[5]);
-    let tau_psi = control(fp, ctl, g, 5, epsi, depsi, st.integ[5]);
-    Cascade {
-        q: [qx, qy, qz, qpsi],
-        e: [ex, ey, ez, ephi, eth, epsi],
-        de: [dex, dey, dez, dephi, deth, depsi],
-        u: [theta_d, phi_d, uz, tau_phi, tau_theta, tau_psi],
     }
 }
 
@@ -374,7 +320,7 @@ fn sample<L: Lane, O: StepObserver>(
     t: f32,
     rpsi: f32,
     state: &[L; 12],
-    cmd: &Cascade<L>,
+    cmd: &CascadeOut<L>,
     drive: &Drive<L>,
     st: &FlightLanes<L>,
 ) {
@@ -474,23 +420,14 @@ fn accumulate<L: Lane>(
     st: &mut FlightLanes<L>,
     t: f32,
     k: u32,
-    cmd: &Cascade<L>,
+    cmd: &CascadeOut<L>,
     d: &[f32; 4],
     state: &[L; 12],
     psi_rel: L,
 ) {
+    paper::update(fp, st, cmd);
     let live = st.flying;
     let keep_if = |new: L, old: L| select(old, new, live);
-    let dt = c::<L>(fp.dt);
-    let es = cmd.e;
-    st.integ = each(|i| keep_if(st.integ[i] + dt * es[i], st.integ[i]));
-    // f ← f + dt·ė with ė = N·(e − f) from above: forward Euler of f' = N(e − f),
-    // exact at DC. o(ė) keeps Mesa from seeing f + dt·N·(e − f), a lerp shape it
-    // turns into flrp (rounded differently on llvmpipe). z has no filter.
-    let des = cmd.de;
-    for i in [0, 1, 3, 4, 5] {
-        st.filt[i] = keep_if(st.filt[i] + dt * o(des[i]), st.filt[i]);
-    }
     let q = cmd.q;
     let prefs = [
         q[0] - c(d[0]),

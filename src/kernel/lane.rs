@@ -10,7 +10,7 @@ use std::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
 /// `std::array::from_fn`, always inlined: the kernel's hot loops call it
 /// from inside the AVX2/AVX-512 entry points, where a call to the library's
 /// out-of-line copy (compiled without those features) cost about 5 % of a
-/// CPU flight (perf, issue 15). Same values, same order.
+/// CPU flight (measured with perf). Same values, same order.
 #[inline(always)]
 pub fn each<T: Copy, const N: usize>(mut f: impl FnMut(usize) -> T) -> [T; N] {
     let mut a = [f(0); N];
@@ -326,7 +326,7 @@ macro_rules! lanes {
             fn pow2i(n: Self) -> Self {
                 // No float→int conversion: Rust's saturating `as i32` does not
                 // vectorise (two compares and two cmovs per lane, a fifth of
-                // a CPU flight, perf in issue 15). n + 127 ∈ [1, 254] is
+                // a CPU flight, measured with perf). n + 127 ∈ [1, 254] is
                 // integral, so adding 2²³ leaves it exactly in the low
                 // mantissa bits: the same bits as the scalar reference's
                 // cast for every n in the documented range (tested).

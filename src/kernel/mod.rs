@@ -10,7 +10,7 @@
 //! | [`plant`] | `plant and RK4` | wind and drag, the rigid body, RK4, motor lag |
 //! | [`mixer`] | `mixer` | thrust and torques to clamped ω² |
 //! | [`anfis`], [`anfis_layout`] | `anfis` | the nine-rule ANFIS and its 40-float block |
-//! | [`control`] | `control` | one channel's PID or scaled ANFIS(+I) command |
+//! | [`cascades`] | `cascade: paper` | the paper's cascade: its command (one channel's PID or scaled ANFIS(+I); the six channels in order) and its state update |
 //! | [`flight`] | `step` | the envelope, ITAE, pruning, one step, `advance` |
 //! | [`lane`] | — | the number type the kernel is written over (1 or 8 lanes) |
 //!
@@ -23,7 +23,7 @@
 //! nothing above it.
 pub mod anfis;
 pub mod anfis_layout;
-pub mod control;
+pub mod cascades;
 pub mod controller;
 pub mod flight;
 pub mod fmath;

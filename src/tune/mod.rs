@@ -4,7 +4,7 @@
 //! PID, ANFIS, ANFIS+I and PSO-ANFIS+I → the payload test (Fig. 12).
 //!
 //! - [`problem`]: the tuning problem the swarm minimises; [`space`]: what it searches.
-//! - [`swarms`]: the swarms a run flies as values ([`SwarmSpec`]: space,
+//! - [`swarm_spec`]: the swarms a run flies as values ([`SwarmSpec`]: space,
 //!   scenarios, optimiser), each flown by [`swarms::fly`];
 //!   [`search`]: one optimiser run to the end (checkpoints, resume, signals).
 //! - [`spaces_report`]: beyond.json, the spaces tuned beside the paper's;
@@ -34,13 +34,15 @@ pub mod space;
 pub mod spaces_report;
 pub mod study;
 pub mod summary;
+pub mod swarm_spec;
 pub mod swarms;
 pub mod validate;
 pub mod verify;
 
-pub use search::{fingerprint, sibling_checkpoint, RunOptions, Tuned};
+pub use search::{fingerprint, RunOptions, Tuned};
 pub use summary::gains_by_family;
-pub use swarms::{Scenarios, SwarmRun, SwarmSpec};
+pub use swarm_spec::{sibling_checkpoint, Scenarios, SwarmSpec};
+pub use swarms::SwarmRun;
 
 use crate::backend::Backend;
 use crate::config::{Config, SpaceKind};

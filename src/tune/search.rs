@@ -4,7 +4,7 @@
 //! beyond the paper and `study` all search through [`swarm`].
 
 use super::problem::TuneProblem;
-use super::swarms::SwarmSpec;
+use super::swarm_spec::SwarmSpec;
 use crate::config::{Config, OptimizerKind};
 use crate::error::{bad, bad_input, Interrupted};
 use crate::swarm::checkpoint::{self, CheckpointId, Checkpointer};
@@ -59,19 +59,6 @@ pub fn fingerprint(cfg: &Config) -> String {
         h = crate::rng::mix64(h ^ u64::from_le_bytes(w));
     }
     format!("{h:016x}")
-}
-
-/// `checkpoint.json` → `checkpoint_{suffix}.json`.
-pub fn sibling_checkpoint(path: &Path, suffix: &str) -> PathBuf {
-    let stem = path
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let ext = path
-        .extension()
-        .map(|e| format!(".{}", e.to_string_lossy()))
-        .unwrap_or_default();
-    path.with_file_name(format!("{stem}_{suffix}{ext}"))
 }
 
 /// What a tuning run keeps of its optimiser's final state, whichever it was.

@@ -6,7 +6,8 @@
 //! not depend on the weights), so each scenario is flown once weighted and
 //! once per reported channel, all in the controller's one batch.
 
-use super::swarms::{Scenarios, SwarmRun, SwarmSpec};
+use super::swarm_spec::results_key;
+use super::swarms::SwarmRun;
 use crate::backend::{Backend, Batch, FlightResult};
 use crate::config::{Config, SpaceKind};
 use crate::controllers::{Controller, Families};
@@ -23,16 +24,9 @@ pub const HOLDOUT_CHANNELS: [(&str, usize); 4] = [("x", 0), ("y", 1), ("z", 2), 
 /// and robustly ("PSO-PID (nominal)", "PSO-PID (robust)").
 pub fn contender_names() -> Vec<String> {
     let untuned = untuned().map(|c| c.name().to_string());
-    let tuned = SpaceKind::ALL.into_iter().flat_map(|space| {
-        [Scenarios::Nominal, Scenarios::Robust(1)].map(|scenarios| {
-            SwarmSpec {
-                space,
-                scenarios,
-                optimizer: crate::config::OptimizerKind::PAPER,
-            }
-            .results_key()
-        })
-    });
+    let tuned = SpaceKind::ALL
+        .into_iter()
+        .flat_map(|space| [false, true].map(|robust| results_key(space, robust)));
     untuned.chain(tuned).collect()
 }
 
@@ -65,8 +59,18 @@ pub fn contenders(swarms: &[SwarmRun]) -> Vec<Contender> {
             gains: UNIT_GAINS,
             own: None,
         })
-        .chain(tuned.into_iter().map(SwarmRun::contender))
+        .chain(tuned.into_iter().map(contender))
         .collect()
+}
+
+/// A swarm's tuned controller as validation flies it.
+pub fn contender(s: &SwarmRun) -> Contender {
+    Contender {
+        name: s.spec.results_key(),
+        controller: s.space.controller,
+        gains: s.gains,
+        own: s.controller,
+    }
 }
 
 /// One controller's flights on a set, per scenario.

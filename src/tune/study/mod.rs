@@ -21,7 +21,7 @@
 use super::problem::{scenario_params, tuning_scenarios_of, TuneProblem};
 use super::search::{swarm, RunOptions};
 use super::space::Space;
-use super::swarms::{Scenarios, SwarmSpec};
+use super::swarm_spec::{Scenarios, SwarmSpec};
 use crate::backend::{Backend, Batch};
 use crate::config::{Config, OptimizerKind, SpaceKind};
 use crate::controllers::Families;

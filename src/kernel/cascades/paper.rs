@@ -1,0 +1,134 @@
+//! The paper's cascade (Housny et al. 2020, Fig. 3; docs/design.md §3):
+//! x, y → θ_d, φ_d; z → u_z; φ, θ, ψ → torques, every channel a PID or a
+//! scaled ANFIS(+I) at the integrator's rate, with the scenario's or the
+//! particle's gains. Its parameters are `FlightParams::pid`, `mode`,
+//! `anfis` and `n_filter`; its state the integrators and derivative filters
+//! of the flight state. Shader section: `cascade: paper`.
+//!
+//! A cascade is two functions the step calls: [`command`] (what it
+//! commands from what was sensed) and [`update`] (its own state, after the
+//! step).
+
+use crate::channels::{CHANNEL_FAMILY, CHANNEL_SIGN};
+use crate::kernel::anfis::anfis_of;
+use crate::kernel::controller::{ControlSource, Shared};
+use crate::kernel::fmath::{o, select};
+use crate::kernel::lane::{c, each, Lane};
+use crate::kernel::params::{FlightParams, Gains, Mode};
+use crate::kernel::state::FlightLanes;
+
+/// What the cascade computed in one step: the prefiltered references (as
+/// their distance to the raw ones) `q` = x, y, z, ψ; the errors `e` and
+/// their filtered rates `de` per channel x, y, z, φ, θ, ψ; the commands `u`
+/// = θ_d, φ_d, u_z, τφ, τθ, τψ.
+pub(crate) struct CascadeOut<L> {
+    pub q: [L; 4],
+    pub e: [L; 6],
+    pub de: [L; 6],
+    pub u: [L; 6],
+}
+
+/// Command of channel `ch` for one flight (the scenario's controller, scaling
+/// gains `g`): the kernel's own control law, for the deployable controller.
+pub fn channel_command(
+    fp: &FlightParams,
+    g: &Gains,
+    ch: usize,
+    e: f32,
+    de: f32,
+    integ: f32,
+) -> f32 {
+    control(fp, &Shared, g, ch, e, de, integ)
+}
+
+/// Command of channel `ch` from its error, D signal and integral (docs/design.md §3
+/// table), with the PID gains and ANFIS read through `ctl`.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn control<L: Lane, P: ControlSource<L>>(
+    fp: &FlightParams,
+    ctl: &P,
+    g: &[L; 12],
+    ch: usize,
+    e: L,
+    de: L,
+    integ: L,
+) -> L {
+    let [kp, ki, kd] = ctl.pid(fp, ch);
+    let mode = fp.mode[ch];
+    if mode == Mode::Pid {
+        return o(kp * e + ki * integ) + kd * de;
+    }
+    let fam = CHANNEL_FAMILY[ch];
+    let (ge, gd, gu) = (g[3 * fam], g[3 * fam + 1], g[3 * fam + 2]);
+    let out = anfis_of(&|i| ctl.anfis(fp, fam, i), ge * e, gd * de);
+    let u = c::<L>(CHANNEL_SIGN[ch]) * o(gu * out);
+    // `mode` is the same for every lane: the shader's select(u, u + ki·∫e, mode == ANFIS_I).
+    if mode == Mode::AnfisI {
+        u + ki * integ
+    } else {
+        u
+    }
+}
+
+/// The cascade on what was sensed: the prefilter (its state at the step's
+/// start), then x, y → θ_d, φ_d; z → u_z; φ, θ, ψ → torques.
+#[inline(always)]
+pub(crate) fn command<L: Lane, P: ControlSource<L>>(
+    fp: &FlightParams,
+    ctl: &P,
+    g: &[L; 12],
+    st: &FlightLanes<L>,
+    sensed: &[L; 7],
+    psi_ctrl: L,
+) -> CascadeOut<L> {
+    let keep = c::<L>(fp.prefilter_keep);
+    let qx = keep * st.pref[0];
+    let qy = keep * st.pref[1];
+    let qz = keep * st.pref[2];
+    let qpsi = keep * st.pref[3];
+
+    let n_filt = c::<L>(fp.n_filter);
+    let ex = qx - sensed[0];
+    let dex = n_filt * (ex - st.filt[0]);
+    let theta_d = control(fp, ctl, g, 0, ex, dex, st.integ[0]);
+    let ey = qy - sensed[1];
+    let dey = n_filt * (ey - st.filt[1]);
+    let phi_d = control(fp, ctl, g, 1, ey, dey, st.integ[1]);
+    let ez = qz - sensed[2];
+    let dez = -sensed[6];
+    let uz = control(fp, ctl, g, 2, ez, dez, st.integ[2]);
+    let ephi = phi_d - sensed[3];
+    let dephi = n_filt * (ephi - st.filt[3]);
+    let tau_phi = control(fp, ctl, g, 3, ephi, dephi, st.integ[3]);
+    let eth = theta_d - sensed[4];
+    let deth = n_filt * (eth - st.filt[4]);
+    let tau_theta = control(fp, ctl, g, 4, eth, deth, st.integ[4]);
+    let epsi = qpsi - psi_ctrl;
+    let depsi = n_filt * (epsi - st.filt[5]);
+    let tau_psi = control(fp, ctl, g, 5, epsi, depsi, st.integ[5]);
+    CascadeOut {
+        q: [qx, qy, qz, qpsi],
+        e: [ex, ey, ez, ephi, eth, epsi],
+        de: [dex, dey, dez, dephi, deth, depsi],
+        u: [theta_d, phi_d, uz, tau_phi, tau_theta, tau_psi],
+    }
+}
+
+/// The cascade's own state after the step, in the flying lanes: the
+/// integrators ∫e and the derivative filters.
+#[inline(always)]
+pub(crate) fn update<L: Lane>(fp: &FlightParams, st: &mut FlightLanes<L>, cmd: &CascadeOut<L>) {
+    let live = st.flying;
+    let keep_if = |new: L, old: L| select(old, new, live);
+    let dt = c::<L>(fp.dt);
+    let es = cmd.e;
+    st.integ = each(|i| keep_if(st.integ[i] + dt * es[i], st.integ[i]));
+    // f ← f + dt·ė with ė = N·(e − f) from above: forward Euler of f' = N(e − f),
+    // exact at DC. o(ė) keeps Mesa from seeing f + dt·N·(e − f), a lerp shape it
+    // turns into flrp (rounded differently on llvmpipe). z has no filter.
+    let des = cmd.de;
+    for i in [0, 1, 3, 4, 5] {
+        st.filt[i] = keep_if(st.filt[i] + dt * o(des[i]), st.filt[i]);
+    }
+}
