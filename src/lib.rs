@@ -5,9 +5,9 @@
 //! layers below it (never upwards, no circles):
 //!
 //! 0. [`error`]: bad input (exit 2), interrupted runs (128 + signal).
-//! 1. [`fsutil`], [`rng`], [`channels`], [`limits`]: atomic file writes,
+//! 1. [`fsutil`], [`rng`], [`channels`], [`limits`], [`keyed`]: atomic file writes,
 //!    locks and canonical JSON, an output directory's folders, the counter-based generator, the channel
-//!    vocabulary, the size limits checked before allocating.
+//!    vocabulary, the size limits checked before allocating, the catalogues' keys.
 //! 2. [`anfis`], [`swarm`]: general libraries that know nothing of
 //!    quadrotors — a Sugeno ANFIS with Jang's hybrid learning and MATLAB
 //!    `.fis` files; PSO as solver + state + executor + observers + checkpoints.
@@ -36,6 +36,7 @@ pub mod error;
 pub mod export;
 pub mod fsutil;
 pub mod kernel;
+pub mod keyed;
 pub mod limits;
 pub mod model;
 pub mod report;

@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 /// Top-level modules, bottom layer first (keep in sync with src/lib.rs).
 const LAYERS: &[&[&str]] = &[
     &["error"],
-    &["fsutil", "rng", "channels", "limits"],
+    &["fsutil", "rng", "channels", "limits", "keyed"],
     &["anfis", "swarm"],
     &["config"],
     &["kernel", "model", "ensemble"],

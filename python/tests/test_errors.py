@@ -49,6 +49,17 @@ def test_unknown_names():
         quadtune.Problem(device="cpu", scenarios="holdout")
     with pytest.raises(TypeError, match="config must be"):
         quadtune.Problem(config=3)
+    # Every catalogued name is refused with the library's message, listing the keys.
+    with pytest.raises(ValueError, match="unknown controller 'pso-pdi' \\(expected: pid, anfis, anfis-i, pso-anfis-i, pso-pid, pso-anfis\\)"):
+        quadtune.simulate(controller="pso-pdi")
+    with pytest.raises(ValueError, match="unknown optimizer 'adam' \\(expected: pso, cmaes\\)"):
+        quadtune.tune(optimizer="adam")
+    with pytest.raises(ValueError, match="unknown space 'pdi'"):
+        quadtune.tune(space=["scaling", "pdi"])
+    with pytest.raises(ValueError, match="a point of the pid space flies pso-pid, not controller 'anfis'"):
+        quadtune.simulate(controller="anfis", point=[0.0] * 12, space="pid")
+    with pytest.raises(ValueError, match="is a tuned controller"):
+        quadtune.simulate(controller="pso-pid")
 
 
 def test_a_bad_config_field_raises_config_error_with_the_clis_message(cli, tmp_path):

@@ -4,6 +4,7 @@
 
 use super::{finite, non_negative, positive};
 use crate::channels::{CHANNELS, FAMILIES};
+use crate::keyed::{keyed, Keyed};
 use anyhow::{bail, Result};
 use serde::{Deserialize, Serialize};
 
@@ -17,39 +18,19 @@ pub enum Cascade {
     Paper,
 }
 
-const CASCADES: [Cascade; 1] = [Cascade::Paper];
+impl Keyed for Cascade {
+    const WHAT: &'static str = "cascade";
+    const ALL: &'static [Cascade] = &[Cascade::Paper];
 
-impl Cascade {
     /// The config spelling.
-    pub fn key(self) -> &'static str {
+    fn key(self) -> &'static str {
         match self {
             Cascade::Paper => "paper",
         }
     }
-
-    pub fn from_key(key: &str) -> Result<Cascade, String> {
-        CASCADES
-            .into_iter()
-            .find(|c| c.key() == key)
-            .ok_or_else(|| {
-                let keys: Vec<&str> = CASCADES.iter().map(|c| c.key()).collect();
-                format!("unknown cascade '{key}' (expected: {})", keys.join(", "))
-            })
-    }
 }
 
-impl Serialize for Cascade {
-    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        s.serialize_str(self.key())
-    }
-}
-
-impl<'de> Deserialize<'de> for Cascade {
-    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        let key = String::deserialize(d)?;
-        Cascade::from_key(&key).map_err(serde::de::Error::custom)
-    }
-}
+keyed!(Cascade);
 
 /// `[controller]`: what flies.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -5,6 +5,7 @@
 //! `tune::search::swarm`.
 
 use super::Config;
+use crate::keyed::{keyed, Keyed};
 
 /// Which optimiser: see [`OPTIMIZERS`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -68,10 +69,22 @@ pub const OPTIMIZERS: [Optimizer; 2] = [
     },
 ];
 
-const ALL: [OptimizerKind; 2] = [OptimizerKind::Pso, OptimizerKind::Cmaes];
+impl Keyed for OptimizerKind {
+    const WHAT: &'static str = "optimizer";
+    const ALL: &'static [OptimizerKind] = &[OptimizerKind::Pso, OptimizerKind::Cmaes];
+
+    fn key(self) -> &'static str {
+        self.entry().key
+    }
+
+    fn help(self) -> &'static str {
+        self.entry().help
+    }
+}
+
+keyed!(OptimizerKind);
 
 impl OptimizerKind {
-    pub const ALL: [OptimizerKind; 2] = ALL;
     /// The paper's optimiser (results.json names any other).
     pub const PAPER: OptimizerKind = OptimizerKind::Pso;
 
@@ -79,53 +92,8 @@ impl OptimizerKind {
         &OPTIMIZERS[self as usize]
     }
 
-    pub fn key(self) -> &'static str {
-        self.entry().key
-    }
-
     pub fn name(self) -> &'static str {
         self.entry().name
-    }
-
-    /// The optimiser spelled `key`, or a one-line refusal listing the keys.
-    pub fn from_key(key: &str) -> Result<OptimizerKind, String> {
-        OPTIMIZERS
-            .iter()
-            .find(|o| o.key == key)
-            .map(|o| o.kind)
-            .ok_or_else(|| {
-                let keys: Vec<&str> = OPTIMIZERS.iter().map(|o| o.key).collect();
-                format!("unknown optimizer '{key}' (expected: {})", keys.join(", "))
-            })
-    }
-}
-
-impl std::fmt::Display for OptimizerKind {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.key())
-    }
-}
-
-impl clap::ValueEnum for OptimizerKind {
-    fn value_variants<'a>() -> &'a [Self] {
-        &ALL
-    }
-
-    fn to_possible_value(&self) -> Option<clap::builder::PossibleValue> {
-        Some(clap::builder::PossibleValue::new(self.key()).help(self.entry().help))
-    }
-}
-
-impl serde::Serialize for OptimizerKind {
-    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        s.serialize_str(self.key())
-    }
-}
-
-impl<'de> serde::Deserialize<'de> for OptimizerKind {
-    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        let key = String::deserialize(d)?;
-        OptimizerKind::from_key(&key).map_err(serde::de::Error::custom)
     }
 }
 

@@ -3,12 +3,12 @@
 //! fair comparison of spaces × optimisers at equal budget).
 
 use super::OptimizerKind;
+use crate::keyed::{keyed, Keyed};
 use anyhow::{bail, Result};
 use serde::{Deserialize, Serialize};
 
 /// What a swarm searches (docs/design.md §12).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, clap::ValueEnum)]
-#[serde(rename_all = "lowercase")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum SpaceKind {
     /// The paper's: (Ge, Gd, Gu) per family of ANFIS+I, in `[tune] lower..upper`.
     Scaling,
@@ -21,35 +21,31 @@ pub enum SpaceKind {
 
 impl SpaceKind {
     pub const ALL: [SpaceKind; 3] = [SpaceKind::Scaling, SpaceKind::Pid, SpaceKind::Anfis];
+}
+
+impl Keyed for SpaceKind {
+    const WHAT: &'static str = "space";
+    const ALL: &'static [SpaceKind] = &SpaceKind::ALL;
 
     /// The config and command-line spelling.
-    pub fn key(self) -> &'static str {
+    fn key(self) -> &'static str {
         match self {
             SpaceKind::Scaling => "scaling",
             SpaceKind::Pid => "pid",
             SpaceKind::Anfis => "anfis",
         }
     }
-}
 
-impl SpaceKind {
-    /// The space spelled `key`, or a one-line refusal listing the keys.
-    pub fn from_key(key: &str) -> Result<SpaceKind, String> {
-        SpaceKind::ALL
-            .into_iter()
-            .find(|k| k.key() == key)
-            .ok_or_else(|| {
-                let keys: Vec<&str> = SpaceKind::ALL.iter().map(|k| k.key()).collect();
-                format!("unknown space '{key}' (expected: {})", keys.join(", "))
-            })
+    fn help(self) -> &'static str {
+        match self {
+            SpaceKind::Scaling => "The paper's: (Ge, Gd, Gu) per family of ANFIS+I, in [tune] lower..upper",
+            SpaceKind::Pid => "kp, ki, kd per family of the PID cascade, on a log scale around Table 4",
+            SpaceKind::Anfis => "The four ANFIS themselves: every MF centre and width and every rule consequent, the scaling gains and ki per family",
+        }
     }
 }
 
-impl std::fmt::Display for SpaceKind {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.key())
-    }
-}
+keyed!(SpaceKind);
 
 /// Bounds of the `pid` and `anfis` spaces, around the paper's controllers.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -9,6 +9,7 @@
 
 use crate::config::{Cascade, SpaceKind};
 use crate::kernel::params::Mode;
+use crate::keyed::{keyed, Keyed};
 
 /// Where a tune output keeps a controller's numbers.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -145,19 +146,29 @@ pub const CONTROLLERS: [Entry; 6] = [
     },
 ];
 
-const ALL: [Controller; 6] = [
-    Controller::Pid,
-    Controller::Anfis,
-    Controller::AnfisI,
-    Controller::PsoAnfisI,
-    Controller::PsoPid,
-    Controller::PsoAnfis,
-];
+impl Keyed for Controller {
+    const WHAT: &'static str = "controller";
+    const ALL: &'static [Controller] = &[
+        Controller::Pid,
+        Controller::Anfis,
+        Controller::AnfisI,
+        Controller::PsoAnfisI,
+        Controller::PsoPid,
+        Controller::PsoAnfis,
+    ];
+
+    fn key(self) -> &'static str {
+        self.entry().key
+    }
+
+    fn help(self) -> &'static str {
+        self.entry().help
+    }
+}
+
+keyed!(Controller);
 
 impl Controller {
-    /// Every controller, in catalogue order.
-    pub const ALL: [Controller; 6] = ALL;
-
     /// Table 6's four, in its column order.
     pub fn table6() -> impl Iterator<Item = Controller> {
         CONTROLLERS
@@ -168,10 +179,6 @@ impl Controller {
 
     pub fn entry(self) -> &'static Entry {
         &CONTROLLERS[self as usize]
-    }
-
-    pub fn key(self) -> &'static str {
-        self.entry().key
     }
 
     pub fn name(self) -> &'static str {
@@ -199,47 +206,6 @@ impl Controller {
             .find(|e| e.tuned_in == Some(space))
             .map(|e| e.controller)
             .expect("every space tunes one catalogued controller")
-    }
-
-    /// The controller spelled `key`, or a one-line refusal listing the keys.
-    pub fn from_key(key: &str) -> Result<Controller, String> {
-        CONTROLLERS
-            .iter()
-            .find(|e| e.key == key)
-            .map(|e| e.controller)
-            .ok_or_else(|| format!("unknown controller '{key}' (expected: {})", keys(|_| true)))
-    }
-}
-
-/// The keys of the controllers `keep` keeps, comma-separated (for messages).
-pub fn keys(keep: impl Fn(&Entry) -> bool) -> String {
-    CONTROLLERS
-        .iter()
-        .filter(|e| keep(e))
-        .map(|e| e.key)
-        .collect::<Vec<_>>()
-        .join(", ")
-}
-
-impl std::fmt::Display for Controller {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.key())
-    }
-}
-
-impl clap::ValueEnum for Controller {
-    fn value_variants<'a>() -> &'a [Self] {
-        &ALL
-    }
-
-    fn to_possible_value(&self) -> Option<clap::builder::PossibleValue> {
-        Some(clap::builder::PossibleValue::new(self.key()).help(self.entry().help))
-    }
-}
-
-impl serde::Serialize for Controller {
-    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        s.serialize_str(self.key())
     }
 }
 
