@@ -254,18 +254,23 @@ fn producer() -> String {
     format!("quadtune {}", env!("CARGO_PKG_VERSION"))
 }
 
-/// Reads `file` as run `key` of the study whose fingerprint is `fingerprint`;
-/// a file of another version, configuration or run is a one-line error.
-pub fn read_run(file: &Path, key: &RunKey, fingerprint: &str) -> Result<StudyRun> {
+/// `file` as a run file, or a one-line refusal.
+fn read_run_file(file: &Path) -> Result<RunFile> {
     let text = std::fs::read_to_string(file)
         .with_context(|| format!("reading {}", file.display()))
         .map_err(crate::error::bad_input)?;
-    let f: RunFile = serde_json::from_str(&text).map_err(|e| {
+    serde_json::from_str(&text).map_err(|e| {
         crate::error::bad(format!(
             "{} is not a run file of this quadtune ({e}); remove it to fly the run again",
             file.display()
         ))
-    })?;
+    })
+}
+
+/// Reads `file` as run `key` of the study whose fingerprint is `fingerprint`;
+/// a file of another version, configuration or run is a one-line error.
+pub fn read_run(file: &Path, key: &RunKey, fingerprint: &str) -> Result<StudyRun> {
+    let f = read_run_file(file)?;
     if f.producer != producer() {
         return Err(crate::error::bad(format!(
             "{} was written by {}, not {}: remove it, or merge with that version",
@@ -462,15 +467,7 @@ pub fn merged_config(dirs: &[PathBuf]) -> Result<Config> {
     }
     let mut first: Option<(PathBuf, RunFile)> = None;
     for file in files {
-        let text = std::fs::read_to_string(&file)
-            .with_context(|| format!("reading {}", file.display()))
-            .map_err(crate::error::bad_input)?;
-        let f: RunFile = serde_json::from_str(&text).map_err(|e| {
-            crate::error::bad(format!(
-                "{} is not a run file of this quadtune ({e})",
-                file.display()
-            ))
-        })?;
+        let f = read_run_file(&file)?;
         match &first {
             None => first = Some((file, f)),
             Some((a, fa)) if fa.fingerprint != f.fingerprint => {
