@@ -42,8 +42,6 @@ pub struct Request<'a> {
 /// A recorded flight and its Table 6 metrics.
 pub struct Simulation {
     pub controller: Controller,
-    /// The config flown: the given one with the scenario and payload over it.
-    pub config: Config,
     pub flight: Recorded,
     pub metrics: Vec<(&'static str, StepMetrics)>,
     /// The ensemble scenario flown, if any.
@@ -100,7 +98,6 @@ pub fn simulate(cfg: &Config, req: &Request) -> Result<Simulation> {
     };
     Ok(Simulation {
         controller,
-        config: cfg,
         flight,
         metrics,
         scenario,
