@@ -162,12 +162,22 @@ def simulate(
     scenario: Optional[str] = None,
     *,
     preset: Optional[str] = None,
+    tune_dir: Union[None, str, "PathLike[str]"] = None,
+    fis_dir: Union[None, str, "PathLike[str]"] = None,
+    payload: Optional[float] = None,
+    payload_at: Optional[float] = None,
 ) -> dict[str, Any]:
     """One recorded flight (``quadtune simulate``), every step (dt = sim.dt).
 
     ``controller``: "pid" (default), "anfis" or "anfis-i" (scaled by the
     config's [scaling]); or ``point``, a (dim,) point of ``space``, flying
-    that space's tuned controller ("pso-anfis-i", "pso-pid", "pso-anfis").
+    that space's tuned controller ("pso-anfis-i", "pso-pid", "pso-anfis");
+    or, with ``tune_dir`` (``--from``: a ``tune`` output), the controller it
+    tuned, checked against its results, on its config.toml unless
+    ``config`` or ``preset`` names another. ``fis_dir``: the trained ANFIS
+    read from a directory (``train-controllers --out``) instead of trained.
+    ``payload``, ``payload_at``: relative payload mass and the time it is
+    added, s (``--payload``, ``--payload-at``).
     ``scenario``: "OUT:K" or "FILE:K", scenario K of a tune output's
     ``data/ensemble.json`` or of an ensemble.json file.
 

@@ -28,7 +28,8 @@ fn column<'py>(py: Python<'py>, v: impl Iterator<Item = f32>) -> Bound<'py, PyAr
 /// psi_ref` and their prefiltered values `x_filt`…, plus `metrics` per
 /// channel, `cost`, `status`, `controller`, `scenario`.
 #[pyfunction]
-#[pyo3(signature = (config=None, controller=None, point=None, space=Wrap(SpaceKind::Scaling), scenario=None, *, preset=None))]
+#[pyo3(signature = (config=None, controller=None, point=None, space=Wrap(SpaceKind::Scaling), scenario=None, *, preset=None, tune_dir=None, fis_dir=None, payload=None, payload_at=None))]
+#[allow(clippy::too_many_arguments)]
 pub fn simulate<'py>(
     py: Python<'py>,
     config: Option<&Bound<'py, PyAny>>,
@@ -37,7 +38,14 @@ pub fn simulate<'py>(
     space: Wrap<SpaceKind>,
     scenario: Option<String>,
     preset: Option<String>,
+    tune_dir: Option<PathBuf>,
+    fis_dir: Option<PathBuf>,
+    payload: Option<f64>,
+    payload_at: Option<f64>,
 ) -> PyResult<Bound<'py, PyDict>> {
+    // A tune output flies on its own config.toml unless another is given,
+    // as `quadtune simulate --from` does.
+    let own_config = tune_dir.is_some() && config.is_none_or(|c| c.is_none()) && preset.is_none();
     let source = config::source(config, preset)?;
     let point = match point {
         Some(p) if !p.is_none() => {
@@ -53,13 +61,19 @@ pub fn simulate<'py>(
     };
     let sim = py.detach(|| {
         guard(|| {
-            let cfg = config::load(&source, &Overrides::default())?;
+            let cfg = match (&tune_dir, own_config) {
+                (Some(dir), true) => engine::simulate::tune_config(dir)?,
+                _ => config::load(&source, &Overrides::default())?,
+            };
             let req = engine::simulate::Request {
                 controller: controller.map(|c| c.0),
                 point: point.as_deref(),
                 space: Some(space.0),
+                from: tune_dir.as_deref(),
+                fis_dir: fis_dir.as_deref(),
                 scenario: scenario.as_deref(),
-                ..Default::default()
+                payload,
+                payload_at,
             };
             Ok(engine::simulate::simulate(&cfg, &req)?)
         })

@@ -38,6 +38,22 @@ def test_simulate_a_point_flies_its_spaces_controller(small_tune):
     assert pid["metrics"]["x"] == quadtune.simulate(controller="pid")["metrics"]["x"]
 
 
+def test_simulate_a_tune_output_flies_what_it_tuned_as_the_cli_does(small_tune, cli, tmp_path):
+    out, results, beyond = small_tune
+    s = quadtune.simulate(controller="pso-pid", tune_dir=out)
+    assert s["controller"] == "pso-pid"
+    for ch in ("x", "y", "z", "psi"):
+        assert s["metrics"][ch]["itae"] == beyond["spaces"]["pid"]["table"][ch]["itae"]
+    # With a payload: the CLI's numbers, bit for bit.
+    heavy = quadtune.simulate(controller="pso-anfis-i", tune_dir=out, payload=0.15, payload_at=5.0)
+    cli("simulate", "--from", out, "--controller", "pso-anfis-i", "--payload", 0.15,
+        "--payload-at", 5.0, "--out", tmp_path / "cli")
+    m = json.loads((tmp_path / "cli" / "metrics.json").read_text())
+    assert np.float32(heavy["cost"]) == np.float32(m["cost"])
+    assert heavy["metrics"] == m["channels"]
+    assert heavy["metrics"]["z"] != results["table"]["PSO-ANFIS+I"]["z"]
+
+
 def test_tune_writes_the_clis_results(cli, tmp_path):
     args = dict(particles=10, iterations=2, space=["scaling"], device="cpu")
     r = quadtune.tune(out=tmp_path / "py", **args)

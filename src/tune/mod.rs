@@ -63,7 +63,7 @@ pub struct Timings {
     /// The paper's swarm.
     pub swarm_s: f64,
     pub comparison_s: f64,
-    /// The robust swarms and the ensemble's draw (0 without an ensemble).
+    /// The robust swarms (0 without an ensemble).
     pub robust_swarm_s: f64,
     /// Held-out and stress flights.
     pub validation_s: f64,
