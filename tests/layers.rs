@@ -318,3 +318,55 @@ fn the_python_package_imports_nothing_below_the_engine() {
         wrong.join("\n")
     );
 }
+
+/// A controller or optimiser key is spelled in its catalogue entry and
+/// nowhere else in the code (src/ and python/src, comments aside): every
+/// other place reads the catalogue. The spaces share two spellings with
+/// controllers (`pid`, `anfis`), which the space catalogue may spell.
+#[test]
+fn catalogue_keys_are_spelled_only_in_their_catalogues() {
+    use quadtune::config::{OptimizerKind, SpaceKind};
+    use quadtune::controllers::CONTROLLERS;
+    use quadtune::keyed::Keyed;
+    let mut keys: Vec<(String, &[&str])> = Vec::new();
+    for e in &CONTROLLERS {
+        keys.push((
+            e.key.to_string(),
+            &["controllers/catalogue.rs", "config/space.rs"],
+        ));
+    }
+    for o in OptimizerKind::ALL {
+        keys.push((o.key().to_string(), &["config/optimizers.rs"]));
+    }
+    let spaces: Vec<&str> = SpaceKind::ALL.iter().map(|s| s.key()).collect();
+    let mut files = Vec::new();
+    rust_files(&src(), &mut files);
+    rust_files(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("python/src"),
+        &mut files,
+    );
+    let mut wrong = Vec::new();
+    for file in &files {
+        let text = code(file);
+        let name = file.to_string_lossy().replace('\\', "/");
+        for (key, homes) in &keys {
+            let home = homes.iter().any(|h| {
+                name.ends_with(h) && (*h != "config/space.rs" || spaces.contains(&key.as_str()))
+            });
+            if !home && text.contains(&format!("\"{key}\"")) {
+                wrong.push(format!("{name}: \"{key}\""));
+            }
+        }
+    }
+    assert!(
+        keys.len() >= 8 && files.len() > 100,
+        "{} keys, {} files",
+        keys.len(),
+        files.len()
+    );
+    assert!(
+        wrong.is_empty(),
+        "keys spelled outside their catalogue:\n{}",
+        wrong.join("\n")
+    );
+}

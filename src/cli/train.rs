@@ -108,7 +108,7 @@ pub fn run_train(a: TrainArgs) -> Result<()> {
         .out
         .file_stem()
         .and_then(|s| s.to_str())
-        .unwrap_or("anfis")
+        .unwrap_or("fis")
         .to_string();
     let init = genfis1(&name, &trn, &mfs, a.mf, &[]).map_err(bad_input)?;
     let opts = TrainOptions {
