@@ -496,6 +496,24 @@ fn paper_command(fp: ptr<function, FlightParams>, g0: u32, st: ptr<function, Fli
     );
 }
 
+// The cascade's own state after the step: the integrators and the
+// derivative filters (twin of kernel::cascades::paper::update).
+fn paper_update(fp: ptr<function, FlightParams>, st: ptr<function, FlightState>, cmd: CascadeOut) {
+    let dt = (*fp).dt;
+    (*st).integ[0] = (*st).integ[0] + dt * cmd.e[0];
+    (*st).integ[1] = (*st).integ[1] + dt * cmd.e[1];
+    (*st).integ[2] = (*st).integ[2] + dt * cmd.e[2];
+    (*st).integ[3] = (*st).integ[3] + dt * cmd.e[3];
+    (*st).integ[4] = (*st).integ[4] + dt * cmd.e[4];
+    (*st).integ[5] = (*st).integ[5] + dt * cmd.e[5];
+    // f + dt * o(de), not f + dn * (e - f): Mesa turns that lerp shape into flrp.
+    (*st).filt[0] = (*st).filt[0] + dt * o(cmd.de[0]);
+    (*st).filt[1] = (*st).filt[1] + dt * o(cmd.de[1]);
+    (*st).filt[3] = (*st).filt[3] + dt * o(cmd.de[3]);
+    (*st).filt[4] = (*st).filt[4] + dt * o(cmd.de[4]);
+    (*st).filt[5] = (*st).filt[5] + dt * o(cmd.de[5]);
+}
+
 // ---- step (kernel/flight.rs) --------------------------------------------
 
 fn inside(fp: ptr<function, FlightParams>, state: array<f32, 12>, epsi: f32) -> bool {
@@ -703,19 +721,8 @@ fn integrate(fp: ptr<function, FlightParams>, st: ptr<function, FlightState>, st
 // Integrators, derivative filters, prefilter and the ITAE's block (twin of
 // kernel::flight::accumulate).
 fn accumulate(fp: ptr<function, FlightParams>, st: ptr<function, FlightState>, t: f32, k: u32, cmd: CascadeOut, d: vec4<f32>, state: array<f32, 12>, psi_rel: f32) {
+    paper_update(fp, st, cmd);
     let dt = (*fp).dt;
-    (*st).integ[0] = (*st).integ[0] + dt * cmd.e[0];
-    (*st).integ[1] = (*st).integ[1] + dt * cmd.e[1];
-    (*st).integ[2] = (*st).integ[2] + dt * cmd.e[2];
-    (*st).integ[3] = (*st).integ[3] + dt * cmd.e[3];
-    (*st).integ[4] = (*st).integ[4] + dt * cmd.e[4];
-    (*st).integ[5] = (*st).integ[5] + dt * cmd.e[5];
-    // f + dt * o(de), not f + dn * (e - f): Mesa turns that lerp shape into flrp.
-    (*st).filt[0] = (*st).filt[0] + dt * o(cmd.de[0]);
-    (*st).filt[1] = (*st).filt[1] + dt * o(cmd.de[1]);
-    (*st).filt[3] = (*st).filt[3] + dt * o(cmd.de[3]);
-    (*st).filt[4] = (*st).filt[4] + dt * o(cmd.de[4]);
-    (*st).filt[5] = (*st).filt[5] + dt * o(cmd.de[5]);
     (*st).pref[0] = cmd.q.x - d.x;
     (*st).pref[1] = cmd.q.y - d.y;
     (*st).pref[2] = cmd.q.z - d.z;

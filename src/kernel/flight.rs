@@ -425,21 +425,9 @@ fn accumulate<L: Lane>(
     state: &[L; 12],
     psi_rel: L,
 ) {
+    paper::update(fp, st, cmd);
     let live = st.flying;
     let keep_if = |new: L, old: L| select(old, new, live);
-    // The paper cascade's own state: the integrators and the derivative
-    // filters. (Here, not in cascades/paper.rs: as a function of its own the
-    // CPU flight ran 28 % slower — see docs/design.md §3.)
-    let dt = c::<L>(fp.dt);
-    let es = cmd.e;
-    st.integ = each(|i| keep_if(st.integ[i] + dt * es[i], st.integ[i]));
-    // f ← f + dt·ė with ė = N·(e − f) from above: forward Euler of f' = N(e − f),
-    // exact at DC. o(ė) keeps Mesa from seeing f + dt·N·(e − f), a lerp shape it
-    // turns into flrp (rounded differently on llvmpipe). z has no filter.
-    let des = cmd.de;
-    for i in [0, 1, 3, 4, 5] {
-        st.filt[i] = keep_if(st.filt[i] + dt * o(des[i]), st.filt[i]);
-    }
     let q = cmd.q;
     let prefs = [
         q[0] - c(d[0]),

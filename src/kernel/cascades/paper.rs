@@ -3,16 +3,17 @@
 //! scaled ANFIS(+I) at the integrator's rate, with the scenario's or the
 //! particle's gains. Its parameters are `FlightParams::pid`, `mode`,
 //! `anfis` and `n_filter`; its state the integrators and derivative filters
-//! of the flight state (updated in the step's `accumulate`). Shader
-//! section: `cascade: paper`.
+//! of the flight state. Shader section: `cascade: paper`.
 //!
-//! The step calls [`command`]: what the cascade commands from what was sensed.
+//! A cascade is two functions the step calls: [`command`] (what it
+//! commands from what was sensed) and [`update`] (its own state, after the
+//! step).
 
 use crate::channels::{CHANNEL_FAMILY, CHANNEL_SIGN};
 use crate::kernel::anfis::anfis_of;
 use crate::kernel::controller::{ControlSource, Shared};
-use crate::kernel::fmath::o;
-use crate::kernel::lane::{c, Lane};
+use crate::kernel::fmath::{o, select};
+use crate::kernel::lane::{c, each, Lane};
 use crate::kernel::params::{FlightParams, Gains, Mode};
 use crate::kernel::state::FlightLanes;
 
@@ -111,5 +112,23 @@ pub(crate) fn command<L: Lane, P: ControlSource<L>>(
         e: [ex, ey, ez, ephi, eth, epsi],
         de: [dex, dey, dez, dephi, deth, depsi],
         u: [theta_d, phi_d, uz, tau_phi, tau_theta, tau_psi],
+    }
+}
+
+/// The cascade's own state after the step, in the flying lanes: the
+/// integrators ∫e and the derivative filters.
+#[inline(always)]
+pub(crate) fn update<L: Lane>(fp: &FlightParams, st: &mut FlightLanes<L>, cmd: &CascadeOut<L>) {
+    let live = st.flying;
+    let keep_if = |new: L, old: L| select(old, new, live);
+    let dt = c::<L>(fp.dt);
+    let es = cmd.e;
+    st.integ = each(|i| keep_if(st.integ[i] + dt * es[i], st.integ[i]));
+    // f ← f + dt·ė with ė = N·(e − f) from above: forward Euler of f' = N(e − f),
+    // exact at DC. o(ė) keeps Mesa from seeing f + dt·N·(e − f), a lerp shape it
+    // turns into flrp (rounded differently on llvmpipe). z has no filter.
+    let des = cmd.de;
+    for i in [0, 1, 3, 4, 5] {
+        st.filt[i] = keep_if(st.filt[i] + dt * o(des[i]), st.filt[i]);
     }
 }
