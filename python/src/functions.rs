@@ -43,9 +43,8 @@ pub fn simulate<'py>(
     payload: Option<f64>,
     payload_at: Option<f64>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    // A tune output flies on its own config.toml unless another is given,
-    // as `quadtune simulate --from` does.
-    let own_config = tune_dir.is_some() && config.is_none_or(|c| c.is_none()) && preset.is_none();
+    // A tune output flies on its own config.toml unless another is given.
+    let named = !config.is_none_or(|c| c.is_none()) || preset.is_some();
     let source = config::source(config, preset)?;
     let point = match point {
         Some(p) if !p.is_none() => {
@@ -61,10 +60,10 @@ pub fn simulate<'py>(
     };
     let sim = py.detach(|| {
         guard(|| {
-            let cfg = match (&tune_dir, own_config) {
-                (Some(dir), true) => engine::simulate::tune_config(dir)?,
-                _ => config::load(&source, &Overrides::default())?,
-            };
+            let given = (tune_dir.is_none() || named)
+                .then(|| config::load(&source, &Overrides::default()))
+                .transpose()?;
+            let cfg = engine::simulate::flight_config(tune_dir.as_deref(), given)?;
             let req = engine::simulate::Request {
                 controller: controller.map(|c| c.0),
                 point: point.as_deref(),

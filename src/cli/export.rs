@@ -7,17 +7,6 @@ use crate::fsutil::{ensure_dir, write_atomic};
 use anyhow::Result;
 use std::path::PathBuf;
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum Format {
-    // The catalogue's exports (controllers::Export), as `--format` spells them.
-    /// quadtune_controller.h and .c (C99, no allocation, no libm).
-    C,
-    /// quadtune_controller.json: the parameter block with a version and checksum.
-    Json,
-    /// The four ANFIS as MATLAB .fis files, the tuned scaling folded in.
-    Fis,
-}
-
 #[derive(Debug, clap::Args)]
 pub struct ExportArgs {
     /// A `tune` output directory (its config.toml, ANFIS, results.json, beyond.json).
@@ -34,28 +23,18 @@ pub struct ExportArgs {
     /// Which controller.
     #[arg(long, value_enum, default_value_t = Controller::PsoAnfisI)]
     pub controller: Controller,
-    #[arg(long, value_enum, default_value = "c")]
-    pub format: Format,
+    #[arg(long, value_enum, default_value_t = Export::C)]
+    pub format: Export,
     /// Directory for the files (created if missing).
     #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
 }
 
-impl Format {
-    fn export(self) -> Export {
-        match self {
-            Format::C => Export::C,
-            Format::Json => Export::Json,
-            Format::Fis => Export::Fis,
-        }
-    }
-}
-
 pub fn run(a: ExportArgs) -> Result<()> {
-    if !a.controller.entry().exports.contains(&a.format.export()) {
+    if !a.controller.entry().exports.contains(&a.format) {
         let why = match a.format {
-            Format::Fis => "no ANFIS to write as .fis".to_string(),
-            other => format!("no {other:?} export"),
+            Export::Fis => "no ANFIS to write as .fis".to_string(),
+            other => format!("no {other} export"),
         };
         return Err(crate::error::bad(format!(
             "{} has {why}",
@@ -78,9 +57,9 @@ pub fn run(a: ExportArgs) -> Result<()> {
     Ok(())
 }
 
-fn write(sel: &Selected, format: Format, out: &std::path::Path) -> Result<Vec<String>> {
+fn write(sel: &Selected, format: Export, out: &std::path::Path) -> Result<Vec<String>> {
     match format {
-        Format::C => {
+        Export::C => {
             let about = c_source::About {
                 title: format!("the {} controller tuned by quadtune", sel.which.name()),
                 lines: sel.about.clone(),
@@ -94,12 +73,12 @@ fn write(sel: &Selected, format: Format, out: &std::path::Path) -> Result<Vec<St
                 "quadtune_controller.c".into(),
             ])
         }
-        Format::Json => {
+        Export::Json => {
             let text = params_file::to_json(&sel.params, sel.which.name(), &sel.about)?;
             write_atomic(&out.join("quadtune_controller.json"), text.as_bytes())?;
             Ok(vec!["quadtune_controller.json".into()])
         }
-        Format::Fis => {
+        Export::Fis => {
             let fis = crate::export::source::scaled_fis(sel)?;
             let mut names = Vec::new();
             for (fam, f) in crate::channels::FAMILIES.iter().zip(fis) {

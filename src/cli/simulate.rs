@@ -63,11 +63,11 @@ pub fn run(a: SimulateArgs) -> Result<()> {
     if a.csv_every == 0 {
         return Err(bad("--csv-every must be at least 1"));
     }
-    let cfg = match (&a.from, &a.config.config) {
-        // The tune's own flight unless another config is named.
-        (Some(dir), None) => simulate::tune_config(dir)?,
-        _ => a.config.load()?,
-    };
+    // With --from, the tune's own flight unless --config names another.
+    let given = (a.from.is_none() || a.config.config.is_some())
+        .then(|| a.config.load())
+        .transpose()?;
+    let cfg = simulate::flight_config(a.from.as_deref(), given)?;
     let sim = simulate::simulate(
         &cfg,
         &simulate::Request {

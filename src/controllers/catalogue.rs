@@ -23,16 +23,38 @@ pub enum Source {
     Spaces,
 }
 
-/// What `quadtune export` can write of a controller.
+/// What `quadtune export` can write of a controller (`--format`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Export {
-    /// quadtune_controller.h and .c.
     C,
-    /// quadtune_controller.json.
     Json,
-    /// The four ANFIS as MATLAB .fis files.
     Fis,
 }
+
+impl Keyed for Export {
+    const WHAT: &'static str = "format";
+    const ALL: &'static [Export] = &[Export::C, Export::Json, Export::Fis];
+
+    fn key(self) -> &'static str {
+        match self {
+            Export::C => "c",
+            Export::Json => "json",
+            Export::Fis => "fis",
+        }
+    }
+
+    fn help(self) -> &'static str {
+        match self {
+            Export::C => "quadtune_controller.h and .c (C99, no allocation, no libm)",
+            Export::Json => {
+                "quadtune_controller.json: the parameter block with a version and checksum"
+            }
+            Export::Fis => "The four ANFIS as MATLAB .fis files, the tuned scaling folded in",
+        }
+    }
+}
+
+keyed!(Export);
 
 /// One controller's entry.
 #[derive(Debug)]

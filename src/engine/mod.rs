@@ -36,6 +36,7 @@ pub use crate::config::{Aggregate, Config, OptimizerKind, SpaceKind, DEFAULT_TOM
 pub use crate::controllers::{Controller, Families};
 pub use crate::error::{bad, bad_input, BadInput};
 pub use crate::kernel::flight::Status;
+pub use crate::keyed::Keyed;
 pub use crate::swarm::observer::{LogObserver, Observer};
 pub use crate::swarm::state::SolverState;
 pub use crate::tune::overrides::TuneOverrides;

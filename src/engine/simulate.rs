@@ -54,14 +54,20 @@ impl Simulation {
     }
 }
 
-/// The config a tune output was tuned with (its config.toml).
-pub fn tune_config(dir: &Path) -> Result<Config> {
-    Config::load(&dir.join("config.toml")).map_err(|e| {
-        bad(format!(
-            "{}: not a tune output with a config.toml ({e:#})",
-            dir.display()
-        ))
-    })
+/// The config a flight of a tune output `from` flies: `given` when the
+/// caller names one, else the one it was tuned with (its config.toml).
+/// Without `from`, `given` (the defaults when none).
+pub fn flight_config(from: Option<&Path>, given: Option<Config>) -> Result<Config> {
+    match (given, from) {
+        (Some(cfg), _) => Ok(cfg),
+        (None, Some(dir)) => Config::load(&dir.join("config.toml")).map_err(|e| {
+            bad(format!(
+                "{}: not a tune output with a config.toml ({e:#})",
+                dir.display()
+            ))
+        }),
+        (None, None) => Ok(Config::default()),
+    }
 }
 
 /// Flies `req` over `cfg`.

@@ -95,11 +95,6 @@ impl std::str::FromStr for ScenarioSet {
     }
 }
 
-/// Parses a space name as the CLI spells it.
-pub fn space_kind(s: &str) -> Result<SpaceKind> {
-    SpaceKind::from_key(s).map_err(bad)
-}
-
 /// Where the flights fly: `--device`, `--threads`, `--adapter`.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub struct DeviceSpec {

@@ -62,20 +62,15 @@ pub fn tune(
         .checkpoint
         .clone()
         .or_else(|| job.out.map(outdir::checkpoint));
-    if job.resume {
-        match (&checkpoint, job.out) {
-            (None, _) => return Err(bad("--resume needs a checkpoint file (--checkpoint)")),
-            (Some(c), out) if !c.exists() => {
-                // Only the default path can be an older output's.
-                if let (None, Some(dir)) = (&job.checkpoint, out) {
-                    if let Some(old) = outdir::old_checkpoint(dir) {
-                        return Err(bad(old));
-                    }
-                }
-                return Err(bad(format!("--resume: no checkpoint at {}", c.display())));
+    // Resuming without any checkpoint path is tune::run's refusal.
+    if let Some(c) = checkpoint.as_deref().filter(|c| job.resume && !c.exists()) {
+        // Only the default path can be an older output's.
+        if let (None, Some(dir)) = (&job.checkpoint, job.out) {
+            if let Some(old) = outdir::old_checkpoint(dir) {
+                return Err(bad(old));
             }
-            _ => {}
         }
+        return Err(bad(format!("--resume: no checkpoint at {}", c.display())));
     }
     if let Some(dir) = checkpoint
         .as_deref()

@@ -7,9 +7,9 @@ use anyhow::{Context, Result};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-/// `.NAME.tmp-PID.EXT`: hidden, unique per process, and keeping the extension
-/// (the PNG encoder picks its format from it).
-fn temp_sibling(path: &Path) -> PathBuf {
+/// `path` in the same directory with its stem renamed by `rename`, its
+/// extension kept.
+pub fn restemmed(path: &Path, rename: impl FnOnce(&str) -> String) -> PathBuf {
     let stem = path
         .file_stem()
         .map(|n| n.to_string_lossy().into_owned())
@@ -18,7 +18,13 @@ fn temp_sibling(path: &Path) -> PathBuf {
         .extension()
         .map(|e| format!(".{}", e.to_string_lossy()))
         .unwrap_or_default();
-    path.with_file_name(format!(".{stem}.tmp-{}{ext}", std::process::id()))
+    path.with_file_name(format!("{}{ext}", rename(&stem)))
+}
+
+/// `.NAME.tmp-PID.EXT`: hidden, unique per process, and keeping the extension
+/// (the PNG encoder picks its format from it).
+fn temp_sibling(path: &Path) -> PathBuf {
+    restemmed(path, |stem| format!(".{stem}.tmp-{}", std::process::id()))
 }
 
 /// Writes `bytes` to `path` atomically.

@@ -41,7 +41,7 @@ pub mod verify;
 
 pub use search::{fingerprint, RunOptions, Tuned};
 pub use summary::gains_by_family;
-pub use swarm_spec::{sibling_checkpoint, Scenarios, SwarmSpec};
+pub use swarm_spec::{Scenarios, SwarmSpec};
 pub use swarms::SwarmRun;
 
 use crate::backend::Backend;
@@ -228,10 +228,11 @@ pub fn run(
     if let Some(e) = ensemble.as_mut() {
         e.scenarios.extend(mined_scenarios(cfg, &swarms));
     }
-    let swarm_s = swarms
+    let paper = swarms
         .iter()
         .find(|s| s.spec.is_paper())
-        .map_or(0.0, |s| s.swarm_s);
+        .expect("every plan flies the paper's swarm");
+    let (swarm_s, best_gains) = (paper.swarm_s, paper.gains);
     let robust_swarm_s = swarms
         .iter()
         .filter(|s| s.spec.is_robust())
@@ -239,8 +240,6 @@ pub fn run(
         .sum();
 
     let t2 = Instant::now();
-    // The plan's first swarm is the paper's.
-    let best_gains = swarms[0].gains;
     let flights = fly_all(cfg, &families, &best_gains)?;
     let mut payload = Vec::new();
     for &delta in &cfg.tune.payload_test {

@@ -129,16 +129,8 @@ pub fn results_key(space: SpaceKind, robust: bool) -> String {
 }
 
 /// `checkpoint.json` → `checkpoint_{suffix}.json`.
-pub fn sibling_checkpoint(path: &Path, suffix: &str) -> PathBuf {
-    let stem = path
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let ext = path
-        .extension()
-        .map(|e| format!(".{}", e.to_string_lossy()))
-        .unwrap_or_default();
-    path.with_file_name(format!("{stem}_{suffix}{ext}"))
+fn sibling_checkpoint(path: &Path, suffix: &str) -> PathBuf {
+    crate::fsutil::restemmed(path, |stem| format!("{stem}_{suffix}"))
 }
 
 #[cfg(test)]
