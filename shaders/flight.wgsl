@@ -44,6 +44,8 @@ override PER_PARTICLE: bool = false;
 override OPAQUE: bool = true;
 // The batch carries pruning thresholds (`thresholds`).
 override PRUNE: bool = false;
+// Some scenario flies the airframe path (FlightParams::airframe).
+override AIRFRAME: bool = false;
 
 
 // ---- fmath (kernel/fmath.rs) ---------------------------------------------
@@ -169,6 +171,9 @@ fn init_state(fp: ptr<function, FlightParams>) -> FlightState {
     st.rel_state[11] = (*fp).initial_motion[7];
     if (LAG && (*fp).inv_motor_tau != 0.0f) {
         st.rotor = vec4<f32>((*fp).omega_hover);
+    }
+    if (AIRFRAME && (*fp).airframe != 0u) {
+        st.rotor = vec4<f32>((*fp).rotor_hover[0], (*fp).rotor_hover[1], (*fp).rotor_hover[2], (*fp).rotor_hover[3]);
     }
     st.pref[0] = st.rel_state[0];
     st.pref[1] = st.rel_state[1];
@@ -397,6 +402,100 @@ fn omega_sq_command(fp: ptr<function, FlightParams>, thrust: f32, tau_phi: f32, 
     return vec4<f32>(w1, w2, w3, w4);
 }
 
+// ---- airframe (kernel/airframe.rs) ------------------------------------
+
+// Each rotor's thrust demand from T, τφ, τθ, τψ: the firmware's allocation
+// inverse (twin of kernel::airframe::rotor_demand).
+fn rotor_demand(fp: ptr<function, FlightParams>, u: vec4<f32>) -> vec4<f32> {
+    var f: vec4<f32>;
+    for (var i = 0u; i < 4u; i++) {
+        let m = (*fp).mix[i];
+        f[i] = o(o(o(m[0] * u.x + m[1] * u.y) + m[2] * u.z) + m[3] * u.w);
+    }
+    return f;
+}
+
+// The firmware's motor commands by command type (twin of
+// kernel::airframe::motor_command).
+fn motor_command(fp: ptr<function, FlightParams>, demand: vec4<f32>) -> vec4<f32> {
+    let top = (*fp).command_max;
+    let per_newton = (*fp).command_per_newton;
+    var cmd: vec4<f32>;
+    if ((*fp).motor_model == 1u) {
+        for (var i = 0u; i < 4u; i++) {
+            cmd[i] = floor(o(max(demand[i], 0.0f) * per_newton));
+        }
+        let high = max(max(max(cmd.x, cmd.y), cmd.z), cmd.w);
+        let excess = max(high - top, 0.0f);
+        for (var i = 0u; i < 4u; i++) {
+            cmd[i] = max(cmd[i] - excess, 0.0f);
+        }
+        return cmd;
+    }
+    if ((*fp).motor_model == 2u) {
+        for (var i = 0u; i < 4u; i++) {
+            let t = min(max(o(demand[i] * per_newton), 0.0f), 1.0f);
+            if ((*fp).curve_4f == 0.0f) {
+                cmd[i] = t;
+            } else {
+                let root = fsqrt(o((*fp).curve_a2 + o((*fp).curve_4f * t)));
+                cmd[i] = min(max(o(o(root - (*fp).curve_a) * (*fp).curve_inv_2f), 0.0f), 1.0f);
+            }
+        }
+        return cmd;
+    }
+    for (var i = 0u; i < 4u; i++) {
+        cmd[i] = min(max(o(demand[i] * per_newton), 0.0f), top);
+    }
+    return cmd;
+}
+
+// The output each rotor settles at (twin of kernel::airframe::rotor_target).
+fn rotor_target(fp: ptr<function, FlightParams>, cmd: vec4<f32>) -> vec4<f32> {
+    if ((*fp).motor_model == 1u) {
+        return cmd;
+    }
+    var r: vec4<f32>;
+    for (var i = 0u; i < 4u; i++) {
+        if ((*fp).motor_model == 2u) {
+            r[i] = o((*fp).rotor_min + o((*fp).rotor_span * cmd[i]));
+        } else {
+            r[i] = fsqrt(cmd[i]);
+        }
+    }
+    return r;
+}
+
+// One step of the up/down lag (twin of kernel::airframe::lag).
+fn rotor_lag(fp: ptr<function, FlightParams>, rotor: vec4<f32>, goal: vec4<f32>) -> vec4<f32> {
+    var r: vec4<f32>;
+    for (var i = 0u; i < 4u; i++) {
+        let share = select((*fp).lag_down, (*fp).lag_up, rotor[i] < goal[i]);
+        r[i] = rotor[i] + share * o(goal[i] - rotor[i]);
+    }
+    return r;
+}
+
+// Thrust and torques of the true rotors at their outputs (twin of
+// kernel::airframe::rotor_thrust and applied).
+fn applied(fp: ptr<function, FlightParams>, rotor: vec4<f32>) -> vec4<f32> {
+    let gain = (*fp).thrust_gain;
+    var f: vec4<f32>;
+    for (var i = 0u; i < 4u; i++) {
+        if ((*fp).thrust_square != 0u) {
+            f[i] = o(gain * o(rotor[i] * rotor[i]));
+        } else {
+            f[i] = o(gain * rotor[i]);
+        }
+    }
+    var u: vec4<f32>;
+    for (var row = 0u; row < 4u; row++) {
+        let e = (*fp).effect[row];
+        u[row] = o(o(o(e[0] * f.x + e[1] * f.y) + e[2] * f.z) + e[3] * f.w);
+    }
+    return u;
+}
+
 // ---- anfis (kernel/anfis.rs) --------------------------------------------
 
 fn memberships(x: f32, block: array<f32, ANFIS_FLOATS>, centres: u32, widths: u32) -> vec3<f32> {
@@ -514,6 +613,79 @@ fn paper_update(fp: ptr<function, FlightParams>, st: ptr<function, FlightState>,
     (*st).filt[5] = (*st).filt[5] + dt * o(cmd.de[5]);
 }
 
+// The cascade with each loop at its own rate, holding its output between
+// its ticks (twin of kernel::cascades::paper::command_rated).
+fn paper_command_rated(fp: ptr<function, FlightParams>, g0: u32, st: ptr<function, FlightState>, sensed: array<f32, 7>, psi_ctrl: f32, k: u32) -> CascadeOut {
+    let pos = k % (*fp).every_pos == 0u;
+    let att = k % (*fp).every_att == 0u;
+    let keep = (*fp).prefilter_keep;
+    let qx = keep * (*st).pref[0];
+    let qy = keep * (*st).pref[1];
+    let qz = keep * (*st).pref[2];
+    let qpsi = keep * (*st).pref[3];
+
+    let n_filt = (*fp).n_filter;
+    let ex = qx - sensed[0];
+    let dex = n_filt * (ex - (*st).filt[0]);
+    let ey = qy - sensed[1];
+    let dey = n_filt * (ey - (*st).filt[1]);
+    let ez = qz - sensed[2];
+    let dez = -sensed[6];
+    var theta_d = (*st).hold[0];
+    var phi_d = (*st).hold[1];
+    var uz = (*st).hold[2];
+    if (pos) {
+        theta_d = control(fp, g0, 0u, ex, dex, (*st).integ[0]);
+        phi_d = control(fp, g0, 1u, ey, dey, (*st).integ[1]);
+        uz = control(fp, g0, 2u, ez, dez, (*st).integ[2]);
+    }
+    let ephi = phi_d - sensed[3];
+    let dephi = n_filt * (ephi - (*st).filt[3]);
+    let eth = theta_d - sensed[4];
+    let deth = n_filt * (eth - (*st).filt[4]);
+    let epsi = qpsi - psi_ctrl;
+    let depsi = n_filt * (epsi - (*st).filt[5]);
+    var tau_phi = (*st).hold[3];
+    var tau_theta = (*st).hold[4];
+    var tau_psi = (*st).hold[5];
+    if (att) {
+        tau_phi = control(fp, g0, 3u, ephi, dephi, (*st).integ[3]);
+        tau_theta = control(fp, g0, 4u, eth, deth, (*st).integ[4]);
+        tau_psi = control(fp, g0, 5u, epsi, depsi, (*st).integ[5]);
+    }
+    return CascadeOut(
+        vec4<f32>(qx, qy, qz, qpsi),
+        array<f32, 6>(ex, ey, ez, ephi, eth, epsi),
+        array<f32, 6>(dex, dey, dez, dephi, deth, depsi),
+        array<f32, 6>(theta_d, phi_d, uz, tau_phi, tau_theta, tau_psi),
+    );
+}
+
+// A ticking loop's integrators and filters by its own period; every command
+// held (twin of kernel::cascades::paper::update_rated).
+fn paper_update_rated(fp: ptr<function, FlightParams>, st: ptr<function, FlightState>, cmd: CascadeOut, k: u32) {
+    if (k % (*fp).every_pos == 0u) {
+        let dt = (*fp).dt_pos;
+        (*st).integ[0] = (*st).integ[0] + dt * cmd.e[0];
+        (*st).integ[1] = (*st).integ[1] + dt * cmd.e[1];
+        (*st).integ[2] = (*st).integ[2] + dt * cmd.e[2];
+        (*st).filt[0] = (*st).filt[0] + dt * o(cmd.de[0]);
+        (*st).filt[1] = (*st).filt[1] + dt * o(cmd.de[1]);
+    }
+    if (k % (*fp).every_att == 0u) {
+        let dt = (*fp).dt_att;
+        (*st).integ[3] = (*st).integ[3] + dt * cmd.e[3];
+        (*st).integ[4] = (*st).integ[4] + dt * cmd.e[4];
+        (*st).integ[5] = (*st).integ[5] + dt * cmd.e[5];
+        (*st).filt[3] = (*st).filt[3] + dt * o(cmd.de[3]);
+        (*st).filt[4] = (*st).filt[4] + dt * o(cmd.de[4]);
+        (*st).filt[5] = (*st).filt[5] + dt * o(cmd.de[5]);
+    }
+    for (var i = 0u; i < 6u; i++) {
+        (*st).hold[i] = cmd.u[i];
+    }
+}
+
 // ---- step (kernel/flight.rs) --------------------------------------------
 
 fn inside(fp: ptr<function, FlightParams>, state: array<f32, 12>, epsi: f32) -> bool {
@@ -592,6 +764,7 @@ fn finish(fp: ptr<function, FlightParams>, st: ptr<function, FlightState>) {
 // sample reads).
 struct Drive {
     lag: bool,
+    airframe: bool,
     u: vec4<f32>,
     omega_cmd: vec4<f32>,
     inv_m: f32,
@@ -618,7 +791,13 @@ fn step(fp: ptr<function, FlightParams>, g0: u32, st: ptr<function, FlightState>
     if (noise) {
         psi_ctrl = sensed[5] - rpsi;
     }
-    let cmd = paper_command(fp, g0, st, sensed, psi_ctrl);
+    let rated = AIRFRAME && (*fp).airframe != 0u;
+    var cmd: CascadeOut;
+    if (rated) {
+        cmd = paper_command_rated(fp, g0, st, sensed, psi_ctrl, k);
+    } else {
+        cmd = paper_command(fp, g0, st, sensed, psi_ctrl);
+    }
     // A non-finite command ends the flight before the ω² clamp (min/max of
     // NaN is the implementation's; twin of kernel::flight::step).
     if (non_finite(cmd.u[0]) || non_finite(cmd.u[1]) || non_finite(cmd.u[2]) || non_finite(cmd.u[3])
@@ -654,16 +833,28 @@ fn sense(fp: ptr<function, FlightParams>, state: array<f32, 12>, k: u32, noise: 
 // kernel::flight::drive).
 fn drive(fp: ptr<function, FlightParams>, st: ptr<function, FlightState>, t: f32, u: array<f32, 6>) -> Drive {
     let thrust = o((*fp).mass_ctrl * (*fp).g) + u[2];
-    let omega_sq = omega_sq_command(fp, thrust, u[3], u[4], u[5]);
-    let lag = LAG && (*fp).inv_motor_tau != 0.0f;
-    // Without lag the rotors are at their command; with it, at their state.
-    var applied: vec4<f32>;
-    var omega_cmd = omega_sq;
-    if (lag) {
-        omega_cmd = vec4<f32>(fsqrt(omega_sq.x), fsqrt(omega_sq.y), fsqrt(omega_sq.z), fsqrt(omega_sq.w));
-        applied = forces(fp, square4((*st).rotor));
+    let on_airframe = AIRFRAME && (*fp).airframe != 0u;
+    var lag = false;
+    var u_applied: vec4<f32>;
+    var omega_cmd: vec4<f32>;
+    if (on_airframe) {
+        // The airframe's allocation, motor command and lag (kernel::airframe::actuate);
+        // omega_cmd carries the rotors' new outputs.
+        let demand = rotor_demand(fp, vec4<f32>(thrust, u[3], u[4], u[5]));
+        let goal = rotor_target(fp, motor_command(fp, demand));
+        omega_cmd = rotor_lag(fp, (*st).rotor, goal);
+        u_applied = applied(fp, omega_cmd);
     } else {
-        applied = forces(fp, omega_sq);
+        let omega_sq = omega_sq_command(fp, thrust, u[3], u[4], u[5]);
+        lag = LAG && (*fp).inv_motor_tau != 0.0f;
+        // Without lag the rotors are at their command; with it, at their state.
+        omega_cmd = omega_sq;
+        if (lag) {
+            omega_cmd = vec4<f32>(fsqrt(omega_sq.x), fsqrt(omega_sq.y), fsqrt(omega_sq.z), fsqrt(omega_sq.w));
+            u_applied = forces(fp, square4((*st).rotor));
+        } else {
+            u_applied = forces(fp, omega_sq);
+        }
     }
     let pay = t >= (*fp).t_payload;
     let inv_m = select((*fp).inv_m, (*fp).inv_m_pay, pay);
@@ -676,7 +867,7 @@ fn drive(fp: ptr<function, FlightParams>, st: ptr<function, FlightState>, t: f32
     if (AIR && (*fp).air != 0u) {
         air = Air(true, vec3<f32>(wind(fp, 0u, t), wind(fp, 1u, t), wind(fp, 2u, t)), o((*fp).drag_translational * inv_m));
     }
-    return Drive(lag, applied, omega_cmd, inv_m, inv_j, air);
+    return Drive(lag, on_airframe, u_applied, omega_cmd, inv_m, inv_j, air);
 }
 
 // One RK4 step with the input held, back in error coordinates; a result that
@@ -692,6 +883,9 @@ fn integrate(fp: ptr<function, FlightParams>, st: ptr<function, FlightState>, st
         rotor_next = both.w;
     } else {
         next = rk4(fp, state, dr.u, dr.inv_m, dr.inv_j, dr.air);
+        if (dr.airframe) {
+            rotor_next = dr.omega_cmd;
+        }
     }
     let d = vec4<f32>(
         reference_increment(fp, 0u, k),
@@ -721,7 +915,11 @@ fn integrate(fp: ptr<function, FlightParams>, st: ptr<function, FlightState>, st
 // Integrators, derivative filters, prefilter and the ITAE's block (twin of
 // kernel::flight::accumulate).
 fn accumulate(fp: ptr<function, FlightParams>, st: ptr<function, FlightState>, t: f32, k: u32, cmd: CascadeOut, d: vec4<f32>, state: array<f32, 12>, psi_rel: f32) {
-    paper_update(fp, st, cmd);
+    if (AIRFRAME && (*fp).airframe != 0u) {
+        paper_update_rated(fp, st, cmd, k);
+    } else {
+        paper_update(fp, st, cmd);
+    }
     let dt = (*fp).dt;
     (*st).pref[0] = cmd.q.x - d.x;
     (*st).pref[1] = cmd.q.y - d.y;

@@ -50,6 +50,28 @@ struct FlightParams {
     noise: u32,
     wind: array<array<f32, 4>, 12>,
     noise_sigma: array<f32, 8>,
+    airframe: u32,
+    motor_model: u32,
+    every_pos: u32,
+    every_att: u32,
+    dt_pos: f32,
+    dt_att: f32,
+    command_per_newton: f32,
+    command_max: f32,
+    curve_a: f32,
+    curve_a2: f32,
+    curve_4f: f32,
+    curve_inv_2f: f32,
+    rotor_min: f32,
+    rotor_span: f32,
+    thrust_gain: f32,
+    lag_up: f32,
+    lag_down: f32,
+    thrust_square: u32,
+    pad_airframe: array<u32, 2>,
+    mix: array<array<f32, 4>, 4>,
+    effect: array<array<f32, 4>, 4>,
+    rotor_hover: array<f32, 4>,
 }
 
 // One particle's PID gains and ANFIS (src/kernel/controller.rs).
@@ -70,6 +92,7 @@ struct FlightState {
     status: u32,
     diverged_at: u32,
     cost: f32,
+    hold: array<f32, 8>,
     rotor: vec4<f32>,
 }
 

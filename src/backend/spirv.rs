@@ -143,6 +143,7 @@ mod tests {
             ("NOISE", 1.0),
             ("LAG", 1.0),
             ("PER_PARTICLE", 1.0),
+            ("AIRFRAME", 1.0),
         ];
         let (plain, none) = flight_spirv(wgsl, &consts, false).unwrap();
         let (words, n) = flight_spirv(wgsl, &consts, true).unwrap();

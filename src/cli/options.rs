@@ -16,6 +16,11 @@ pub struct ConfigOpt {
     /// (config/robust.toml: 64 training and 256 held-out scenarios, the stress set).
     #[arg(long, value_enum, value_name = "NAME")]
     pub preset: Option<Preset>,
+    /// The vehicle: a shipped airframe (paper, crazyflie21, x500, iris:
+    /// config/airframes/) or a TOML file with an [airframe] table, laid
+    /// over the config (docs/design.md §15).
+    #[arg(long, value_name = "NAME|FILE")]
+    pub airframe: Option<String>,
 }
 
 /// The configurations shipped in the binary.
@@ -37,6 +42,14 @@ impl Preset {
 impl ConfigOpt {
     /// The embedded defaults, or the user's file merged over them (validated).
     pub fn load(&self) -> Result<Config> {
+        let cfg = self.load_file()?;
+        match &self.airframe {
+            Some(a) => cfg.with_airframe(a).map_err(bad_input),
+            None => Ok(cfg),
+        }
+    }
+
+    fn load_file(&self) -> Result<Config> {
         match (&self.config, self.preset) {
             (Some(p), _) => Config::load(p).map_err(bad_input),
             (None, Some(preset)) => {

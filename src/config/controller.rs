@@ -32,12 +32,74 @@ impl Keyed for Cascade {
 
 keyed!(Cascade);
 
+impl Cascade {
+    /// The loops it runs, in the order the firmware runs them each tick;
+    /// each may have its own rate (`[controller] rates`).
+    pub fn loops(self) -> &'static [&'static str] {
+        match self {
+            // x, y, z → θ_d, φ_d, u_z; then φ, θ, ψ → torques.
+            Cascade::Paper => &["position", "attitude"],
+        }
+    }
+}
+
 /// `[controller]`: what flies.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ControllerConfig {
     /// The cascade every flight flies and every swarm tunes (default `paper`).
     pub cascade: Cascade,
+    /// Rate of each of the cascade's loops, Hz, by name (the paper
+    /// cascade's: `position`, `attitude`); a loop not named runs every
+    /// step. Each rate must divide the base tick 1/`sim.dt`: a loop runs
+    /// on ticks k with k mod (1/(dt·rate)) = 0, as the firmware's
+    /// RATE_DO_EXECUTE does, and holds its output in between. Empty by
+    /// default: every loop at the integrator's rate.
+    #[serde(default)]
+    pub rates: std::collections::BTreeMap<String, f64>,
+}
+
+impl ControllerConfig {
+    /// Every named loop is the cascade's and its rate divides the base tick.
+    pub(super) fn validate(&self, dt: f64) -> Result<()> {
+        let loops = self.cascade.loops();
+        let base = 1.0 / dt;
+        for (name, hz) in &self.rates {
+            if !loops.contains(&name.as_str()) {
+                bail!(
+                    "controller.rates.{name}: the {} cascade has no loop '{name}' (its loops: {})",
+                    self.cascade,
+                    loops.join(", ")
+                );
+            }
+            positive(&format!("controller.rates.{name}"), *hz)?;
+            let ticks = base / hz;
+            let n = ticks.round();
+            if n < 1.0 || (ticks - n).abs() > 1e-9 * ticks {
+                bail!(
+                    "controller.rates.{name} = {hz} Hz does not divide the base tick of {base} Hz (sim.dt = {dt} s): use {base} Hz divided by a whole number"
+                );
+            }
+        }
+        Ok(())
+    }
+
+    /// Each loop's period in base ticks, in [`Cascade::loops`] order.
+    pub fn every(&self, dt: f64) -> Vec<u32> {
+        self.cascade
+            .loops()
+            .iter()
+            .map(|l| match self.rates.get(*l) {
+                Some(hz) => (1.0 / (dt * hz)).round() as u32,
+                None => 1,
+            })
+            .collect()
+    }
+
+    /// Every loop at the integrator's rate.
+    pub fn single_rate(&self, dt: f64) -> bool {
+        self.every(dt).iter().all(|n| *n == 1)
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

@@ -37,6 +37,11 @@ pub struct EnsembleConfig {
     /// Motor time constant τ_m, s (default [0, 0]; a draw below one step of
     /// `sim.dt` is taken as 0: RK4 cannot resolve it).
     pub motor_tau: Range,
+    /// True airframe motor time constants / nominal, one factor for
+    /// tau_up and tau_down (default [1, 1]; an `[airframe]`'s lag: the
+    /// paper plant's is `motor_tau`).
+    #[serde(default = "unit_range")]
+    pub motor_tau_scale: Range,
     /// Translational drag c_d, N·s/m (default [0, 0]; wind acts through it).
     pub drag_translational: Range,
     /// Mean wind speed, m/s, horizontal, in a uniformly random direction
@@ -154,7 +159,7 @@ impl EnsembleConfig {
     }
 
     /// Every named range, for validation (name, range, lower limit kind).
-    fn ranges(&self) -> [(&'static str, Range, Floor); 21] {
+    fn ranges(&self) -> [(&'static str, Range, Floor); 22] {
         use Floor::*;
         [
             ("mass", self.mass, Positive),
@@ -162,6 +167,7 @@ impl EnsembleConfig {
             ("thrust_coeff", self.thrust_coeff, Positive),
             ("drag_coeff", self.drag_coeff, Positive),
             ("motor_tau", self.motor_tau, NonNegative),
+            ("motor_tau_scale", self.motor_tau_scale, Positive),
             ("drag_translational", self.drag_translational, NonNegative),
             ("wind_speed", self.wind_speed, NonNegative),
             ("gust_amplitude", self.gust_amplitude, NonNegative),
@@ -251,4 +257,8 @@ enum Floor {
     Positive,
     NonNegative,
     AboveMinusOne,
+}
+
+fn unit_range() -> Range {
+    [1.0, 1.0]
 }

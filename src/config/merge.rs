@@ -26,6 +26,7 @@ const FIXED_ARRAYS: &[&str] = &[
     "ensemble.step_at",
     "ensemble.prefilter_tau",
     "truth.inertia_scale",
+    "ensemble.motor_tau_scale",
     "wind.mean",
     "wind.gust_direction",
     "reference.initial",
@@ -33,6 +34,10 @@ const FIXED_ARRAYS: &[&str] = &[
     "reference.initial_velocity",
     "reference.initial_body_rates",
 ];
+
+/// Tables whose keys are the user's (each value a number): the loop rates
+/// by loop name, which depend on the cascade.
+const OPEN_TABLES: &[&str] = &["controller.rates"];
 
 /// Checks a user's value against the default's shape, naming the field on a
 /// mismatch: unknown keys, wrong types, wrong array lengths. Integers where the
@@ -56,6 +61,15 @@ pub(super) fn conform(default: &toml::Value, user: toml::Value, path: &str) -> R
         V::Table(_) => "a table",
     };
     Ok(match (default, user) {
+        (V::Table(_), V::Table(u)) if OPEN_TABLES.contains(&path) => {
+            // Any key, each a number (a loop's rate, Hz).
+            let mut out = toml::map::Map::new();
+            for (k, v) in u {
+                let v = conform(&V::Float(0.0), v, &name(&k))?;
+                out.insert(k, v);
+            }
+            V::Table(out)
+        }
         (V::Table(d), V::Table(u)) => {
             let mut out = toml::map::Map::new();
             for (k, v) in u {

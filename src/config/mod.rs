@@ -14,6 +14,7 @@
 //! docs/config.md from the defaults' comments. [`Config::validate`] runs
 //! them in the order of the file and checks what spans sections.
 
+pub mod airframe;
 pub mod controller;
 pub mod cost;
 pub mod disturbance;
@@ -26,6 +27,7 @@ pub mod reference;
 pub mod space;
 pub mod tune;
 
+pub use airframe::{AirframeConfig, MotorModel, Vehicle};
 use anyhow::{anyhow, bail, Result};
 pub use controller::{
     AnfisConfig, Cascade, ControllerConfig, FamilyGains, PidConfig, PidGains, ScalingConfig,
@@ -88,6 +90,11 @@ pub struct Config {
     pub space: SpaceConfig,
     /// `quadtune study`: spaces × optimisers × seeds at equal budget.
     pub study: StudyConfig,
+    /// The vehicle as a file (docs/design.md §15; `--airframe`): when
+    /// present it is the vehicle, and `[plant]` keeps only g and the
+    /// translational drag. Absent: the paper's `[plant]`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub airframe: Option<AirframeConfig>,
 }
 
 /// The configurations shipped in the binary, by name: (origin for
@@ -131,15 +138,72 @@ impl Config {
     }
 
     fn from_value(user: toml::Value, origin: &str) -> Result<Config> {
-        let mut base: toml::Value = toml::from_str(DEFAULT_TOML).expect("embedded default parses");
-        let user = conform(&base, user, "").map_err(|e| anyhow!("config {origin}: {e}"))?;
-        merge(&mut base, user);
-        let cfg: Config = base
-            .try_into()
-            .map_err(|e: toml::de::Error| anyhow!("config {origin}: {}", one_line(e.message())))?;
+        let base: toml::Value = toml::from_str(DEFAULT_TOML).expect("embedded default parses");
+        let cfg = Config::layered(base, user, origin)?;
         cfg.validate()
             .map_err(|e| anyhow!("config {origin}: {e}"))?;
         Ok(cfg)
+    }
+
+    /// `user` conformed to the defaults' shape and merged over `base`; its
+    /// `[airframe]`, whose shape depends on its motor, is parsed on its own
+    /// and replaces base's whole.
+    fn layered(mut base: toml::Value, mut user: toml::Value, origin: &str) -> Result<Config> {
+        let airframe = match user.as_table_mut().and_then(|t| t.remove("airframe")) {
+            Some(a) => Some(airframe::parse(a).map_err(|e| anyhow!("config {origin}: {e}"))?),
+            None => None,
+        };
+        let defaults: toml::Value = toml::from_str(DEFAULT_TOML).expect("embedded default parses");
+        let user = conform(&defaults, user, "").map_err(|e| anyhow!("config {origin}: {e}"))?;
+        let kept = base.as_table_mut().and_then(|t| t.remove("airframe"));
+        merge(&mut base, user);
+        let mut cfg: Config = base
+            .try_into()
+            .map_err(|e: toml::de::Error| anyhow!("config {origin}: {}", one_line(e.message())))?;
+        cfg.airframe = match (airframe, kept) {
+            (Some(a), _) => Some(a),
+            (None, Some(k)) => Some(airframe::parse(k)?),
+            (None, None) => None,
+        };
+        Ok(cfg)
+    }
+
+    /// This config with an airframe laid over it (`--airframe NAME|FILE`):
+    /// the file's `[airframe]` replaces any the config has, and its
+    /// `[noise]`, `[reference]`, `[controller]`, `[pid]` are merged over the
+    /// config's, key by key.
+    pub fn with_airframe(&self, name_or_path: &str) -> Result<Config> {
+        let (origin, text) = airframe::overlay_text(name_or_path)?;
+        let over: toml::Value =
+            toml::from_str(&text).map_err(|e| toml_error(&origin, &text, &e))?;
+        airframe::check_overlay(&over, &origin)?;
+        let base = toml::Value::try_from(self).expect("config serialises");
+        let cfg = Config::layered(base, over, &origin)?;
+        cfg.validate()
+            .map_err(|e| anyhow!("config {origin}: {e}"))?;
+        Ok(cfg)
+    }
+
+    /// The paper's plant the legacy kernel path flies, when it flies this
+    /// config: no airframe (or one that is exactly the paper's form) and
+    /// every loop at the integrator's rate. `None`: the airframe path.
+    pub fn paper_plant(&self) -> Option<PlantConfig> {
+        if !self.controller.single_rate(self.sim.dt) {
+            return None;
+        }
+        match &self.airframe {
+            None => Some(self.plant.clone()),
+            Some(a) => a.paper_form(&self.plant),
+        }
+    }
+
+    /// The vehicle a flight flies, `[truth]` applied: the airframe's, or
+    /// the paper's `[plant]` as an airframe.
+    pub fn vehicle(&self) -> Vehicle {
+        match &self.airframe {
+            Some(a) => a.vehicle(&self.truth),
+            None => Vehicle::from_plant(&self.plant, &self.truth),
+        }
     }
 
     pub fn to_toml(&self) -> String {
@@ -154,6 +218,24 @@ impl Config {
         self.envelope.validate()?;
         self.plant.validate(dt)?;
         self.truth.validate()?;
+        if let Some(a) = &self.airframe {
+            a.validate()?;
+            let paper = PlantConfig::default_paper();
+            for ((name, v), (_, d)) in self
+                .plant
+                .vehicle_fields()
+                .into_iter()
+                .zip(paper.vehicle_fields())
+            {
+                if v != d {
+                    bail!("plant.{name} describes the paper's vehicle, but [airframe] ({}) is the vehicle: set it there", a.name);
+                }
+            }
+            if self.ensemble.motor_tau != [0.0, 0.0] {
+                bail!("ensemble.motor_tau draws the paper plant's τ_m; with [airframe] ({}) draw ensemble.motor_tau_scale", a.name);
+            }
+        }
+        self.controller.validate(dt)?;
         self.wind.validate()?;
         self.noise.validate()?;
         self.payload.validate()?;

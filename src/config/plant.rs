@@ -21,6 +21,19 @@ pub struct TruthConfig {
     pub drag_coeff_scale: f64,
     /// True arm length l / nominal (default 1).
     pub arm_length_scale: f64,
+    /// True motor time constants / nominal (default 1): the airframe's
+    /// tau_up and tau_down (the paper's plant.motor_tau is drawn by
+    /// ensemble.motor_tau instead).
+    #[serde(default = "one", skip_serializing_if = "is_one")]
+    pub motor_tau_scale: f64,
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+fn is_one(v: &f64) -> bool {
+    *v == 1.0
 }
 
 impl PlantConfig {
@@ -71,6 +84,31 @@ pub struct PlantConfig {
 }
 
 impl PlantConfig {
+    /// The embedded default `[plant]` (the paper's Table 3).
+    pub fn default_paper() -> PlantConfig {
+        let v: toml::Value = toml::from_str(super::DEFAULT_TOML).expect("embedded default parses");
+        v["plant"]
+            .clone()
+            .try_into()
+            .expect("embedded [plant] is valid")
+    }
+
+    /// The fields that describe the paper's vehicle (what an `[airframe]`
+    /// replaces), with their values.
+    pub fn vehicle_fields(&self) -> [(&'static str, f64); 9] {
+        [
+            ("mass", self.mass),
+            ("arm_length", self.arm_length),
+            ("jx", self.jx),
+            ("jy", self.jy),
+            ("jz", self.jz),
+            ("thrust_coeff", self.thrust_coeff),
+            ("drag_coeff", self.drag_coeff),
+            ("omega_max", self.omega_max),
+            ("motor_tau", self.motor_tau),
+        ]
+    }
+
     /// Every plant value positive (the realism terms may be 0); a motor lag
     /// RK4 can resolve at step `dt`.
     pub(super) fn validate(&self, dt: f64) -> Result<()> {
@@ -111,6 +149,7 @@ impl TruthConfig {
             ("truth.thrust_coeff_scale", t.thrust_coeff_scale),
             ("truth.drag_coeff_scale", t.drag_coeff_scale),
             ("truth.arm_length_scale", t.arm_length_scale),
+            ("truth.motor_tau_scale", t.motor_tau_scale),
         ] {
             positive(name, v)?;
         }

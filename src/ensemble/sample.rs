@@ -118,6 +118,8 @@ pub fn draw(cfg: &Config, split: Split, k: usize) -> Scenario {
     let tau = d.range(e.prefilter_tau);
     let unfiltered = d.unit() < e.unfiltered;
     r.prefilter_tau = if unfiltered { 0.0 } else { tau };
+    // Drawn last, so the draws before it are those of earlier versions.
+    s.truth.motor_tau_scale = d.range(e.motor_tau_scale);
     s
 }
 

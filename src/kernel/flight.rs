@@ -27,6 +27,7 @@
 //! swamp the error and its filtered derivative, and the f32 ITAE would drift
 //! 1e-3 from the f64 model; in error coordinates it keeps full precision.
 
+use super::airframe;
 use super::cascades::paper::{self, CascadeOut};
 use super::controller::{ControlSource, Shared};
 use super::fmath::{o, select, sqrt};
@@ -116,16 +117,23 @@ pub fn advance_lanes_with<L: Lane, O: StepObserver, P: ControlSource<L>>(
     let prune = st.threshold.lt(c(f32::INFINITY)).any();
     // The paper's plant gets a step compiled without the realism terms (the
     // twin of the shader's `override` flags), so it runs the code it always ran.
-    if fp.air != 0 || fp.noise != 0 || fp.inv_motor_tau != 0.0 {
+    if fp.airframe != 0 {
         while st.flying.any() && st.step < end {
-            step::<L, O, P, true>(fp, ctl, g, st, obs);
+            step::<L, O, P, true, true>(fp, ctl, g, st, obs);
+            if prune {
+                prune_check(fp, st);
+            }
+        }
+    } else if fp.air != 0 || fp.noise != 0 || fp.inv_motor_tau != 0.0 {
+        while st.flying.any() && st.step < end {
+            step::<L, O, P, true, false>(fp, ctl, g, st, obs);
             if prune {
                 prune_check(fp, st);
             }
         }
     } else {
         while st.flying.any() && st.step < end {
-            step::<L, O, P, false>(fp, ctl, g, st, obs);
+            step::<L, O, P, false, false>(fp, ctl, g, st, obs);
             if prune {
                 prune_check(fp, st);
             }
@@ -187,6 +195,9 @@ struct Drive<L> {
     omega_sq: [L; 4],
     /// The rotors lag their command (`plant.motor_tau` > 0).
     lag: bool,
+    /// The airframe path's rotor outputs after this step's lag (they are
+    /// the step's new rotor state).
+    airframe_rotor: Option<[L; 4]>,
     /// Thrust and torques the rotors apply now.
     u: [L; 4],
     /// What the rotors are commanded: ω² without lag, ω with it.
@@ -200,7 +211,13 @@ struct Drive<L> {
 /// the command check, `drive`, the observer's sample, `integrate`,
 /// `accumulate` (the shader's `step` is the same phases in the same order).
 #[inline(always)]
-fn step<L: Lane, O: StepObserver, P: ControlSource<L>, const REALISM: bool>(
+fn step<
+    L: Lane,
+    O: StepObserver,
+    P: ControlSource<L>,
+    const REALISM: bool,
+    const AIRFRAME: bool,
+>(
     fp: &FlightParams,
     ctl: &P,
     g: &[L; 12],
@@ -223,7 +240,11 @@ fn step<L: Lane, O: StepObserver, P: ControlSource<L>, const REALISM: bool>(
     let noise = REALISM && fp.noise != 0;
     let sensed = sense(fp, &state, k, noise);
     let psi_ctrl = if noise { sensed[5] - c(rpsi) } else { psi_rel };
-    let cmd = paper::command(fp, ctl, g, st, &sensed, psi_ctrl);
+    let cmd = if AIRFRAME {
+        paper::command_rated(fp, ctl, g, st, &sensed, psi_ctrl, k)
+    } else {
+        paper::command(fp, ctl, g, st, &sensed, psi_ctrl)
+    };
     // A command that is not finite (an overflow in a flight about to leave
     // the envelope) ends the flight here, before it reaches the ω² clamp:
     // WGSL leaves min/max of NaN to the implementation (docs/design.md §13).
@@ -238,12 +259,12 @@ fn step<L: Lane, O: StepObserver, P: ControlSource<L>, const REALISM: bool>(
             return;
         }
     }
-    let drive = drive::<L, REALISM>(fp, st, t, &cmd.u);
+    let drive = drive::<L, REALISM, AIRFRAME>(fp, st, t, &cmd.u);
     if O::ACTIVE {
         sample(fp, obs, t, rpsi, &state, &cmd, &drive, st);
     }
     let d = integrate(fp, st, &state, &drive, k);
-    accumulate(fp, st, t, k, &cmd, &d, &state, psi_rel);
+    accumulate::<L, AIRFRAME>(fp, st, t, k, &cmd, &d, &state, psi_rel);
     st.step = k + 1;
 }
 
@@ -269,21 +290,27 @@ fn sense<L: Lane>(fp: &FlightParams, state: &[L; 12], k: u32, noise: bool) -> [L
 /// The mixer on the commands, the rotors (at their command, or lagging it),
 /// and the step's payload, wind and drag.
 #[inline(always)]
-fn drive<L: Lane, const REALISM: bool>(
+fn drive<L: Lane, const REALISM: bool, const AIRFRAME: bool>(
     fp: &FlightParams,
     st: &FlightLanes<L>,
     t: f32,
     u: &[L; 6],
 ) -> Drive<L> {
     let thrust = c::<L>(o(fp.mass_ctrl * fp.g)) + u[2];
-    let omega_sq = omega_sq_command(fp, thrust, u[3], u[4], u[5]);
-    let lag = REALISM && fp.inv_motor_tau != 0.0;
-    // Without lag the rotors are at their command; with it, at their state.
-    let (applied, omega_cmd) = if lag {
-        let cmd = each_of(omega_sq, sqrt);
-        (forces(fp, &each_of(st.rotor, |w| o(w * w))), cmd)
+    let (omega_sq, lag, applied, omega_cmd, airframe_rotor) = if AIRFRAME {
+        let (next, applied) = airframe::actuate(fp, &[thrust, u[3], u[4], u[5]], &st.rotor);
+        (next, false, applied, next, Some(next))
     } else {
-        (forces(fp, &omega_sq), omega_sq)
+        let omega_sq = omega_sq_command(fp, thrust, u[3], u[4], u[5]);
+        let lag = REALISM && fp.inv_motor_tau != 0.0;
+        // Without lag the rotors are at their command; with it, at their state.
+        let (applied, omega_cmd) = if lag {
+            let cmd = each_of(omega_sq, sqrt);
+            (forces(fp, &each_of(st.rotor, |w| o(w * w))), cmd)
+        } else {
+            (forces(fp, &omega_sq), omega_sq)
+        };
+        (omega_sq, lag, applied, omega_cmd, None)
     };
     let pay = t >= fp.t_payload;
     let inv_m_now = select(fp.inv_m, fp.inv_m_pay, pay);
@@ -299,6 +326,7 @@ fn drive<L: Lane, const REALISM: bool>(
     Drive {
         omega_sq,
         lag,
+        airframe_rotor,
         u: applied,
         omega_cmd,
         inv_m: c(inv_m_now),
@@ -348,7 +376,9 @@ fn sample<L: Lane, O: StepObserver>(
         integ: st.integ.map(l0),
         u: cmd.u.map(l0),
         applied: drive.u.map(l0),
-        rotor: if drive.lag {
+        rotor: if let Some(r) = drive.airframe_rotor {
+            r.map(l0)
+        } else if drive.lag {
             st.rotor.map(l0)
         } else {
             drive.omega_sq.map(|w| sqrt(w).lane(0))
@@ -384,7 +414,7 @@ fn integrate<L: Lane>(
     } else {
         (
             rk4(fp, state, &drive.u, drive.inv_m, &drive.inv_j, &drive.air),
-            st.rotor,
+            drive.airframe_rotor.unwrap_or(st.rotor),
         )
     };
     let d = [
@@ -415,7 +445,7 @@ fn integrate<L: Lane>(
 /// the raw reference (φ, θ against their commands), left rule, in blocks.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn accumulate<L: Lane>(
+fn accumulate<L: Lane, const AIRFRAME: bool>(
     fp: &FlightParams,
     st: &mut FlightLanes<L>,
     t: f32,
@@ -425,7 +455,11 @@ fn accumulate<L: Lane>(
     state: &[L; 12],
     psi_rel: L,
 ) {
-    paper::update(fp, st, cmd);
+    if AIRFRAME {
+        paper::update_rated(fp, st, cmd, k);
+    } else {
+        paper::update(fp, st, cmd);
+    }
     let live = st.flying;
     let keep_if = |new: L, old: L| select(old, new, live);
     let q = cmd.q;

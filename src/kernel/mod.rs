@@ -9,6 +9,7 @@
 //! | [`state`], [`reference`] | `state and reference` | [`state::Status`], [`state::FlightState`], the lanes, the start; references and their increments |
 //! | [`plant`] | `plant and RK4` | wind and drag, the rigid body, RK4, motor lag |
 //! | [`mixer`] | `mixer` | thrust and torques to clamped ω² |
+//! | [`airframe`] | `airframe` | the airframe path: allocation, motor command, up/down lag, applied thrust and torques |
 //! | [`anfis`], [`anfis_layout`] | `anfis` | the nine-rule ANFIS and its 40-float block |
 //! | [`cascades`] | `cascade: paper` | the paper's cascade: its command (one channel's PID or scaled ANFIS(+I); the six channels in order) and its state update |
 //! | [`flight`] | `step` | the envelope, ITAE, pruning, one step, `advance` |
@@ -21,6 +22,7 @@
 //! `offset_of!` in `tests/gpu.rs`. The kernel reads the config (to build
 //! [`params::FlightParams`]) and the ANFIS library (to pack a trained FIS);
 //! nothing above it.
+pub mod airframe;
 pub mod anfis;
 pub mod anfis_layout;
 pub mod cascades;

@@ -8,7 +8,7 @@
 //! defaults are `config/default.toml`'s (paper Tables 3 and 4).
 
 use super::anfis_layout::{AnfisBlock, NO_ANFIS};
-use crate::config::{AxisReference, Config};
+use crate::config::{AxisReference, Config, MotorModel, PlantConfig, Vehicle};
 use bytemuck::{Pod, Zeroable};
 
 /// Steps per ITAE block: the running integral is summed per block and blocks
@@ -154,6 +154,51 @@ crate::kernel::wgsl::wgsl_struct! {
         pub wind: [[f32; 4]; 12],
         /// Sensor noise σ per `noise::NOISE_CHANNELS` (m, rad, m/s), then a pad.
         pub noise_sigma: [f32; 8],
+        /// 1 when the flight takes the airframe path (docs/design.md §15: any
+        /// rotor layout, the firmware's motor command, the rotors' up/down
+        /// lag, loops at their own rates), 0 on the paper's plant. The
+        /// fields below are read on that path only (zeros otherwise).
+        pub airframe: u32,
+        /// `config::MotorModel` code: 0 ω², 1 linear thrust command, 2 normalised.
+        pub motor_model: u32,
+        /// Period of the cascade's position and attitude loops, base ticks
+        /// (a loop runs on ticks k with k mod period = 0).
+        pub every_pos: u32,
+        pub every_att: u32,
+        /// The loops' own steps, period·dt, s.
+        pub dt_pos: f32,
+        pub dt_att: f32,
+        /// The firmware's command per newton of demanded rotor thrust
+        /// (1/k; 65535/THRUST_MAX; 1/CT).
+        pub command_per_newton: f32,
+        /// The top command: ω_max² (rad²/s²), 65535, or 1.
+        pub command_max: f32,
+        /// Thrust-curve inverse u = (√((1 − f)² + 4f·t) − (1 − f))/(2f):
+        /// 1 − f, (1 − f)², 4f and 1/(2f) (all 0 for f = 0: u = t).
+        pub curve_a: f32,
+        pub curve_a2: f32,
+        pub curve_4f: f32,
+        pub curve_inv_2f: f32,
+        /// ESC range: rotor speed at u = 0 and its span to u = 1, rad/s.
+        pub rotor_min: f32,
+        pub rotor_span: f32,
+        /// True thrust per rotor output: k (thrust k·ω²) or N per command.
+        pub thrust_gain: f32,
+        /// Share of the way to its target a rotor moves in one step,
+        /// 1 − e^(−dt/τ), speeding up and slowing down (1 with no lag).
+        pub lag_up: f32,
+        pub lag_down: f32,
+        /// 1 when thrust is gain·r² (ω models), 0 when gain·r (linear command).
+        pub thrust_square: u32,
+        /// Two pads.
+        pub pad_airframe: [u32; 2],
+        /// The firmware's allocation inverse, one row per rotor: its thrust
+        /// demand (N) from T (N), τφ, τθ, τψ (N·m).
+        pub mix: [[f32; 4]; 4],
+        /// The true allocation, rows T, τφ, τθ, τψ, one column per rotor.
+        pub effect: [[f32; 4]; 4],
+        /// Rotor outputs at which the true vehicle hovers: where they start.
+        pub rotor_hover: [f32; 4],
     }
 }
 
@@ -164,7 +209,8 @@ pub const WIND_GUST_TIMING: usize = 2;
 pub const WIND_SINES: usize = 3;
 
 const _: () = assert!(
-    std::mem::size_of::<FlightParams>() == 4 * (32 + 48 + 4 + 24 + 8 + 8 + 160 + 8 + 4 + 48 + 8)
+    std::mem::size_of::<FlightParams>()
+        == 4 * (32 + 48 + 4 + 24 + 8 + 8 + 160 + 8 + 4 + 48 + 8 + 20 + 16 + 16 + 4)
 );
 
 /// Per-particle scaling gains: (Ge, Gd, Gu) for families xy, z, att, yaw
@@ -228,9 +274,21 @@ impl FlightParams {
     /// Builds the constants of a flight from the config, with every channel in `mode`
     /// and the four family ANFIS in kernel layout (zeros when none is used).
     pub fn new(cfg: &Config, modes: [Mode; 6], anfis: [AnfisBlock; 4]) -> FlightParams {
+        match cfg.paper_plant() {
+            Some(nominal) => FlightParams::paper_path(cfg, &nominal, modes, anfis),
+            None => FlightParams::airframe_path(cfg, modes, anfis),
+        }
+    }
+
+    /// The paper's plant (`[plant]`, or an airframe of exactly its form).
+    fn paper_path(
+        cfg: &Config,
+        nominal: &PlantConfig,
+        modes: [Mode; 6],
+        anfis: [AnfisBlock; 4],
+    ) -> FlightParams {
         // The controller's side (feed-forward, mixing inverse) is nominal;
         // the rigid body and rotors are the true plant.
-        let nominal = &cfg.plant;
         let p = &nominal.true_plant(&cfg.truth);
         let pay = 1.0 + cfg.payload.delta;
         let jpay = if cfg.payload.scale_inertia { pay } else { 1.0 };
@@ -321,6 +379,81 @@ impl FlightParams {
                 r.initial_body_rates[2],
             ]
             .map(|v| v as f32),
+            ..FlightParams::zeroed()
+        }
+    }
+
+    /// The airframe path: the scenario's flight as on the paper's path,
+    /// the vehicle's mass and inertia in place of the paper's, its
+    /// actuation and loop rates in the airframe fields.
+    fn airframe_path(cfg: &Config, modes: [Mode; 6], anfis: [AnfisBlock; 4]) -> FlightParams {
+        let v = cfg.vehicle();
+        let dt = cfg.sim.dt;
+        let pay = 1.0 + cfg.payload.delta;
+        let jpay = if cfg.payload.scale_inertia { pay } else { 1.0 };
+        let [jx, jy, jz] = v.inertia;
+        let fp = FlightParams::paper_path(cfg, &cfg.plant, modes, anfis);
+        let f = |x: f64| x as f32;
+        let every = cfg.controller.every(dt);
+        let fac = v.thrust_curve;
+        let (curve_a, curve_a2, curve_4f, curve_inv_2f) = if fac > 0.0 {
+            (
+                1.0 - fac,
+                (1.0 - fac) * (1.0 - fac),
+                4.0 * fac,
+                1.0 / (2.0 * fac),
+            )
+        } else {
+            (0.0, 0.0, 0.0, 0.0)
+        };
+        let mix = v.mix();
+        let effect = v.effect();
+        FlightParams {
+            mass_ctrl: f(v.nominal_mass),
+            inv_m: f(1.0 / v.mass),
+            inv_m_pay: f(1.0 / (v.mass * pay)),
+            inv_jx: f(1.0 / jx),
+            inv_jy: f(1.0 / jy),
+            inv_jz: f(1.0 / jz),
+            inv_jx_pay: f(1.0 / (jx * jpay)),
+            inv_jy_pay: f(1.0 / (jy * jpay)),
+            inv_jz_pay: f(1.0 / (jz * jpay)),
+            ax: f((jy - jz) / jx),
+            ay: f((jz - jx) / jy),
+            az: f((jx - jy) / jz),
+            // The paper path's actuation is not read on this one.
+            k: 0.0,
+            kl: 0.0,
+            d: 0.0,
+            inv_4k: 0.0,
+            inv_2kl: 0.0,
+            inv_4d: 0.0,
+            omega_max_sq: 0.0,
+            inv_motor_tau: 0.0,
+            omega_hover: 0.0,
+            airframe: 1,
+            motor_model: v.model as u32,
+            every_pos: every[0],
+            every_att: every[1],
+            dt_pos: f(every[0] as f64 * dt),
+            dt_att: f(every[1] as f64 * dt),
+            command_per_newton: f(v.command_per_newton),
+            command_max: f(v.command_max),
+            curve_a: f(curve_a),
+            curve_a2: f(curve_a2),
+            curve_4f: f(curve_4f),
+            curve_inv_2f: f(curve_inv_2f),
+            rotor_min: f(v.rotor_min),
+            rotor_span: f(v.rotor_span),
+            thrust_gain: f(v.thrust_gain),
+            lag_up: f(Vehicle::lag_share(v.tau_up, dt)),
+            lag_down: f(Vehicle::lag_share(v.tau_down, dt)),
+            thrust_square: (v.model != MotorModel::ThrustLinear) as u32,
+            pad_airframe: [0; 2],
+            mix: mix.map(|r| r.map(f)),
+            effect: effect.map(|r| r.map(f)),
+            rotor_hover: v.hover_rotors(cfg.plant.g).map(f),
+            ..fp
         }
     }
 

@@ -88,13 +88,17 @@ crate::kernel::wgsl::wgsl_struct! {
         /// Weighted ITAE, s²·m (Finished), the ranked penalty (Diverged), or
         /// the running weighted ITAE when it stopped (Pruned).
         pub cost: f32,
+        /// The cascade's commands θ_d, φ_d, u_z, τφ, τθ, τψ as its loops
+        /// last set them, held between their ticks (airframe path), 2 pads.
+        pub hold: [f32; 8],
         /// Rotor speeds ω₁…ω₄, rad/s, with motor lag (0 without: the rotors
-        /// then follow their command at once).
+        /// then follow their command at once); on the airframe path each
+        /// rotor's output in its motor model's unit (ω, or the linear command).
         pub rotor: [f32; 4] => "vec4<f32>",
     }
 }
 
-const _: () = assert!(std::mem::size_of::<FlightState>() == 192);
+const _: () = assert!(std::mem::size_of::<FlightState>() == 224);
 
 impl FlightState {
     /// Its status; `None` for a code no kernel writes (a corrupted read-back).
@@ -140,6 +144,7 @@ pub struct FlightLanes<L: Lane> {
     /// As f32: exact, since a flight has at most 2²⁴ steps.
     pub diverged_at: L,
     pub cost: L,
+    pub hold: [L; 6],
     pub rotor: [L; 4],
     /// Per lane: stop (`Pruned`) once the running weighted ITAE reaches
     /// this, checked every [`PRUNE_EVERY`] steps; +∞ (what `pack` sets)
@@ -180,6 +185,7 @@ impl<L: Lane> FlightLanes<L> {
             pruned,
             diverged_at: f(&|s| s.diverged_at as f32),
             cost: f(&|s| s.cost),
+            hold: each(|j| arr(&|s, j| s.hold[j], j)),
             rotor: each(|j| arr(&|s, j| s.rotor[j], j)),
             threshold: L::splat(f32::INFINITY),
         }
@@ -217,6 +223,13 @@ impl<L: Lane> FlightLanes<L> {
             status: status as u32,
             diverged_at,
             cost: self.cost.lane(i),
+            hold: {
+                let mut h = [0.0; 8];
+                for (d, v) in h.iter_mut().zip(&self.hold) {
+                    *d = v.lane(i);
+                }
+                h
+            },
             rotor: self.rotor.map(|v| v.lane(i)),
         }
     }
@@ -286,6 +299,10 @@ pub fn init_state(fp: &FlightParams) -> FlightState {
     // With motor lag the rotors start at the true plant's hover speed.
     if fp.inv_motor_tau != 0.0 {
         st.rotor = [fp.omega_hover; 4];
+    }
+    // On the airframe path the rotors start at the true vehicle's hover.
+    if fp.airframe != 0 {
+        st.rotor = fp.rotor_hover;
     }
     st.pref = [
         st.rel_state[0],

@@ -15,6 +15,8 @@ pub(super) const LAG: usize = 4;
 pub(super) const PER_PARTICLE: usize = 8;
 /// Nor this: the flights carry pruning thresholds.
 pub(super) const PRUNE: usize = 16;
+/// Some scenario flies the airframe path.
+pub(super) const AIRFRAME: usize = 32;
 
 /// The terms any scenario of `batch` uses, and its controllers.
 pub(super) fn terms(batch: &Batch) -> usize {
@@ -31,6 +33,7 @@ pub(super) fn terms(batch: &Batch) -> usize {
         t | if p.air != 0 { AIR } else { 0 }
             | if p.noise != 0 { NOISE } else { 0 }
             | if p.inv_motor_tau != 0.0 { LAG } else { 0 }
+            | if p.airframe != 0 { AIRFRAME } else { 0 }
     })
 }
 
@@ -52,6 +55,7 @@ pub(super) fn build_pipeline(
         ("LAG", on(LAG)),
         ("PER_PARTICLE", on(PER_PARTICLE)),
         ("PRUNE", on(PRUNE)),
+        ("AIRFRAME", on(AIRFRAME)),
         ("OPAQUE", if kernel == Kernel::Exact { 1.0 } else { 0.0 }),
     ];
     let own;

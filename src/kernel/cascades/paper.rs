@@ -132,3 +132,98 @@ pub(crate) fn update<L: Lane>(fp: &FlightParams, st: &mut FlightLanes<L>, cmd: &
         st.filt[i] = keep_if(st.filt[i] + dt * o(des[i]), st.filt[i]);
     }
 }
+
+/// [`command`] with each loop at its own rate (the airframe path): the
+/// position loop (x, y, z → θ_d, φ_d, u_z) on ticks k with k mod
+/// `every_pos` = 0, then the attitude loop (φ, θ, ψ → torques) on its
+/// ticks, each holding its output (`hold`) in between — the firmware's
+/// order. Every channel's error and D signal are formed every step (the
+/// record shows them); only a ticking loop's commands are new.
+#[inline(always)]
+pub(crate) fn command_rated<L: Lane, P: ControlSource<L>>(
+    fp: &FlightParams,
+    ctl: &P,
+    g: &[L; 12],
+    st: &FlightLanes<L>,
+    sensed: &[L; 7],
+    psi_ctrl: L,
+    k: u32,
+) -> CascadeOut<L> {
+    let pos = k % fp.every_pos == 0;
+    let att = k % fp.every_att == 0;
+    let keep = c::<L>(fp.prefilter_keep);
+    let qx = keep * st.pref[0];
+    let qy = keep * st.pref[1];
+    let qz = keep * st.pref[2];
+    let qpsi = keep * st.pref[3];
+
+    let n_filt = c::<L>(fp.n_filter);
+    let ex = qx - sensed[0];
+    let dex = n_filt * (ex - st.filt[0]);
+    let ey = qy - sensed[1];
+    let dey = n_filt * (ey - st.filt[1]);
+    let ez = qz - sensed[2];
+    let dez = -sensed[6];
+    let (theta_d, phi_d, uz) = if pos {
+        (
+            control(fp, ctl, g, 0, ex, dex, st.integ[0]),
+            control(fp, ctl, g, 1, ey, dey, st.integ[1]),
+            control(fp, ctl, g, 2, ez, dez, st.integ[2]),
+        )
+    } else {
+        (st.hold[0], st.hold[1], st.hold[2])
+    };
+    let ephi = phi_d - sensed[3];
+    let dephi = n_filt * (ephi - st.filt[3]);
+    let eth = theta_d - sensed[4];
+    let deth = n_filt * (eth - st.filt[4]);
+    let epsi = qpsi - psi_ctrl;
+    let depsi = n_filt * (epsi - st.filt[5]);
+    let (tau_phi, tau_theta, tau_psi) = if att {
+        (
+            control(fp, ctl, g, 3, ephi, dephi, st.integ[3]),
+            control(fp, ctl, g, 4, eth, deth, st.integ[4]),
+            control(fp, ctl, g, 5, epsi, depsi, st.integ[5]),
+        )
+    } else {
+        (st.hold[3], st.hold[4], st.hold[5])
+    };
+    CascadeOut {
+        q: [qx, qy, qz, qpsi],
+        e: [ex, ey, ez, ephi, eth, epsi],
+        de: [dex, dey, dez, dephi, deth, depsi],
+        u: [theta_d, phi_d, uz, tau_phi, tau_theta, tau_psi],
+    }
+}
+
+/// [`update`] at the loops' rates: a loop's integrators and filters step
+/// by its own period on its ticks; every command is held for the next step.
+#[inline(always)]
+pub(crate) fn update_rated<L: Lane>(
+    fp: &FlightParams,
+    st: &mut FlightLanes<L>,
+    cmd: &CascadeOut<L>,
+    k: u32,
+) {
+    let live = st.flying;
+    let keep_if = |new: L, old: L| select(old, new, live);
+    let es = cmd.e;
+    let des = cmd.de;
+    if k % fp.every_pos == 0 {
+        let dt = c::<L>(fp.dt_pos);
+        for i in [0, 1, 2] {
+            st.integ[i] = keep_if(st.integ[i] + dt * es[i], st.integ[i]);
+        }
+        for i in [0, 1] {
+            st.filt[i] = keep_if(st.filt[i] + dt * o(des[i]), st.filt[i]);
+        }
+    }
+    if k % fp.every_att == 0 {
+        let dt = c::<L>(fp.dt_att);
+        for i in [3, 4, 5] {
+            st.integ[i] = keep_if(st.integ[i] + dt * es[i], st.integ[i]);
+            st.filt[i] = keep_if(st.filt[i] + dt * o(des[i]), st.filt[i]);
+        }
+    }
+    st.hold = each(|i| keep_if(cmd.u[i], st.hold[i]));
+}
