@@ -636,3 +636,89 @@ fn the_declared_kernel_is_refused_where_there_is_no_spirv_passthrough() {
         Ok(_) => panic!("a GL adapter has no SPIR-V passthrough"),
     }
 }
+
+/// The airframe path (docs/design.md §15) on both sides, 500 flights per
+/// case over 10 s: the Crazyflie's X frame, linear 16-bit command with its
+/// cap and loops at 100/500 Hz; x500's and iris' normalised command through
+/// an ESC range with up/down lag and nominal ≠ true geometry; and a
+/// rate-limited PD cascade fixture (the paper's vehicle, ki = 0, loops at
+/// 100/500 Hz) with 50 gain sets × 10 — plus, on each airframe, the swarm's
+/// 500 ANFIS+I particles.
+#[test]
+fn every_airframe_path_is_bit_identical() {
+    let Some(mut g) = gpu(GpuOptions::default()) else {
+        return;
+    };
+    for name in ["crazyflie21", "x500", "iris"] {
+        let mut cfg = Config::default().with_airframe(name).unwrap();
+        cfg.sim.horizon = 10.0;
+        let (sc, gains) = swarm_batch(&cfg, 500);
+        let batch = Batch {
+            controllers: &[],
+            thresholds: &[],
+            scenarios: &sc,
+            gains: &gains,
+        };
+        fly_both(&mut g, &batch, &format!("{name}: 500 ANFIS+I particles"));
+        let pid: Vec<FlightParams> = (0..50).map(|k| pd_fixture(&cfg, k)).collect();
+        let ten = random_swarm(10, 2, cfg.tune.lower, cfg.tune.upper);
+        let batch = Batch {
+            controllers: &[],
+            thresholds: &[],
+            scenarios: &pid,
+            gains: &ten,
+        };
+        let cpu = fly_both(&mut g, &batch, &format!("{name}: 50 PD gain sets × 10"));
+        assert!(
+            cpu.iter().all(|s| s.step > 100),
+            "{name}: the PD flights fly"
+        );
+    }
+    let mut rated = Config::default();
+    rated.sim.horizon = 10.0;
+    rated.controller.rates.insert("position".into(), 100.0);
+    rated.controller.rates.insert("attitude".into(), 500.0);
+    let pid: Vec<FlightParams> = (0..50).map(|k| pd_fixture(&rated, k)).collect();
+    assert!(pid
+        .iter()
+        .all(|p| p.airframe == 1 && p.every_pos == 10 && p.every_att == 2));
+    let ten = random_swarm(10, 3, rated.tune.lower, rated.tune.upper);
+    let batch = Batch {
+        controllers: &[],
+        thresholds: &[],
+        scenarios: &pid,
+        gains: &ten,
+    };
+    let cpu = fly_both(&mut g, &batch, "the rate-limited PD fixture");
+    let finished = cpu
+        .iter()
+        .filter(|s| s.status == quadtune::kernel::flight::Status::Finished)
+        .count();
+    assert!(finished > 100, "most PD flights finish: {finished}/500");
+}
+
+/// A PD cascade (every ki = 0) with the config's gains scaled per channel
+/// by a factor in [0.5, 2) drawn from `k`.
+fn pd_fixture(cfg: &Config, k: u64) -> FlightParams {
+    let mut c = cfg.clone();
+    let mut x = k.wrapping_mul(0x9e37_79b9_7f4a_7c15) | 1;
+    let mut draw = || {
+        x ^= x << 13;
+        x ^= x >> 7;
+        x ^= x << 17;
+        0.5 + 1.5 * ((x >> 11) as f64 / (1u64 << 53) as f64)
+    };
+    for ch in [
+        &mut c.pid.x,
+        &mut c.pid.y,
+        &mut c.pid.z,
+        &mut c.pid.phi,
+        &mut c.pid.theta,
+        &mut c.pid.psi,
+    ] {
+        ch.ki = 0.0;
+        ch.kp *= draw();
+        ch.kd *= draw();
+    }
+    FlightParams::pid(&c)
+}

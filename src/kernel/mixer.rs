@@ -9,7 +9,7 @@ use super::params::FlightParams;
 /// The controller's allocation (eq. 13–14): Ωs = Ma⁻¹U with the nominal
 /// Ma, each ωᵢ² clamped to [0, ω_max²].
 #[inline(always)]
-pub(crate) fn omega_sq_command<L: Lane>(
+pub fn omega_sq_command<L: Lane>(
     fp: &FlightParams,
     thrust: L,
     tau_phi: L,

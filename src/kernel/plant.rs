@@ -115,7 +115,7 @@ pub fn rk4<L: Lane>(
 
 /// What the true rotors produce (eq. 13, U = Ma·Ωs): T, τφ, τθ, τψ from ωᵢ².
 #[inline(always)]
-pub(crate) fn forces<L: Lane>(fp: &FlightParams, w: &[L; 4]) -> [L; 4] {
+pub fn forces<L: Lane>(fp: &FlightParams, w: &[L; 4]) -> [L; 4] {
     let [w1, w2, w3, w4] = *w;
     [
         c::<L>(fp.k) * o(o(o(w1 + w2) + w3) + w4),
