@@ -1,4 +1,4 @@
-//! Airframes as files (docs/design.md §15): the paper's is the paper's
+//! Airframes as files (docs/design.md §19): the paper's is the paper's
 //! plant bit for bit; every shipped one hovers on the thrust its numbers
 //! say, turns the way its frame says, and flies as the f64 model flies it;
 //! bad ones are refused in one line.
@@ -11,7 +11,7 @@ use quadtune::kernel::airframe::{
 };
 use quadtune::kernel::flight::{forces, omega_sq_command, rk4, Air};
 use quadtune::kernel::params::{FlightParams, UNIT_GAINS};
-use quadtune::model::cascade_f64::fly_pid64;
+use quadtune::model::fly_pid;
 use quadtune::sim::record::fly_recorded;
 
 const SHIPPED: [&str; 4] = ["paper", "crazyflie21", "x500", "iris"];
@@ -153,7 +153,7 @@ fn a_positive_torque_turns_each_airframe_the_positive_way() {
 /// The PID cascade on every airframe, 10 s, f32 kernel against the f64
 /// model of the airframe path (loops at their rates, motor models, lag):
 /// positions to 1e-4 m, attitudes to 1e-4 rad, ITAE to 1e-3 relative.
-/// Measured: see the docs (§15).
+/// Measured: see docs/design.md §19.
 #[test]
 fn every_airframe_agrees_with_the_f64_model() {
     let mut cases: Vec<(String, Config)> = SHIPPED.iter().map(|n| (n.to_string(), on(n))).collect();
@@ -165,7 +165,7 @@ fn every_airframe_agrees_with_the_f64_model() {
     for (name, mut cfg) in cases {
         cfg.sim.horizon = 10.0;
         let f32_flight = fly_recorded(&FlightParams::pid(&cfg), &UNIT_GAINS);
-        let f64_flight = fly_pid64(&cfg);
+        let f64_flight = fly_pid(&cfg);
         assert_eq!(f32_flight.samples.len() + 1, f64_flight.states.len());
         let (mut pos, mut ang) = (0.0f64, 0.0f64);
         for (s, a) in f32_flight.samples.iter().zip(&f64_flight.states) {

@@ -637,7 +637,7 @@ fn the_declared_kernel_is_refused_where_there_is_no_spirv_passthrough() {
     }
 }
 
-/// The airframe path (docs/design.md §15) on both sides, 500 flights per
+/// The airframe path (docs/design.md §19) on both sides, 500 flights per
 /// case over 10 s: the Crazyflie's X frame, linear 16-bit command with its
 /// cap and loops at 100/500 Hz; x500's and iris' normalised command through
 /// an ESC range with up/down lag and nominal ≠ true geometry; and a

@@ -330,10 +330,18 @@ fn catalogue_keys_are_spelled_only_in_their_catalogues() {
     use quadtune::keyed::Keyed;
     let mut keys: Vec<(String, &[&str])> = Vec::new();
     for e in &CONTROLLERS {
-        keys.push((
-            e.key.to_string(),
-            &["controllers/catalogue.rs", "config/space.rs"],
-        ));
+        // `pid` is also the config's `[pid]` table, which an airframe file
+        // may hold (config/airframe.rs names the tables it may).
+        let homes: &[&str] = if e.key == "pid" {
+            &[
+                "controllers/catalogue.rs",
+                "config/space.rs",
+                "config/airframe.rs",
+            ]
+        } else {
+            &["controllers/catalogue.rs", "config/space.rs"]
+        };
+        keys.push((e.key.to_string(), homes));
     }
     for o in OptimizerKind::ALL {
         keys.push((o.key().to_string(), &["config/optimizers.rs"]));

@@ -40,7 +40,7 @@ class Problem:
 
     ``Problem(config=None, *, preset=None, space="scaling", device="auto",
     threads=None, adapter=None, ensemble=None, holdout=None,
-    scenarios="training", aggregate=None, fis_dir=None)``
+    scenarios="training", aggregate=None, fis_dir=None, airframe=None)``
 
     - ``preset="robust"`` instead of a config (both together: ConfigError).
     - ``device``: "cpu", "gpu" or "auto" (the GPU when an adapter opens);
@@ -54,6 +54,8 @@ class Problem:
       "cvar:0.25", "quantile:0.9").
     - ``fis_dir``: read the four ANFIS (xy, z, att, yaw .fis/.json) from a
       directory instead of training them on the PID flight.
+    - ``airframe``: ``--airframe``: a shipped vehicle ("crazyflie21",
+      "x500", "iris", "paper") or an airframe TOML file, laid over the config.
 
     The ANFIS are trained once, here. The object owns its backend (device,
     pipelines, buffers): ``close()`` or ``with Problem(...) as p:`` frees it.
@@ -76,6 +78,7 @@ class Problem:
         scenarios: str = "training",
         aggregate: Optional[str] = None,
         fis_dir: Union[None, str, "PathLike[str]"] = None,
+        airframe: Optional[str] = None,
     ) -> None: ...
     @property
     def dim(self) -> int:
@@ -166,6 +169,7 @@ def simulate(
     fis_dir: Union[None, str, "PathLike[str]"] = None,
     payload: Optional[float] = None,
     payload_at: Optional[float] = None,
+    airframe: Optional[str] = None,
 ) -> dict[str, Any]:
     """One recorded flight (``quadtune simulate``), every step (dt = sim.dt).
 
@@ -180,6 +184,8 @@ def simulate(
     added, s (``--payload``, ``--payload-at``).
     ``scenario``: "OUT:K" or "FILE:K", scenario K of a tune output's
     ``data/ensemble.json`` or of an ensemble.json file.
+    ``airframe``: a shipped vehicle or an airframe file over the config
+    (``--airframe``).
 
     Returns float64 columns ``t`` (s), ``x y z`` (m), ``phi theta psi``
     (rad), ``vx vy vz`` (m/s), ``p q r`` (rad/s), ``omega1..omega4``
@@ -205,6 +211,7 @@ def tune(
     space: Optional[Sequence[str]] = None,
     ensemble: Optional[int] = None,
     holdout: Optional[int] = None,
+    airframe: Optional[str] = None,
 ) -> dict[str, Any]:
     """The whole paper (``quadtune tune``) with the CLI's overrides; returns
     results.json's contents. With ``out`` the CLI's whole output directory

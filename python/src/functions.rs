@@ -28,7 +28,7 @@ fn column<'py>(py: Python<'py>, v: impl Iterator<Item = f32>) -> Bound<'py, PyAr
 /// psi_ref` and their prefiltered values `x_filt`…, plus `metrics` per
 /// channel, `cost`, `status`, `controller`, `scenario`.
 #[pyfunction]
-#[pyo3(signature = (config=None, controller=None, point=None, space=Wrap(SpaceKind::Scaling), scenario=None, *, preset=None, tune_dir=None, fis_dir=None, payload=None, payload_at=None))]
+#[pyo3(signature = (config=None, controller=None, point=None, space=Wrap(SpaceKind::Scaling), scenario=None, *, preset=None, tune_dir=None, fis_dir=None, payload=None, payload_at=None, airframe=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn simulate<'py>(
     py: Python<'py>,
@@ -42,9 +42,14 @@ pub fn simulate<'py>(
     fis_dir: Option<PathBuf>,
     payload: Option<f64>,
     payload_at: Option<f64>,
+    airframe: Option<String>,
 ) -> PyResult<Bound<'py, PyDict>> {
     // A tune output flies on its own config.toml unless another is given.
-    let named = !config.is_none_or(|c| c.is_none()) || preset.is_some();
+    let named = !config.is_none_or(|c| c.is_none()) || preset.is_some() || airframe.is_some();
+    let chosen = Overrides {
+        airframe,
+        ..Overrides::default()
+    };
     let source = config::source(config, preset)?;
     let point = match point {
         Some(p) if !p.is_none() => {
@@ -61,7 +66,7 @@ pub fn simulate<'py>(
     let sim = py.detach(|| {
         guard(|| {
             let given = (tune_dir.is_none() || named)
-                .then(|| config::load(&source, &Overrides::default()))
+                .then(|| config::load(&source, &chosen))
                 .transpose()?;
             let cfg = engine::simulate::flight_config(tune_dir.as_deref(), given)?;
             let req = engine::simulate::Request {
@@ -124,7 +129,7 @@ pub fn simulate<'py>(
 /// The whole paper (`quadtune tune`): returns results.json's contents as a
 /// dict; writes the CLI's whole output into `out` when given.
 #[pyfunction]
-#[pyo3(signature = (config=None, out=None, *, preset=None, device="auto", threads=None, adapter=None, log=false, particles=None, iterations=None, seed=None, optimizer=None, space=None, ensemble=None, holdout=None, _fan_out=None, _backend_name=None))]
+#[pyo3(signature = (config=None, out=None, *, preset=None, device="auto", threads=None, adapter=None, log=false, particles=None, iterations=None, seed=None, optimizer=None, space=None, ensemble=None, holdout=None, airframe=None, _fan_out=None, _backend_name=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn tune<'py>(
     py: Python<'py>,
@@ -142,6 +147,7 @@ pub fn tune<'py>(
     space: Option<Vec<Wrap<SpaceKind>>>,
     ensemble: Option<usize>,
     holdout: Option<usize>,
+    airframe: Option<String>,
     _fan_out: Option<Py<PyAny>>,
     _backend_name: Option<String>,
 ) -> PyResult<Bound<'py, PyAny>> {
@@ -159,7 +165,11 @@ pub fn tune<'py>(
     let device = DeviceSpec::of(device, threads, adapter, None);
     let json = py.detach(|| {
         guard(|| {
-            let mut cfg = config::load(&source, &Overrides::default())?;
+            let chosen = Overrides {
+                airframe,
+                ..Overrides::default()
+            };
+            let mut cfg = config::load(&source, &chosen)?;
             overrides.apply(&mut cfg);
             cfg.validate().map_err(Failure::config)?;
             let mut backend = match _fan_out {

@@ -118,7 +118,7 @@ fn closed() -> Failure {
 impl Problem {
     /// See `quadtune/__init__.pyi` for the documented signature.
     #[new]
-    #[pyo3(signature = (config=None, *, preset=None, space=Wrap(SpaceKind::Scaling), device="auto", threads=None, adapter=None, ensemble=None, holdout=None, scenarios="training", aggregate=None, fis_dir=None))]
+    #[pyo3(signature = (config=None, *, preset=None, space=Wrap(SpaceKind::Scaling), device="auto", threads=None, adapter=None, ensemble=None, holdout=None, scenarios="training", aggregate=None, fis_dir=None, airframe=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -133,12 +133,14 @@ impl Problem {
         scenarios: &str,
         aggregate: Option<String>,
         fis_dir: Option<std::path::PathBuf>,
+        airframe: Option<String>,
     ) -> PyResult<Problem> {
         let source = config::source(config, preset)?;
         let overrides = Overrides {
             ensemble,
             holdout,
             aggregate,
+            airframe,
         };
         let space = space.0;
         let set: ScenarioSet = scenarios.parse().map_err(Failure::from)?;

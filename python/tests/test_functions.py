@@ -27,6 +27,25 @@ def test_simulate_gives_the_clis_flight(cli, tmp_path):
     assert s["x_ref"][-1] == np.float32(0.1)
 
 
+def test_simulate_an_airframe_gives_the_clis_flight(cli, tmp_path):
+    cli("simulate", "--airframe", "crazyflie21", "--out", tmp_path)
+    m = json.loads((tmp_path / "metrics.json").read_text())
+    s = quadtune.simulate(controller="pid", airframe="crazyflie21")
+    assert np.float32(s["cost"]) == np.float32(m["cost"])
+    for ch, metrics in m["channels"].items():
+        assert s["metrics"][ch] == metrics, ch
+    # It is another vehicle: hovering at its 0.5 m, not the paper's flight.
+    assert s["z"][0] == 0.5 and s["cost"] != quadtune.simulate(controller="pid")["cost"]
+    with quadtune.Problem(device="cpu", airframe="x500") as p:
+        assert p.evaluate(p.x0[None, :])[0] != quadtune.Problem(device="cpu").evaluate(p.x0[None, :])[0]
+    try:
+        quadtune.simulate(airframe="no-such-vehicle")
+    except quadtune.ConfigError as e:
+        assert "unknown airframe 'no-such-vehicle'" in str(e)
+    else:
+        raise AssertionError("an unknown airframe must be refused")
+
+
 def test_simulate_a_point_flies_its_spaces_controller(small_tune):
     _, results, _ = small_tune
     s = quadtune.simulate(point=gains_point(results))

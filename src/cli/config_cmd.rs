@@ -20,10 +20,13 @@ pub fn run(a: ConfigArgs) -> Result<()> {
         ));
         return Ok(());
     }
-    match &a.config.config {
+    let c = &a.config;
+    if c.config.is_none() && c.preset.is_none() && c.airframe.is_none() {
         // The commented file itself: the documentation of every value.
-        None => super::output::out(crate::config::DEFAULT_TOML),
-        Some(_) => super::output::out(&a.config.load()?.to_toml()),
+        super::output::out(crate::config::DEFAULT_TOML);
+    } else {
+        // What a file, preset or airframe makes of the defaults.
+        super::output::out(&c.load()?.to_toml());
     }
     Ok(())
 }

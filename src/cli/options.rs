@@ -18,7 +18,7 @@ pub struct ConfigOpt {
     pub preset: Option<Preset>,
     /// The vehicle: a shipped airframe (paper, crazyflie21, x500, iris:
     /// config/airframes/) or a TOML file with an [airframe] table, laid
-    /// over the config (docs/design.md §15).
+    /// over the config (docs/design.md §19).
     #[arg(long, value_name = "NAME|FILE")]
     pub airframe: Option<String>,
 }

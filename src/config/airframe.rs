@@ -1,4 +1,4 @@
-//! `[airframe]`: a vehicle as a file (docs/design.md §15) — its mass and
+//! `[airframe]`: a vehicle as a file (docs/design.md §19) — its mass and
 //! inertia, four rotors anywhere in the rotor plane with their spin, the
 //! motor command its firmware sends, the rotors' lag, and what the firmware
 //! believes where that differs from the vehicle (`[airframe.nominal]`).
@@ -27,9 +27,17 @@ pub const SHIPPED: &[(&str, &str)] = &[
 ];
 
 /// Sections an airframe file may hold besides `[airframe]`: the vehicle's
-/// sensor noise, the flight it starts from and its steps, its loop rates
-/// and gains scaled to it. Nothing about tuning.
-pub const OVERLAY_SECTIONS: &[&str] = &["airframe", "noise", "reference", "controller", "pid"];
+/// sensor noise, the flight it starts from and its steps, its loop rates,
+/// gains scaled to it, and how uncertain its numbers are (`[ensemble]`'s
+/// ranges, used when an ensemble is drawn).
+pub const OVERLAY_SECTIONS: &[&str] = &[
+    "airframe",
+    "noise",
+    "reference",
+    "controller",
+    "pid",
+    "ensemble",
+];
 
 /// The TOML of `--airframe NAME|FILE`: a shipped name, else a path.
 /// Returns (origin for messages, text).

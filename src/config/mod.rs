@@ -7,7 +7,7 @@
 
 //!
 //! One file per group of sections, each with its own `validate`: plant
-//! (`[plant]`, `[truth]`), disturbance (`[wind]`, `[noise]`), flight
+//! (`[plant]`, `[truth]`), airframe (`[airframe]`, `--airframe`), disturbance (`[wind]`, `[noise]`), flight
 //! (`[sim]`, `[payload]`, `[envelope]`, `[reference]`), controller (`[pid]`,
 //! `[anfis]`, `[scaling]`), cost, tune, ensemble, space (`[space]`,
 //! `[study]`); merge puts a user's file over the defaults; reference writes
@@ -90,7 +90,7 @@ pub struct Config {
     pub space: SpaceConfig,
     /// `quadtune study`: spaces × optimisers × seeds at equal budget.
     pub study: StudyConfig,
-    /// The vehicle as a file (docs/design.md §15; `--airframe`): when
+    /// The vehicle as a file (docs/design.md §19; `--airframe`): when
     /// present it is the vehicle, and `[plant]` keeps only g and the
     /// translational drag. Absent: the paper's `[plant]`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -220,7 +220,12 @@ impl Config {
         self.truth.validate()?;
         if let Some(a) = &self.airframe {
             a.validate()?;
-            let paper = PlantConfig::default_paper();
+            let defaults: toml::Value =
+                toml::from_str(DEFAULT_TOML).expect("embedded default parses");
+            let paper: PlantConfig = defaults["plant"]
+                .clone()
+                .try_into()
+                .expect("embedded [plant] is valid");
             for ((name, v), (_, d)) in self
                 .plant
                 .vehicle_fields()

@@ -84,15 +84,6 @@ pub struct PlantConfig {
 }
 
 impl PlantConfig {
-    /// The embedded default `[plant]` (the paper's Table 3).
-    pub fn default_paper() -> PlantConfig {
-        let v: toml::Value = toml::from_str(super::DEFAULT_TOML).expect("embedded default parses");
-        v["plant"]
-            .clone()
-            .try_into()
-            .expect("embedded [plant] is valid")
-    }
-
     /// The fields that describe the paper's vehicle (what an `[airframe]`
     /// replaces), with their values.
     pub fn vehicle_fields(&self) -> [(&'static str, f64); 9] {

@@ -37,6 +37,8 @@ pub struct Overrides {
     pub ensemble: Option<usize>,
     pub holdout: Option<usize>,
     pub aggregate: Option<String>,
+    /// `--airframe NAME|FILE`: a vehicle laid over the config.
+    pub airframe: Option<String>,
 }
 
 /// The validated configuration of `source` with `overrides` applied. Its
@@ -53,6 +55,9 @@ pub fn load_config(source: &ConfigSource, overrides: &Overrides) -> Result<Confi
             Config::from_toml_str(text, origin)?
         }
     };
+    if let Some(a) = &overrides.airframe {
+        cfg = cfg.with_airframe(a)?;
+    }
     if let Some(n) = overrides.ensemble {
         cfg.ensemble.training = n;
     }

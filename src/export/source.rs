@@ -127,6 +127,21 @@ fn pid_lines(fp: &FlightParams) -> Vec<String> {
         .collect()
 }
 
+/// The exported controller is the paper cascade with the paper's ω²
+/// mixer at one rate: a config on another vehicle's path is refused.
+fn paper_vehicle_only(cfg: &Config) -> Result<()> {
+    if cfg.paper_plant().is_some() {
+        return Ok(());
+    }
+    let what = match &cfg.airframe {
+        Some(a) => format!("airframe {}", a.name),
+        None => "loops at their own rates".to_string(),
+    };
+    Err(bad(format!(
+        "export writes the paper cascade with the paper's ω² mixer at one rate; this config flies {what}, whose firmware cascade and parameter file export does not write yet"
+    )))
+}
+
 /// The controller `which` from a config and, for the ANFIS ones, a
 /// directory of trained families (`train-controllers --out`; none: trained
 /// here on the config's PID flight). Scaling gains: the config's [scaling].
@@ -137,6 +152,7 @@ pub fn from_config(cfg: Config, fis_dir: Option<&Path>, which: Controller) -> Re
             which.name()
         )));
     }
+    paper_vehicle_only(&cfg)?;
     let c = which;
     let fam = match (c.has_anfis(), fis_dir) {
         (false, _) => None,
@@ -189,6 +205,7 @@ pub fn from_tune_output(dir: &Path, which: Controller, config: Option<Config>) -
             Config::load(&path)?
         }
     };
+    paper_vehicle_only(&cfg)?;
     let fam = Families::load_dir(dir).map_err(|e| bad(format!("{}: {e:#}", dir.display())))?;
     let (fp, gains, recorded_table, fis) = match which.entry().source {
         Source::Config | Source::Results => {

@@ -1,4 +1,4 @@
-//! The airframe path's actuation (docs/design.md §15): the firmware's
+//! The airframe path's actuation (docs/design.md §19): the firmware's
 //! allocation of thrust and torques to its rotors, the motor command of the
 //! airframe's command type, each rotor's first-order lag with separate up
 //! and down time constants, and what the rotors apply. Shader section:

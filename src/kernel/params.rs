@@ -154,7 +154,7 @@ crate::kernel::wgsl::wgsl_struct! {
         pub wind: [[f32; 4]; 12],
         /// Sensor noise σ per `noise::NOISE_CHANNELS` (m, rad, m/s), then a pad.
         pub noise_sigma: [f32; 8],
-        /// 1 when the flight takes the airframe path (docs/design.md §15: any
+        /// 1 when the flight takes the airframe path (docs/design.md §19: any
         /// rotor layout, the firmware's motor command, the rotors' up/down
         /// lag, loops at their own rates), 0 on the paper's plant. The
         /// fields below are read on that path only (zeros otherwise).

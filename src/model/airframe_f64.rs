@@ -1,4 +1,4 @@
-//! The airframe path in f64 (docs/design.md §15): the vehicle's rotors
+//! The airframe path in f64 (docs/design.md §19): the vehicle's rotors
 //! allocated with nalgebra's inverse of the firmware's allocation matrix,
 //! the motor command of its type, the up/down lag solved exactly, the
 //! rigid body of [`Plant64`], and the paper cascade with each loop at its

@@ -89,9 +89,6 @@ pub struct Flight64 {
 /// Flies the configured scenario under the PID cascade in f64, without
 /// sensor noise (for a config with noise, see [`fly_pid64_with_noise`]).
 pub fn fly_pid64(cfg: &Config) -> Flight64 {
-    if cfg.paper_plant().is_none() {
-        return super::airframe_f64::fly_pid64_airframe(cfg);
-    }
     fly_pid64_with_noise(cfg, &|_, _| 0.0)
 }
 

@@ -6,3 +6,13 @@
 pub mod airframe_f64;
 pub mod cascade_f64;
 pub mod plant_f64;
+
+/// The configured scenario under the PID cascade in f64, on the path the
+/// kernel takes for it: the paper's plant, or the airframe path.
+pub fn fly_pid(cfg: &crate::config::Config) -> cascade_f64::Flight64 {
+    if cfg.paper_plant().is_some() {
+        cascade_f64::fly_pid64(cfg)
+    } else {
+        airframe_f64::fly_pid64_airframe(cfg)
+    }
+}
