@@ -250,3 +250,50 @@ fn bad_airframes_and_rates_are_refused_in_one_line() {
     let o = common::quadtune(&["simulate", "--airframe", "no-such-vehicle"]);
     common::assert_bad_input(&o, "unknown airframe 'no-such-vehicle'");
 }
+
+/// Ensembles and the stress set act on the airframe's numbers: drawn
+/// mass and lag factors reach its FlightParams, and the stress set's lag
+/// case doubles the airframe's own lag (its absolute 50 ms is the paper's).
+#[test]
+fn ensembles_and_the_stress_set_act_on_the_airframes_numbers() {
+    use quadtune::ensemble::sample::first;
+    use quadtune::ensemble::stress::stress_set;
+    use quadtune::ensemble::Split;
+    let mut cfg = on("crazyflie21");
+    cfg.ensemble.mass = [0.8, 1.2];
+    cfg.ensemble.motor_tau_scale = [0.5, 2.0];
+    cfg.validate().unwrap();
+    let nominal = FlightParams::pid(&cfg);
+    let drawn: Vec<FlightParams> = first(&cfg, Split::Training, 8)
+        .iter()
+        .map(|s| FlightParams::pid(&s.apply(&cfg).unwrap()))
+        .collect();
+    for p in &drawn {
+        assert_eq!(p.airframe, 1);
+        assert_eq!(
+            p.mass_ctrl, nominal.mass_ctrl,
+            "the firmware's mass stays nominal"
+        );
+        let mass = 1.0 / (p.inv_m as f64 * 0.029);
+        assert!(
+            (0.8..=1.2).contains(&((mass * 1e4).round() / 1e4)),
+            "mass factor {mass}"
+        );
+    }
+    assert!(drawn.windows(2).any(|w| w[0].inv_m != w[1].inv_m));
+    assert!(drawn.windows(2).any(|w| w[0].lag_up != w[1].lag_up));
+    let stress = stress_set(&cfg);
+    let lag = stress
+        .iter()
+        .find(|s| s.name == "doubled motor lag")
+        .expect("the airframe's lag case");
+    let p = FlightParams::pid(&lag.apply(&cfg).unwrap());
+    // 1 − e^(−dt/(2τ)) against 1 − e^(−dt/τ).
+    let (share, base) = (p.lag_up as f64, nominal.lag_up as f64);
+    let want = 1.0 - (-0.001 / (2.0 * 0.072f64)).exp();
+    assert!(
+        (share - want).abs() < 1e-7 && share < base,
+        "{share} vs {want}"
+    );
+    assert!(stress.iter().all(|s| s.name != "50 ms motor lag"));
+}

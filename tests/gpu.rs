@@ -113,9 +113,12 @@ fn shader_structs_match_the_rust_structs() {
     let params = rust_layout!(FlightParams; g, mass_ctrl, inv_m, inv_m_pay, inv_jx, inv_jy, inv_jz, inv_jx_pay,
         inv_jy_pay, inv_jz_pay, ax, ay, az, k, kl, d, inv_4k, inv_2kl, inv_4d, omega_max_sq, dt, half_dt, sixth_dt,
         n_steps, t_payload, prefilter_keep, n_filter, inv_motor_tau, tilt_bound, pos_bound, yaw_bound, omega_hover, reference,
-        initial, pid, weights, mode, anfis, initial_motion, drag_translational, air, noise_seed, noise, wind, noise_sigma);
+        initial, pid, weights, mode, anfis, initial_motion, drag_translational, air, noise_seed, noise, wind, noise_sigma,
+        airframe, motor_model, every_pos, every_att, dt_pos, dt_att, command_per_newton, command_max, curve_a, curve_a2,
+        curve_4f, curve_inv_2f, rotor_min, rotor_span, thrust_gain, lag_up, lag_down, thrust_square, pad_airframe, mix,
+        effect, rotor_hover);
     assert_eq!(wgsl_layout(&m, "FlightParams"), params);
-    let state = rust_layout!(FlightState; rel_state, integ, filt, pref, itae, block, step, status, diverged_at, cost, rotor);
+    let state = rust_layout!(FlightState; rel_state, integ, filt, pref, itae, block, step, status, diverged_at, cost, hold, rotor);
     assert_eq!(wgsl_layout(&m, "FlightState"), state);
     let ctl = rust_layout!(quadtune::kernel::controller::ParticleController; pid, anfis);
     assert_eq!(wgsl_layout(&m, "ParticleController"), ctl);

@@ -23,10 +23,20 @@ pub const STRESS_NOISE: NoiseSigma = NoiseSigma {
     vz: 0.02,
 };
 
-/// One stress case: its name (results.json `stress` key) and its change.
+/// One stress case: its name (results.json `stress` key) and its change;
+/// on an airframe (docs/design.md §19), where it differs, its name and
+/// change there.
 pub struct StressCase {
     pub name: &'static str,
     change: fn(&mut Scenario),
+    pub on_airframe: Option<(&'static str, fn(&mut Scenario))>,
+}
+
+impl StressCase {
+    /// Every name the case may have in results.json.
+    pub fn names(&self) -> impl Iterator<Item = &'static str> {
+        std::iter::once(self.name).chain(self.on_airframe.map(|a| a.0))
+    }
 }
 
 fn steps(s: &mut Scenario, height: f64) {
@@ -44,10 +54,12 @@ pub const STRESS_CASES: [StressCase; 6] = [
             steps(s, 1.0);
             s.reference.prefilter_tau = 0.0;
         },
+        on_airframe: None,
     },
     StressCase {
         name: "3 m step",
         change: |s| steps(s, 3.0),
+        on_airframe: None,
     },
     StressCase {
         name: "5 m/s gust",
@@ -60,18 +72,23 @@ pub const STRESS_CASES: [StressCase; 6] = [
             s.wind.gust_start = 10.0;
             s.wind.gust_length = 2.0;
         },
+        on_airframe: None,
     },
     StressCase {
         name: "+30 % mass",
         change: |s| s.truth.mass_scale *= 1.3,
+        on_airframe: None,
     },
     StressCase {
         name: "50 ms motor lag",
         change: |s| s.motor_tau = 0.05,
+        // An airframe's lag is its own (tau_up, tau_down): doubled.
+        on_airframe: Some(("doubled motor lag", |s| s.truth.motor_tau_scale *= 2.0)),
     },
     StressCase {
         name: "sensor noise",
         change: |s| s.noise.sigma = STRESS_NOISE,
+        on_airframe: None,
     },
 ];
 
@@ -80,8 +97,12 @@ pub fn stress_set(cfg: &Config) -> Vec<Scenario> {
     STRESS_CASES
         .iter()
         .map(|case| {
-            let mut s = Scenario::of(cfg, case.name, Split::Stress);
-            (case.change)(&mut s);
+            let (name, change) = match (cfg.airframe.is_some(), case.on_airframe) {
+                (true, Some(other)) => other,
+                _ => (case.name, case.change),
+            };
+            let mut s = Scenario::of(cfg, name, Split::Stress);
+            change(&mut s);
             s
         })
         .collect()

@@ -5,7 +5,7 @@
 //! own rate holding its output. Written from the config's [`Vehicle`], not
 //! from the kernel's lines.
 
-use super::cascade_f64::{initial_state64, reference64, wind64, Flight64};
+use super::cascade_f64::{add_itae, initial_state64, reference64, wind64, Flight64};
 use super::plant_f64::Plant64;
 use crate::config::{Config, MotorModel, Vehicle};
 use nalgebra::{Matrix3, Matrix4, Vector3, Vector4};
@@ -182,17 +182,7 @@ pub fn fly_pid64_airframe(cfg: &Config) -> Flight64 {
                 filt[c] += dt_att * de[c];
             }
         }
-        let err = [
-            raw[0] - a[0],
-            raw[1] - a[1],
-            raw[2] - a[2],
-            phi_d - a[3],
-            theta_d - a[4],
-            raw[3] - a[5],
-        ];
-        for c in 0..6 {
-            itae[c] += t * dt * err[c].abs();
-        }
+        add_itae(&mut itae, t * dt, &raw, &a, phi_d, theta_d);
     }
     states.push(s.to_array());
     Flight64 { states, itae }

@@ -77,6 +77,29 @@ pub fn initial_state64(cfg: &Config) -> State64 {
     ])
 }
 
+/// One step's ITAE terms, left rule (`t_dt` = t·dt): x, y, z, ψ against
+/// the raw references, φ and θ against the outer loops' commands.
+pub fn add_itae(
+    itae: &mut [f64; 6],
+    t_dt: f64,
+    raw: &[f64],
+    a: &[f64; 12],
+    phi_d: f64,
+    theta_d: f64,
+) {
+    let err = [
+        raw[0] - a[0],
+        raw[1] - a[1],
+        raw[2] - a[2],
+        phi_d - a[3],
+        theta_d - a[4],
+        raw[3] - a[5],
+    ];
+    for c in 0..6 {
+        itae[c] += t_dt * err[c].abs();
+    }
+}
+
 /// Result of an f64 PID flight.
 #[derive(Debug, Clone)]
 pub struct Flight64 {
@@ -169,17 +192,7 @@ pub fn fly_pid64_with_noise(cfg: &Config, noise: &dyn Fn(u32, usize) -> f64) -> 
             integ[c] += dt * e[c];
             filt[c] += dt * nf * (e[c] - filt[c]);
         }
-        let err = [
-            raw[0] - a[0],
-            raw[1] - a[1],
-            raw[2] - a[2],
-            phi_d - a[3],
-            theta_d - a[4],
-            raw[3] - a[5],
-        ];
-        for c in 0..6 {
-            itae[c] += t * dt * err[c].abs();
-        }
+        add_itae(&mut itae, t * dt, &raw, &a, phi_d, theta_d);
     }
     states.push(s.to_array());
     Flight64 { states, itae }

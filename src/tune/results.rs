@@ -436,7 +436,10 @@ fn robust_markdown(results: &Results) -> String {
             names.join(" | "),
             "---|".repeat(names.len())
         );
-        for case in crate::ensemble::stress::STRESS_CASES.iter().map(|c| c.name) {
+        for case in crate::ensemble::stress::STRESS_CASES
+            .iter()
+            .flat_map(|c| c.names())
+        {
             if let Some(per) = st.get(case) {
                 let cells: Vec<String> = names
                     .iter()
