@@ -249,6 +249,23 @@ fn bad_airframes_and_rates_are_refused_in_one_line() {
     // And on the command line: one line, the bad-input exit status.
     let o = common::quadtune(&["simulate", "--airframe", "no-such-vehicle"]);
     common::assert_bad_input(&o, "unknown airframe 'no-such-vehicle'");
+    // Export writes the paper cascade and mixer: not for another vehicle.
+    let dir = tempfile::tempdir().unwrap();
+    let cf = common::write_config(dir.path(), "cf.toml", &on("crazyflie21").to_toml());
+    let out = dir.path().join("out");
+    let o = common::quadtune(&[
+        "export",
+        "--config",
+        cf.to_str().unwrap(),
+        "--controller",
+        "pid",
+        "--format",
+        "json",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    common::assert_bad_input(&o, "this config flies airframe crazyflie21");
+    assert!(!out.exists(), "nothing written");
 }
 
 /// Ensembles and the stress set act on the airframe's numbers: drawn
