@@ -5,11 +5,11 @@
 //! Shipped ones are `config/airframes/NAME.toml`, each number with its unit
 //! and source; `--airframe NAME|FILE` lays one over the config.
 //!
-//! [`Vehicle`] is the resolved form the kernel and the f64 model read: body
-//! frame FLU (x forward, y left, z up, the paper's), the true vehicle with
-//! `[truth]`'s factors applied, the nominal one as the firmware has it.
+//! What the kernel and the f64 model read is its resolved form,
+//! `config::vehicle::Vehicle`.
 
-use super::plant::{PlantConfig, TruthConfig};
+use super::allocation::{allocation, invert4};
+use super::plant::PlantConfig;
 use super::{non_negative, positive};
 use anyhow::{anyhow, bail, Context, Result};
 use serde::{Deserialize, Serialize};
@@ -201,49 +201,6 @@ pub struct AirframeConfig {
     pub nominal: NominalConfig,
 }
 
-/// How a [`Vehicle`]'s motors turn a thrust demand into a command and a
-/// command into a rotor's output. Codes as in `kernel::airframe`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-#[repr(u32)]
-pub enum MotorModel {
-    OmegaSquared = 0,
-    ThrustLinear = 1,
-    Normalised = 2,
-}
-
-/// The resolved vehicle (f64, FLU, SI): the truth with `[truth]` applied
-/// and the firmware's nominal view.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Vehicle {
-    pub name: String,
-    /// True mass, kg, and inertia, kg·m².
-    pub mass: f64,
-    pub inertia: [f64; 3],
-    /// True rotors: x, y (m, FLU) and yaw sign; κ (m).
-    pub rotors: [[f64; 3]; 4],
-    pub yaw_moment: f64,
-    /// The firmware's: mass (kg), rotors, κ.
-    pub nominal_mass: f64,
-    pub nominal_rotors: [[f64; 3]; 4],
-    pub nominal_yaw_moment: f64,
-    pub model: MotorModel,
-    /// Command per newton of demanded rotor thrust (the firmware's).
-    pub command_per_newton: f64,
-    /// The top command: ω_max² (rad²/s²), command_max, or 1.
-    pub command_max: f64,
-    /// Thrust-curve factor f (normalised; 0 otherwise).
-    pub thrust_curve: f64,
-    /// ESC range: rotor speed at u = 0 and its span to u = 1, rad/s.
-    pub rotor_min: f64,
-    pub rotor_span: f64,
-    /// True thrust per rotor output: k (N·s², thrust k·ω²) or N per command
-    /// (thrust_linear, thrust gain·cmd).
-    pub thrust_gain: f64,
-    /// True lag up and down, s.
-    pub tau_up: f64,
-    pub tau_down: f64,
-}
-
 fn frd_to_flu(r: &RotorConfig, frame: Frame) -> [f64; 3] {
     let y = match frame {
         Frame::Flu => r.y,
@@ -252,56 +209,11 @@ fn frd_to_flu(r: &RotorConfig, frame: Frame) -> [f64; 3] {
     [r.x, y, r.spin.yaw_sign()]
 }
 
-fn four(rotors: &[RotorConfig], frame: Frame, what: &str) -> Result<[[f64; 3]; 4]> {
+pub(super) fn four(rotors: &[RotorConfig], frame: Frame, what: &str) -> Result<[[f64; 3]; 4]> {
     if rotors.len() != 4 {
         bail!("{what} must list 4 rotors, got {}", rotors.len());
     }
     Ok(std::array::from_fn(|i| frd_to_flu(&rotors[i], frame)))
-}
-
-/// B: (T, τφ, τθ, τψ) = B·f for rotor thrusts f (thrust along +z at (x, y):
-/// τ = r × f·ẑ = (y·f, −x·f), and the drag torque ±κ·f).
-pub fn allocation(rotors: &[[f64; 3]; 4], kappa: f64) -> [[f64; 4]; 4] {
-    [
-        [1.0; 4],
-        rotors.map(|r| r[1]),
-        rotors.map(|r| -r[0]),
-        rotors.map(|r| r[2] * kappa),
-    ]
-}
-
-/// The inverse of a 4×4 matrix by Gauss–Jordan with partial pivoting;
-/// `None` when it is singular (to 1e-12 of its largest pivot).
-pub fn invert4(m: &[[f64; 4]; 4]) -> Option<[[f64; 4]; 4]> {
-    let mut a = *m;
-    let mut inv = [[0.0; 4]; 4];
-    for (i, row) in inv.iter_mut().enumerate() {
-        row[i] = 1.0;
-    }
-    let scale = m.iter().flatten().fold(0.0f64, |s, v| s.max(v.abs()));
-    for col in 0..4 {
-        let p = (col..4).max_by(|&i, &j| a[i][col].abs().total_cmp(&a[j][col].abs()))?;
-        if a[p][col].abs() <= 1e-12 * scale {
-            return None;
-        }
-        a.swap(col, p);
-        inv.swap(col, p);
-        let d = a[col][col];
-        for j in 0..4 {
-            a[col][j] /= d;
-            inv[col][j] /= d;
-        }
-        for i in 0..4 {
-            if i != col {
-                let f = a[i][col];
-                for j in 0..4 {
-                    a[i][j] -= f * a[col][j];
-                    inv[i][j] -= f * inv[col][j];
-                }
-            }
-        }
-    }
-    Some(inv)
 }
 
 fn need(v: Option<f64>, field: &str, command: &str) -> Result<f64> {
@@ -389,64 +301,6 @@ impl AirframeConfig {
         Ok(())
     }
 
-    /// The vehicle with `truth`'s factors on its true numbers.
-    pub fn vehicle(&self, truth: &TruthConfig) -> Vehicle {
-        let m = &self.motor;
-        let truth_rotors = four(&self.rotors, self.frame, "").expect("validated");
-        let nominal_rotors = match &self.nominal.rotors {
-            Some(r) => four(r, self.frame, "").expect("validated"),
-            None => truth_rotors,
-        };
-        let arm = truth.arm_length_scale;
-        let rotors = truth_rotors.map(|r| [r[0] * arm, r[1] * arm, r[2]]);
-        let k = m.thrust_coeff.unwrap_or(0.0);
-        let (model, command_per_newton, command_max, thrust_gain, rotor_min, rotor_span) =
-            match m.command {
-                MotorCommand::OmegaSquared => {
-                    let w = m.omega_max.unwrap_or(0.0);
-                    let k_nom = self.nominal.thrust_coeff.unwrap_or(k);
-                    (MotorModel::OmegaSquared, 1.0 / k_nom, w * w, k, 0.0, 0.0)
-                }
-                MotorCommand::ThrustLinear => {
-                    let top = m.command_max.unwrap_or(0.0);
-                    let t_max = m.thrust_max.unwrap_or(0.0);
-                    let t_nom = self.nominal.thrust_max.unwrap_or(t_max);
-                    (
-                        MotorModel::ThrustLinear,
-                        top / t_nom,
-                        top,
-                        t_max / top,
-                        0.0,
-                        0.0,
-                    )
-                }
-                MotorCommand::Normalised => {
-                    let (lo, hi) = (m.rotor_min.unwrap_or(0.0), m.rotor_max.unwrap_or(0.0));
-                    let t_nom = self.nominal.thrust_max.unwrap_or(k * hi * hi);
-                    (MotorModel::Normalised, 1.0 / t_nom, 1.0, k, lo, hi - lo)
-                }
-            };
-        Vehicle {
-            name: self.name.clone(),
-            mass: self.mass * truth.mass_scale,
-            inertia: std::array::from_fn(|i| self.inertia[i] * truth.inertia_scale[i]),
-            rotors,
-            yaw_moment: self.yaw_moment * truth.drag_coeff_scale,
-            nominal_mass: self.nominal.mass.unwrap_or(self.mass),
-            nominal_rotors,
-            nominal_yaw_moment: self.nominal.yaw_moment.unwrap_or(self.yaw_moment),
-            model,
-            command_per_newton,
-            command_max,
-            thrust_curve: m.thrust_curve.unwrap_or(0.0),
-            rotor_min,
-            rotor_span,
-            thrust_gain: thrust_gain * truth.thrust_coeff_scale,
-            tau_up: m.tau_up * truth.motor_tau_scale,
-            tau_down: m.tau_down * truth.motor_tau_scale,
-        }
-    }
-
     /// The paper's `[plant]` when this airframe is exactly one (a + frame
     /// in the paper's rotor order and spins, ω² commands, one time
     /// constant, no nominal differences): the legacy kernel path then
@@ -525,83 +379,6 @@ fn layout_ok(rotors: &[[f64; 3]; 4], kappa: f64, what: &str) -> Result<()> {
         bail!("{what} cannot make thrust, roll, pitch and yaw independently (the spins must balance: two cw, two ccw, in opposite corners)");
     }
     Ok(())
-}
-
-impl Vehicle {
-    /// The paper's plant as a vehicle (+ frame, ω²), for the airframe path
-    /// with the paper's numbers (loops at their own rates without an airframe).
-    pub fn from_plant(nominal: &PlantConfig, truth: &TruthConfig) -> Vehicle {
-        let l = nominal.arm_length;
-        let rotor = |x: f64, y: f64, spin: Spin| RotorConfig { x, y, spin };
-        let a = AirframeConfig {
-            name: "paper".into(),
-            mass: nominal.mass,
-            inertia: [nominal.jx, nominal.jy, nominal.jz],
-            frame: Frame::Flu,
-            rotors: vec![
-                rotor(l, 0.0, Spin::Ccw),
-                rotor(0.0, -l, Spin::Cw),
-                rotor(-l, 0.0, Spin::Ccw),
-                rotor(0.0, l, Spin::Cw),
-            ],
-            yaw_moment: nominal.drag_coeff / nominal.thrust_coeff,
-            motor: MotorConfig {
-                command: MotorCommand::OmegaSquared,
-                thrust_coeff: Some(nominal.thrust_coeff),
-                omega_max: Some(nominal.omega_max),
-                thrust_max: None,
-                command_max: None,
-                rotor_min: None,
-                rotor_max: None,
-                thrust_curve: None,
-                tau_up: nominal.motor_tau,
-                tau_down: nominal.motor_tau,
-            },
-            nominal: NominalConfig::default(),
-        };
-        a.vehicle(truth)
-    }
-
-    /// The true allocation B (thrust and torques from rotor thrusts).
-    pub fn effect(&self) -> [[f64; 4]; 4] {
-        allocation(&self.rotors, self.yaw_moment)
-    }
-
-    /// The firmware's allocation inverse: row i gives rotor i's thrust
-    /// demand from (T, τφ, τθ, τψ).
-    pub fn mix(&self) -> [[f64; 4]; 4] {
-        invert4(&allocation(&self.nominal_rotors, self.nominal_yaw_moment))
-            .expect("validated layout")
-    }
-
-    /// Thrust of one rotor at output r (ω, or the linear command).
-    pub fn thrust(&self, r: f64) -> f64 {
-        match self.model {
-            MotorModel::ThrustLinear => self.thrust_gain * r,
-            _ => self.thrust_gain * r * r,
-        }
-    }
-
-    /// The rotor outputs at which the true vehicle hovers (thrust m·g, no
-    /// torque), for gravity `g`.
-    pub fn hover_rotors(&self, g: f64) -> [f64; 4] {
-        let inv = invert4(&self.effect()).expect("validated layout");
-        let f: [f64; 4] = std::array::from_fn(|i| inv[i][0] * self.mass * g);
-        f.map(|fi| match self.model {
-            MotorModel::ThrustLinear => fi / self.thrust_gain,
-            _ => (fi / self.thrust_gain).sqrt(),
-        })
-    }
-
-    /// 1 − e^(−dt/τ): the share of the way to its target a rotor moves in
-    /// one step of `dt` (1 for τ = 0).
-    pub fn lag_share(tau: f64, dt: f64) -> f64 {
-        if tau > 0.0 {
-            1.0 - (-dt / tau).exp()
-        } else {
-            1.0
-        }
-    }
 }
 
 /// Reads `text` as an airframe overlay: only [`OVERLAY_SECTIONS`].

@@ -15,6 +15,7 @@
 //! them in the order of the file and checks what spans sections.
 
 pub mod airframe;
+pub mod allocation;
 pub mod controller;
 pub mod cost;
 pub mod disturbance;
@@ -26,8 +27,9 @@ pub mod plant;
 pub mod reference;
 pub mod space;
 pub mod tune;
+pub mod vehicle;
 
-pub use airframe::{AirframeConfig, MotorModel, Vehicle};
+pub use airframe::AirframeConfig;
 use anyhow::{anyhow, bail, Result};
 pub use controller::{
     AnfisConfig, Cascade, ControllerConfig, FamilyGains, PidConfig, PidGains, ScalingConfig,
@@ -44,6 +46,7 @@ use serde::{Deserialize, Serialize};
 pub use space::{SpaceConfig, SpaceKind, StudyConfig};
 use std::path::Path;
 pub use tune::{ScenarioConfig, TuneConfig};
+pub use vehicle::{MotorModel, Vehicle};
 
 /// The embedded default configuration (TOML), printed by `quadtune config`.
 pub const DEFAULT_TOML: &str = include_str!("../../config/default.toml");
@@ -201,7 +204,7 @@ impl Config {
     /// the paper's `[plant]` as an airframe.
     pub fn vehicle(&self) -> Vehicle {
         match &self.airframe {
-            Some(a) => a.vehicle(&self.truth),
+            Some(a) => Vehicle::of(a, &self.truth),
             None => Vehicle::from_plant(&self.plant, &self.truth),
         }
     }
