@@ -55,7 +55,9 @@ pub struct ControllerConfig {
     /// on ticks k with k mod (1/(dt·rate)) = 0, as the firmware's
     /// RATE_DO_EXECUTE does, and holds its output in between. Empty by
     /// default: every loop at the integrator's rate.
-    #[serde(default)]
+    // Not written when empty: a config.toml (and a checkpoint's
+    // fingerprint) of a single-rate run is what it was before rates existed.
+    #[serde(default, skip_serializing_if = "std::collections::BTreeMap::is_empty")]
     pub rates: std::collections::BTreeMap<String, f64>,
 }
 

@@ -40,7 +40,9 @@ pub struct EnsembleConfig {
     /// True airframe motor time constants / nominal, one factor for
     /// tau_up and tau_down (default [1, 1]; an `[airframe]`'s lag: the
     /// paper plant's is `motor_tau`).
-    #[serde(default = "unit_range")]
+    // Not written at [1, 1]: a config.toml (and a checkpoint's fingerprint)
+    // is then what it was before the factor existed.
+    #[serde(default = "unit_range", skip_serializing_if = "is_unit_range")]
     pub motor_tau_scale: Range,
     /// Translational drag c_d, N·s/m (default [0, 0]; wind acts through it).
     pub drag_translational: Range,
@@ -261,4 +263,8 @@ enum Floor {
 
 fn unit_range() -> Range {
     [1.0, 1.0]
+}
+
+fn is_unit_range(r: &Range) -> bool {
+    *r == [1.0, 1.0]
 }
