@@ -404,15 +404,14 @@ fn omega_sq_command(fp: ptr<function, FlightParams>, thrust: f32, tau_phi: f32, 
 
 // ---- airframe (kernel/airframe.rs) ------------------------------------
 
-// Each rotor's thrust demand from T, τφ, τθ, τψ: the firmware's allocation
-// inverse (twin of kernel::airframe::rotor_demand).
-fn rotor_demand(fp: ptr<function, FlightParams>, u: vec4<f32>) -> vec4<f32> {
-    var f: vec4<f32>;
+// m·v, each row's sum in order (twin of kernel::airframe::mat4_vec).
+fn mat4_vec(m: array<array<f32, 4>, 4>, v: vec4<f32>) -> vec4<f32> {
+    var out: vec4<f32>;
     for (var i = 0u; i < 4u; i++) {
-        let m = (*fp).mix[i];
-        f[i] = o(o(o(m[0] * u.x + m[1] * u.y) + m[2] * u.z) + m[3] * u.w);
+        let r = m[i];
+        out[i] = o(o(o(r[0] * v.x + r[1] * v.y) + r[2] * v.z) + r[3] * v.w);
     }
-    return f;
+    return out;
 }
 
 // The firmware's motor commands by command type (twin of
@@ -488,12 +487,7 @@ fn applied(fp: ptr<function, FlightParams>, rotor: vec4<f32>) -> vec4<f32> {
             f[i] = o(gain * rotor[i]);
         }
     }
-    var u: vec4<f32>;
-    for (var row = 0u; row < 4u; row++) {
-        let e = (*fp).effect[row];
-        u[row] = o(o(o(e[0] * f.x + e[1] * f.y) + e[2] * f.z) + e[3] * f.w);
-    }
-    return u;
+    return mat4_vec((*fp).effect, f);
 }
 
 // ---- anfis (kernel/anfis.rs) --------------------------------------------
@@ -559,65 +553,11 @@ fn control(fp: ptr<function, FlightParams>, g0: u32, c: u32, e: f32, de: f32, in
     return select(u, u + ki * integ, mode == MODE_ANFIS_I);
 }
 
-// What the cascade commands from what was sensed (twin of
-// kernel::cascades::paper::command).
-fn paper_command(fp: ptr<function, FlightParams>, g0: u32, st: ptr<function, FlightState>, sensed: array<f32, 7>, psi_ctrl: f32) -> CascadeOut {
-    let keep = (*fp).prefilter_keep;
-    let qx = keep * (*st).pref[0];
-    let qy = keep * (*st).pref[1];
-    let qz = keep * (*st).pref[2];
-    let qpsi = keep * (*st).pref[3];
-
-    let n_filt = (*fp).n_filter;
-    let ex = qx - sensed[0];
-    let dex = n_filt * (ex - (*st).filt[0]);
-    let theta_d = control(fp, g0, 0u, ex, dex, (*st).integ[0]);
-    let ey = qy - sensed[1];
-    let dey = n_filt * (ey - (*st).filt[1]);
-    let phi_d = control(fp, g0, 1u, ey, dey, (*st).integ[1]);
-    let ez = qz - sensed[2];
-    let dez = -sensed[6];
-    let uz = control(fp, g0, 2u, ez, dez, (*st).integ[2]);
-    let ephi = phi_d - sensed[3];
-    let dephi = n_filt * (ephi - (*st).filt[3]);
-    let tau_phi = control(fp, g0, 3u, ephi, dephi, (*st).integ[3]);
-    let eth = theta_d - sensed[4];
-    let deth = n_filt * (eth - (*st).filt[4]);
-    let tau_theta = control(fp, g0, 4u, eth, deth, (*st).integ[4]);
-    let epsi = qpsi - psi_ctrl;
-    let depsi = n_filt * (epsi - (*st).filt[5]);
-    let tau_psi = control(fp, g0, 5u, epsi, depsi, (*st).integ[5]);
-    return CascadeOut(
-        vec4<f32>(qx, qy, qz, qpsi),
-        array<f32, 6>(ex, ey, ez, ephi, eth, epsi),
-        array<f32, 6>(dex, dey, dez, dephi, deth, depsi),
-        array<f32, 6>(theta_d, phi_d, uz, tau_phi, tau_theta, tau_psi),
-    );
-}
-
-// The cascade's own state after the step: the integrators and the
-// derivative filters (twin of kernel::cascades::paper::update).
-fn paper_update(fp: ptr<function, FlightParams>, st: ptr<function, FlightState>, cmd: CascadeOut) {
-    let dt = (*fp).dt;
-    (*st).integ[0] = (*st).integ[0] + dt * cmd.e[0];
-    (*st).integ[1] = (*st).integ[1] + dt * cmd.e[1];
-    (*st).integ[2] = (*st).integ[2] + dt * cmd.e[2];
-    (*st).integ[3] = (*st).integ[3] + dt * cmd.e[3];
-    (*st).integ[4] = (*st).integ[4] + dt * cmd.e[4];
-    (*st).integ[5] = (*st).integ[5] + dt * cmd.e[5];
-    // f + dt * o(de), not f + dn * (e - f): Mesa turns that lerp shape into flrp.
-    (*st).filt[0] = (*st).filt[0] + dt * o(cmd.de[0]);
-    (*st).filt[1] = (*st).filt[1] + dt * o(cmd.de[1]);
-    (*st).filt[3] = (*st).filt[3] + dt * o(cmd.de[3]);
-    (*st).filt[4] = (*st).filt[4] + dt * o(cmd.de[4]);
-    (*st).filt[5] = (*st).filt[5] + dt * o(cmd.de[5]);
-}
-
-// The cascade with each loop at its own rate, holding its output between
-// its ticks (twin of kernel::cascades::paper::command_rated).
-fn paper_command_rated(fp: ptr<function, FlightParams>, g0: u32, st: ptr<function, FlightState>, sensed: array<f32, 7>, psi_ctrl: f32, k: u32) -> CascadeOut {
-    let pos = k % (*fp).every_pos == 0u;
-    let att = k % (*fp).every_att == 0u;
+// What the cascade commands from what was sensed: the position loop new
+// where it ticks (`pos`), held (`hold`) where not, then the attitude loop
+// likewise (twin of kernel::cascades::paper::command_ticking; `command`
+// passes true, true and `command_rated` the loops' ticks).
+fn paper_command(fp: ptr<function, FlightParams>, g0: u32, st: ptr<function, FlightState>, sensed: array<f32, 7>, psi_ctrl: f32, pos: bool, att: bool) -> CascadeOut {
     let keep = (*fp).prefilter_keep;
     let qx = keep * (*st).pref[0];
     let qy = keep * (*st).pref[1];
@@ -661,28 +601,25 @@ fn paper_command_rated(fp: ptr<function, FlightParams>, g0: u32, st: ptr<functio
     );
 }
 
-// A ticking loop's integrators and filters by its own period; every command
-// held (twin of kernel::cascades::paper::update_rated).
-fn paper_update_rated(fp: ptr<function, FlightParams>, st: ptr<function, FlightState>, cmd: CascadeOut, k: u32) {
-    if (k % (*fp).every_pos == 0u) {
-        let dt = (*fp).dt_pos;
-        (*st).integ[0] = (*st).integ[0] + dt * cmd.e[0];
-        (*st).integ[1] = (*st).integ[1] + dt * cmd.e[1];
-        (*st).integ[2] = (*st).integ[2] + dt * cmd.e[2];
-        (*st).filt[0] = (*st).filt[0] + dt * o(cmd.de[0]);
-        (*st).filt[1] = (*st).filt[1] + dt * o(cmd.de[1]);
+// The cascade's own state after the step: the integrators and derivative
+// filters of the loops that ticked, each by its own step (twin of
+// kernel::cascades::paper::update_ticking).
+fn paper_update(st: ptr<function, FlightState>, cmd: CascadeOut, pos: bool, dt_pos: f32, att: bool, dt_att: f32) {
+    // f + dt * o(de), not f + dn * (e - f): Mesa turns that lerp shape into flrp.
+    if (pos) {
+        (*st).integ[0] = (*st).integ[0] + dt_pos * cmd.e[0];
+        (*st).integ[1] = (*st).integ[1] + dt_pos * cmd.e[1];
+        (*st).integ[2] = (*st).integ[2] + dt_pos * cmd.e[2];
+        (*st).filt[0] = (*st).filt[0] + dt_pos * o(cmd.de[0]);
+        (*st).filt[1] = (*st).filt[1] + dt_pos * o(cmd.de[1]);
     }
-    if (k % (*fp).every_att == 0u) {
-        let dt = (*fp).dt_att;
-        (*st).integ[3] = (*st).integ[3] + dt * cmd.e[3];
-        (*st).integ[4] = (*st).integ[4] + dt * cmd.e[4];
-        (*st).integ[5] = (*st).integ[5] + dt * cmd.e[5];
-        (*st).filt[3] = (*st).filt[3] + dt * o(cmd.de[3]);
-        (*st).filt[4] = (*st).filt[4] + dt * o(cmd.de[4]);
-        (*st).filt[5] = (*st).filt[5] + dt * o(cmd.de[5]);
-    }
-    for (var i = 0u; i < 6u; i++) {
-        (*st).hold[i] = cmd.u[i];
+    if (att) {
+        (*st).integ[3] = (*st).integ[3] + dt_att * cmd.e[3];
+        (*st).integ[4] = (*st).integ[4] + dt_att * cmd.e[4];
+        (*st).integ[5] = (*st).integ[5] + dt_att * cmd.e[5];
+        (*st).filt[3] = (*st).filt[3] + dt_att * o(cmd.de[3]);
+        (*st).filt[4] = (*st).filt[4] + dt_att * o(cmd.de[4]);
+        (*st).filt[5] = (*st).filt[5] + dt_att * o(cmd.de[5]);
     }
 }
 
@@ -794,9 +731,9 @@ fn step(fp: ptr<function, FlightParams>, g0: u32, st: ptr<function, FlightState>
     let rated = AIRFRAME && (*fp).airframe != 0u;
     var cmd: CascadeOut;
     if (rated) {
-        cmd = paper_command_rated(fp, g0, st, sensed, psi_ctrl, k);
+        cmd = paper_command(fp, g0, st, sensed, psi_ctrl, k % (*fp).every_pos == 0u, k % (*fp).every_att == 0u);
     } else {
-        cmd = paper_command(fp, g0, st, sensed, psi_ctrl);
+        cmd = paper_command(fp, g0, st, sensed, psi_ctrl, true, true);
     }
     // A non-finite command ends the flight before the ω² clamp (min/max of
     // NaN is the implementation's; twin of kernel::flight::step).
@@ -840,7 +777,9 @@ fn drive(fp: ptr<function, FlightParams>, st: ptr<function, FlightState>, t: f32
     if (on_airframe) {
         // The airframe's allocation, motor command and lag (kernel::airframe::actuate);
         // omega_cmd carries the rotors' new outputs.
-        let demand = rotor_demand(fp, vec4<f32>(thrust, u[3], u[4], u[5]));
+        // Each rotor's thrust demand: the firmware's allocation inverse
+        // (kernel::airframe::rotor_demand).
+        let demand = mat4_vec((*fp).mix, vec4<f32>(thrust, u[3], u[4], u[5]));
         let goal = rotor_target(fp, motor_command(fp, demand));
         omega_cmd = rotor_lag(fp, (*st).rotor, goal);
         u_applied = applied(fp, omega_cmd);
@@ -916,9 +855,13 @@ fn integrate(fp: ptr<function, FlightParams>, st: ptr<function, FlightState>, st
 // kernel::flight::accumulate).
 fn accumulate(fp: ptr<function, FlightParams>, st: ptr<function, FlightState>, t: f32, k: u32, cmd: CascadeOut, d: vec4<f32>, state: array<f32, 12>, psi_rel: f32) {
     if (AIRFRAME && (*fp).airframe != 0u) {
-        paper_update_rated(fp, st, cmd, k);
+        paper_update(st, cmd, k % (*fp).every_pos == 0u, (*fp).dt_pos, k % (*fp).every_att == 0u, (*fp).dt_att);
+        // Every command held for the next step (twin of update_rated).
+        for (var i = 0u; i < 6u; i++) {
+            (*st).hold[i] = cmd.u[i];
+        }
     } else {
-        paper_update(fp, st, cmd);
+        paper_update(st, cmd, true, (*fp).dt, true, (*fp).dt);
     }
     let dt = (*fp).dt;
     (*st).pref[0] = cmd.q.x - d.x;

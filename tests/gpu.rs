@@ -656,21 +656,11 @@ fn every_airframe_path_is_bit_identical() {
         let mut cfg = Config::default().with_airframe(name).unwrap();
         cfg.sim.horizon = 10.0;
         let (sc, gains) = swarm_batch(&cfg, 500);
-        let batch = Batch {
-            controllers: &[],
-            thresholds: &[],
-            scenarios: &sc,
-            gains: &gains,
-        };
+        let batch = Batch::new(&sc, &gains);
         fly_both(&mut g, &batch, &format!("{name}: 500 ANFIS+I particles"));
         let pid: Vec<FlightParams> = (0..50).map(|k| pd_fixture(&cfg, k)).collect();
         let ten = random_swarm(10, 2, cfg.tune.lower, cfg.tune.upper);
-        let batch = Batch {
-            controllers: &[],
-            thresholds: &[],
-            scenarios: &pid,
-            gains: &ten,
-        };
+        let batch = Batch::new(&pid, &ten);
         let cpu = fly_both(&mut g, &batch, &format!("{name}: 50 PD gain sets × 10"));
         assert!(
             cpu.iter().all(|s| s.step > 100),
@@ -686,12 +676,7 @@ fn every_airframe_path_is_bit_identical() {
         .iter()
         .all(|p| p.airframe == 1 && p.every_pos == 10 && p.every_att == 2));
     let ten = random_swarm(10, 3, rated.tune.lower, rated.tune.upper);
-    let batch = Batch {
-        controllers: &[],
-        thresholds: &[],
-        scenarios: &pid,
-        gains: &ten,
-    };
+    let batch = Batch::new(&pid, &ten);
     let cpu = fly_both(&mut g, &batch, "the rate-limited PD fixture");
     let finished = cpu
         .iter()

@@ -51,6 +51,13 @@ pub use vehicle::{MotorModel, Vehicle};
 /// The embedded default configuration (TOML), printed by `quadtune config`.
 pub const DEFAULT_TOML: &str = include_str!("../../config/default.toml");
 
+/// [`DEFAULT_TOML`] parsed once: every load conforms to it and merges over
+/// it, and a scenario's validation (one per drawn scenario) reads its plant.
+fn defaults() -> &'static toml::Value {
+    static DEFAULTS: std::sync::OnceLock<toml::Value> = std::sync::OnceLock::new();
+    DEFAULTS.get_or_init(|| toml::from_str(DEFAULT_TOML).expect("embedded default parses"))
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Config {
@@ -141,8 +148,7 @@ impl Config {
     }
 
     fn from_value(user: toml::Value, origin: &str) -> Result<Config> {
-        let base: toml::Value = toml::from_str(DEFAULT_TOML).expect("embedded default parses");
-        let cfg = Config::layered(base, user, origin)?;
+        let cfg = Config::layered(defaults().clone(), user, origin)?;
         cfg.validate()
             .map_err(|e| anyhow!("config {origin}: {e}"))?;
         Ok(cfg)
@@ -156,8 +162,7 @@ impl Config {
             Some(a) => Some(airframe::parse(a).map_err(|e| anyhow!("config {origin}: {e}"))?),
             None => None,
         };
-        let defaults: toml::Value = toml::from_str(DEFAULT_TOML).expect("embedded default parses");
-        let user = conform(&defaults, user, "").map_err(|e| anyhow!("config {origin}: {e}"))?;
+        let user = conform(defaults(), user, "").map_err(|e| anyhow!("config {origin}: {e}"))?;
         let kept = base.as_table_mut().and_then(|t| t.remove("airframe"));
         merge(&mut base, user);
         let mut cfg: Config = base
@@ -223,12 +228,13 @@ impl Config {
         self.truth.validate()?;
         if let Some(a) = &self.airframe {
             a.validate()?;
-            let defaults: toml::Value =
-                toml::from_str(DEFAULT_TOML).expect("embedded default parses");
-            let paper: PlantConfig = defaults["plant"]
-                .clone()
-                .try_into()
-                .expect("embedded [plant] is valid");
+            static PAPER: std::sync::OnceLock<PlantConfig> = std::sync::OnceLock::new();
+            let paper = PAPER.get_or_init(|| {
+                defaults()["plant"]
+                    .clone()
+                    .try_into()
+                    .expect("embedded [plant] is valid")
+            });
             for ((name, v), (_, d)) in self
                 .plant
                 .vehicle_fields()

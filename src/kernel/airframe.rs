@@ -21,17 +21,23 @@ pub const OMEGA_SQUARED: u32 = 0;
 pub const THRUST_LINEAR: u32 = 1;
 pub const NORMALISED: u32 = 2;
 
+/// m·v for a 4×4 matrix of constants, each row's sum in order.
+#[inline(always)]
+fn mat4_vec<L: Lane>(m: &[[f32; 4]; 4], v: &[L; 4]) -> [L; 4] {
+    each(|row| {
+        let r = m[row];
+        o(
+            o(o(c::<L>(r[0]) * v[0] + c::<L>(r[1]) * v[1]) + c::<L>(r[2]) * v[2])
+                + c::<L>(r[3]) * v[3],
+        )
+    })
+}
+
 /// Each rotor's thrust demand, N: the firmware's allocation inverse on
 /// (T, τφ, τθ, τψ).
 #[inline(always)]
 pub fn rotor_demand<L: Lane>(fp: &FlightParams, u: &[L; 4]) -> [L; 4] {
-    each(|i| {
-        let m = fp.mix[i];
-        o(
-            o(o(c::<L>(m[0]) * u[0] + c::<L>(m[1]) * u[1]) + c::<L>(m[2]) * u[2])
-                + c::<L>(m[3]) * u[3],
-        )
-    })
+    mat4_vec(&fp.mix, u)
 }
 
 /// The commands the firmware sends for these demands, by command type:
@@ -104,13 +110,7 @@ pub fn rotor_thrust<L: Lane>(fp: &FlightParams, rotor: &[L; 4]) -> [L; 4] {
 /// their thrusts.
 #[inline(always)]
 pub fn applied<L: Lane>(fp: &FlightParams, thrust: &[L; 4]) -> [L; 4] {
-    each(|row| {
-        let e = fp.effect[row];
-        o(
-            o(o(c::<L>(e[0]) * thrust[0] + c::<L>(e[1]) * thrust[1]) + c::<L>(e[2]) * thrust[2])
-                + c::<L>(e[3]) * thrust[3],
-        )
-    })
+    mat4_vec(&fp.effect, thrust)
 }
 
 /// The whole actuation of one step: the commands (T, τφ, τθ, τψ) through
