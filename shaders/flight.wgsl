@@ -46,6 +46,9 @@ override OPAQUE: bool = true;
 override PRUNE: bool = false;
 // Some scenario flies the airframe path (FlightParams::airframe).
 override AIRFRAME: bool = false;
+// Some scenario flies the Crazyflie cascade (FlightParams.cascade; it is
+// always on the airframe path).
+override CRAZYFLIE: bool = false;
 
 
 // ---- fmath (kernel/fmath.rs) ---------------------------------------------
@@ -623,6 +626,212 @@ fn paper_update(st: ptr<function, FlightState>, cmd: CascadeOut, pos: bool, dt_p
     }
 }
 
+// ---- cascade: crazyflie (kernel/cascades/crazyflie.rs) -------------------
+
+// The firmware's state estimate and gyro: position, world velocity (m, m/s),
+// roll, legacy pitch, yaw (deg), gyro x, y, z (deg/s).
+struct CfMeasured {
+    pos: vec3<f32>,
+    vel: vec3<f32>,
+    att: vec3<f32>,
+    gyro: vec3<f32>,
+}
+
+// Twin of kernel::cascades::crazyflie::Tick.
+struct CfTick {
+    motors: vec4<f32>,
+    s: array<f32, 48>,
+    bad: bool,
+}
+
+// Wrapped once into [-180, 180] (twin of crazyflie::wrap).
+fn cf_wrap(a: f32) -> f32 {
+    let up = select(a, a + 360.0f, a < -180.0f);
+    return select(up, a - 360.0f, 180.0f < a);
+}
+
+// lpf2pApply of PID i's D signal (twin of crazyflie::lpf2p).
+fn cf_lpf2p(fp: ptr<function, FlightParams>, s: ptr<function, array<f32, 48>>, i: u32, sample: f32) -> f32 {
+    let b = (*fp).firmware_lpf[i];
+    let d1 = (*s)[CF_LPF + 2u * i];
+    let d2 = (*s)[CF_LPF + 2u * i + 1u];
+    var d0 = o(sample - d1 * b[2]) - d2 * b[3];
+    d0 = select(d0, sample, non_finite(d0));
+    let out = o(o(d0 * b[0] + d1 * b[1]) + d2 * b[0]);
+    (*s)[CF_LPF + 2u * i + 1u] = d1;
+    (*s)[CF_LPF + 2u * i] = d0;
+    return out;
+}
+
+// pidUpdate of PID i (twin of crazyflie::pid).
+fn cf_pid(fp: ptr<function, FlightParams>, s: ptr<function, array<f32, 48>>, bad: ptr<function, bool>, i: u32, desired: f32, measured: f32, dt: f32, inv_dt: f32, yaw: bool) -> f32 {
+    let gain = (*fp).firmware[i];
+    let lim = (*fp).firmware_limits[i];
+    var error = desired - measured;
+    var delta = (*s)[CF_PREV + i] - measured;
+    if (yaw) {
+        error = cf_wrap(error);
+        delta = cf_wrap(delta);
+    }
+    let out_p = gain[0] * error;
+    let raw = o(delta * inv_dt);
+    var deriv = raw;
+    if (lim[2] != 0.0f) {
+        deriv = cf_lpf2p(fp, s, i, raw);
+    }
+    deriv = select(deriv, 0.0f, is_nan(deriv));
+    let out_d = gain[2] * deriv;
+    var integ = (*s)[CF_INTEG + i] + error * dt;
+    *bad = *bad || non_finite(integ);
+    if (lim[0] != 0.0f) {
+        integ = min(max(integ, -lim[0]), lim[0]);
+    }
+    (*s)[CF_INTEG + i] = integ;
+    let out_i = gain[1] * integ;
+    let out_ff = gain[3] * desired;
+    var output = o(o(out_p + out_d) + out_i) + out_ff;
+    *bad = *bad || non_finite(output);
+    (*s)[CF_PREV + i] = measured;
+    if (lim[1] != 0.0f) {
+        output = min(max(output, -lim[1]), lim[1]);
+    }
+    return output;
+}
+
+// controllerPidReinitialize (twin of crazyflie::reinitialize).
+fn cf_reinitialize(s: array<f32, 48>, m: CfMeasured) -> array<f32, 48> {
+    var out = s;
+    for (var i = 0u; i < CF_ATT_D; i++) {
+        out[i] = 0.0f;
+    }
+    out[CF_PREV + 0u] = m.pos.x;
+    out[CF_PREV + 1u] = m.pos.y;
+    out[CF_PREV + 2u] = m.pos.z;
+    out[CF_PREV + 6u] = m.att.x;
+    out[CF_PREV + 7u] = m.att.y;
+    out[CF_PREV + 8u] = m.att.z;
+    out[CF_ATT_D] = m.att.x;
+    out[CF_ATT_D + 1u] = m.att.y;
+    return out;
+}
+
+// The position and velocity PIDs (twin of crazyflie::position_loop).
+fn cf_position_loop(fp: ptr<function, FlightParams>, s: ptr<function, array<f32, 48>>, bad: ptr<function, bool>, m: CfMeasured, sp: vec3<f32>) {
+    let dt = (*fp).dt_pos;
+    let inv_dt = (*fp).firmware_misc[2];
+    let sc = sincos(o(m.att.z * CF_RAD));
+    let sin_yaw = sc.x;
+    let cos_yaw = sc.y;
+    let set_bx = sp.x * cos_yaw + sp.y * sin_yaw;
+    let set_by = sp.y * cos_yaw - sp.x * sin_yaw;
+    let bx = m.pos.x * cos_yaw + m.pos.y * sin_yaw;
+    let by = m.pos.y * cos_yaw - m.pos.x * sin_yaw;
+    let vx_set = cf_pid(fp, s, bad, 0u, set_bx, bx, dt, inv_dt, false);
+    let vy_set = cf_pid(fp, s, bad, 1u, set_by, by, dt, inv_dt, false);
+    let vz_set = cf_pid(fp, s, bad, 2u, sp.z, m.pos.z, dt, inv_dt, false);
+    let bvx = m.vel.x * cos_yaw + m.vel.y * sin_yaw;
+    let bvy = m.vel.y * cos_yaw - m.vel.x * sin_yaw;
+    let pitch = -cf_pid(fp, s, bad, 3u, vx_set, bvx, dt, inv_dt, false);
+    let roll = -cf_pid(fp, s, bad, 4u, vy_set, bvy, dt, inv_dt, false);
+    let r_limit = (*fp).firmware_misc[0];
+    let p_limit = (*fp).firmware_misc[1];
+    (*s)[CF_ATT_D] = min(max(roll, -r_limit), r_limit);
+    (*s)[CF_ATT_D + 1u] = min(max(pitch, -p_limit), p_limit);
+    let raw = cf_pid(fp, s, bad, 5u, vz_set, m.vel.z, dt, inv_dt, false);
+    let base = (*fp).firmware[12][0];
+    let thrust_min = (*fp).firmware[12][1];
+    var thrust = o(raw * 1000.0f) + base;
+    thrust = select(thrust, thrust_min, thrust < thrust_min);
+    (*s)[CF_THRUST] = min(max(thrust, 0.0f), 65535.0f);
+}
+
+// The attitude and rate PIDs (twin of crazyflie::attitude_loop).
+fn cf_attitude_loop(fp: ptr<function, FlightParams>, s: ptr<function, array<f32, 48>>, bad: ptr<function, bool>, m: CfMeasured) {
+    let dt = (*fp).dt_att;
+    let inv_dt = (*fp).firmware_misc[3];
+    let roll_d = (*s)[CF_ATT_D];
+    let pitch_d = (*s)[CF_ATT_D + 1u];
+    let yaw_d = (*s)[CF_ATT_D + 2u];
+    let roll_rate = cf_pid(fp, s, bad, 6u, roll_d, m.att.x, dt, inv_dt, false);
+    let pitch_rate = cf_pid(fp, s, bad, 7u, pitch_d, m.att.y, dt, inv_dt, false);
+    let yaw_rate = cf_pid(fp, s, bad, 8u, yaw_d, m.att.z, dt, inv_dt, true);
+    let roll = cf_pid(fp, s, bad, 9u, roll_rate, m.gyro.x, dt, inv_dt, false);
+    let pitch = cf_pid(fp, s, bad, 10u, pitch_rate, -m.gyro.y, dt, inv_dt, false);
+    let yaw = cf_pid(fp, s, bad, 11u, yaw_rate, m.gyro.z, dt, inv_dt, false);
+    (*s)[CF_CONTROL] = trunc(min(max(roll, -32767.0f), 32767.0f));
+    (*s)[CF_CONTROL + 1u] = trunc(min(max(pitch, -32767.0f), 32767.0f));
+    (*s)[CF_CONTROL + 2u] = -trunc(min(max(yaw, -32767.0f), 32767.0f));
+}
+
+// Legacy power distribution and the cap (twin of crazyflie::power_distribution).
+fn cf_power_distribution(thrust: f32, control: vec3<f32>, idle: f32) -> vec4<f32> {
+    let r = trunc(o(control.x * 0.5f));
+    let p = trunc(o(control.y * 0.5f));
+    let y = control.z;
+    let m = vec4<f32>(
+        trunc(o(o(thrust - r) + p) + y),
+        trunc(o(o(thrust - r) - p) - y),
+        trunc(o(o(thrust + r) - p) + y),
+        trunc(o(o(thrust + r) + p) - y),
+    );
+    let high = max(max(max(max(0.0f, m.x), m.y), m.z), m.w);
+    let reduction = max(high - 65535.0f, 0.0f);
+    var out: vec4<f32>;
+    for (var i = 0u; i < 4u; i++) {
+        let capped = m[i] - reduction;
+        out[i] = select(capped, idle, capped < idle);
+    }
+    return out;
+}
+
+// One stabilizer tick (twin of crazyflie::command): the record for the step
+// and the tick's motors and state.
+fn cf_command(fp: ptr<function, FlightParams>, st: ptr<function, FlightState>, state: array<f32, 12>, sensed: array<f32, 7>, r: vec4<f32>, k: u32, tick: ptr<function, CfTick>) -> CascadeOut {
+    // Every unit conversion through o(): Mesa folds a product of constants
+    // (x·DEG·RAD) into one.
+    let m = CfMeasured(
+        vec3<f32>(r.x + sensed[0], r.y + sensed[1], r.z + sensed[2]),
+        vec3<f32>(state[6], state[7], sensed[6]),
+        vec3<f32>(o(sensed[3] * CF_DEG), -o(sensed[4] * CF_DEG), o(sensed[5] * CF_DEG)),
+        vec3<f32>(o(state[9] * CF_DEG), o(state[10] * CF_DEG), o(state[11] * CF_DEG)),
+    );
+    var s = (*st).firmware;
+    if (k == 0u) {
+        s = cf_reinitialize(s, m);
+    }
+    var bad = false;
+    let pos = k % (*fp).every_pos == 0u;
+    let att = k % (*fp).every_att == 0u;
+    if (att) {
+        s[CF_ATT_D + 2u] = cf_wrap(o(r.w * CF_DEG));
+    }
+    if (pos) {
+        cf_position_loop(fp, &s, &bad, m, r.xyz);
+    }
+    if (att) {
+        cf_attitude_loop(fp, &s, &bad, m);
+    }
+    if (s[CF_THRUST] <= 0.0f) {
+        s = cf_reinitialize(s, m);
+        s[CF_ATT_D + 2u] = m.att.z;
+        s[CF_CONTROL] = 0.0f;
+        s[CF_CONTROL + 1u] = 0.0f;
+        s[CF_CONTROL + 2u] = 0.0f;
+    }
+    let control = vec3<f32>(s[CF_CONTROL], s[CF_CONTROL + 1u], s[CF_CONTROL + 2u]);
+    (*tick).motors = cf_power_distribution(s[CF_THRUST], control, (*fp).firmware[12][2]);
+    (*tick).s = s;
+    (*tick).bad = bad;
+    let phi_d = o(s[CF_ATT_D] * CF_RAD);
+    let theta_d = -o(s[CF_ATT_D + 1u] * CF_RAD);
+    return CascadeOut(
+        vec4<f32>(0.0f, 0.0f, 0.0f, 0.0f),
+        array<f32, 6>(-sensed[0], -sensed[1], -sensed[2], phi_d - sensed[3], theta_d - sensed[4], r.w - sensed[5]),
+        array<f32, 6>(-state[6], -state[7], -sensed[6], -state[9], -state[10], -state[11]),
+        array<f32, 6>(theta_d, phi_d, s[CF_THRUST], control.x, control.y, control.z),
+    );
+}
+
 // ---- step (kernel/flight.rs) --------------------------------------------
 
 fn inside(fp: ptr<function, FlightParams>, state: array<f32, 12>, epsi: f32) -> bool {
@@ -729,8 +938,17 @@ fn step(fp: ptr<function, FlightParams>, g0: u32, st: ptr<function, FlightState>
         psi_ctrl = sensed[5] - rpsi;
     }
     let rated = AIRFRAME && (*fp).airframe != 0u;
+    let firmware = CRAZYFLIE && (*fp).cascade == CASCADE_CRAZYFLIE;
     var cmd: CascadeOut;
-    if (rated) {
+    var tick: CfTick;
+    if (firmware) {
+        let r = vec4<f32>(reference(fp, 0u, t), reference(fp, 1u, t), reference(fp, 2u, t), rpsi);
+        cmd = cf_command(fp, st, state, sensed, r, k, &tick);
+        if (tick.bad) {
+            diverge(fp, st, k);
+            return;
+        }
+    } else if (rated) {
         cmd = paper_command(fp, g0, st, sensed, psi_ctrl, k % (*fp).every_pos == 0u, k % (*fp).every_att == 0u);
     } else {
         cmd = paper_command(fp, g0, st, sensed, psi_ctrl, true, true);
@@ -742,10 +960,19 @@ fn step(fp: ptr<function, FlightParams>, g0: u32, st: ptr<function, FlightState>
         diverge(fp, st, k);
         return;
     }
-    let dr = drive(fp, st, t, cmd.u);
+    var dr: Drive;
+    if (firmware) {
+        dr = drive_motors(fp, st, t, tick.motors);
+    } else {
+        dr = drive(fp, st, t, cmd.u);
+    }
     let d = integrate(fp, st, state, dr, k);
     if ((*st).status != FLYING) {
         return;
+    }
+    if (firmware) {
+        // The cascade's state after the tick (twin of crazyflie::update).
+        (*st).firmware = tick.s;
     }
     accumulate(fp, st, t, k, cmd, d, state, psi_rel);
     (*st).step = k + 1u;
@@ -795,6 +1022,18 @@ fn drive(fp: ptr<function, FlightParams>, st: ptr<function, FlightState>, t: f32
             u_applied = forces(fp, omega_sq);
         }
     }
+    return with_air(fp, t, lag, on_airframe, u_applied, omega_cmd);
+}
+
+// The firmware's own motor commands through the airframe's rotors (twin of
+// kernel::flight::drive with motors: kernel::airframe::actuate_commands).
+fn drive_motors(fp: ptr<function, FlightParams>, st: ptr<function, FlightState>, t: f32, motors: vec4<f32>) -> Drive {
+    let next = rotor_lag(fp, (*st).rotor, rotor_target(fp, motors));
+    return with_air(fp, t, false, true, applied(fp, next), next);
+}
+
+// The step's payload, wind and drag around the actuation.
+fn with_air(fp: ptr<function, FlightParams>, t: f32, lag: bool, on_airframe: bool, u_applied: vec4<f32>, omega_cmd: vec4<f32>) -> Drive {
     let pay = t >= (*fp).t_payload;
     let inv_m = select((*fp).inv_m, (*fp).inv_m_pay, pay);
     let inv_j = vec3<f32>(
@@ -854,7 +1093,9 @@ fn integrate(fp: ptr<function, FlightParams>, st: ptr<function, FlightState>, st
 // Integrators, derivative filters, prefilter and the ITAE's block (twin of
 // kernel::flight::accumulate).
 fn accumulate(fp: ptr<function, FlightParams>, st: ptr<function, FlightState>, t: f32, k: u32, cmd: CascadeOut, d: vec4<f32>, state: array<f32, 12>, psi_rel: f32) {
-    if (AIRFRAME && (*fp).airframe != 0u) {
+    if (CRAZYFLIE && (*fp).cascade == CASCADE_CRAZYFLIE) {
+        // Its update is the step's (above).
+    } else if (AIRFRAME && (*fp).airframe != 0u) {
         paper_update(st, cmd, k % (*fp).every_pos == 0u, (*fp).dt_pos, k % (*fp).every_att == 0u, (*fp).dt_att);
         // Every command held for the next step (twin of update_rated).
         for (var i = 0u; i < 6u; i++) {
@@ -905,6 +1146,9 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
         // The twin of `ParticleController::apply` (and of `PerLane` on the CPU).
         fp.pid = controllers[particle].pid;
         fp.anfis = controllers[particle].anfis;
+        if (CRAZYFLIE) {
+            fp.firmware = controllers[particle].firmware;
+        }
     }
     let g0 = particle * GAINS_STRIDE;
     var st = states[local];

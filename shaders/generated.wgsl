@@ -72,12 +72,19 @@ struct FlightParams {
     mix: array<array<f32, 4>, 4>,
     effect: array<array<f32, 4>, 4>,
     rotor_hover: array<f32, 4>,
+    cascade: u32,
+    pad_cascade: array<u32, 3>,
+    firmware: array<array<f32, 4>, 13>,
+    firmware_limits: array<array<f32, 4>, 12>,
+    firmware_lpf: array<array<f32, 4>, 6>,
+    firmware_misc: array<f32, 4>,
 }
 
 // One particle's PID gains and ANFIS (src/kernel/controller.rs).
 struct ParticleController {
     pid: array<array<f32, 4>, 6>,
     anfis: array<array<f32, 40>, 4>,
+    firmware: array<array<f32, 4>, 13>,
 }
 
 // One flight between chunks; rel_state in error coordinates (src/kernel/state.rs).
@@ -93,6 +100,7 @@ struct FlightState {
     diverged_at: u32,
     cost: f32,
     hold: array<f32, 8>,
+    firmware: array<f32, 48>,
     rotor: vec4<f32>,
 }
 
@@ -129,6 +137,18 @@ const WIND_MEAN: u32 = 0u;
 const WIND_GUST: u32 = 1u;
 const WIND_GUST_TIMING: u32 = 2u;
 const WIND_SINES: u32 = 3u;
+// `FlightParams::cascade` codes; the Crazyflie cascade's state slots and
+// units (src/kernel/cascades/crazyflie.rs).
+const CASCADE_PAPER: u32 = 0u;
+const CASCADE_CRAZYFLIE: u32 = 1u;
+const CF_INTEG: u32 = 0u;
+const CF_PREV: u32 = 12u;
+const CF_LPF: u32 = 24u;
+const CF_ATT_D: u32 = 36u;
+const CF_THRUST: u32 = 39u;
+const CF_CONTROL: u32 = 40u;
+const CF_DEG: f32 = 57.29578f;
+const CF_RAD: f32 = 0.017453292f;
 // Invocations per workgroup; gains per particle (Ge, Gd, Gu × 4 families).
 const WORKGROUP_SIZE: u32 = 64u;
 const GAINS_STRIDE: u32 = 12u;

@@ -16,8 +16,8 @@ use crate::kernel::flight::{FlightState, Status};
 use crate::kernel::fmath::{LN2_HI, LN2_LO, LOG2E, PIO2_HI, PIO2_LO, TWO_OVER_PI};
 use crate::kernel::noise::{SQRT3, TWO_M24};
 use crate::kernel::params::{
-    FlightParams, Gains, Mode, ITAE_BLOCK, PENALTY, PRUNE_EVERY, WIND_GUST, WIND_GUST_TIMING,
-    WIND_MEAN, WIND_SINES,
+    FlightParams, Gains, Mode, CRAZYFLIE, ITAE_BLOCK, PAPER, PENALTY, PRUNE_EVERY, WIND_GUST,
+    WIND_GUST_TIMING, WIND_MEAN, WIND_SINES,
 };
 use crate::kernel::wgsl::WgslStruct;
 
@@ -109,6 +109,25 @@ pub fn prelude() -> String {
         ("WIND_SINES", WIND_SINES),
     ] {
         s += &u(name, v);
+    }
+    s += "// `FlightParams::cascade` codes; the Crazyflie cascade's state slots and\n\
+          // units (src/kernel/cascades/crazyflie.rs).\n";
+    s += &u("CASCADE_PAPER", PAPER as usize);
+    s += &u("CASCADE_CRAZYFLIE", CRAZYFLIE as usize);
+    {
+        use crate::kernel::cascades::crazyflie as cf;
+        for (name, v) in [
+            ("CF_INTEG", cf::INTEG),
+            ("CF_PREV", cf::PREV),
+            ("CF_LPF", cf::LPF),
+            ("CF_ATT_D", cf::ATT_D),
+            ("CF_THRUST", cf::THRUST),
+            ("CF_CONTROL", cf::CONTROL),
+        ] {
+            s += &u(name, v);
+        }
+        s += &f("CF_DEG", cf::DEG);
+        s += &f("CF_RAD", cf::RAD);
     }
     s += "// Invocations per workgroup; gains per particle (Ge, Gd, Gu × 4 families).\n";
     s += &u("WORKGROUP_SIZE", super::gpu::WORKGROUP as usize);

@@ -240,7 +240,7 @@ fn tune_phase(
     let params = if cfg.ensemble.training > 0 {
         let ens = crate::ensemble::sample::ensemble(cfg)?;
         let training = ens.of_split(crate::ensemble::Split::Training);
-        crate::tune::problem::scenario_params(cfg, fam, spec.controller(), &training)?
+        crate::tune::problem::scenario_params(cfg, Some(fam), spec.controller(), &training)?
     } else {
         crate::tune::problem::tuning_scenarios(cfg, fam)?
     };

@@ -66,6 +66,10 @@ pub struct VerifyArgs {
     /// paper's gains), pid or anfis (each particle its own controller).
     #[arg(long, value_enum, default_value = "scaling")]
     pub space: crate::config::SpaceKind,
+    /// A controller instead of a space: the space its tuned form is tuned
+    /// in (`crazyflie`: random firmware gains around the config's).
+    #[arg(long, value_enum, conflicts_with = "space")]
+    pub controller: Option<crate::controllers::Controller>,
     /// Every adapter wgpu finds, one after the other (a conformance report;
     /// `--adapter`, `--backend` and `--fallback-adapter` then do not apply).
     #[arg(long)]
@@ -95,7 +99,19 @@ fn fly(
     cpu: &mut CpuBackend,
     g: &mut GpuBackend,
 ) -> Result<Comparison> {
-    verify::verify(cfg, a.space, a.particles, a.seed, a.ensemble, cpu, g)
+    verify::verify(cfg, space_of(a)?, a.particles, a.seed, a.ensemble, cpu, g)
+}
+
+/// The space verify's particles come from (`--controller`'s, else `--space`).
+fn space_of(a: &VerifyArgs) -> Result<crate::config::SpaceKind> {
+    Ok(match a.controller {
+        Some(c) => c
+            .tuned_form()?
+            .entry()
+            .tuned_in
+            .expect("a tuned form has a space"),
+        None => a.space,
+    })
 }
 
 fn all_adapters(a: &VerifyArgs, cfg: &crate::config::Config) -> Result<()> {
@@ -209,7 +225,7 @@ pub fn verify_cmd(a: VerifyArgs) -> Result<()> {
     } else {
         out(&format!(
             "adapter: {} ({})\n{}/{} flights bit-identical ({} {} particles × {} scenarios, {} diverged)\nmax ULP {}  max relative difference {:e}  divergence flags agree: {} ({} pairs differ)  max cost difference among flights finished on both: {:e}\n",
-            g.info.name, g.shader_description(), c.bit_identical, c.pairs, c.particles, a.space, c.scenarios, c.diverged, c.max_ulp, c.max_rel_diff, c.divergence_agree, c.divergence_disagree, c.max_cost_rel_diff_finished
+            g.info.name, g.shader_description(), c.bit_identical, c.pairs, c.particles, space_of(&a)?, c.scenarios, c.diverged, c.max_ulp, c.max_rel_diff, c.divergence_agree, c.divergence_disagree, c.max_cost_rel_diff_finished
         ));
     }
     Ok(())

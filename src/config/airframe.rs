@@ -37,6 +37,7 @@ pub const OVERLAY_SECTIONS: &[&str] = &[
     "controller",
     "pid",
     "ensemble",
+    "crazyflie",
 ];
 
 /// The TOML of `--airframe NAME|FILE`: a shipped name, else a path.

@@ -16,16 +16,22 @@ pub enum Cascade {
     /// The paper's cascade: x, y, z, φ, θ, ψ each a PID, ANFIS or ANFIS+I
     /// channel at the integrator's rate (Housny et al. 2020, Fig. 3).
     Paper,
+    /// The Crazyflie firmware's PID cascade (crazyflie-firmware 2026.08,
+    /// controller_pid.c): position → velocity → attitude → rate PIDs in the
+    /// firmware's units, its legacy power distribution, its parameters by
+    /// their firmware names (`[crazyflie]`, docs/design.md §20).
+    Crazyflie,
 }
 
 impl Keyed for Cascade {
     const WHAT: &'static str = "cascade";
-    const ALL: &'static [Cascade] = &[Cascade::Paper];
+    const ALL: &'static [Cascade] = &[Cascade::Paper, Cascade::Crazyflie];
 
     /// The config spelling.
     fn key(self) -> &'static str {
         match self {
             Cascade::Paper => "paper",
+            Cascade::Crazyflie => "crazyflie",
         }
     }
 }
@@ -39,6 +45,20 @@ impl Cascade {
         match self {
             // x, y, z → θ_d, φ_d, u_z; then φ, θ, ψ → torques.
             Cascade::Paper => &["position", "attitude"],
+            // Position and velocity PIDs; then attitude and rate PIDs.
+            Cascade::Crazyflie => &["position", "attitude"],
+        }
+    }
+
+    /// Each loop's rate when `[controller] rates` does not name it, Hz
+    /// (`None`: every step). The Crazyflie's are the firmware's
+    /// POSITION_RATE and ATTITUDE_RATE (stabilizer_types.h), which its PIDs'
+    /// dt assume.
+    pub fn default_rate(self, l: &str) -> Option<f64> {
+        match (self, l) {
+            (Cascade::Crazyflie, "position") => Some(100.0),
+            (Cascade::Crazyflie, "attitude") => Some(500.0),
+            _ => None,
         }
     }
 }
@@ -75,6 +95,16 @@ impl ControllerConfig {
                 );
             }
             positive(&format!("controller.rates.{name}"), *hz)?;
+        }
+        for name in loops {
+            let Some(hz) = self
+                .rates
+                .get(*name)
+                .copied()
+                .or(self.cascade.default_rate(name))
+            else {
+                continue;
+            };
             let ticks = base / hz;
             let n = ticks.round();
             if n < 1.0 || (ticks - n).abs() > 1e-9 * ticks {
@@ -91,10 +121,12 @@ impl ControllerConfig {
         self.cascade
             .loops()
             .iter()
-            .map(|l| match self.rates.get(*l) {
-                Some(hz) => (1.0 / (dt * hz)).round() as u32,
-                None => 1,
-            })
+            .map(
+                |l| match self.rates.get(*l).copied().or(self.cascade.default_rate(l)) {
+                    Some(hz) => (1.0 / (dt * hz)).round() as u32,
+                    None => 1,
+                },
+            )
             .collect()
     }
 

@@ -38,6 +38,9 @@ const FIXED_ARRAYS: &[&str] = &[
 /// Tables whose keys are the user's (each value a number): the loop rates
 /// by loop name, which depend on the cascade.
 const OPEN_TABLES: &[&str] = &["controller.rates"];
+/// Tables of open tables that the defaults leave out: the Crazyflie's
+/// parameters by group and name (checked against its catalogue).
+const OPEN_GROUPS: &[&str] = &["crazyflie"];
 
 /// Checks a user's value against the default's shape, naming the field on a
 /// mismatch: unknown keys, wrong types, wrong array lengths. Integers where the
@@ -60,8 +63,21 @@ pub(super) fn conform(default: &toml::Value, user: toml::Value, path: &str) -> R
         V::Array(_) => "an array",
         V::Table(_) => "a table",
     };
+    let open = OPEN_TABLES.contains(&path)
+        || OPEN_GROUPS
+            .iter()
+            .any(|g| path.strip_prefix(g).is_some_and(|r| r.starts_with('.')));
     Ok(match (default, user) {
-        (V::Table(_), V::Table(u)) if OPEN_TABLES.contains(&path) => {
+        (V::Table(_), V::Table(u)) if OPEN_GROUPS.contains(&path) => {
+            // Any key, each an open table.
+            let mut out = toml::map::Map::new();
+            for (k, v) in u {
+                let v = conform(&V::Table(Default::default()), v, &name(&k))?;
+                out.insert(k, v);
+            }
+            V::Table(out)
+        }
+        (V::Table(_), V::Table(u)) if open => {
             // Any key, each a number (a loop's rate, Hz).
             let mut out = toml::map::Map::new();
             for (k, v) in u {
@@ -72,8 +88,13 @@ pub(super) fn conform(default: &toml::Value, user: toml::Value, path: &str) -> R
         }
         (V::Table(d), V::Table(u)) => {
             let mut out = toml::map::Map::new();
+            let empty = V::Table(Default::default());
             for (k, v) in u {
-                let Some(dv) = d.get(&k) else {
+                let dv = match d.get(&k) {
+                    None if OPEN_GROUPS.contains(&name(&k).as_str()) => Some(&empty),
+                    dv => dv,
+                };
+                let Some(dv) = dv else {
                     let known: Vec<&str> = d.keys().map(|s| s.as_str()).collect();
                     bail!(
                         "unknown field `{}` (expected one of: {})",

@@ -18,6 +18,7 @@ pub mod airframe;
 pub mod allocation;
 pub mod controller;
 pub mod cost;
+pub mod crazyflie;
 pub mod disturbance;
 pub mod ensemble;
 pub mod flight;
@@ -36,6 +37,7 @@ pub use controller::{
     TrainTarget,
 };
 pub use cost::{Aggregate, ChannelWeights, CostConfig};
+pub use crazyflie::CrazyflieConfig;
 pub use disturbance::{NoiseConfig, NoiseSigma, WindAxis, WindConfig, WindSine};
 pub use ensemble::EnsembleConfig;
 pub use flight::{AxisReference, EnvelopeConfig, PayloadConfig, ReferenceConfig, SimConfig};
@@ -105,6 +107,11 @@ pub struct Config {
     /// translational drag. Absent: the paper's `[plant]`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub airframe: Option<AirframeConfig>,
+    /// The Crazyflie cascade's parameters by firmware name, where they
+    /// differ from the firmware's defaults (docs/design.md §20; read when
+    /// `[controller] cascade = "crazyflie"`).
+    #[serde(default, skip_serializing_if = "CrazyflieConfig::is_empty")]
+    pub crazyflie: CrazyflieConfig,
 }
 
 /// The configurations shipped in the binary, by name: (origin for
@@ -250,6 +257,13 @@ impl Config {
             }
         }
         self.controller.validate(dt)?;
+        self.crazyflie.validate()?;
+        if self.controller.cascade == Cascade::Crazyflie {
+            let motor = self.airframe.as_ref().map(|a| a.motor.command);
+            if motor != Some(airframe::MotorCommand::ThrustLinear) {
+                bail!("the crazyflie cascade commands the Crazyflie's 16-bit motor ratio: it needs an airframe whose [airframe.motor] command is \"thrust_linear\" (--airframe crazyflie21)");
+            }
+        }
         self.wind.validate()?;
         self.noise.validate()?;
         self.payload.validate()?;

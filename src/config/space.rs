@@ -17,10 +17,28 @@ pub enum SpaceKind {
     /// The four ANFIS themselves: every MF centre and width and every rule
     /// consequent, plus the scaling gains and ki per family.
     Anfis,
+    /// The Crazyflie cascade's gains by firmware name (kp, ki, kd, kff of
+    /// its twelve PIDs, roll and pitch tied and x and y, and thrustBase).
+    Crazyflie,
 }
 
 impl SpaceKind {
-    pub const ALL: [SpaceKind; 3] = [SpaceKind::Scaling, SpaceKind::Pid, SpaceKind::Anfis];
+    pub const ALL: [SpaceKind; 4] = [
+        SpaceKind::Scaling,
+        SpaceKind::Pid,
+        SpaceKind::Anfis,
+        SpaceKind::Crazyflie,
+    ];
+    /// The paper cascade's spaces.
+    pub const PAPER: [SpaceKind; 3] = [SpaceKind::Scaling, SpaceKind::Pid, SpaceKind::Anfis];
+
+    /// The cascade whose controllers its points are.
+    pub fn cascade(self) -> super::Cascade {
+        match self {
+            SpaceKind::Crazyflie => super::Cascade::Crazyflie,
+            _ => super::Cascade::Paper,
+        }
+    }
 }
 
 impl Keyed for SpaceKind {
@@ -33,6 +51,7 @@ impl Keyed for SpaceKind {
             SpaceKind::Scaling => "scaling",
             SpaceKind::Pid => "pid",
             SpaceKind::Anfis => "anfis",
+            SpaceKind::Crazyflie => "crazyflie",
         }
     }
 
@@ -41,6 +60,7 @@ impl Keyed for SpaceKind {
             SpaceKind::Scaling => "The paper's: (Ge, Gd, Gu) per family of ANFIS+I, in [tune] lower..upper",
             SpaceKind::Pid => "kp, ki, kd per family of the PID cascade, on a log scale around Table 4",
             SpaceKind::Anfis => "The four ANFIS themselves: every MF centre and width and every rule consequent, the scaling gains and ki per family",
+            SpaceKind::Crazyflie => "The Crazyflie cascade's gains by firmware name (kp, ki, kd, kff per PID; roll/pitch and x/y tied unless space.crazyflie_tied = false) and thrustBase",
         }
     }
 }
@@ -65,6 +85,45 @@ pub struct SpaceConfig {
     pub consequent_span: f64,
     /// `anfis`: ki per family on [ki/F, ki·F], log scale (default 25).
     pub ki_factor: f64,
+    /// `crazyflie`: each gain k the config gives as non-zero on [k/F, k·F],
+    /// log scale, sign kept (default 4).
+    #[serde(
+        default = "crazyflie_factor",
+        skip_serializing_if = "is_crazyflie_factor"
+    )]
+    pub crazyflie_factor: f64,
+    /// `crazyflie`: a gain that is 0 (the velocity and position kd, the
+    /// position x, y ki, every kff) on [0, R·kp], kp its PID's (default 0.25).
+    #[serde(
+        default = "crazyflie_reach",
+        skip_serializing_if = "is_crazyflie_reach"
+    )]
+    pub crazyflie_zero_reach: f64,
+    /// `crazyflie`: roll and pitch tuned as one, and x and y (default true;
+    /// false tunes each on its own).
+    #[serde(default = "yes", skip_serializing_if = "is_yes")]
+    pub crazyflie_tied: bool,
+}
+
+// Written only when changed: a config.toml (and a checkpoint's fingerprint)
+// of a run that does not tune the Crazyflie is what it was before.
+fn crazyflie_factor() -> f64 {
+    4.0
+}
+fn is_crazyflie_factor(v: &f64) -> bool {
+    *v == crazyflie_factor()
+}
+fn crazyflie_reach() -> f64 {
+    0.25
+}
+fn is_crazyflie_reach(v: &f64) -> bool {
+    *v == crazyflie_reach()
+}
+fn yes() -> bool {
+    true
+}
+fn is_yes(v: &bool) -> bool {
+    *v
 }
 
 impl Default for SpaceConfig {
@@ -75,6 +134,9 @@ impl Default for SpaceConfig {
             width_factor: 3.0,
             consequent_span: 1.0,
             ki_factor: 25.0,
+            crazyflie_factor: crazyflie_factor(),
+            crazyflie_zero_reach: crazyflie_reach(),
+            crazyflie_tied: true,
         }
     }
 }
@@ -85,6 +147,7 @@ impl SpaceConfig {
             ("space.pid_factor", self.pid_factor),
             ("space.width_factor", self.width_factor),
             ("space.ki_factor", self.ki_factor),
+            ("space.crazyflie_factor", self.crazyflie_factor),
         ] {
             if !(v.is_finite() && v >= 1.0) {
                 bail!("{name} must be a finite number of at least 1, got {v}");
@@ -93,6 +156,7 @@ impl SpaceConfig {
         for (name, v) in [
             ("space.centre_span", self.centre_span),
             ("space.consequent_span", self.consequent_span),
+            ("space.crazyflie_zero_reach", self.crazyflie_zero_reach),
         ] {
             if !(v.is_finite() && v >= 0.0) {
                 bail!("{name} must be a finite non-negative number, got {v}");
@@ -121,7 +185,7 @@ pub struct StudyConfig {
 impl Default for StudyConfig {
     fn default() -> Self {
         StudyConfig {
-            spaces: SpaceKind::ALL.to_vec(),
+            spaces: SpaceKind::PAPER.to_vec(),
             optimizers: OptimizerKind::ALL.to_vec(),
             seeds: 5,
             seed: 2020,

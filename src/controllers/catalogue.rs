@@ -87,13 +87,15 @@ pub enum Controller {
     PsoAnfisI,
     PsoPid,
     PsoAnfis,
+    Crazyflie,
+    PsoCrazyflie,
 }
 
 const WITH_FIS: &[Export] = &[Export::C, Export::Json, Export::Fis];
 const WITHOUT_FIS: &[Export] = &[Export::C, Export::Json];
 
 /// The catalogue, in [`Controller`]'s order (Table 6's four first).
-pub const CONTROLLERS: [Entry; 6] = [
+pub const CONTROLLERS: [Entry; 8] = [
     Entry {
         controller: Controller::Pid,
         key: "pid",
@@ -166,6 +168,30 @@ pub const CONTROLLERS: [Entry; 6] = [
         table6: false,
         exports: WITH_FIS,
     },
+    Entry {
+        controller: Controller::Crazyflie,
+        key: "crazyflie",
+        name: "Crazyflie PID",
+        help: "The Crazyflie firmware's PID cascade with its parameters ([crazyflie]: the firmware defaults unless changed)",
+        cascade: Cascade::Crazyflie,
+        flies: Mode::Pid,
+        tuned_in: None,
+        source: Source::Config,
+        table6: false,
+        exports: &[],
+    },
+    Entry {
+        controller: Controller::PsoCrazyflie,
+        key: "pso-crazyflie",
+        name: "PSO-Crazyflie",
+        help: "The Crazyflie cascade with its tuned gains (beyond.json's crazyflie space)",
+        cascade: Cascade::Crazyflie,
+        flies: Mode::Pid,
+        tuned_in: Some(SpaceKind::Crazyflie),
+        source: Source::Spaces,
+        table6: false,
+        exports: &[],
+    },
 ];
 
 impl Keyed for Controller {
@@ -177,6 +203,8 @@ impl Keyed for Controller {
         Controller::PsoAnfisI,
         Controller::PsoPid,
         Controller::PsoAnfis,
+        Controller::Crazyflie,
+        Controller::PsoCrazyflie,
     ];
 
     fn key(self) -> &'static str {
@@ -197,6 +225,31 @@ impl Controller {
             .iter()
             .filter(|e| e.table6)
             .map(|e| e.controller)
+    }
+
+    /// The controller a cascade flies when none is named: its untuned one.
+    pub fn default_for(cascade: Cascade) -> Controller {
+        CONTROLLERS
+            .iter()
+            .find(|e| e.cascade == cascade && e.source == Source::Config)
+            .map(|e| e.controller)
+            .expect("every cascade has an untuned controller")
+    }
+
+    /// The controller a tune makes of this one: itself when tuned, else
+    /// the tuned controller of its cascade that flies its mode.
+    pub fn tuned_form(self) -> anyhow::Result<Controller> {
+        if self.is_tuned() {
+            return Ok(self);
+        }
+        let e = self.entry();
+        CONTROLLERS
+            .iter()
+            .find(|t| t.cascade == e.cascade && t.flies == e.flies && t.tuned_in.is_some())
+            .map(|t| t.controller)
+            .ok_or_else(|| {
+                crate::error::bad(format!("controller {} is tuned in no search space", e.key))
+            })
     }
 
     pub fn entry(self) -> &'static Entry {

@@ -223,7 +223,7 @@ fn scenario_set(
     let e = &cfg.ensemble;
     let drawn: Vec<Scenario> = match set {
         ScenarioSet::Training if e.training == 0 => {
-            let params = tuning_scenarios_of(cfg, fam, space.controller)?;
+            let params = tuning_scenarios_of(cfg, Some(fam), space.controller)?;
             let names = (0..params.len()).map(|i| format!("tune-{i}")).collect();
             return Ok((params, names));
         }
@@ -235,7 +235,7 @@ fn scenario_set(
         ScenarioSet::Stress => stress::stress_set(cfg),
     };
     let refs: Vec<&Scenario> = drawn.iter().collect();
-    let params =
-        scenario_params(cfg, fam, space.controller, &refs).map_err(crate::error::bad_input)?;
+    let params = scenario_params(cfg, Some(fam), space.controller, &refs)
+        .map_err(crate::error::bad_input)?;
     Ok((params, drawn.iter().map(|s| s.name.clone()).collect()))
 }

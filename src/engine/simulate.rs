@@ -85,6 +85,10 @@ pub fn simulate(cfg: &Config, req: &Request) -> Result<Simulation> {
     if let Some(t) = req.payload_at {
         cfg.payload.at = t;
     }
+    // A controller flies its own cascade.
+    if let Some(c) = req.controller {
+        cfg.controller.cascade = c.entry().cascade;
+    }
     cfg.validate().map_err(bad_input)?;
     let (controller, flight, metrics) = match (req.point, req.from) {
         (Some(_), Some(_)) => {
@@ -92,7 +96,9 @@ pub fn simulate(cfg: &Config, req: &Request) -> Result<Simulation> {
         }
         (Some(x), None) => fly_space_point(&cfg, req, x)?,
         (None, from) => {
-            let controller = req.controller.unwrap_or(Controller::Pid);
+            let controller = req
+                .controller
+                .unwrap_or(Controller::default_for(cfg.controller.cascade));
             let (params, gains) = match from {
                 Some(dir) => tuned_from(&cfg, dir, controller)?,
                 None => untuned(&cfg, controller, req.fis_dir)?,

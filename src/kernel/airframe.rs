@@ -119,8 +119,19 @@ pub fn applied<L: Lane>(fp: &FlightParams, thrust: &[L; 4]) -> [L; 4] {
 #[inline(always)]
 pub fn actuate<L: Lane>(fp: &FlightParams, u: &[L; 4], rotor: &[L; 4]) -> ([L; 4], [L; 4]) {
     let demand = rotor_demand(fp, u);
-    let cmd = motor_command(fp, &demand);
-    let target = rotor_target(fp, &cmd);
+    actuate_commands(fp, &motor_command(fp, &demand), rotor)
+}
+
+/// The actuation from the motor commands on (a firmware cascade mixes its
+/// own): the rotors' targets, their lag from `rotor`, the new outputs and
+/// what they apply.
+#[inline(always)]
+pub fn actuate_commands<L: Lane>(
+    fp: &FlightParams,
+    cmd: &[L; 4],
+    rotor: &[L; 4],
+) -> ([L; 4], [L; 4]) {
+    let target = rotor_target(fp, cmd);
     let next = lag(fp, rotor, &target);
     let forces = applied(fp, &rotor_thrust(fp, &next));
     (next, forces)

@@ -28,10 +28,14 @@ crate::kernel::wgsl::wgsl_struct! {
         pub pid: [[f32; 4]; 6],
         /// Per family xy, z, att, yaw, in kernel layout (`anfis_layout`).
         pub anfis: [AnfisBlock; 4],
+        /// The Crazyflie cascade's gains and thrust base (the layout of
+        /// [`FlightParams::firmware`]).
+        pub firmware: [[f32; 4]; 13],
     }
 }
 
-const _: () = assert!(std::mem::size_of::<ParticleController>() == 4 * (24 + 4 * ANFIS_FLOATS));
+const _: () =
+    assert!(std::mem::size_of::<ParticleController>() == 4 * (24 + 4 * ANFIS_FLOATS + 52));
 
 impl ParticleController {
     /// The scenario's own controller (what a particle without one flies).
@@ -39,6 +43,7 @@ impl ParticleController {
         ParticleController {
             pid: fp.pid,
             anfis: fp.anfis,
+            firmware: fp.firmware,
         }
     }
 
@@ -48,6 +53,7 @@ impl ParticleController {
         FlightParams {
             pid: self.pid,
             anfis: self.anfis,
+            firmware: self.firmware,
             ..*fp
         }
     }
@@ -58,6 +64,7 @@ impl Default for ParticleController {
         ParticleController {
             pid: [[0.0; 4]; 6],
             anfis: [NO_ANFIS; 4],
+            firmware: [[0.0; 4]; 13],
         }
     }
 }
@@ -68,6 +75,8 @@ pub trait ControlSource<L: Lane> {
     fn pid(&self, fp: &FlightParams, ch: usize) -> [L; 3];
     /// Coefficient `i` of family `fam`'s ANFIS block.
     fn anfis(&self, fp: &FlightParams, fam: usize, i: usize) -> L;
+    /// Row `row` of the Crazyflie block ([`FlightParams::firmware`]).
+    fn firmware(&self, fp: &FlightParams, row: usize) -> [L; 4];
 }
 
 /// The scenario's controller, the same in every lane (the paper's path).
@@ -83,12 +92,17 @@ impl<L: Lane> ControlSource<L> for Shared {
     fn anfis(&self, fp: &FlightParams, fam: usize, i: usize) -> L {
         L::splat(fp.anfis[fam][i])
     }
+    #[inline(always)]
+    fn firmware(&self, fp: &FlightParams, row: usize) -> [L; 4] {
+        fp.firmware[row].map(L::splat)
+    }
 }
 
 /// One controller per lane.
 pub struct PerLane<L: Lane> {
     pub pid: [[L; 3]; 6],
     pub anfis: [[L; ANFIS_FLOATS]; 4],
+    pub firmware: [[L; 4]; 13],
 }
 
 impl<L: Lane> PerLane<L> {
@@ -98,6 +112,7 @@ impl<L: Lane> PerLane<L> {
         PerLane {
             pid: each(|ch| each(|k| L::from_fn(|i| ctl[i].pid[ch][k]))),
             anfis: each(|f| each(|j| L::from_fn(|i| ctl[i].anfis[f][j]))),
+            firmware: each(|r| each(|k| L::from_fn(|i| ctl[i].firmware[r][k]))),
         }
     }
 }
@@ -110,5 +125,9 @@ impl<L: Lane> ControlSource<L> for PerLane<L> {
     #[inline(always)]
     fn anfis(&self, _: &FlightParams, fam: usize, i: usize) -> L {
         self.anfis[fam][i]
+    }
+    #[inline(always)]
+    fn firmware(&self, _: &FlightParams, row: usize) -> [L; 4] {
+        self.firmware[row]
     }
 }

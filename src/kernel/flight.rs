@@ -28,12 +28,13 @@
 //! 1e-3 from the f64 model; in error coordinates it keeps full precision.
 
 use super::airframe;
+use super::cascades::crazyflie::{self, Tick};
 use super::cascades::paper::{self, CascadeOut};
 use super::controller::{ControlSource, Shared};
 use super::fmath::{o, select, sqrt};
 use super::lane::{each, each_of, Lane, Mask};
 use super::noise::irwin_hall;
-use super::params::{FlightParams, Gains, ITAE_BLOCK, PENALTY, PRUNE_EVERY};
+use super::params::{FlightParams, Gains, CRAZYFLIE, ITAE_BLOCK, PENALTY, PRUNE_EVERY};
 
 pub use super::anfis::*;
 pub use super::cascades::paper::channel_command;
@@ -117,23 +118,30 @@ pub fn advance_lanes_with<L: Lane, O: StepObserver, P: ControlSource<L>>(
     let prune = st.threshold.lt(c(f32::INFINITY)).any();
     // The paper's plant gets a step compiled without the realism terms (the
     // twin of the shader's `override` flags), so it runs the code it always ran.
-    if fp.airframe != 0 {
+    if fp.cascade == CRAZYFLIE {
         while st.flying.any() && st.step < end {
-            step::<L, O, P, true, true>(fp, ctl, g, st, obs);
+            step::<L, O, P, true, true, true>(fp, ctl, g, st, obs);
+            if prune {
+                prune_check(fp, st);
+            }
+        }
+    } else if fp.airframe != 0 {
+        while st.flying.any() && st.step < end {
+            step::<L, O, P, true, true, false>(fp, ctl, g, st, obs);
             if prune {
                 prune_check(fp, st);
             }
         }
     } else if fp.air != 0 || fp.noise != 0 || fp.inv_motor_tau != 0.0 {
         while st.flying.any() && st.step < end {
-            step::<L, O, P, true, false>(fp, ctl, g, st, obs);
+            step::<L, O, P, true, false, false>(fp, ctl, g, st, obs);
             if prune {
                 prune_check(fp, st);
             }
         }
     } else {
         while st.flying.any() && st.step < end {
-            step::<L, O, P, false, false>(fp, ctl, g, st, obs);
+            step::<L, O, P, false, false, false>(fp, ctl, g, st, obs);
             if prune {
                 prune_check(fp, st);
             }
@@ -217,6 +225,7 @@ fn step<
     P: ControlSource<L>,
     const REALISM: bool,
     const AIRFRAME: bool,
+    const FIRMWARE: bool,
 >(
     fp: &FlightParams,
     ctl: &P,
@@ -240,15 +249,27 @@ fn step<
     let noise = REALISM && fp.noise != 0;
     let sensed = sense(fp, &state, k, noise);
     let psi_ctrl = if noise { sensed[5] - c(rpsi) } else { psi_rel };
-    let cmd = if AIRFRAME {
-        paper::command_rated(fp, ctl, g, st, &sensed, psi_ctrl, k)
+    let (cmd, tick) = if FIRMWARE {
+        let r = [
+            reference(fp, 0, t),
+            reference(fp, 1, t),
+            reference(fp, 2, t),
+            rpsi,
+        ];
+        let (cmd, tick) = crazyflie::command(fp, ctl, st, &state, &sensed, &r, k);
+        (cmd, Some(tick))
+    } else if AIRFRAME {
+        (
+            paper::command_rated(fp, ctl, g, st, &sensed, psi_ctrl, k),
+            None,
+        )
     } else {
-        paper::command(fp, ctl, g, st, &sensed, psi_ctrl)
+        (paper::command(fp, ctl, g, st, &sensed, psi_ctrl), None)
     };
     // A command that is not finite (an overflow in a flight about to leave
     // the envelope) ends the flight here, before it reaches the ω² clamp:
     // WGSL leaves min/max of NaN to the implementation (docs/design.md §13).
-    let mut bad_cmd = L::M::splat(false);
+    let mut bad_cmd = tick.as_ref().map_or(L::M::splat(false), |t| t.bad);
     for u in cmd.u {
         bad_cmd = bad_cmd | u.non_finite();
     }
@@ -259,12 +280,13 @@ fn step<
             return;
         }
     }
-    let drive = drive::<L, REALISM, AIRFRAME>(fp, st, t, &cmd.u);
+    let motors = tick.as_ref().map(|t| &t.motors);
+    let drive = drive::<L, REALISM, AIRFRAME>(fp, st, t, &cmd.u, motors);
     if O::ACTIVE {
         sample(fp, obs, t, rpsi, &state, &cmd, &drive, st);
     }
     let d = integrate(fp, st, &state, &drive, k);
-    accumulate::<L, AIRFRAME>(fp, st, t, k, &cmd, &d, &state, psi_rel);
+    accumulate::<L, AIRFRAME>(fp, st, t, k, &cmd, tick.as_ref(), &d, &state, psi_rel);
     st.step = k + 1;
 }
 
@@ -287,17 +309,22 @@ fn sense<L: Lane>(fp: &FlightParams, state: &[L; 12], k: u32, noise: bool) -> [L
     }
 }
 
-/// The mixer on the commands, the rotors (at their command, or lagging it),
-/// and the step's payload, wind and drag.
+/// The mixer on the commands (or the firmware's own motor commands), the
+/// rotors (at their command, or lagging it), and the step's payload, wind
+/// and drag.
 #[inline(always)]
 fn drive<L: Lane, const REALISM: bool, const AIRFRAME: bool>(
     fp: &FlightParams,
     st: &FlightLanes<L>,
     t: f32,
     u: &[L; 6],
+    motors: Option<&[L; 4]>,
 ) -> Drive<L> {
     let thrust = c::<L>(o(fp.mass_ctrl * fp.g)) + u[2];
-    let (omega_sq, lag, applied, omega_cmd, airframe_rotor) = if AIRFRAME {
+    let (omega_sq, lag, applied, omega_cmd, airframe_rotor) = if let Some(m) = motors {
+        let (next, applied) = airframe::actuate_commands(fp, m, &st.rotor);
+        (next, false, applied, next, Some(next))
+    } else if AIRFRAME {
         let (next, applied) = airframe::actuate(fp, &[thrust, u[3], u[4], u[5]], &st.rotor);
         (next, false, applied, next, Some(next))
     } else {
@@ -451,11 +478,14 @@ fn accumulate<L: Lane, const AIRFRAME: bool>(
     t: f32,
     k: u32,
     cmd: &CascadeOut<L>,
+    tick: Option<&Tick<L>>,
     d: &[f32; 4],
     state: &[L; 12],
     psi_rel: L,
 ) {
-    if AIRFRAME {
+    if let Some(tick) = tick {
+        crazyflie::update(st, tick);
+    } else if AIRFRAME {
         paper::update_rated(fp, st, cmd, k);
     } else {
         paper::update(fp, st, cmd);

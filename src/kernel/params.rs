@@ -8,7 +8,8 @@
 //! defaults are `config/default.toml`'s (paper Tables 3 and 4).
 
 use super::anfis_layout::{AnfisBlock, NO_ANFIS};
-use crate::config::{AxisReference, Config, MotorModel, PlantConfig, Vehicle};
+use crate::config::crazyflie::PIDS;
+use crate::config::{AxisReference, Cascade, Config, MotorModel, PlantConfig, Vehicle};
 use bytemuck::{Pod, Zeroable};
 
 /// Steps per ITAE block: the running integral is summed per block and blocks
@@ -199,8 +200,31 @@ crate::kernel::wgsl::wgsl_struct! {
         pub effect: [[f32; 4]; 4],
         /// Rotor outputs at which the true vehicle hovers: where they start.
         pub rotor_hover: [f32; 4],
+        /// The cascade the step flies: [`PAPER`] or [`CRAZYFLIE`]
+        /// (`config::Cascade`), uniform over a scenario; 3 pads.
+        pub cascade: u32,
+        pub pad_cascade: [u32; 3],
+        /// The Crazyflie cascade's block (docs/design.md §20; zeros on the
+        /// paper's): per PID in `config::crazyflie::PIDS` order kp, ki, kd,
+        /// kff in the firmware's units; row 12 thrustBase, thrustMin,
+        /// idleThrust (16-bit thrust unit), pad. A particle of the
+        /// `crazyflie` space brings its own (`ParticleController::firmware`).
+        pub firmware: [[f32; 4]; 13],
+        /// Per PID: its integral limit, its output limit (0: none), 1 when
+        /// its D is low-passed (else 0), pad.
+        pub firmware_limits: [[f32; 4]; 12],
+        /// The D low-pass (lpf2p) of each of the six position and velocity
+        /// PIDs: b0, b1, a1, a2 (b2 = b0).
+        pub firmware_lpf: [[f32; 4]; 6],
+        /// rLimit, pLimit (degrees), and the PIDs' 1/dt of the position and
+        /// attitude loops, 1/s.
+        pub firmware_misc: [f32; 4],
     }
 }
+
+/// [`FlightParams::cascade`] codes.
+pub const PAPER: u32 = 0;
+pub const CRAZYFLIE: u32 = 1;
 
 /// Rows of [`FlightParams::wind`].
 pub const WIND_MEAN: usize = 0;
@@ -210,8 +234,42 @@ pub const WIND_SINES: usize = 3;
 
 const _: () = assert!(
     std::mem::size_of::<FlightParams>()
-        == 4 * (32 + 48 + 4 + 24 + 8 + 8 + 160 + 8 + 4 + 48 + 8 + 20 + 16 + 16 + 4)
+        == 4 * (32
+            + 48
+            + 4
+            + 24
+            + 8
+            + 8
+            + 160
+            + 8
+            + 4
+            + 48
+            + 8
+            + 20
+            + 16
+            + 16
+            + 4
+            + 4
+            + 52
+            + 48
+            + 24
+            + 4)
 );
+
+/// The second-order Butterworth low-pass of the firmware's lpf2p
+/// (utils/src/filter.c, `lpf2pSetCutoffFreq`) at `sample_hz` with its
+/// cutoff at `cutoff_hz`: b0, b1 = 2·b0, a1, a2 (b2 = b0).
+pub fn lpf2p(sample_hz: f64, cutoff_hz: f64) -> [f64; 4] {
+    let ohm = (std::f64::consts::PI / (sample_hz / cutoff_hz)).tan();
+    let q = 2.0 * (std::f64::consts::PI / 4.0).cos() * ohm;
+    let c = 1.0 + q + ohm * ohm;
+    [
+        ohm * ohm / c,
+        2.0 * ohm * ohm / c,
+        2.0 * (ohm * ohm - 1.0) / c,
+        (1.0 - q + ohm * ohm) / c,
+    ]
+}
 
 /// Per-particle scaling gains: (Ge, Gd, Gu) for families xy, z, att, yaw
 /// (dimensionless; the paper tunes them in [0.1, 5]).
@@ -455,6 +513,50 @@ impl FlightParams {
             rotor_hover: v.hover_rotors(cfg.plant.g).map(f),
             ..fp
         }
+        .with_cascade(cfg)
+    }
+
+    /// The cascade's code and, for the Crazyflie's, its block from
+    /// `[crazyflie]` (the paper's block stays as the config has it).
+    fn with_cascade(mut self, cfg: &Config) -> FlightParams {
+        if cfg.controller.cascade != Cascade::Crazyflie {
+            return self;
+        }
+        let cf = &cfg.crazyflie;
+        let f = |x: f64| x as f32;
+        self.cascade = CRAZYFLIE;
+        for (i, pid) in PIDS.iter().enumerate() {
+            self.firmware[i] = cf.gains(i).map(f);
+            let out_limit = match pid.key {
+                "pos.x" => cf.get("posCtlPid", "xVelMax") * 1.1,
+                "pos.y" => cf.get("posCtlPid", "yVelMax") * 1.1,
+                "pos.z" => cf.get("posCtlPid", "zVelMax").max(0.5) * 1.1,
+                "vel.x" => cf.get("posCtlPid", "pLimit") * 1.1,
+                "vel.y" => cf.get("posCtlPid", "rLimit") * 1.1,
+                "vel.z" => 65535.0 / 2.0 / 1000.0,
+                _ => 0.0,
+            };
+            let i_limit = cf.get("build", pid.i_limit);
+            self.firmware_limits[i] = [f(i_limit), f(out_limit), 0.0, 0.0];
+            if let Some(cutoff) = pid.cutoff {
+                let rate = 1.0 / (self.every_pos as f64 * cfg.sim.dt);
+                self.firmware_limits[i][2] = 1.0;
+                self.firmware_lpf[i] = lpf2p(rate, cf.get("build", cutoff)).map(f);
+            }
+        }
+        self.firmware[12] = [
+            f(cf.get("posCtlPid", "thrustBase")),
+            f(cf.get("posCtlPid", "thrustMin")),
+            f(cf.get("powerDist", "idleThrust")),
+            0.0,
+        ];
+        self.firmware_misc = [
+            f(cf.get("posCtlPid", "rLimit")),
+            f(cf.get("posCtlPid", "pLimit")),
+            f(1.0 / (self.every_pos as f64 * cfg.sim.dt)),
+            f(1.0 / (self.every_att as f64 * cfg.sim.dt)),
+        ];
+        self
     }
 
     /// The paper's PID cascade on every channel.

@@ -91,6 +91,11 @@ crate::kernel::wgsl::wgsl_struct! {
         /// The cascade's commands θ_d, φ_d, u_z, τφ, τθ, τψ as its loops
         /// last set them, held between their ticks (airframe path), 2 pads.
         pub hold: [f32; 8],
+        /// The Crazyflie cascade's state (`kernel::cascades::crazyflie`'s
+        /// layout: its PIDs' integrals, previous measurements and D
+        /// filters, the setpoints and commands its loops hold); zeros on
+        /// the paper's cascade.
+        pub firmware: [f32; 48],
         /// Rotor speeds ω₁…ω₄, rad/s, with motor lag (0 without: the rotors
         /// then follow their command at once); on the airframe path each
         /// rotor's output in its motor model's unit (ω, or the linear command).
@@ -98,7 +103,7 @@ crate::kernel::wgsl::wgsl_struct! {
     }
 }
 
-const _: () = assert!(std::mem::size_of::<FlightState>() == 224);
+const _: () = assert!(std::mem::size_of::<FlightState>() == 416);
 
 impl FlightState {
     /// Its status; `None` for a code no kernel writes (a corrupted read-back).
@@ -145,6 +150,8 @@ pub struct FlightLanes<L: Lane> {
     pub diverged_at: L,
     pub cost: L,
     pub hold: [L; 6],
+    /// The Crazyflie cascade's state ([`FlightState::firmware`]).
+    pub firmware: [L; 48],
     pub rotor: [L; 4],
     /// Per lane: stop (`Pruned`) once the running weighted ITAE reaches
     /// this, checked every [`PRUNE_EVERY`] steps; +∞ (what `pack` sets)
@@ -186,6 +193,7 @@ impl<L: Lane> FlightLanes<L> {
             diverged_at: f(&|s| s.diverged_at as f32),
             cost: f(&|s| s.cost),
             hold: each(|j| arr(&|s, j| s.hold[j], j)),
+            firmware: each(|j| arr(&|s, j| s.firmware[j], j)),
             rotor: each(|j| arr(&|s, j| s.rotor[j], j)),
             threshold: L::splat(f32::INFINITY),
         }
@@ -230,6 +238,7 @@ impl<L: Lane> FlightLanes<L> {
                 }
                 h
             },
+            firmware: self.firmware.map(|v| v.lane(i)),
             rotor: self.rotor.map(|v| v.lane(i)),
         }
     }

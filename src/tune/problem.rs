@@ -59,26 +59,26 @@ pub struct Mining {
 /// over `cfg`).
 pub fn scenario_params(
     cfg: &Config,
-    fam: &Families,
+    fam: Option<&Families>,
     controller: Controller,
     scenarios: &[&Scenario],
 ) -> Result<Vec<FlightParams>> {
     scenarios
         .iter()
-        .map(|s| flight_params(&s.apply(cfg)?, controller, Some(fam)))
+        .map(|s| flight_params(&s.apply(cfg)?, controller, fam))
         .collect()
 }
 
 /// The flight constants of each `[tune] scenarios` entry (ANFIS+I, payload
 /// per scenario): what the paper's swarm flies.
 pub fn tuning_scenarios(cfg: &Config, fam: &Families) -> Result<Vec<FlightParams>> {
-    tuning_scenarios_of(cfg, fam, Controller::AnfisI)
+    tuning_scenarios_of(cfg, Some(fam), Controller::AnfisI)
 }
 
 /// [`tuning_scenarios`] flown by `controller`.
 pub fn tuning_scenarios_of(
     cfg: &Config,
-    fam: &Families,
+    fam: Option<&Families>,
     controller: Controller,
 ) -> Result<Vec<FlightParams>> {
     cfg.tune
@@ -88,7 +88,7 @@ pub fn tuning_scenarios_of(
             let mut c = cfg.clone();
             c.payload.delta = sc.payload;
             c.payload.at = sc.at;
-            flight_params(&c, controller, Some(fam))
+            flight_params(&c, controller, fam)
         })
         .collect()
 }
@@ -204,7 +204,7 @@ impl<'a> TuneProblem<'a> {
             let refs: Vec<&Scenario> = pool.iter().collect();
             self.mining = Some(Mining {
                 settings: m.clone(),
-                pool: scenario_params(cfg, fam, controller, &refs)?,
+                pool: scenario_params(cfg, Some(fam), controller, &refs)?,
                 base: self.scenarios.clone(),
                 mined: Vec::new(),
             });

@@ -51,6 +51,26 @@ pub struct Space {
     /// Per `anfis` FIS number, the scale of its offset from the trained value
     /// (span·range for centres and consequents, ln F for widths).
     fis_scale: Vec<f64>,
+    /// Per `crazyflie` coordinate, what it sets and how.
+    firmware: Vec<FirmwareCoord>,
+}
+
+/// One coordinate of the `crazyflie` space: the `FlightParams::firmware`
+/// cells it sets (a tied pair sets two) and its scale.
+#[derive(Debug, Clone)]
+struct FirmwareCoord {
+    /// `group.name` of the parameter (the first of a tied pair).
+    name: String,
+    cells: Vec<(usize, usize)>,
+    scale: FirmwareScale,
+}
+
+#[derive(Debug, Clone, Copy)]
+enum FirmwareScale {
+    /// k₀·eˣ, x ∈ [−ln F, ln F] (x0 = 0).
+    Log(f64),
+    /// x itself, in [lo, hi] (x0 = the config's value).
+    Linear { x0: f64 },
 }
 
 impl Space {
@@ -66,13 +86,118 @@ impl Space {
             pid0: cfg.pid.channels().map(|g| [g.kp, g.ki, g.kd]),
             fis0: None,
             fis_scale: Vec::new(),
+            firmware: Vec::new(),
         }
+    }
+
+    /// The Crazyflie cascade's space around the config's `[crazyflie]`
+    /// (the firmware defaults unless changed): every PID's kp, ki, kd, kff
+    /// and thrustBase; y follows x and pitch roll when
+    /// `space.crazyflie_tied` (33 dimensions; 49 untied). A non-zero gain k
+    /// is searched on [k/F, k·F], log scale; a zero one on [0, R·kp];
+    /// thrustBase on [thrustMin, 60000] (thrust units).
+    pub fn crazyflie(cfg: &Config) -> Result<Space> {
+        use crate::config::crazyflie::PIDS;
+        let mut cfg = cfg.clone();
+        cfg.controller.cascade = crate::config::Cascade::Crazyflie;
+        let controller = Controller::tuned_in(SpaceKind::Crazyflie);
+        let base = ParticleController::of(&flight_params(&cfg, controller, None)?);
+        let sc = &cfg.space;
+        let cf = &cfg.crazyflie;
+        let followers = ["pos.y", "vel.y", "att.pitch", "rate.pitch"];
+        let (mut lower, mut upper, mut firmware) = (Vec::new(), Vec::new(), Vec::new());
+        let l = sc.crazyflie_factor.ln();
+        for (i, pid) in PIDS.iter().enumerate() {
+            if sc.crazyflie_tied && followers.contains(&pid.key) {
+                continue;
+            }
+            let leads = sc.crazyflie_tied && followers.contains(&PIDS[(i + 1) % 12].key);
+            let gains = cf.gains(i);
+            for (k, name) in pid.gains.iter().enumerate() {
+                let mut cells = vec![(i, k)];
+                if leads {
+                    cells.push((i + 1, k));
+                }
+                let v = gains[k];
+                let scale = if v != 0.0 {
+                    lower.push(-l);
+                    upper.push(l);
+                    FirmwareScale::Log(v)
+                } else {
+                    lower.push(0.0);
+                    upper.push(sc.crazyflie_zero_reach * gains[0].abs());
+                    FirmwareScale::Linear { x0: 0.0 }
+                };
+                firmware.push(FirmwareCoord {
+                    name: format!("{}.{name}", pid.group),
+                    cells,
+                    scale,
+                });
+            }
+        }
+        let base_thrust = cf.get("posCtlPid", "thrustBase");
+        lower.push(cf.get("posCtlPid", "thrustMin"));
+        upper.push(60000.0f64.max(base_thrust));
+        firmware.push(FirmwareCoord {
+            name: "posCtlPid.thrustBase".into(),
+            cells: vec![(12, 0)],
+            scale: FirmwareScale::Linear { x0: base_thrust },
+        });
+        Ok(Space {
+            kind: SpaceKind::Crazyflie,
+            lower,
+            upper,
+            controller,
+            base,
+            pid0: [[0.0; 3]; 6],
+            fis0: None,
+            fis_scale: Vec::new(),
+            firmware,
+        })
+    }
+
+    /// The firmware parameters a point of the `crazyflie` space sets, by
+    /// `group.name` (both of a tied pair), with the f32 values flown.
+    pub fn firmware_values(&self, x: &[f64]) -> Vec<(String, f32)> {
+        use crate::config::crazyflie::PIDS;
+        let c = self.firmware_controller(x);
+        let mut out = Vec::new();
+        for fc in &self.firmware {
+            for &(row, col) in &fc.cells {
+                let name = if row == 12 {
+                    "posCtlPid.thrustBase".to_string()
+                } else {
+                    format!("{}.{}", PIDS[row].group, PIDS[row].gains[col])
+                };
+                out.push((name, c.firmware[row][col]));
+            }
+        }
+        out
+    }
+
+    fn firmware_controller(&self, x: &[f64]) -> ParticleController {
+        let mut c = self.base;
+        for (fc, &u) in self.firmware.iter().zip(x) {
+            let v = match fc.scale {
+                FirmwareScale::Log(k0) => k0 * u.exp(),
+                FirmwareScale::Linear { .. } => u,
+            };
+            // thrustBase is a uint16 in the firmware: a whole number.
+            let v = if fc.cells[0].0 == 12 { v.round() } else { v };
+            for &(row, col) in &fc.cells {
+                c.firmware[row][col] = v as f32;
+            }
+        }
+        c
     }
 
     /// The space `kind` around `cfg`'s PID and the trained `fam`.
     pub fn new(kind: SpaceKind, cfg: &Config, fam: &Families) -> Result<Space> {
         if kind == SpaceKind::Scaling {
             return Ok(Space::scaling(cfg));
+        }
+        if kind == SpaceKind::Crazyflie {
+            return Space::crazyflie(cfg);
         }
         let controller = Controller::tuned_in(kind);
         let base = ParticleController::of(&flight_params(cfg, controller, Some(fam))?);
@@ -85,7 +210,7 @@ impl Space {
         };
         let mut fis_scale = Vec::new();
         match kind {
-            SpaceKind::Scaling => unreachable!("built by Space::scaling"),
+            SpaceKind::Scaling | SpaceKind::Crazyflie => unreachable!("built on their own"),
             SpaceKind::Pid => {
                 let l = sc.pid_factor.ln();
                 (0..SCALING_GAINS).for_each(|_| push(-l, l));
@@ -111,6 +236,7 @@ impl Space {
             pid0,
             fis0: (kind == SpaceKind::Anfis).then(|| fam.fis.clone()),
             fis_scale,
+            firmware: Vec::new(),
         })
     }
 
@@ -124,6 +250,10 @@ impl Space {
     pub fn x0(&self) -> Vec<f64> {
         (0..self.dim())
             .map(|d| match self.kind {
+                SpaceKind::Crazyflie => match self.firmware[d].scale {
+                    FirmwareScale::Log(_) => 0.0,
+                    FirmwareScale::Linear { x0 } => x0,
+                },
                 SpaceKind::Pid => 0.0,
                 SpaceKind::Anfis if d >= SCALING_GAINS => 0.0,
                 _ => 1.0,
@@ -163,6 +293,7 @@ impl Space {
                 out.extend(per_family(&["ki"]));
                 out
             }
+            SpaceKind::Crazyflie => self.firmware.iter().map(|f| f.name.clone()).collect(),
         }
     }
 
@@ -177,6 +308,7 @@ impl Space {
         };
         match self.kind {
             SpaceKind::Scaling => vec![false; self.dim()],
+            SpaceKind::Crazyflie => vec![false; self.dim()],
             SpaceKind::Pid => (0..self.dim()).map(|d| zero_family(d / 3, d % 3)).collect(),
             SpaceKind::Anfis => {
                 let mut out = vec![false; SCALING_GAINS];
@@ -196,6 +328,7 @@ impl Space {
     pub fn controller(&self, x: &[f64]) -> Result<(Gains, Option<ParticleController>)> {
         match self.kind {
             SpaceKind::Scaling => Ok((gains(x), None)),
+            SpaceKind::Crazyflie => Ok((UNIT_GAINS, Some(self.firmware_controller(x)))),
             SpaceKind::Pid => {
                 let mut c = self.base;
                 self.set_pid(&mut c, x);

@@ -93,8 +93,8 @@ pub fn fly(
     let space = Space::new(spec.space, cfg, fam)?;
     let cfg_b = equal_budget(cfg, space.dim());
     let scenarios = match spec.scenarios {
-        Scenarios::Nominal => tuning_scenarios_of(cfg, fam, space.controller)?,
-        Scenarios::Robust(_) => scenario_params(cfg, fam, space.controller, training)?,
+        Scenarios::Nominal => tuning_scenarios_of(cfg, Some(fam), space.controller)?,
+        Scenarios::Robust(_) => scenario_params(cfg, Some(fam), space.controller, training)?,
     };
     let n = scenarios.len();
     let mut problem = TuneProblem::in_space(space.clone(), scenarios, &cfg_b, backend);

@@ -24,7 +24,7 @@ pub const HOLDOUT_CHANNELS: [(&str, usize); 4] = [("x", 0), ("y", 1), ("z", 2), 
 /// and robustly ("PSO-PID (nominal)", "PSO-PID (robust)").
 pub fn contender_names() -> Vec<String> {
     let untuned = untuned().map(|c| c.name().to_string());
-    let tuned = SpaceKind::ALL
+    let tuned = SpaceKind::PAPER
         .into_iter()
         .flat_map(|space| [false, true].map(|robust| results_key(space, robust)));
     untuned.chain(tuned).collect()
@@ -110,7 +110,8 @@ pub fn fly_set(
         return Ok((out, 0));
     }
     for c in contenders {
-        let mut weighted = super::problem::scenario_params(cfg, fam, c.controller, scenarios)?;
+        let mut weighted =
+            super::problem::scenario_params(cfg, Some(fam), c.controller, scenarios)?;
         if let Some(own) = &c.own {
             weighted = weighted.iter().map(|p| own.apply(p)).collect();
         }

@@ -25,14 +25,24 @@ pub fn verify(
     reference: &mut dyn Backend,
     other: &mut dyn Backend,
 ) -> Result<Comparison> {
-    let fam = Families::train(cfg)?;
-    let sp = Space::new(space, cfg, &fam)?;
+    // The Crazyflie's space flies no ANFIS: nothing to train.
+    let (cfg, fam, sp) = if space == SpaceKind::Crazyflie {
+        let mut cfg = cfg.clone();
+        cfg.controller.cascade = space.cascade();
+        let sp = Space::crazyflie(&cfg)?;
+        (cfg, None, sp)
+    } else {
+        let fam = Families::train(cfg)?;
+        let sp = Space::new(space, cfg, &fam)?;
+        (cfg.clone(), Some(fam), sp)
+    };
+    let (cfg, fam) = (&cfg, fam.as_ref());
     let scenarios = match ensemble {
-        None => tuning_scenarios_of(cfg, &fam, sp.controller)?,
+        None => tuning_scenarios_of(cfg, fam, sp.controller)?,
         Some(k) => {
             let drawn = crate::ensemble::sample::first(cfg, Split::Training, k);
             let refs: Vec<&Scenario> = drawn.iter().collect();
-            scenario_params(cfg, &fam, sp.controller, &refs)?
+            scenario_params(cfg, fam, sp.controller, &refs)?
         }
     };
     let (gains, controllers) = match space {

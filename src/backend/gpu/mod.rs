@@ -156,7 +156,7 @@ pub struct GpuBackend {
     /// particles bring their own controllers (`terms` bits), built on first
     /// use: the shader's `override` flags turn the unused code off, so the
     /// paper's plant runs the code it always ran.
-    pipelines: [Option<wgpu::ComputePipeline>; 64],
+    pipelines: [Option<wgpu::ComputePipeline>; 128],
     layout: wgpu::BindGroupLayout,
     buffers: Option<Buffers>,
     chunk_steps: u32,

@@ -17,6 +17,8 @@ pub(super) const PER_PARTICLE: usize = 8;
 pub(super) const PRUNE: usize = 16;
 /// Some scenario flies the airframe path.
 pub(super) const AIRFRAME: usize = 32;
+/// Some scenario flies the Crazyflie cascade.
+pub(super) const CRAZYFLIE: usize = 64;
 
 /// The terms any scenario of `batch` uses, and its controllers.
 pub(super) fn terms(batch: &Batch) -> usize {
@@ -34,6 +36,11 @@ pub(super) fn terms(batch: &Batch) -> usize {
             | if p.noise != 0 { NOISE } else { 0 }
             | if p.inv_motor_tau != 0.0 { LAG } else { 0 }
             | if p.airframe != 0 { AIRFRAME } else { 0 }
+            | if p.cascade == crate::kernel::params::CRAZYFLIE {
+                CRAZYFLIE
+            } else {
+                0
+            }
     })
 }
 
@@ -56,6 +63,7 @@ pub(super) fn build_pipeline(
         ("PER_PARTICLE", on(PER_PARTICLE)),
         ("PRUNE", on(PRUNE)),
         ("AIRFRAME", on(AIRFRAME)),
+        ("CRAZYFLIE", on(CRAZYFLIE)),
         ("OPAQUE", if kernel == Kernel::Exact { 1.0 } else { 0.0 }),
     ];
     let own;

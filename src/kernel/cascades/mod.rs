@@ -3,4 +3,5 @@
 //! what was sensed) and an `update` (its own state after the step) that the
 //! step calls (docs/design.md §3, "Adding a cascade").
 
+pub mod crazyflie;
 pub mod paper;

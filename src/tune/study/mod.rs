@@ -347,12 +347,12 @@ pub fn run(
         }
         let space = Space::new(kind, cfg, &fam)?;
         let scenarios = if robust {
-            scenario_params(cfg, &fam, space.controller, &training)?
+            scenario_params(cfg, Some(&fam), space.controller, &training)?
         } else {
-            tuning_scenarios_of(cfg, &fam, space.controller)?
+            tuning_scenarios_of(cfg, Some(&fam), space.controller)?
         };
-        let held = scenario_params(cfg, &fam, space.controller, &holdout)?;
-        let stressed = scenario_params(cfg, &fam, space.controller, &stress)?;
+        let held = scenario_params(cfg, Some(&fam), space.controller, &holdout)?;
+        let stressed = scenario_params(cfg, Some(&fam), space.controller, &stress)?;
         for key in mine {
             let (opt, seed) = (key.optimizer, key.seed);
             let file = key.file(dir);
