@@ -685,6 +685,46 @@ fn every_airframe_path_is_bit_identical() {
     assert!(finished > 100, "most PD flights finish: {finished}/500");
 }
 
+/// The Crazyflie cascade: random firmware gains of the `crazyflie` space,
+/// each particle its own, on the nominal Crazyflie and on drawn scenarios
+/// with every realism term (wind, drag, sensor noise, motor lag, mass,
+/// inertia, payload), on both shader paths.
+#[test]
+fn the_crazyflie_cascade_is_bit_identical() {
+    use quadtune::backend::gpu::ShaderChoice;
+    use quadtune::config::SpaceKind;
+    let mut nominal = Config::default().with_airframe("crazyflie21").unwrap();
+    nominal.sim.horizon = 4.0;
+    let mut robust = Config::from_toml_str(quadtune::config::preset("robust").unwrap().1, "robust")
+        .unwrap()
+        .with_airframe("crazyflie21")
+        .unwrap();
+    robust.sim.horizon = 4.0;
+    for path in [ShaderChoice::Auto, ShaderChoice::Wgsl] {
+        let Some(mut g) = gpu(GpuOptions {
+            shader: path,
+            ..GpuOptions::default()
+        }) else {
+            return;
+        };
+        for (cfg, ensemble, what) in [(&nominal, None, "nominal"), (&robust, Some(3), "drawn")] {
+            let mut cpu = quadtune::backend::cpu::CpuBackend::new(0).unwrap();
+            let c = quadtune::tune::verify::verify(
+                cfg,
+                SpaceKind::Crazyflie,
+                64,
+                7,
+                ensemble,
+                &mut cpu,
+                &mut g,
+            )
+            .unwrap();
+            assert_eq!(c.bit_identical, c.pairs, "{path:?} {what}: {c:?}");
+            assert!(c.diverged < c.pairs, "{path:?} {what}: some flights finish");
+        }
+    }
+}
+
 /// A PD cascade (every ki = 0) with the config's gains scaled per channel
 /// by a factor in [0.5, 2) drawn from `k`.
 fn pd_fixture(cfg: &Config, k: u64) -> FlightParams {

@@ -25,16 +25,95 @@ fn allocation64(rotors: &[[f64; 3]; 4], kappa: f64) -> Matrix4<f64> {
 
 /// The vehicle's actuation in f64: demand → command → the output it
 /// settles at, and the thrust of an output.
-struct Motors64<'a> {
-    v: &'a Vehicle,
+pub(super) struct Motors64 {
+    v: Vehicle,
     mix: Matrix4<f64>,
     effect: Matrix4<f64>,
 }
 
-impl Motors64<'_> {
+/// An airframe in f64: its motors, its rigid body before and after the
+/// payload, and its rotors' lag shares up and down over one step.
+pub(super) struct Airframe64 {
+    pub motors: Motors64,
+    unloaded: Plant64,
+    loaded: Plant64,
+    up: f64,
+    down: f64,
+}
+
+impl Airframe64 {
+    pub fn of(cfg: &Config) -> Airframe64 {
+        let v = cfg.vehicle();
+        let body = |delta: f64, scale_j: bool| {
+            let j = if scale_j { 1.0 + delta } else { 1.0 };
+            Plant64 {
+                g: cfg.plant.g,
+                mass: v.mass * (1.0 + delta),
+                inertia: Matrix3::from_diagonal(&Vector3::from(v.inertia)) * j,
+                ma: Matrix4::identity(),
+                ma_inv: Matrix4::identity(),
+                omega_max_sq: 0.0,
+                drag: cfg.plant.drag_coeff_translational,
+                motor_tau: 0.0,
+            }
+        };
+        let share = |tau: f64| Vehicle::lag_share(tau, cfg.sim.dt);
+        Airframe64 {
+            unloaded: body(0.0, false),
+            loaded: body(cfg.payload.delta, cfg.payload.scale_inertia),
+            up: share(v.tau_up),
+            down: share(v.tau_down),
+            motors: Motors64 {
+                mix: allocation64(&v.nominal_rotors, v.nominal_yaw_moment)
+                    .try_inverse()
+                    .expect("validated layout"),
+                effect: allocation64(&v.rotors, v.yaw_moment),
+                v,
+            },
+        }
+    }
+
+    /// The rotors where the true vehicle hovers.
+    pub fn hover(&self, g: f64) -> Vector4<f64> {
+        Vector4::from(self.motors.v.hover_rotors(g))
+    }
+
+    /// One step: the rotors lag toward `target` (exactly, the target held),
+    /// then the rigid body flies dt with their thrusts held.
+    pub fn step(
+        &self,
+        cfg: &Config,
+        s: &super::plant_f64::State64,
+        rotor: &mut Vector4<f64>,
+        target: &Vector4<f64>,
+        t: f64,
+    ) -> super::plant_f64::State64 {
+        for i in 0..4 {
+            let sh = if rotor[i] < target[i] {
+                self.up
+            } else {
+                self.down
+            };
+            rotor[i] += sh * (target[i] - rotor[i]);
+        }
+        let body = if cfg.payload.delta != 0.0 && t >= cfg.payload.at {
+            &self.loaded
+        } else {
+            &self.unloaded
+        };
+        body.rk4(
+            s,
+            &self.motors.applied(rotor),
+            &wind64(&cfg.wind, t),
+            cfg.sim.dt,
+        )
+    }
+}
+
+impl Motors64 {
     fn command(&self, u: &Vector4<f64>) -> Vector4<f64> {
         let demand = self.mix * u;
-        let v = self.v;
+        let v = &self.v;
         match v.model {
             MotorModel::OmegaSquared => {
                 demand.map(|f| (f * v.command_per_newton).clamp(0.0, v.command_max))
@@ -58,8 +137,8 @@ impl Motors64<'_> {
         }
     }
 
-    fn target(&self, cmd: &Vector4<f64>) -> Vector4<f64> {
-        let v = self.v;
+    pub fn target(&self, cmd: &Vector4<f64>) -> Vector4<f64> {
+        let v = &self.v;
         match v.model {
             MotorModel::OmegaSquared => cmd.map(f64::sqrt),
             MotorModel::ThrustLinear => *cmd,
@@ -76,33 +155,10 @@ impl Motors64<'_> {
 /// cascade in f64 (no sensor noise).
 pub fn fly_pid64_airframe(cfg: &Config) -> Flight64 {
     let v = cfg.vehicle();
-    let motors = Motors64 {
-        v: &v,
-        mix: allocation64(&v.nominal_rotors, v.nominal_yaw_moment)
-            .try_inverse()
-            .expect("validated layout"),
-        effect: allocation64(&v.rotors, v.yaw_moment),
-    };
-    let body = |delta: f64, scale_j: bool| {
-        let j = if scale_j { 1.0 + delta } else { 1.0 };
-        Plant64 {
-            g: cfg.plant.g,
-            mass: v.mass * (1.0 + delta),
-            inertia: Matrix3::from_diagonal(&Vector3::from(v.inertia)) * j,
-            ma: Matrix4::identity(),
-            ma_inv: Matrix4::identity(),
-            omega_max_sq: 0.0,
-            drag: cfg.plant.drag_coeff_translational,
-            motor_tau: 0.0,
-        }
-    };
-    let unloaded = body(0.0, false);
-    let loaded = body(cfg.payload.delta, cfg.payload.scale_inertia);
+    let frame = Airframe64::of(cfg);
     let dt = cfg.sim.dt;
     let every = cfg.controller.every(dt);
     let (dt_pos, dt_att) = (every[0] as f64 * dt, every[1] as f64 * dt);
-    let share = |tau: f64| Vehicle::lag_share(tau, dt);
-    let (up, down) = (share(v.tau_up), share(v.tau_down));
     let n = cfg.steps() as usize;
     let nf = cfg.pid.derivative_filter;
     let alpha = if cfg.reference.prefilter_tau > 0.0 {
@@ -114,7 +170,7 @@ pub fn fly_pid64_airframe(cfg: &Config) -> Flight64 {
     let refs = cfg.reference.axes();
     let mut s = initial_state64(cfg);
     let mut pref = cfg.reference.initial;
-    let mut rotor = Vector4::from(v.hover_rotors(cfg.plant.g));
+    let mut rotor = frame.hover(cfg.plant.g);
     let (mut integ, mut filt, mut itae) = ([0.0f64; 6], [0.0f64; 6], [0.0f64; 6]);
     let mut hold = [0.0f64; 6];
     let mut states = Vec::with_capacity(n + 1);
@@ -159,17 +215,8 @@ pub fn fly_pid64_airframe(cfg: &Config) -> Flight64 {
             hold[4],
             hold[5],
         );
-        let target = motors.target(&motors.command(&u));
-        for i in 0..4 {
-            let sh = if rotor[i] < target[i] { up } else { down };
-            rotor[i] += sh * (target[i] - rotor[i]);
-        }
-        let body = if cfg.payload.delta != 0.0 && t >= cfg.payload.at {
-            &loaded
-        } else {
-            &unloaded
-        };
-        s = body.rk4(&s, &motors.applied(&rotor), &wind64(&cfg.wind, t), dt);
+        let target = frame.motors.target(&frame.motors.command(&u));
+        s = frame.step(cfg, &s, &mut rotor, &target, t);
         if pos {
             for c in 0..3 {
                 integ[c] += dt_pos * e[c];

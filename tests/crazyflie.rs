@@ -1,0 +1,208 @@
+//! The Crazyflie firmware's cascade (docs/design.md §20): the firmware
+//! defaults hold hover and follow half-metre steps on the Crazyflie; every
+//! axis turns the way the firmware's signs say; the f64 model flies the
+//! kernel's flights; what it cannot fly is refused in one line.
+
+mod common;
+
+use common::{assert_bad_input, assert_ok, quadtune, stdout};
+use quadtune::config::{Cascade, Config};
+use quadtune::kernel::airframe::{applied, rotor_thrust};
+use quadtune::kernel::cascades::crazyflie::power_distribution;
+use quadtune::kernel::params::{FlightParams, UNIT_GAINS};
+use quadtune::sim::record::fly_recorded;
+
+/// The Crazyflie cascade on the Crazyflie, hovering at 0.5 m, with steps
+/// of `step` m in x, y and z and `yaw` rad in ψ at t = 0.
+fn crazyflie(step: [f64; 3], yaw: f64, horizon: f64) -> Config {
+    let mut cfg = Config::default().with_airframe("crazyflie21").unwrap();
+    cfg.controller.cascade = Cascade::Crazyflie;
+    cfg.reference.x.step = step[0];
+    cfg.reference.y.step = step[1];
+    cfg.reference.z.step = step[2];
+    cfg.reference.psi.step = yaw;
+    cfg.sim.horizon = horizon;
+    cfg.validate().unwrap();
+    cfg
+}
+
+#[test]
+fn the_firmware_defaults_hover_and_follow_half_metre_steps() {
+    let cfg = crazyflie([0.5, 0.5, 0.5], 0.5, 20.0);
+    let fp = FlightParams::pid(&cfg);
+    assert_eq!(
+        (fp.every_pos, fp.every_att),
+        (10, 2),
+        "100 Hz and 500 Hz on 1 kHz"
+    );
+    let f = fly_recorded(&fp, &UNIT_GAINS);
+    assert_eq!(f.last.status().unwrap().name(), "finished");
+    let end = f.samples.last().unwrap().state;
+    for (axis, target) in [(0, 0.5), (1, 0.5), (2, 1.0), (5, 0.5)] {
+        assert!(
+            (end[axis] - target).abs() < 0.01,
+            "axis {axis} ends at {} (target {target})",
+            end[axis]
+        );
+    }
+    // The attitude setpoints stay within the firmware's ±20°.
+    let max_tilt = f
+        .samples
+        .iter()
+        .map(|s| s.phi_d.abs().max(s.theta_d.abs()))
+        .fold(0.0f32, f32::max);
+    assert!(max_tilt <= 20.0f32.to_radians() + 1e-6, "{max_tilt}");
+    assert!(
+        max_tilt > 5.0f32.to_radians(),
+        "the steps tilt it: {max_tilt}"
+    );
+}
+
+/// Early in a step the vehicle moves toward it, tilting the way the
+/// firmware's conventions say: +x by nose down (θ > 0 in FLU), +y by rolling
+/// left (φ < 0), +z up, +ψ by turning left.
+#[test]
+fn each_axis_moves_toward_its_step_with_the_firmware_s_signs() {
+    let at = |f: &quadtune::sim::record::Recorded, t: f32| {
+        f.samples.iter().find(|s| s.t >= t).unwrap().state
+    };
+    for (i, step, yaw) in [
+        (0, [0.5, 0.0, 0.0], 0.0),
+        (1, [0.0, 0.5, 0.0], 0.0),
+        (2, [0.0, 0.0, 0.5], 0.0),
+        (5, [0.0; 3], 0.5),
+    ] {
+        let cfg = crazyflie(step, yaw, 2.0);
+        let f = fly_recorded(&FlightParams::pid(&cfg), &UNIT_GAINS);
+        let start = at(&f, 0.0);
+        let s = at(&f, 0.3);
+        assert!(
+            s[i] > start[i] + 0.01,
+            "axis {i} moves toward its step: {s:?}"
+        );
+        let early = at(&f, 0.1);
+        match i {
+            0 => assert!(early[4] > 0.0, "+x: nose down, θ = {}", early[4]),
+            1 => assert!(early[3] < 0.0, "+y: roll left, φ = {}", early[3]),
+            5 => assert!(early[11] > 0.0, "+ψ: r = {}", early[11]),
+            _ => assert!(early[8] > 0.0, "+z: vz = {}", early[8]),
+        }
+    }
+}
+
+/// The legacy power distribution on the Crazyflie's rotors: a positive
+/// roll command rolls right-side down (τφ > 0), a positive pitch command
+/// pitches nose up (the legacy sign: τθ < 0), a positive yaw command (the
+/// firmware's negated yaw output) turns clockwise (τψ < 0); over the top
+/// every motor drops by the excess; idle is the floor.
+#[test]
+fn the_power_distribution_turns_each_axis_its_way_and_caps() {
+    let cfg = crazyflie([0.0; 3], 0.0, 1.0);
+    let fp = FlightParams::pid(&cfg);
+    let torque = |control: [f32; 3]| {
+        let m = power_distribution(38000.0f32, control, 0.0);
+        applied(&fp, &rotor_thrust(&fp, &m))
+    };
+    let none = torque([0.0; 3]);
+    assert!(torque([2000.0, 0.0, 0.0])[1] > none[1] + 1e-6);
+    assert!(torque([0.0, 2000.0, 0.0])[2] < none[2] - 1e-6);
+    assert!(torque([0.0, 0.0, 2000.0])[3] < none[3] - 1e-8);
+    let m = power_distribution(65000.0f32, [4000.0, 0.0, 0.0], 0.0);
+    assert_eq!(m, [61535.0, 61535.0, 65535.0, 65535.0]);
+    let m = power_distribution(100.0f32, [4000.0, 0.0, 0.0], 500.0);
+    assert_eq!(m, [500.0, 500.0, 2100.0, 2100.0]);
+}
+
+/// The kernel's f32 flight against the f64 model's (model::crazyflie_f64),
+/// written from the firmware's structure, not the kernel's lines.
+#[test]
+fn the_f64_model_flies_the_kernel_s_flight() {
+    let cfg = crazyflie([0.5, 0.5, 0.5], 0.5, 10.0);
+    let f = fly_recorded(&FlightParams::pid(&cfg), &UNIT_GAINS);
+    let m = quadtune::model::fly_pid(&cfg);
+    let mut worst = [0.0f64; 2];
+    for (s, r) in f.samples.iter().zip(&m.states) {
+        for i in 0..3 {
+            worst[0] = worst[0].max((s.state[i] as f64 - r[i]).abs());
+            worst[1] = worst[1].max((s.state[3 + i] as f64 - r[3 + i]).abs());
+        }
+    }
+    eprintln!(
+        "worst position {:.2e} m, attitude {:.2e} rad",
+        worst[0], worst[1]
+    );
+    assert!(worst[0] < 1e-4, "position {:.3e} m", worst[0]);
+    assert!(worst[1] < 3e-4, "attitude {:.3e} rad", worst[1]);
+}
+
+#[test]
+fn what_the_cascade_cannot_fly_is_refused_in_one_line() {
+    let mut cfg = Config::default();
+    cfg.controller.cascade = Cascade::Crazyflie;
+    let e = cfg.validate().unwrap_err().to_string();
+    assert!(
+        e.contains("needs an airframe whose [airframe.motor] command is \"thrust_linear\""),
+        "{e}"
+    );
+    let mut cfg = Config::default().with_airframe("x500").unwrap();
+    cfg.controller.cascade = Cascade::Crazyflie;
+    assert!(cfg.validate().is_err());
+    let e = Config::from_toml_str("[crazyflie.pid_rate]\nroll_kq = 1.0\n", "t")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("crazyflie.pid_rate.roll_kq: no such parameter (expected one of: roll_kp"),
+        "{e}"
+    );
+    let e = Config::from_toml_str("[crazyflie.posCtlPid]\nthrustBase = 70000\n", "t")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("0 to 65535"), "{e}");
+    let o = quadtune(&[
+        "simulate",
+        "--controller",
+        "crazyflie",
+        "--out",
+        "/nonexistent/never",
+    ]);
+    assert_bad_input(&o, "thrust_linear");
+}
+
+#[test]
+fn simulate_flies_the_firmware_defaults_and_a_changed_gain() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = common::write_config(
+        dir.path(),
+        "cf.toml",
+        "[crazyflie.pid_rate]\nroll_kp = 200.0\n",
+    );
+    let out = dir.path().join("out");
+    let o = quadtune(&[
+        "simulate",
+        "--airframe",
+        "crazyflie21",
+        "--controller",
+        "crazyflie",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_ok(&o);
+    let default = stdout(&o);
+    assert!(
+        default.contains("controller crazyflie: finished"),
+        "{default}"
+    );
+    let o = quadtune(&[
+        "simulate",
+        "--config",
+        cfg.to_str().unwrap(),
+        "--airframe",
+        "crazyflie21",
+        "--controller",
+        "crazyflie",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_ok(&o);
+    assert_ne!(stdout(&o), default, "a changed gain changes the flight");
+}
