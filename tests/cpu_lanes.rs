@@ -75,8 +75,8 @@ fn per_particle_controllers_in_lanes_equal_the_scalar_reference() {
     let fam = Families::train(&cfg).unwrap();
     for kind in [SpaceKind::Pid, SpaceKind::Anfis] {
         let space = Space::new(kind, &cfg, &fam).unwrap();
-        let sc =
-            quadtune::tune::problem::tuning_scenarios_of(&cfg, &fam, space.controller).unwrap();
+        let sc = quadtune::tune::problem::tuning_scenarios_of(&cfg, Some(&fam), space.controller)
+            .unwrap();
         // 21 particles: groups of 8, the last padded.
         let (gains, ctl) = space.flown(&space.random_points(21, 4)).unwrap();
         assert_eq!(ctl.len(), 21);

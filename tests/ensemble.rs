@@ -137,7 +137,8 @@ fn a_particle_diverging_in_one_of_n_scenarios_is_a_failure() {
     let fam = Families::train(&cfg).unwrap();
     // Three calm scenarios; the third's envelope is so tight every flight leaves it.
     let calm = Scenario::of(&cfg, "calm", Split::Training);
-    let params = scenario_params(&cfg, &fam, Controller::AnfisI, &[&calm, &calm, &calm]).unwrap();
+    let params =
+        scenario_params(&cfg, Some(&fam), Controller::AnfisI, &[&calm, &calm, &calm]).unwrap();
     let mut tight = params.clone();
     tight[2].pos_bound = 1e-6;
     let mut backend = CpuBackend::new(1).unwrap();

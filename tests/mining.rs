@@ -40,7 +40,7 @@ fn small() -> (Config, Families) {
 fn problem<'a>(cfg: &Config, fam: &Families, backend: &'a mut dyn Backend) -> TuneProblem<'a> {
     let ens = sample::ensemble(cfg).unwrap();
     let training = ens.of_split(Split::Training);
-    let params = scenario_params(cfg, fam, Controller::AnfisI, &training).unwrap();
+    let params = scenario_params(cfg, Some(fam), Controller::AnfisI, &training).unwrap();
     TuneProblem::on(params, cfg, backend)
         .with_mining(cfg, fam, Controller::AnfisI)
         .unwrap()
@@ -60,7 +60,7 @@ fn mining_picks_the_worst_pool_scenarios_and_keeps_at_most_cap() {
     // descending cost, ties by index.
     let pool = sample::first(&cfg, Split::Pool, 20);
     let refs: Vec<_> = pool.iter().collect();
-    let pool_params = scenario_params(&cfg, &fam, Controller::AnfisI, &refs).unwrap();
+    let pool_params = scenario_params(&cfg, Some(&fam), Controller::AnfisI, &refs).unwrap();
     let mut cpu2 = CpuBackend::new(2).unwrap();
     let r = fly_points(&mut cpu2, &Space::scaling(&cfg), &pool_params, &[x.clone()]).unwrap();
     let mut order: Vec<usize> = (0..20).collect();

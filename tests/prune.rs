@@ -75,7 +75,7 @@ fn fly(cfg: &Config, fam: &Families, space: SpaceKind, backend: &mut dyn Backend
     let ens = quadtune::ensemble::sample::ensemble(cfg).unwrap();
     let training = ens.of_split(quadtune::ensemble::Split::Training);
     let sp = Space::new(space, cfg, fam).unwrap();
-    let params = scenario_params(cfg, fam, sp.controller, &training).unwrap();
+    let params = scenario_params(cfg, Some(fam), sp.controller, &training).unwrap();
     let mut problem = TuneProblem::in_space(sp, params, cfg, backend);
     let solver = Pso::new(cfg.pso.clone()).unwrap();
     let mut st = solver.init(&problem).unwrap();

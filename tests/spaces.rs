@@ -101,7 +101,8 @@ fn a_batch_with_the_wrong_number_of_controllers_is_an_error() {
     use quadtune::backend::{cpu::CpuBackend, Backend, Batch};
     let (cfg, fam) = trained();
     let space = Space::new(SpaceKind::Pid, &cfg, &fam).unwrap();
-    let sc = quadtune::tune::problem::tuning_scenarios_of(&cfg, &fam, Controller::Pid).unwrap();
+    let sc =
+        quadtune::tune::problem::tuning_scenarios_of(&cfg, Some(&fam), Controller::Pid).unwrap();
     let (gains, ctl) = space.flown(&space.random_points(3, 1)).unwrap();
     let err = CpuBackend::new(1)
         .unwrap()

@@ -197,6 +197,17 @@ pub fn run(
     if opts.resume && opts.checkpoint.is_none() {
         return Err(bad("--resume needs a checkpoint file (--checkpoint)"));
     }
+    if cfg.controller.cascade != crate::config::Cascade::Paper
+        || cfg
+            .tune
+            .spaces
+            .iter()
+            .any(|s| s.cascade() != cfg.controller.cascade)
+    {
+        return Err(bad(
+            "tune runs the paper's pipeline on the paper cascade; tuning the crazyflie cascade (its space, preset and export) is not built yet: fly it with simulate or verify --controller crazyflie",
+        ));
+    }
     let t0 = Instant::now();
     let families = Families::train(cfg)?;
     let training_s = t0.elapsed().as_secs_f64();

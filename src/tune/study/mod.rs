@@ -314,6 +314,16 @@ pub fn run(
 ) -> Result<(Vec<StudyRun>, Timing)> {
     let start = Instant::now();
     let st = &cfg.study;
+    if cfg.controller.cascade != crate::config::Cascade::Paper
+        || st
+            .spaces
+            .iter()
+            .any(|s| s.cascade() != cfg.controller.cascade)
+    {
+        return Err(crate::error::bad(
+            "study compares the paper cascade's spaces; the crazyflie cascade's space is not in the study yet",
+        ));
+    }
     let fingerprint = super::fingerprint(cfg);
     let fam = Families::train(cfg)?;
     let robust = cfg.ensemble.training > 0;
