@@ -139,14 +139,14 @@ fn the_f64_model_flies_the_kernel_s_flight() {
 fn what_the_cascade_cannot_fly_is_refused_in_one_line() {
     let mut cfg = Config::default();
     cfg.controller.cascade = Cascade::Crazyflie;
-    let e = cfg.validate().unwrap_err().to_string();
+    let e = cfg.check_cascade().unwrap_err().to_string();
     assert!(
         e.contains("needs an airframe whose [airframe.motor] command is \"thrust_linear\""),
         "{e}"
     );
     let mut cfg = Config::default().with_airframe("x500").unwrap();
     cfg.controller.cascade = Cascade::Crazyflie;
-    assert!(cfg.validate().is_err());
+    assert!(cfg.check_cascade().is_err());
     let e = Config::from_toml_str("[crazyflie.pid_rate]\nroll_kq = 1.0\n", "t")
         .unwrap_err()
         .to_string();
@@ -205,4 +205,72 @@ fn simulate_flies_the_firmware_defaults_and_a_changed_gain() {
     ]);
     assert_ok(&o);
     assert_ne!(stdout(&o), default, "a changed gain changes the flight");
+}
+
+/// A small firmware tune: the crazyflie space swarmed, results.json with
+/// every tuned parameter by name, and the cflib parameter file exported
+/// from it (cflib's own reader checks it in python/tests).
+#[test]
+fn a_firmware_tune_writes_its_parameters_and_exports_them_for_cflib() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = common::write_config(
+        dir.path(),
+        "cf.toml",
+        "[controller]\ncascade = \"crazyflie\"\n[sim]\nhorizon = 2.0\n[pso]\nparticles = 8\niterations = 2\n",
+    );
+    let out = dir.path().join("out");
+    let o = common::tune_cmd(
+        &cfg,
+        &out,
+        &["--airframe", "crazyflie21", "--device", "cpu"],
+    );
+    assert_ok(&o);
+    let r: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("results.json")).unwrap()).unwrap();
+    assert_eq!(r["cascade"], "crazyflie");
+    assert_eq!(r["dimensions"], 33);
+    let s = &r["swarms"]["PSO-Crazyflie (nominal)"];
+    let fw = s["firmware"].as_object().unwrap();
+    assert_eq!(
+        fw.len(),
+        49,
+        "12 PIDs × 4 gains (tied pairs both) and thrustBase"
+    );
+    assert_eq!(
+        fw["pid_rate.roll_kp"], fw["pid_rate.pitch_kp"],
+        "roll and pitch tied"
+    );
+    assert!(s["best_cost"].as_f64().unwrap() > 0.0);
+    let exp = dir.path().join("exp");
+    let args = |from: bool| {
+        let mut v = vec![
+            "export",
+            "--controller",
+            "pso-crazyflie",
+            "--format",
+            "crazyflie",
+        ];
+        if from {
+            v.extend(["--from", out.to_str().unwrap()]);
+        }
+        v.extend(["--out", exp.to_str().unwrap()]);
+        v.iter().map(|s| s.to_string()).collect::<Vec<_>>()
+    };
+    let refs = |v: &[String]| quadtune(&v.iter().map(String::as_str).collect::<Vec<_>>());
+    assert_bad_input(&refs(&args(false)), "name the tune output with --from OUT");
+    assert!(!exp.exists(), "nothing written");
+    assert_ok(&refs(&args(true)));
+    let yaml = std::fs::read_to_string(exp.join("crazyflie_params.yaml")).unwrap();
+    assert!(
+        yaml.contains("\ntype: persistent_param_state\nversion: '1'\nparams:\n"),
+        "{yaml}"
+    );
+    let base = fw["posCtlPid.thrustBase"].as_f64().unwrap();
+    assert_eq!(base.fract(), 0.0, "thrustBase is a uint16");
+    assert!(yaml.contains(&format!(
+        "  posCtlPid.thrustBase:\n    default_value: 36000\n    is_stored: true\n    stored_value: {}\n",
+        base as u64
+    )));
+    let kp = fw["pid_rate.roll_kp"].as_f64().unwrap() as f32;
+    assert!(yaml.contains(&format!("  pid_rate.roll_kp:\n    default_value: 250.0\n    is_stored: true\n    stored_value: {kp:?}\n")));
 }

@@ -42,7 +42,7 @@ fn problem<'a>(cfg: &Config, fam: &Families, backend: &'a mut dyn Backend) -> Tu
     let training = ens.of_split(Split::Training);
     let params = scenario_params(cfg, Some(fam), Controller::AnfisI, &training).unwrap();
     TuneProblem::on(params, cfg, backend)
-        .with_mining(cfg, fam, Controller::AnfisI)
+        .with_mining(cfg, Some(fam), Controller::AnfisI)
         .unwrap()
 }
 

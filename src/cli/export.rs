@@ -45,6 +45,9 @@ pub fn run(a: ExportArgs) -> Result<()> {
         Some(p) => Some(crate::config::Config::load(p).map_err(crate::error::bad_input)?),
         None => None,
     };
+    if a.format == Export::Crazyflie {
+        return crazyflie(&a, cfg);
+    }
     let sel = match &a.from {
         Some(dir) => from_tune_output(dir, a.controller, cfg)?,
         None => from_config(cfg.unwrap_or_default(), a.fis_dir.as_deref(), a.controller)?,
@@ -52,6 +55,45 @@ pub fn run(a: ExportArgs) -> Result<()> {
     ensure_dir(&a.out)?;
     let written = write(&sel, a.format, &a.out)?;
     for f in written {
+        super::output::out(&format!("{}\n", a.out.join(f).display()));
+    }
+    Ok(())
+}
+
+/// The Crazyflie's parameter file and cflib script: a firmware tune's
+/// tuned values (`--from`), or the config's (`crazyflie`).
+fn crazyflie(a: &ExportArgs, cfg: Option<crate::config::Config>) -> Result<()> {
+    use crate::export::cflib;
+    let (values, about) = match (&a.from, a.controller.is_tuned()) {
+        (Some(dir), true) => {
+            let (v, key) = cflib::tuned_values(dir)?;
+            (v, format!("{key} tuned by quadtune ({})", dir.display()))
+        }
+        (None, false) => (
+            cflib::config_values(&cfg.unwrap_or_default()),
+            "the config's Crazyflie parameters (quadtune)".to_string(),
+        ),
+        (Some(_), false) => {
+            return Err(crate::error::bad(format!(
+                "{} is untuned: export it without --from (the config's values)",
+                a.controller.name()
+            )))
+        }
+        (None, true) => {
+            return Err(crate::error::bad(format!(
+                "{} is tuned: name the tune output with --from OUT",
+                a.controller.name()
+            )))
+        }
+    };
+    ensure_dir(&a.out)?;
+    let text = cflib::params_yaml(&values, &about)?;
+    write_atomic(
+        &a.out.join(cflib::SCRIPT_FILE),
+        cflib::store_script().as_bytes(),
+    )?;
+    write_atomic(&a.out.join(cflib::PARAMS_FILE), text.as_bytes())?;
+    for f in [cflib::PARAMS_FILE, cflib::SCRIPT_FILE] {
         super::output::out(&format!("{}\n", a.out.join(f).display()));
     }
     Ok(())
@@ -88,5 +130,6 @@ fn write(sel: &Selected, format: Export, out: &std::path::Path) -> Result<Vec<St
             }
             Ok(names)
         }
+        Export::Crazyflie => unreachable!("written by crazyflie()"),
     }
 }

@@ -119,6 +119,11 @@ pub fn run(a: TuneArgs) -> Result<()> {
         resume: a.resume,
         stop: Some(stop_on_signals()?),
     };
+    if cfg.controller.cascade != crate::config::Cascade::Paper {
+        let tuned = engine::tune::tune_firmware(&cfg, backend.as_mut(), &job, &mut observers)?;
+        firmware_summary(&tuned, &a.out);
+        return Ok(());
+    }
     let tuned = engine::tune::tune(&cfg, backend.as_mut(), &job, &mut observers)?;
     let (run, results) = (&tuned.run, &tuned.results);
     let info = tuned
@@ -155,4 +160,41 @@ pub fn run(a: TuneArgs) -> Result<()> {
         a.out.join("report.html").display()
     ));
     Ok(())
+}
+
+/// What a firmware tune prints: each swarm's best against the defaults,
+/// the held-out spread, where it wrote.
+fn firmware_summary(tuned: &engine::tune::FirmwareTuned, dir: &std::path::Path) {
+    let r = &tuned.results;
+    out(&format!(
+        "{} cascade on {}: firmware defaults cost {:.6} on the nominal flight\n",
+        r.cascade,
+        r.airframe.as_deref().unwrap_or("the paper's plant"),
+        r.defaults_cost
+    ));
+    for (key, s) in &r.swarms {
+        out(&format!(
+            "{key}: best cost {:.6} over {} scenario(s), {} flights, {} iterations ({} dimensions)\n",
+            s.best_cost, s.scenarios, s.flights, s.iterations, r.dimensions
+        ));
+    }
+    if let Some(h) = &r.holdout {
+        for (name, v) in h {
+            out(&format!(
+                "held-out {name}: median {:.4e}, p90 {:.4e}, diverged {}/{}\n",
+                v.cost.median, v.cost.p90, v.diverged, v.scenarios
+            ));
+        }
+    }
+    if let Some(info) = &tuned.info {
+        let steps: u64 = info.particle_steps.values().sum();
+        out(&format!(
+            "swarms: {steps} particle-steps actually flown in {:.2} s; validation {:.2} s; total {:.2} s\n",
+            info.swarm_s, info.validation_s, info.total_s
+        ));
+    }
+    out(&format!(
+        "wrote {}: results.json, config.toml, run.json, checkpoints/\n",
+        dir.display()
+    ));
 }

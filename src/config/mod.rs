@@ -199,6 +199,20 @@ impl Config {
         Ok(cfg)
     }
 
+    /// Whether this config's cascade can fly its vehicle: the Crazyflie's
+    /// commands a 16-bit linear thrust ratio. Checked where flights are
+    /// built (a config file may name the cascade and `--airframe` the
+    /// vehicle).
+    pub fn check_cascade(&self) -> Result<()> {
+        if self.controller.cascade == Cascade::Crazyflie {
+            let motor = self.airframe.as_ref().map(|a| a.motor.command);
+            if motor != Some(airframe::MotorCommand::ThrustLinear) {
+                bail!("the crazyflie cascade commands the Crazyflie's 16-bit motor ratio: it needs an airframe whose [airframe.motor] command is \"thrust_linear\" (--airframe crazyflie21)");
+            }
+        }
+        Ok(())
+    }
+
     /// The paper's plant the legacy kernel path flies, when it flies this
     /// config: no airframe (or one that is exactly the paper's form) and
     /// every loop at the integrator's rate. `None`: the airframe path.
@@ -258,12 +272,6 @@ impl Config {
         }
         self.controller.validate(dt)?;
         self.crazyflie.validate()?;
-        if self.controller.cascade == Cascade::Crazyflie {
-            let motor = self.airframe.as_ref().map(|a| a.motor.command);
-            if motor != Some(airframe::MotorCommand::ThrustLinear) {
-                bail!("the crazyflie cascade commands the Crazyflie's 16-bit motor ratio: it needs an airframe whose [airframe.motor] command is \"thrust_linear\" (--airframe crazyflie21)");
-            }
-        }
         self.wind.validate()?;
         self.noise.validate()?;
         self.payload.validate()?;

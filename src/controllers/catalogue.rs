@@ -29,17 +29,19 @@ pub enum Export {
     C,
     Json,
     Fis,
+    Crazyflie,
 }
 
 impl Keyed for Export {
     const WHAT: &'static str = "format";
-    const ALL: &'static [Export] = &[Export::C, Export::Json, Export::Fis];
+    const ALL: &'static [Export] = &[Export::C, Export::Json, Export::Fis, Export::Crazyflie];
 
     fn key(self) -> &'static str {
         match self {
             Export::C => "c",
             Export::Json => "json",
             Export::Fis => "fis",
+            Export::Crazyflie => "crazyflie",
         }
     }
 
@@ -50,6 +52,9 @@ impl Keyed for Export {
                 "quadtune_controller.json: the parameter block with a version and checksum"
             }
             Export::Fis => "The four ANFIS as MATLAB .fis files, the tuned scaling folded in",
+            Export::Crazyflie => {
+                "crazyflie_params.yaml (cflib's persistent parameter file) and store_params.py (cflib sets and stores them)"
+            }
         }
     }
 }
@@ -178,7 +183,7 @@ pub const CONTROLLERS: [Entry; 8] = [
         tuned_in: None,
         source: Source::Config,
         table6: false,
-        exports: &[],
+        exports: &[Export::Crazyflie],
     },
     Entry {
         controller: Controller::PsoCrazyflie,
@@ -190,7 +195,7 @@ pub const CONTROLLERS: [Entry; 8] = [
         tuned_in: Some(SpaceKind::Crazyflie),
         source: Source::Spaces,
         table6: false,
-        exports: &[],
+        exports: &[Export::Crazyflie],
     },
 ];
 

@@ -28,6 +28,7 @@ pub fn flight_params(
             cfg.controller.cascade.key()
         )));
     }
+    cfg.check_cascade().map_err(crate::error::bad_input)?;
     let anfis = match (controller.has_anfis(), families) {
         (false, _) => [NO_ANFIS; 4],
         (true, Some(f)) => f.packed()?,

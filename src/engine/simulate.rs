@@ -139,7 +139,7 @@ fn fly_space_point(cfg: &Config, req: &Request, x: &[f64]) -> Result<Flown> {
             sp.dim()
         )));
     }
-    let (flight, metrics) = fly_point(cfg, &families, &sp, &x[0])?;
+    let (flight, metrics) = fly_point(cfg, Some(&families), &sp, &x[0])?;
     Ok((controller, flight, metrics))
 }
 

@@ -11,6 +11,7 @@ use crate::error::{bad, BadInput, Interrupted};
 use crate::fsutil::{ensure_dir, lock_dir, outdir};
 use crate::swarm::observer::Observer;
 use crate::swarm::state::SolverState;
+use crate::tune::firmware::{FirmwareResults, FirmwareRun, FirmwareRunInfo};
 use crate::tune::results::Results;
 use crate::tune::run_info::RunInfo;
 use crate::tune::{self, RunOptions, TuneRun};
@@ -50,6 +51,60 @@ pub fn tune(
     observers: &mut [&mut dyn Observer<dyn SolverState>],
 ) -> Result<Tuned> {
     let start = Instant::now();
+    let (_lock, opts) = prepare(job)?;
+    let run = tune::run(cfg, backend, &opts, observers).map_err(|e| {
+        if e.is::<BadInput>() || e.is::<Interrupted>() {
+            e
+        } else {
+            e.context("tuning failed")
+        }
+    })?;
+    let (results, info) = match job.out {
+        Some(dir) => {
+            let w = tune::run_info::write(dir, cfg, &run, &backend.describe(), start)?;
+            (w.results, Some(w.run))
+        }
+        None => (Results::new(cfg, &run), None),
+    };
+    Ok(Tuned { run, results, info })
+}
+
+/// A finished tune of a firmware cascade (docs/design.md §20).
+pub struct FirmwareTuned {
+    pub run: FirmwareRun,
+    pub results: FirmwareResults,
+    pub info: Option<FirmwareRunInfo>,
+}
+
+/// Tunes `cfg`'s firmware cascade on `backend` into `job.out`.
+pub fn tune_firmware(
+    cfg: &Config,
+    backend: &mut dyn Backend,
+    job: &Job,
+    observers: &mut [&mut dyn Observer<dyn SolverState>],
+) -> Result<FirmwareTuned> {
+    let start = Instant::now();
+    let (_lock, opts) = prepare(job)?;
+    let run = tune::firmware::run(cfg, backend, &opts, observers).map_err(|e| {
+        if e.is::<BadInput>() || e.is::<Interrupted>() {
+            e
+        } else {
+            e.context("tuning failed")
+        }
+    })?;
+    let (results, info) = match job.out {
+        Some(dir) => {
+            let (r, i) = tune::firmware::write(dir, cfg, &run, &backend.describe(), start)?;
+            (r, Some(i))
+        }
+        None => (FirmwareResults::new(cfg, &run)?, None),
+    };
+    Ok(FirmwareTuned { run, results, info })
+}
+
+/// The output directory locked (one run per directory), the checkpoint
+/// path chosen and its folder made: the run's options.
+fn prepare(job: &Job) -> Result<(Option<crate::fsutil::DirLock>, RunOptions)> {
     let _lock = match job.out {
         Some(dir) => {
             ensure_dir(dir)?;
@@ -84,19 +139,5 @@ pub fn tune(
         resume: job.resume,
         stop: job.stop.clone(),
     };
-    let run = tune::run(cfg, backend, &opts, observers).map_err(|e| {
-        if e.is::<BadInput>() || e.is::<Interrupted>() {
-            e
-        } else {
-            e.context("tuning failed")
-        }
-    })?;
-    let (results, info) = match job.out {
-        Some(dir) => {
-            let w = tune::run_info::write(dir, cfg, &run, &backend.describe(), start)?;
-            (w.results, Some(w.run))
-        }
-        None => (Results::new(cfg, &run), None),
-    };
-    Ok(Tuned { run, results, info })
+    Ok((_lock, opts))
 }

@@ -7,6 +7,7 @@
 //! implementation of it on the f64 plant.
 
 pub mod c_source;
+pub mod cflib;
 pub mod closed_loop;
 pub mod layout;
 pub mod onboard;

@@ -23,6 +23,7 @@
 pub mod aggregate;
 pub mod bench;
 pub mod figures;
+pub mod firmware;
 pub mod overrides;
 pub mod problem;
 pub mod prune;
@@ -205,7 +206,7 @@ pub fn run(
             .any(|s| s.cascade() != cfg.controller.cascade)
     {
         return Err(bad(
-            "tune runs the paper's pipeline on the paper cascade; tuning the crazyflie cascade (its space, preset and export) is not built yet: fly it with simulate or verify --controller crazyflie",
+            "tune.spaces: the paper's pipeline tunes the paper cascade's spaces; a firmware cascade ([controller] cascade) is tuned in its own space",
         ));
     }
     let t0 = Instant::now();
@@ -226,7 +227,7 @@ pub fn run(
     for spec in SwarmSpec::plan(cfg, training.len()) {
         let sw = swarms::fly(
             cfg,
-            &families,
+            Some(&families),
             spec,
             &training,
             &mut *backend,
@@ -266,9 +267,11 @@ pub fn run(
         Some(ensemble) => {
             let who = validate::contenders(&swarms);
             let holdout = ensemble.of_split(crate::ensemble::Split::Holdout);
-            let holdout = validate::fly_set(cfg, &families, &mut *backend, &who, &holdout, true)?.0;
+            let holdout =
+                validate::fly_set(cfg, Some(&families), &mut *backend, &who, &holdout, true)?.0;
             let stress = ensemble.of_split(crate::ensemble::Split::Stress);
-            let stress = validate::fly_set(cfg, &families, &mut *backend, &who, &stress, false)?.0;
+            let stress =
+                validate::fly_set(cfg, Some(&families), &mut *backend, &who, &stress, false)?.0;
             Some(RobustRun {
                 ensemble,
                 holdout,

@@ -195,7 +195,7 @@ impl<'a> TuneProblem<'a> {
     pub fn with_mining(
         mut self,
         cfg: &Config,
-        fam: &Families,
+        fam: Option<&Families>,
         controller: Controller,
     ) -> Result<Self> {
         let m = &cfg.ensemble.mining;
@@ -204,7 +204,7 @@ impl<'a> TuneProblem<'a> {
             let refs: Vec<&Scenario> = pool.iter().collect();
             self.mining = Some(Mining {
                 settings: m.clone(),
-                pool: scenario_params(cfg, Some(fam), controller, &refs)?,
+                pool: scenario_params(cfg, fam, controller, &refs)?,
                 base: self.scenarios.clone(),
                 mined: Vec::new(),
             });

@@ -191,6 +191,17 @@ impl Space {
         c
     }
 
+    /// The space `kind` of `cfg`, around its trained `fam` where the space
+    /// reshapes ANFIS or the paper's PID (the `crazyflie` space needs none).
+    pub fn of(kind: SpaceKind, cfg: &Config, fam: Option<&Families>) -> Result<Space> {
+        match (kind, fam) {
+            (SpaceKind::Scaling, _) => Ok(Space::scaling(cfg)),
+            (SpaceKind::Crazyflie, _) => Space::crazyflie(cfg),
+            (_, Some(fam)) => Space::new(kind, cfg, fam),
+            (_, None) => anyhow::bail!("the {kind} space needs trained ANFIS families"),
+        }
+    }
+
     /// The space `kind` around `cfg`'s PID and the trained `fam`.
     pub fn new(kind: SpaceKind, cfg: &Config, fam: &Families) -> Result<Space> {
         if kind == SpaceKind::Scaling {

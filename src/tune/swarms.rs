@@ -62,12 +62,12 @@ pub fn equal_budget(cfg: &Config, dim: usize) -> Config {
 /// A point's controller flown on `cfg`'s scenario, recorded, with its Table 6 metrics.
 pub fn fly_point(
     cfg: &Config,
-    fam: &Families,
+    fam: Option<&Families>,
     space: &Space,
     x: &[f64],
 ) -> Result<(Recorded, Vec<(&'static str, StepMetrics)>)> {
     let (gains, ctl) = space.controller(x)?;
-    let mut params = flight_params(cfg, space.controller, Some(fam))?;
+    let mut params = flight_params(cfg, space.controller, fam)?;
     if let Some(c) = ctl {
         params = c.apply(&params);
     }
@@ -82,7 +82,7 @@ pub fn fly_point(
 /// like Table 6.
 pub fn fly(
     cfg: &Config,
-    fam: &Families,
+    fam: Option<&Families>,
     spec: SwarmSpec,
     training: &[&Scenario],
     backend: &mut dyn Backend,
@@ -90,11 +90,11 @@ pub fn fly(
     observers: &mut [&mut dyn Observer<dyn SolverState>],
 ) -> Result<SwarmRun> {
     let t = Instant::now();
-    let space = Space::new(spec.space, cfg, fam)?;
+    let space = Space::of(spec.space, cfg, fam)?;
     let cfg_b = equal_budget(cfg, space.dim());
     let scenarios = match spec.scenarios {
-        Scenarios::Nominal => tuning_scenarios_of(cfg, Some(fam), space.controller)?,
-        Scenarios::Robust(_) => scenario_params(cfg, Some(fam), space.controller, training)?,
+        Scenarios::Nominal => tuning_scenarios_of(cfg, fam, space.controller)?,
+        Scenarios::Robust(_) => scenario_params(cfg, fam, space.controller, training)?,
     };
     let n = scenarios.len();
     let mut problem = TuneProblem::in_space(space.clone(), scenarios, &cfg_b, backend);

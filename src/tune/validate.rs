@@ -97,7 +97,7 @@ impl SetFlights {
 /// `per_channel`. Returns (flights per contender, particle-steps flown).
 pub fn fly_set(
     cfg: &Config,
-    fam: &Families,
+    fam: Option<&Families>,
     backend: &mut dyn Backend,
     contenders: &[Contender],
     scenarios: &[&Scenario],
@@ -110,8 +110,7 @@ pub fn fly_set(
         return Ok((out, 0));
     }
     for c in contenders {
-        let mut weighted =
-            super::problem::scenario_params(cfg, Some(fam), c.controller, scenarios)?;
+        let mut weighted = super::problem::scenario_params(cfg, fam, c.controller, scenarios)?;
         if let Some(own) = &c.own {
             weighted = weighted.iter().map(|p| own.apply(p)).collect();
         }
