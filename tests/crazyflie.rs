@@ -271,6 +271,89 @@ fn a_firmware_tune_writes_its_parameters_and_exports_them_for_cflib() {
         "  posCtlPid.thrustBase:\n    default_value: 36000\n    is_stored: true\n    stored_value: {}\n",
         base as u64
     )));
+    // The swarm starts one particle at the firmware defaults: it never
+    // ends worse than them on its own flight.
+    assert!(s["best_cost"].as_f64().unwrap() <= r["defaults_cost"].as_f64().unwrap());
+    // simulate --from flies the swarm's best: its recorded cost, bit for bit.
+    let sim = dir.path().join("sim");
+    let o = quadtune(&[
+        "simulate",
+        "--from",
+        out.to_str().unwrap(),
+        "--controller",
+        "pso-crazyflie",
+        "--out",
+        sim.to_str().unwrap(),
+    ]);
+    assert_ok(&o);
+    let m: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(sim.join("metrics.json")).unwrap()).unwrap();
+    assert_eq!(
+        (m["cost"].as_f64().unwrap() as f32).to_bits(),
+        (s["best_cost"].as_f64().unwrap() as f32).to_bits()
+    );
+    let o = quadtune(&[
+        "simulate",
+        "--from",
+        out.to_str().unwrap(),
+        "--controller",
+        "pso-crazyflie",
+        "--robust",
+        "--out",
+        sim.to_str().unwrap(),
+    ]);
+    assert_bad_input(&o, "no robust swarm (tune with an ensemble)");
     let kp = fw["pid_rate.roll_kp"].as_f64().unwrap() as f32;
     assert!(yaml.contains(&format!("  pid_rate.roll_kp:\n    default_value: 250.0\n    is_stored: true\n    stored_value: {kp:?}\n")));
+}
+
+/// The robust preset, reduced: the nominal and robust swarms, the
+/// defaults and both tuned controllers on the held-out set (paired) and
+/// the stress set.
+#[test]
+fn the_crazyflie_robust_preset_tunes_and_validates() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let o = quadtune(&[
+        "tune",
+        "--preset",
+        "crazyflie-robust",
+        "--particles",
+        "8",
+        "--iterations",
+        "2",
+        "--ensemble",
+        "4",
+        "--holdout",
+        "8",
+        "--device",
+        "cpu",
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_ok(&o);
+    let r: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("results.json")).unwrap()).unwrap();
+    assert_eq!(r["airframe"], "crazyflie21");
+    let h = r["holdout"].as_object().unwrap();
+    let names: Vec<&str> = h.keys().map(String::as_str).collect();
+    assert_eq!(
+        names,
+        [
+            "Crazyflie PID",
+            "PSO-Crazyflie (nominal)",
+            "PSO-Crazyflie (robust)"
+        ]
+    );
+    assert!(h.values().all(|v| v["scenarios"] == 8));
+    for p in r["paired"].as_object().unwrap().values() {
+        let n = p["better"].as_u64().unwrap()
+            + p["worse"].as_u64().unwrap()
+            + p["equal"].as_u64().unwrap();
+        assert_eq!(n, 8);
+    }
+    assert_eq!(r["stress"].as_object().unwrap().len(), 6);
+    assert_eq!(r["swarms"]["PSO-Crazyflie (robust)"]["scenarios"], 4);
+    assert!(out.join("data/ensemble.json").is_file());
 }

@@ -74,6 +74,7 @@ pub fn simulate<'py>(
                 point: point.as_deref(),
                 space: Some(space.0),
                 from: tune_dir.as_deref(),
+                robust: false,
                 fis_dir: fis_dir.as_deref(),
                 scenario: scenario.as_deref(),
                 payload,

@@ -28,6 +28,10 @@ pub struct ExportArgs {
     /// Directory for the files (created if missing).
     #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
+    /// With `--format crazyflie --from OUT`: the robust swarm's gains
+    /// instead of the nominal swarm's.
+    #[arg(long)]
+    pub robust: bool,
 }
 
 pub fn run(a: ExportArgs) -> Result<()> {
@@ -66,7 +70,7 @@ fn crazyflie(a: &ExportArgs, cfg: Option<crate::config::Config>) -> Result<()> {
     use crate::export::cflib;
     let (values, about) = match (&a.from, a.controller.is_tuned()) {
         (Some(dir), true) => {
-            let (v, key) = cflib::tuned_values(dir)?;
+            let (v, key) = cflib::tuned_values(dir, a.robust)?;
             (v, format!("{key} tuned by quadtune ({})", dir.display()))
         }
         (None, false) => (

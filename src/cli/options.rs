@@ -13,7 +13,10 @@ pub struct ConfigOpt {
     #[arg(long, value_name = "FILE", conflicts_with = "preset")]
     pub config: Option<PathBuf>,
     /// A configuration shipped with quadtune instead of a file: `robust`
-    /// (config/robust.toml: 64 training and 256 held-out scenarios, the stress set).
+    /// (config/robust.toml: 64 training and 256 held-out scenarios, the
+    /// stress set) or `crazyflie-robust` (config/crazyflie_robust.toml: the
+    /// Crazyflie cascade on crazyflie21, 64 training and 1,024 held-out
+    /// Crazyflies).
     #[arg(long, value_enum, value_name = "NAME")]
     pub preset: Option<Preset>,
     /// The vehicle: a shipped airframe (paper, crazyflie21, x500, iris:
@@ -28,20 +31,30 @@ pub struct ConfigOpt {
 pub enum Preset {
     /// config/robust.toml: robust tuning on a scenario ensemble (docs/design.md §11).
     Robust,
+    /// config/crazyflie_robust.toml: the Crazyflie cascade tuned on drawn
+    /// Crazyflies (docs/design.md §20).
+    CrazyflieRobust,
 }
 
 impl Preset {
     pub fn toml(self) -> (&'static str, &'static str) {
-        let name = match self {
-            Preset::Robust => "robust",
-        };
-        crate::config::preset(name).expect("every Preset is shipped")
+        crate::config::preset(self.name()).expect("every Preset is shipped")
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Preset::Robust => crate::config::PRESETS[0],
+            Preset::CrazyflieRobust => crate::config::PRESETS[1],
+        }
     }
 }
 
 impl ConfigOpt {
     /// The embedded defaults, or the user's file merged over them (validated).
     pub fn load(&self) -> Result<Config> {
+        if let (None, Some(p)) = (&self.config, self.preset) {
+            return Config::preset(p.name(), self.airframe.as_deref()).map_err(bad_input);
+        }
         let cfg = self.load_file()?;
         match &self.airframe {
             Some(a) => cfg.with_airframe(a).map_err(bad_input),

@@ -27,6 +27,10 @@ pub struct SimulateArgs {
     /// `--config`, with `--scenario` and `--payload` over it.
     #[arg(long, value_name = "OUT", conflicts_with = "fis_dir")]
     pub from: Option<PathBuf>,
+    /// With `--from` a firmware tune: fly its robust swarm's gains instead
+    /// of the nominal swarm's.
+    #[arg(long, requires = "from")]
+    pub robust: bool,
     /// Relative payload mass added during the flight (e.g. 0.15); overrides payload.delta.
     #[arg(long, allow_negative_numbers = true)]
     pub payload: Option<f64>,
@@ -73,6 +77,7 @@ pub fn run(a: SimulateArgs) -> Result<()> {
         &simulate::Request {
             controller: Some(a.controller),
             from: a.from.as_deref(),
+            robust: a.robust,
             fis_dir: a.fis_dir.as_deref(),
             scenario: a.scenario.as_deref(),
             payload: a.payload,

@@ -119,7 +119,35 @@ pub struct Config {
 pub fn preset(name: &str) -> Option<(&'static str, &'static str)> {
     match name {
         "robust" => Some(("preset robust", include_str!("../../config/robust.toml"))),
+        "crazyflie-robust" => Some((
+            "preset crazyflie-robust",
+            include_str!("../../config/crazyflie_robust.toml"),
+        )),
         _ => None,
+    }
+}
+
+/// The shipped presets' names.
+pub const PRESETS: [&str; 2] = ["robust", "crazyflie-robust"];
+
+/// The airframe a preset flies unless `--airframe` names another.
+pub fn preset_airframe(name: &str) -> Option<&'static str> {
+    match name {
+        "crazyflie-robust" => Some("crazyflie21"),
+        _ => None,
+    }
+}
+
+impl Config {
+    /// A shipped preset with its airframe, or `airframe` in its place.
+    pub fn preset(name: &str, airframe: Option<&str>) -> Result<Config> {
+        let (origin, text) = preset(name)
+            .ok_or_else(|| anyhow!("unknown preset '{name}' (expected: {})", PRESETS.join(", ")))?;
+        let cfg = Config::from_toml_str(text, origin)?;
+        match airframe.or(preset_airframe(name)) {
+            Some(a) => cfg.with_airframe(a),
+            None => Ok(cfg),
+        }
     }
 }
 

@@ -30,6 +30,8 @@ pub struct Request<'a> {
     /// A tune output directory: the controller it tuned, checked against
     /// its results, flown on the given config.
     pub from: Option<&'a Path>,
+    /// From a firmware tune: its robust swarm instead of its nominal one.
+    pub robust: bool,
     /// Trained ANFIS read from this directory instead of trained here.
     pub fis_dir: Option<&'a Path>,
     /// `OUT:K` of a tune output or `FILE:K` of an ensemble.json.
@@ -100,6 +102,9 @@ pub fn simulate(cfg: &Config, req: &Request) -> Result<Simulation> {
                 .controller
                 .unwrap_or(Controller::default_for(cfg.controller.cascade));
             let (params, gains) = match from {
+                Some(dir) if controller.entry().cascade != crate::config::Cascade::Paper => {
+                    firmware_from(&cfg, dir, controller, req.robust)?
+                }
                 Some(dir) => tuned_from(&cfg, dir, controller)?,
                 None => untuned(&cfg, controller, req.fis_dir)?,
             };
@@ -152,6 +157,41 @@ fn tuned_from(cfg: &Config, dir: &Path, controller: Controller) -> Result<(Fligh
     fp.anfis = sel.fp.anfis;
     fp.mode = sel.fp.mode;
     Ok((fp, sel.gains))
+}
+
+/// A firmware tune's swarm (nominal, or `robust`) over `cfg`'s flight:
+/// its best point of the cascade's space.
+fn firmware_from(
+    cfg: &Config,
+    dir: &Path,
+    controller: Controller,
+    robust: bool,
+) -> Result<(FlightParams, Gains)> {
+    if !controller.is_tuned() {
+        return Err(bad(format!(
+            "{controller} is untuned: fly it without --from (the config's values)"
+        )));
+    }
+    let (_, s) = crate::export::cflib::tuned_swarm(dir, robust)?;
+    let x: Vec<f64> = s["x"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .filter_map(|v| v.as_f64())
+        .collect();
+    let space = Space::of(controller.entry().tuned_in.expect("tuned"), cfg, None)?;
+    if x.len() != space.dim() {
+        return Err(bad(format!(
+            "{}: its point has {} coordinates, the {} space {} (another config?)",
+            dir.display(),
+            x.len(),
+            space.kind,
+            space.dim()
+        )));
+    }
+    let (gains, own) = space.controller(&x)?;
+    let fp = flight_params(cfg, controller, None).map_err(bad_input)?;
+    Ok((own.map_or(fp, |c| c.apply(&fp)), gains))
 }
 
 /// An untuned controller from the config, its ANFIS read from `fis_dir`

@@ -49,13 +49,13 @@ pub fn load_config(source: &ConfigSource, overrides: &Overrides) -> Result<Confi
         ConfigSource::File(p) => Config::load(p)?,
         ConfigSource::Toml(text) => Config::from_toml_str(text, "(TOML text)")?,
         ConfigSource::Json(text) => Config::from_json_str(text, "(dict)")?,
-        ConfigSource::Preset(name) => {
-            let (origin, text) = crate::config::preset(name)
-                .ok_or_else(|| bad(format!("unknown preset '{name}' (expected: robust)")))?;
-            Config::from_toml_str(text, origin)?
-        }
+        ConfigSource::Preset(name) => Config::preset(name, overrides.airframe.as_deref())
+            .map_err(|e| bad(format!("{e:#}")))?,
     };
-    if let Some(a) = &overrides.airframe {
+    if let (Some(a), false) = (
+        &overrides.airframe,
+        matches!(source, ConfigSource::Preset(_)),
+    ) {
         cfg = cfg.with_airframe(a)?;
     }
     if let Some(n) = overrides.ensemble {

@@ -74,9 +74,9 @@ with SyncCrazyflie(uri, cf=Crazyflie(rw_cache="./cache")) as scf:
     )
 }
 
-/// The values a tune output's firmware swarm tuned: the robust swarm's
-/// when the run had one, else the nominal's (results.json's `firmware`).
-pub fn tuned_values(dir: &Path) -> Result<(Vec<(String, f32)>, String)> {
+/// A firmware tune's swarm from its results.json: the nominal one, or
+/// the robust one (`robust`): (results key, its entry).
+pub fn tuned_swarm(dir: &Path, robust: bool) -> Result<(String, serde_json::Value)> {
     let path = dir.join("results.json");
     let text = std::fs::read_to_string(&path)
         .with_context(|| format!("{}: not a tune output", dir.display()))
@@ -92,11 +92,29 @@ pub fn tuned_values(dir: &Path) -> Result<(Vec<(String, f32)>, String)> {
                 path.display()
             ))
         })?;
+    let want = if robust { "(robust)" } else { "(nominal)" };
     let (key, s) = swarms
         .iter()
-        .find(|(k, _)| k.ends_with("(robust)"))
-        .or_else(|| swarms.iter().next())
-        .ok_or_else(|| bad(format!("{}: no swarm", path.display())))?;
+        .find(|(k, _)| k.ends_with(want))
+        .ok_or_else(|| {
+            bad(format!(
+                "{}: no {} swarm{}",
+                path.display(),
+                &want[1..want.len() - 1],
+                if robust {
+                    " (tune with an ensemble)"
+                } else {
+                    ""
+                }
+            ))
+        })?;
+    Ok((key.clone(), s.clone()))
+}
+
+/// The firmware values of that swarm (results.json's `firmware`).
+pub fn tuned_values(dir: &Path, robust: bool) -> Result<(Vec<(String, f32)>, String)> {
+    let (key, s) = tuned_swarm(dir, robust)?;
+    let path = dir.join("results.json");
     let mut out = Vec::new();
     for (name, x) in s["firmware"].as_object().into_iter().flatten() {
         let x = x
@@ -104,7 +122,7 @@ pub fn tuned_values(dir: &Path) -> Result<(Vec<(String, f32)>, String)> {
             .ok_or_else(|| bad(format!("{}: {name} is not a number", path.display())))?;
         out.push((name.clone(), x as f32));
     }
-    Ok((out, key.clone()))
+    Ok((out, key))
 }
 
 /// The config's own values of every catalogued parameter (the untuned

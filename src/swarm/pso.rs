@@ -58,6 +58,11 @@ pub struct PsoSettings {
     pub boundary: Boundary,
     /// Seeds every random number of the run (default 2020).
     pub seed: u64,
+    /// Where the first particle starts instead of a random position (its
+    /// velocity is still drawn): a firmware space's defaults, so the swarm
+    /// never ends worse than them. Not a config key: set by the search.
+    #[serde(skip)]
+    pub first: Option<Vec<f64>>,
 }
 
 impl Default for PsoSettings {
@@ -75,6 +80,7 @@ impl Default for PsoSettings {
             velocity_clamp: 0.5,
             boundary: Boundary::Clamp,
             seed: 2020,
+            first: None,
         }
     }
 }
@@ -247,6 +253,10 @@ impl Solver for Pso {
                     )
                 })
                 .collect();
+            let x = match (&s.first, i) {
+                (Some(first), 0) => first.clone(),
+                _ => x,
+            };
             positions.push(x);
             velocities.push(v);
         }

@@ -198,16 +198,22 @@ pub fn run(
     if opts.resume && opts.checkpoint.is_none() {
         return Err(bad("--resume needs a checkpoint file (--checkpoint)"));
     }
-    if cfg.controller.cascade != crate::config::Cascade::Paper
-        || cfg
-            .tune
-            .spaces
-            .iter()
-            .any(|s| s.cascade() != cfg.controller.cascade)
+    if cfg.controller.cascade != crate::config::Cascade::Paper {
+        return Err(bad(format!(
+            "the {} cascade is tuned by engine::tune::tune_firmware (`quadtune tune`); this is the paper's pipeline",
+            cfg.controller.cascade
+        )));
+    }
+    if let Some(s) = cfg
+        .tune
+        .spaces
+        .iter()
+        .find(|s| s.cascade() != cfg.controller.cascade)
     {
-        return Err(bad(
-            "tune.spaces: the paper's pipeline tunes the paper cascade's spaces; a firmware cascade ([controller] cascade) is tuned in its own space",
-        ));
+        return Err(bad(format!(
+            "tune.spaces: the {s} space tunes the {0} cascade, not the paper's: set [controller] cascade = \"{0}\" to tune it",
+            s.cascade()
+        )));
     }
     let t0 = Instant::now();
     let families = Families::train(cfg)?;

@@ -101,7 +101,13 @@ pub fn swarm(
     // One arm per catalogued optimiser (config::optimizers).
     match spec.optimizer {
         OptimizerKind::Pso => {
-            let solver = Pso::new(cfg.pso.clone())?;
+            let mut settings = cfg.pso.clone();
+            // A firmware space's swarm starts one particle at the firmware's
+            // own gains: what the vehicle flies today is always a candidate.
+            if problem.space.kind.cascade() != crate::config::Cascade::Paper {
+                settings.first = Some(problem.space.x0());
+            }
+            let solver = Pso::new(settings)?;
             solve(&solver, cfg, problem, spec, checkpoint, opts, observers)
         }
         OptimizerKind::Cmaes => {
