@@ -303,6 +303,41 @@ fn a_firmware_tune_writes_its_parameters_and_exports_them_for_cflib() {
         sim.to_str().unwrap(),
     ]);
     assert_bad_input(&o, "no robust swarm (tune with an ensemble)");
+    // The exported file flown with --params is the swarm's best, bit for bit.
+    let flown = |params: &std::path::Path| {
+        quadtune(&[
+            "simulate",
+            "--config",
+            cfg.to_str().unwrap(),
+            "--airframe",
+            "crazyflie21",
+            "--controller",
+            "crazyflie",
+            "--params",
+            params.to_str().unwrap(),
+            "--out",
+            sim.to_str().unwrap(),
+        ])
+    };
+    let yaml_path = exp.join("crazyflie_params.yaml");
+    assert_ok(&flown(&yaml_path));
+    let m: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(sim.join("metrics.json")).unwrap()).unwrap();
+    assert_eq!(
+        (m["cost"].as_f64().unwrap() as f32).to_bits(),
+        (s["best_cost"].as_f64().unwrap() as f32).to_bits(),
+        "the exported parameters fly the tuned cost"
+    );
+    let bad = dir.path().join("bad.yaml");
+    std::fs::write(
+        &bad,
+        "type: persistent_param_state\nversion: '1'\nparams:\n  pid_rate.rol_kp:\n    default_value: 1.0\n    is_stored: true\n    stored_value: 2.0\n",
+    )
+    .unwrap();
+    assert_bad_input(
+        &flown(&bad),
+        "pid_rate.rol_kp is not a parameter of the Crazyflie PID cascade",
+    );
     let kp = fw["pid_rate.roll_kp"].as_f64().unwrap() as f32;
     assert!(yaml.contains(&format!("  pid_rate.roll_kp:\n    default_value: 250.0\n    is_stored: true\n    stored_value: {kp:?}\n")));
 }

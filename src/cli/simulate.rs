@@ -31,6 +31,11 @@ pub struct SimulateArgs {
     /// of the nominal swarm's.
     #[arg(long, requires = "from")]
     pub robust: bool,
+    /// A cflib parameter file (crazyflie_params.yaml, as cflib's
+    /// ParamFileManager or `export --format crazyflie` writes it): its
+    /// stored values over the config's `[crazyflie]`.
+    #[arg(long, value_name = "FILE.yaml", conflicts_with = "from")]
+    pub params: Option<PathBuf>,
     /// Relative payload mass added during the flight (e.g. 0.15); overrides payload.delta.
     #[arg(long, allow_negative_numbers = true)]
     pub payload: Option<f64>,
@@ -71,7 +76,19 @@ pub fn run(a: SimulateArgs) -> Result<()> {
     let given = (a.from.is_none() || a.config.config.is_some())
         .then(|| a.config.load())
         .transpose()?;
-    let cfg = simulate::flight_config(a.from.as_deref(), given)?;
+    let mut cfg = simulate::flight_config(a.from.as_deref(), given)?;
+    if let Some(file) = &a.params {
+        for (name, v) in
+            crate::export::cflib::read_params_yaml(file).map_err(crate::error::bad_input)?
+        {
+            let (group, param) = name
+                .split_once('.')
+                .expect("catalogued names are group.name");
+            cfg.crazyflie.set(group, param, v);
+        }
+        cfg.validate()
+            .map_err(|e| crate::error::bad(format!("{}: {e}", file.display())))?;
+    }
     let sim = simulate::simulate(
         &cfg,
         &simulate::Request {

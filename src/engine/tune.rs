@@ -52,13 +52,7 @@ pub fn tune(
 ) -> Result<Tuned> {
     let start = Instant::now();
     let (_lock, opts) = prepare(job)?;
-    let run = tune::run(cfg, backend, &opts, observers).map_err(|e| {
-        if e.is::<BadInput>() || e.is::<Interrupted>() {
-            e
-        } else {
-            e.context("tuning failed")
-        }
-    })?;
+    let run = tune::run(cfg, backend, &opts, observers).map_err(failed)?;
     let (results, info) = match job.out {
         Some(dir) => {
             let w = tune::run_info::write(dir, cfg, &run, &backend.describe(), start)?;
@@ -85,13 +79,7 @@ pub fn tune_firmware(
 ) -> Result<FirmwareTuned> {
     let start = Instant::now();
     let (_lock, opts) = prepare(job)?;
-    let run = tune::firmware::run(cfg, backend, &opts, observers).map_err(|e| {
-        if e.is::<BadInput>() || e.is::<Interrupted>() {
-            e
-        } else {
-            e.context("tuning failed")
-        }
-    })?;
+    let run = tune::firmware::run(cfg, backend, &opts, observers).map_err(failed)?;
     let (results, info) = match job.out {
         Some(dir) => {
             let (r, i) = tune::firmware::write(dir, cfg, &run, &backend.describe(), start)?;
@@ -100,6 +88,16 @@ pub fn tune_firmware(
         None => (FirmwareResults::new(cfg, &run)?, None),
     };
     Ok(FirmwareTuned { run, results, info })
+}
+
+/// A tune's error as the caller sees it: bad input and interruptions as
+/// they are, anything else as a failed tuning.
+fn failed(e: anyhow::Error) -> anyhow::Error {
+    if e.is::<BadInput>() || e.is::<Interrupted>() {
+        e
+    } else {
+        e.context("tuning failed")
+    }
 }
 
 /// The output directory locked (one run per directory), the checkpoint

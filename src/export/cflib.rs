@@ -139,3 +139,86 @@ pub fn config_values(cfg: &Config) -> Vec<(String, f32)> {
         })
         .collect()
 }
+
+/// The stored values of a cflib persistent-parameter file (what
+/// `ParamFileManager.write` and [`params_yaml`] write: block YAML with
+/// `type`, `version` and `params`), by `group.name`, each checked against
+/// the Crazyflie catalogue. Entries with `is_stored: false` are left out
+/// (the firmware keeps its default for them).
+pub fn read_params_yaml(path: &Path) -> Result<Vec<(String, f64)>> {
+    let text = crate::fsutil::read_text(path, crate::limits::MAX_CONFIG_BYTES, "parameter file")?;
+    let at = |line: usize, what: &str| bad(format!("{} line {line}: {what}", path.display()));
+    let (mut kind, mut version) = (None, None);
+    let mut params: Vec<(String, Option<f64>, bool)> = Vec::new();
+    let mut in_params = false;
+    for (i, raw) in text.lines().enumerate() {
+        let n = i + 1;
+        let line = raw.split(" #").next().unwrap_or("").trim_end();
+        if line.trim().is_empty() || line.trim_start().starts_with('#') {
+            continue;
+        }
+        let indent = line.len() - line.trim_start().len();
+        let (key, value) = line
+            .trim()
+            .split_once(':')
+            .ok_or_else(|| at(n, "expected `key: value`"))?;
+        let value = value.trim().trim_matches('\'').trim_matches('"');
+        match indent {
+            0 => {
+                in_params = key == "params";
+                match key {
+                    "type" => kind = Some(value.to_string()),
+                    "version" => version = Some(value.to_string()),
+                    "params" if value.is_empty() || value == "{}" => {}
+                    _ => return Err(at(n, &format!("unexpected top-level key `{key}`"))),
+                }
+            }
+            2 if in_params && value.is_empty() => params.push((key.to_string(), None, false)),
+            4 if in_params => {
+                let Some(last) = params.last_mut() else {
+                    return Err(at(n, "a field outside a parameter"));
+                };
+                match key {
+                    "stored_value" => {
+                        let v = value.parse::<f64>().map_err(|_| {
+                            at(n, &format!("stored_value `{value}` is not a number"))
+                        })?;
+                        last.1 = Some(v);
+                    }
+                    "is_stored" => last.2 = value == "true" || value == "True",
+                    "default_value" => {}
+                    _ => return Err(at(n, &format!("unexpected field `{key}`"))),
+                }
+            }
+            _ => return Err(at(n, "not a cflib persistent parameter file's layout")),
+        }
+    }
+    if kind.as_deref() != Some("persistent_param_state") {
+        return Err(bad(format!(
+            "{}: not a cflib parameter file (type is not persistent_param_state)",
+            path.display()
+        )));
+    }
+    if version.as_deref() != Some("1") {
+        return Err(bad(format!(
+            "{}: unsupported version (expected '1')",
+            path.display()
+        )));
+    }
+    let mut out = Vec::new();
+    for (name, value, stored) in params {
+        let v =
+            value.ok_or_else(|| bad(format!("{}: {name} has no stored_value", path.display())))?;
+        let (group, param) = name.split_once('.').unwrap_or((&name, ""));
+        if lookup(group, param).is_none() {
+            return Err(bad(format!(
+                "{}: {name} is not a parameter of the Crazyflie PID cascade",
+                path.display()
+            )));
+        }
+        if stored {
+            out.push((name, v));
+        }
+    }
+    Ok(out)
+}
