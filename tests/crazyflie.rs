@@ -166,6 +166,19 @@ fn what_the_cascade_cannot_fly_is_refused_in_one_line() {
         "/nonexistent/never",
     ]);
     assert_bad_input(&o, "thrust_linear");
+    // The paper's pipeline is not asked to tune the Crazyflie's space;
+    // nothing is written.
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let o = quadtune(&[
+        "tune",
+        "--space",
+        "crazyflie",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_bad_input(&o, "set [controller] cascade = \"crazyflie\" to tune it");
+    assert!(!out.exists(), "nothing written");
 }
 
 #[test]

@@ -300,6 +300,19 @@ impl Config {
         }
         self.controller.validate(dt)?;
         self.crazyflie.validate()?;
+        if self.controller.cascade == Cascade::Paper {
+            if let Some(s) = self
+                .tune
+                .spaces
+                .iter()
+                .find(|s| s.cascade() != Cascade::Paper)
+            {
+                bail!(
+                    "tune.spaces: the {s} space tunes the {0} cascade, not the paper's: set [controller] cascade = \"{0}\" to tune it",
+                    s.cascade()
+                );
+            }
+        }
         self.wind.validate()?;
         self.noise.validate()?;
         self.payload.validate()?;
