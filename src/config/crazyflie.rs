@@ -301,8 +301,13 @@ const fn p(
 }
 
 /// Every parameter and build constant: the PIDs' gains (in [`PIDS`]
-/// order, kp ki kd kff each), then [`OTHERS`].
-pub fn catalogue() -> Vec<Param> {
+/// order, kp ki kd kff each), then [`OTHERS`]; built once.
+pub fn catalogue() -> &'static [Param] {
+    static ALL: std::sync::OnceLock<Vec<Param>> = std::sync::OnceLock::new();
+    ALL.get_or_init(build_catalogue)
+}
+
+fn build_catalogue() -> Vec<Param> {
     let mut out = Vec::with_capacity(12 * 4 + OTHERS.len());
     for pid in &PIDS {
         let source = if pid.group.ends_with("CtlPid") {
@@ -321,8 +326,24 @@ pub fn catalogue() -> Vec<Param> {
 /// The parameter `group.name`, if the catalogue has it.
 pub fn lookup(group: &str, name: &str) -> Option<Param> {
     catalogue()
-        .into_iter()
+        .iter()
         .find(|p| p.group == group && p.name == name)
+        .copied()
+}
+
+/// The second-order Butterworth low-pass of the firmware's lpf2p
+/// (utils/src/filter.c, `lpf2pSetCutoffFreq`) at `sample_hz` with its
+/// cutoff at `cutoff_hz`: b0, b1 = 2·b0, a1, a2 (b2 = b0).
+pub fn lpf2p(sample_hz: f64, cutoff_hz: f64) -> [f64; 4] {
+    let ohm = (std::f64::consts::PI / (sample_hz / cutoff_hz)).tan();
+    let q = 2.0 * (std::f64::consts::PI / 4.0).cos() * ohm;
+    let c = 1.0 + q + ohm * ohm;
+    [
+        ohm * ohm / c,
+        2.0 * ohm * ohm / c,
+        2.0 * (ohm * ohm - 1.0) / c,
+        (1.0 - q + ohm * ohm) / c,
+    ]
 }
 
 /// `[crazyflie]`: the values a user changes, by group and name (empty by
@@ -364,14 +385,28 @@ impl CrazyflieConfig {
         pid.gains.map(|n| self.get(pid.group, n))
     }
 
+    /// PID `i`'s output limit, 0 for none (position_controller_pid.c: the
+    /// position PIDs' xVelMax·1.1, yVelMax·1.1, max(zVelMax, 0.5)·1.1; the
+    /// velocity PIDs' pLimit·1.1, rLimit·1.1 and UINT16_MAX/2/thrustScale;
+    /// pid.h's DEFAULT_PID_OUTPUT_LIMIT 0 for attitude and rate).
+    pub fn output_limit(&self, i: usize) -> f64 {
+        let limit = |name: &str| self.get("posCtlPid", name);
+        match PIDS[i].key {
+            "pos.x" => limit("xVelMax") * 1.1,
+            "pos.y" => limit("yVelMax") * 1.1,
+            "pos.z" => limit("zVelMax").max(0.5) * 1.1,
+            "vel.x" => limit("pLimit") * 1.1,
+            "vel.y" => limit("rLimit") * 1.1,
+            "vel.z" => 65535.0 / 2.0 / 1000.0,
+            _ => 0.0,
+        }
+    }
+
     /// Every name catalogued; gains finite; limits, velocities and cutoffs
     /// positive; the 16- and 32-bit ones whole numbers in their range.
     pub(super) fn validate(&self) -> Result<()> {
         for (group, values) in &self.groups {
-            let known: Vec<Param> = catalogue()
-                .into_iter()
-                .filter(|p| p.group == group)
-                .collect();
+            let known: Vec<&Param> = catalogue().iter().filter(|p| p.group == group).collect();
             if known.is_empty() {
                 let mut groups: Vec<&str> = catalogue().iter().map(|p| p.group).collect();
                 groups.dedup();

@@ -128,6 +128,11 @@ pub fn first(cfg: &Config, split: Split, n: usize) -> Vec<Scenario> {
     (0..n).map(|k| draw(cfg, split, k)).collect()
 }
 
+/// [`ensemble`] when `[ensemble]` is on, else none.
+pub fn ensemble_if_on(cfg: &Config) -> Result<Option<Ensemble>> {
+    cfg.ensemble.is_on().then(|| ensemble(cfg)).transpose()
+}
+
 /// The training and held-out sets `cfg.ensemble` asks for (and the stress
 /// set when `ensemble.stress`), each scenario checked by applying it.
 pub fn ensemble(cfg: &Config) -> Result<Ensemble> {

@@ -129,7 +129,7 @@ pub fn tuned_values(dir: &Path, robust: bool) -> Result<(Vec<(String, f32)>, Str
 /// controller: the firmware defaults unless `[crazyflie]` changes them).
 pub fn config_values(cfg: &Config) -> Vec<(String, f32)> {
     crate::config::crazyflie::catalogue()
-        .into_iter()
+        .iter()
         .filter(|p| p.group != "build")
         .map(|p| {
             (

@@ -8,7 +8,7 @@
 //! defaults are `config/default.toml`'s (paper Tables 3 and 4).
 
 use super::anfis_layout::{AnfisBlock, NO_ANFIS};
-use crate::config::crazyflie::PIDS;
+use crate::config::crazyflie::{lpf2p, PIDS};
 use crate::config::{AxisReference, Cascade, Config, MotorModel, PlantConfig, Vehicle};
 use bytemuck::{Pod, Zeroable};
 
@@ -255,21 +255,6 @@ const _: () = assert!(
             + 24
             + 4)
 );
-
-/// The second-order Butterworth low-pass of the firmware's lpf2p
-/// (utils/src/filter.c, `lpf2pSetCutoffFreq`) at `sample_hz` with its
-/// cutoff at `cutoff_hz`: b0, b1 = 2·b0, a1, a2 (b2 = b0).
-pub fn lpf2p(sample_hz: f64, cutoff_hz: f64) -> [f64; 4] {
-    let ohm = (std::f64::consts::PI / (sample_hz / cutoff_hz)).tan();
-    let q = 2.0 * (std::f64::consts::PI / 4.0).cos() * ohm;
-    let c = 1.0 + q + ohm * ohm;
-    [
-        ohm * ohm / c,
-        2.0 * ohm * ohm / c,
-        2.0 * (ohm * ohm - 1.0) / c,
-        (1.0 - q + ohm * ohm) / c,
-    ]
-}
 
 /// Per-particle scaling gains: (Ge, Gd, Gu) for families xy, z, att, yaw
 /// (dimensionless; the paper tunes them in [0.1, 5]).
@@ -527,17 +512,8 @@ impl FlightParams {
         self.cascade = CRAZYFLIE;
         for (i, pid) in PIDS.iter().enumerate() {
             self.firmware[i] = cf.gains(i).map(f);
-            let out_limit = match pid.key {
-                "pos.x" => cf.get("posCtlPid", "xVelMax") * 1.1,
-                "pos.y" => cf.get("posCtlPid", "yVelMax") * 1.1,
-                "pos.z" => cf.get("posCtlPid", "zVelMax").max(0.5) * 1.1,
-                "vel.x" => cf.get("posCtlPid", "pLimit") * 1.1,
-                "vel.y" => cf.get("posCtlPid", "rLimit") * 1.1,
-                "vel.z" => 65535.0 / 2.0 / 1000.0,
-                _ => 0.0,
-            };
             let i_limit = cf.get("build", pid.i_limit);
-            self.firmware_limits[i] = [f(i_limit), f(out_limit), 0.0, 0.0];
+            self.firmware_limits[i] = [f(i_limit), f(cf.output_limit(i)), 0.0, 0.0];
             if let Some(cutoff) = pid.cutoff {
                 let rate = 1.0 / (self.every_pos as f64 * cfg.sim.dt);
                 self.firmware_limits[i][2] = 1.0;

@@ -8,7 +8,7 @@
 
 use super::airframe_f64::Airframe64;
 use super::cascade_f64::{add_itae, initial_state64, reference64, Flight64};
-use crate::config::crazyflie::PIDS;
+use crate::config::crazyflie::{lpf2p, PIDS};
 use crate::config::Config;
 use nalgebra::Vector4;
 
@@ -81,32 +81,10 @@ fn pids(cfg: &Config) -> Vec<Pid> {
         .map(|(i, p)| {
             let [kp, ki, kd, kff] = cf.gains(i);
             let pos_side = i < 6;
-            let out_limit = match i {
-                0 => cf.get("posCtlPid", "xVelMax") * 1.1,
-                1 => cf.get("posCtlPid", "yVelMax") * 1.1,
-                2 => cf.get("posCtlPid", "zVelMax").max(0.5) * 1.1,
-                3 => cf.get("posCtlPid", "pLimit") * 1.1,
-                4 => cf.get("posCtlPid", "rLimit") * 1.1,
-                5 => f64::from(u16::MAX) / 2.0 / 1000.0,
-                _ => 0.0,
-            };
             let lpf = p.cutoff.map(|c| {
                 // lpf2pSetCutoffFreq at the position loop's rate.
-                let fr = (1.0 / dt_pos) / cf.get("build", c);
-                let ohm = (std::f64::consts::PI / fr).tan();
-                let q = 2.0 * std::f64::consts::FRAC_PI_4.cos() * ohm;
-                let n = 1.0 + q + ohm * ohm;
-                let b0 = ohm * ohm / n;
-                (
-                    [
-                        b0,
-                        2.0 * b0,
-                        b0,
-                        2.0 * (ohm * ohm - 1.0) / n,
-                        (1.0 - q + ohm * ohm) / n,
-                    ],
-                    [0.0; 2],
-                )
+                let [b0, b1, a1, a2] = lpf2p(1.0 / dt_pos, cf.get("build", c));
+                ([b0, b1, b0, a1, a2], [0.0; 2])
             });
             Pid {
                 kp,
@@ -114,7 +92,7 @@ fn pids(cfg: &Config) -> Vec<Pid> {
                 kd,
                 kff,
                 i_limit: cf.get("build", p.i_limit),
-                out_limit,
+                out_limit: cf.output_limit(i),
                 dt: if pos_side { dt_pos } else { dt_att },
                 integ: 0.0,
                 prev: 0.0,

@@ -60,11 +60,7 @@ pub fn run(
         .into_iter()
         .find(|s| s.cascade() == cfg.controller.cascade)
         .expect("every firmware cascade has its space");
-    let ensemble = cfg
-        .ensemble
-        .is_on()
-        .then(|| crate::ensemble::sample::ensemble(cfg))
-        .transpose()?;
+    let ensemble = crate::ensemble::sample::ensemble_if_on(cfg)?;
     let training: Vec<&crate::ensemble::Scenario> = ensemble
         .as_ref()
         .map(|e| e.of_split(Split::Training))
@@ -171,16 +167,12 @@ pub struct FirmwareResults {
 
 impl FirmwareResults {
     pub fn new(cfg: &Config, run: &FirmwareRun) -> Result<FirmwareResults> {
-        let flown = |c: &Config| {
-            let fp = crate::controllers::flight_params(
-                c,
-                Controller::default_for(c.controller.cascade),
-                None,
-            )?;
-            let f = crate::sim::record::fly_recorded(&fp, &UNIT_GAINS);
-            anyhow::Ok(f)
-        };
-        let defaults = flown(cfg)?;
+        let fp = crate::controllers::flight_params(
+            cfg,
+            Controller::default_for(cfg.controller.cascade),
+            None,
+        )?;
+        let defaults = crate::sim::record::fly_recorded(&fp, &UNIT_GAINS);
         let mut swarms = BTreeMap::new();
         for s in &run.swarms {
             let (_, metrics) = swarms::fly_point(cfg, None, &s.space, &s.state.best)?;

@@ -204,26 +204,11 @@ pub fn run(
             cfg.controller.cascade
         )));
     }
-    if let Some(s) = cfg
-        .tune
-        .spaces
-        .iter()
-        .find(|s| s.cascade() != cfg.controller.cascade)
-    {
-        return Err(bad(format!(
-            "tune.spaces: the {s} space tunes the {0} cascade, not the paper's: set [controller] cascade = \"{0}\" to tune it",
-            s.cascade()
-        )));
-    }
     let t0 = Instant::now();
     let families = Families::train(cfg)?;
     let training_s = t0.elapsed().as_secs_f64();
 
-    let mut ensemble = cfg
-        .ensemble
-        .is_on()
-        .then(|| crate::ensemble::sample::ensemble(cfg))
-        .transpose()?;
+    let mut ensemble = crate::ensemble::sample::ensemble_if_on(cfg)?;
     let training: Vec<&crate::ensemble::Scenario> = ensemble
         .as_ref()
         .map(|e| e.of_split(crate::ensemble::Split::Training))

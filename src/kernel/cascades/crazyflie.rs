@@ -61,11 +61,11 @@ const THRUST_SCALE: f32 = 1000.0;
 const INT16_TOP: f32 = 32767.0;
 const UINT16_TOP: f32 = 65535.0;
 
-/// What one tick computed: the four motor commands, the cascade's state
-/// after the tick, whether any PID went non-finite (the flight then ends
-/// before the mixer sees it), and the record every cascade gives the step
-/// (errors; u = θ_d, φ_d in rad, then the thrust and roll, pitch, yaw
-/// commands).
+/// What one tick computed beside the record every cascade gives the step
+/// ([`command`]'s `CascadeOut`: errors; u = θ_d, φ_d in rad, then the
+/// thrust and roll, pitch, yaw commands): the four motor commands, the
+/// cascade's state after the tick, and whether any PID went non-finite
+/// (the flight then ends before the motors see it).
 pub(crate) struct Tick<L: Lane> {
     pub motors: [L; 4],
     pub state: [L; 48],
