@@ -198,11 +198,14 @@ fn reference_increment(fp: ptr<function, FlightParams>, i: u32, k: u32) -> f32 {
 
 // ---- plant and RK4 (kernel/plant.rs) -----------------------------------
 
-// Twin of kernel::flight::Air: the wind and c_d/m held over a step.
+// Twin of kernel::plant::Air: the wind and c_d/m, and the impulse's torque,
+// held over a step.
 struct Air {
     on: bool,
     wind: vec3<f32>,
     cd_over_m: f32,
+    kick: bool,
+    torque: vec3<f32>,
 }
 
 // Twin of kernel::flight::wind.
@@ -260,6 +263,11 @@ fn deriv(fp: ptr<function, FlightParams>, state: array<f32, 12>, u: vec4<f32>, i
         d[6] = o(d[6] + o(cd * o(air.wind.x - state[6])));
         d[7] = o(d[7] + o(cd * o(air.wind.y - state[7])));
         d[8] = o(d[8] + o(cd * o(air.wind.z - state[8])));
+    }
+    if (air.kick) {
+        d[9] = o(d[9] + o(air.torque.x * inv_j.x));
+        d[10] = o(d[10] + o(air.torque.y * inv_j.y));
+        d[11] = o(d[11] + o(air.torque.z * inv_j.z));
     }
     return d;
 }
@@ -642,6 +650,17 @@ struct CfTick {
     motors: vec4<f32>,
     s: array<f32, 48>,
     bad: bool,
+    saturated: bool,
+}
+
+// What the firmware measures of vx, vy, p, q or r (i 0-4): noise channels
+// 7-11 (twin of crazyflie::motion).
+fn cf_motion(fp: ptr<function, FlightParams>, i: u32, v: f32, k: u32) -> f32 {
+    if ((*fp).noise == 0u) {
+        return v;
+    }
+    let n = o((*fp).noise_motion[i] * irwin_hall((*fp).noise_seed, k, 7u + i));
+    return o(v + n);
 }
 
 // Wrapped once into [-180, 180] (twin of crazyflie::wrap).
@@ -763,8 +782,9 @@ fn cf_attitude_loop(fp: ptr<function, FlightParams>, s: ptr<function, array<f32,
     (*s)[CF_CONTROL + 2u] = -trunc(min(max(yaw, -32767.0f), 32767.0f));
 }
 
-// Legacy power distribution and the cap (twin of crazyflie::power_distribution).
-fn cf_power_distribution(thrust: f32, control: vec3<f32>, idle: f32) -> vec4<f32> {
+// Legacy power distribution and the cap (twin of crazyflie::power_distribution);
+// whether it saturated goes to the tick.
+fn cf_power_distribution(thrust: f32, control: vec3<f32>, idle: f32, tick: ptr<function, CfTick>) -> vec4<f32> {
     let r = trunc(o(control.x * 0.5f));
     let p = trunc(o(control.y * 0.5f));
     let y = control.z;
@@ -777,10 +797,13 @@ fn cf_power_distribution(thrust: f32, control: vec3<f32>, idle: f32) -> vec4<f32
     let high = max(max(max(max(0.0f, m.x), m.y), m.z), m.w);
     let reduction = max(high - 65535.0f, 0.0f);
     var out: vec4<f32>;
+    var saturated = 0.0f < reduction;
     for (var i = 0u; i < 4u; i++) {
         let capped = m[i] - reduction;
+        saturated = saturated || capped < idle;
         out[i] = select(capped, idle, capped < idle);
     }
+    (*tick).saturated = saturated;
     return out;
 }
 
@@ -791,9 +814,13 @@ fn cf_command(fp: ptr<function, FlightParams>, st: ptr<function, FlightState>, s
     // (x·DEG·RAD) into one.
     let m = CfMeasured(
         vec3<f32>(r.x + sensed[0], r.y + sensed[1], r.z + sensed[2]),
-        vec3<f32>(state[6], state[7], sensed[6]),
+        vec3<f32>(cf_motion(fp, 0u, state[6], k), cf_motion(fp, 1u, state[7], k), sensed[6]),
         vec3<f32>(o(sensed[3] * CF_DEG), -o(sensed[4] * CF_DEG), o(sensed[5] * CF_DEG)),
-        vec3<f32>(o(state[9] * CF_DEG), o(state[10] * CF_DEG), o(state[11] * CF_DEG)),
+        vec3<f32>(
+            o(cf_motion(fp, 2u, state[9], k) * CF_DEG),
+            o(cf_motion(fp, 3u, state[10], k) * CF_DEG),
+            o(cf_motion(fp, 4u, state[11], k) * CF_DEG),
+        ),
     );
     var s = (*st).firmware;
     if (k == 0u) {
@@ -819,7 +846,7 @@ fn cf_command(fp: ptr<function, FlightParams>, st: ptr<function, FlightState>, s
         s[CF_CONTROL + 2u] = 0.0f;
     }
     let control = vec3<f32>(s[CF_CONTROL], s[CF_CONTROL + 1u], s[CF_CONTROL + 2u]);
-    (*tick).motors = cf_power_distribution(s[CF_THRUST], control, (*fp).firmware[12][2]);
+    (*tick).motors = cf_power_distribution(s[CF_THRUST], control, (*fp).firmware[12][2], tick);
     (*tick).s = s;
     (*tick).bad = bad;
     let phi_d = o(s[CF_ATT_D] * CF_RAD);
@@ -873,7 +900,39 @@ fn weighted_itae(fp: ptr<function, FlightParams>, st: ptr<function, FlightState>
     let i3 = (*st).itae[3] + (*st).block[3];
     let i4 = (*st).itae[4] + (*st).block[4];
     let i5 = (*st).itae[5] + (*st).block[5];
-    return o(o(o(o(o(w[0] * i0 + w[1] * i1) + w[2] * i2) + w[3] * i3) + w[4] * i4) + w[5] * i5);
+    let cost = o(o(o(o(o(w[0] * i0 + w[1] * i1) + w[2] * i2) + w[3] * i3) + w[4] * i4) + w[5] * i5);
+    if (CRAZYFLIE && (*fp).penalties != 0u) {
+        return o(cost + penalty(fp, st));
+    }
+    return cost;
+}
+
+// The cost penalties so far (twin of kernel::flight::penalty).
+fn penalty(fp: ptr<function, FlightParams>, st: ptr<function, FlightState>) -> f32 {
+    var over = 0.0f;
+    for (var i = 0u; i < 4u; i++) {
+        let row = (*fp).overshoot[i];
+        if (row[0] != 0.0f) {
+            over = over + max((*st).firmware[CF_OVERSHOOT + i] - row[1], 0.0f);
+        }
+    }
+    return o(o(over * (*fp).penalty[0]) + (*st).firmware[CF_PENALTY_TIME]);
+}
+
+// One step's part of the penalties (twin of kernel::flight::penalize).
+fn penalize(fp: ptr<function, FlightParams>, st: ptr<function, FlightState>, t: f32, saturated: bool, state: array<f32, 12>, psi_rel: f32) {
+    let errs = vec4<f32>(state[0], state[1], state[2], psi_rel);
+    for (var i = 0u; i < 4u; i++) {
+        let row = (*fp).overshoot[i];
+        if (row[0] != 0.0f && t >= row[2]) {
+            let slot = CF_OVERSHOOT + i;
+            (*st).firmware[slot] = max((*st).firmware[slot], row[0] * errs[i]);
+        }
+    }
+    let w = (*fp).penalty;
+    let tilted = w[3] < max(abs(state[3]), abs(state[4]));
+    let add = select(0.0f, w[1], saturated) + select(0.0f, w[2], tilted);
+    (*st).firmware[CF_PENALTY_TIME] = (*st).firmware[CF_PENALTY_TIME] + add;
 }
 
 // Every PRUNE_EVERY steps before the horizon: a flying flight whose running
@@ -973,6 +1032,9 @@ fn step(fp: ptr<function, FlightParams>, g0: u32, st: ptr<function, FlightState>
     if (firmware) {
         // The cascade's state after the tick (twin of crazyflie::update).
         (*st).firmware = tick.s;
+        if ((*fp).penalties != 0u) {
+            penalize(fp, st, t, tick.saturated, state, psi_rel);
+        }
     }
     accumulate(fp, st, t, k, cmd, d, state, psi_rel);
     (*st).step = k + 1u;
@@ -1041,9 +1103,15 @@ fn with_air(fp: ptr<function, FlightParams>, t: f32, lag: bool, on_airframe: boo
         select((*fp).inv_jy, (*fp).inv_jy_pay, pay),
         select((*fp).inv_jz, (*fp).inv_jz_pay, pay),
     );
-    var air = Air(false, vec3<f32>(0.0f, 0.0f, 0.0f), 0.0f);
+    let none = vec3<f32>(0.0f, 0.0f, 0.0f);
+    var air = Air(false, none, 0.0f, false, none);
     if (AIR && (*fp).air != 0u) {
-        air = Air(true, vec3<f32>(wind(fp, 0u, t), wind(fp, 1u, t), wind(fp, 2u, t)), o((*fp).drag_translational * inv_m));
+        air = Air(true, vec3<f32>(wind(fp, 0u, t), wind(fp, 1u, t), wind(fp, 2u, t)), o((*fp).drag_translational * inv_m), false, none);
+    }
+    let imp = (*fp).impulse;
+    if (AIR && (*fp).impulse_on != 0u && t >= imp[3] && t < imp[4]) {
+        air.kick = true;
+        air.torque = vec3<f32>(imp[0], imp[1], imp[2]);
     }
     return Drive(lag, on_airframe, u_applied, omega_cmd, inv_m, inv_j, air);
 }

@@ -78,6 +78,13 @@ struct FlightParams {
     firmware_limits: array<array<f32, 4>, 12>,
     firmware_lpf: array<array<f32, 4>, 6>,
     firmware_misc: array<f32, 4>,
+    noise_motion: array<f32, 8>,
+    impulse: array<f32, 8>,
+    overshoot: array<array<f32, 4>, 4>,
+    penalty: array<f32, 4>,
+    impulse_on: u32,
+    penalties: u32,
+    pad_penalty: array<u32, 2>,
 }
 
 // One particle's PID gains and ANFIS (src/kernel/controller.rs).
@@ -147,6 +154,8 @@ const CF_LPF: u32 = 24u;
 const CF_ATT_D: u32 = 36u;
 const CF_THRUST: u32 = 39u;
 const CF_CONTROL: u32 = 40u;
+const CF_OVERSHOOT: u32 = 43u;
+const CF_PENALTY_TIME: u32 = 47u;
 const CF_DEG: f32 = 57.29578f;
 const CF_RAD: f32 = 0.017453292f;
 // Invocations per workgroup; gains per particle (Ge, Gd, Gu × 4 families).

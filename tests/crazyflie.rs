@@ -100,17 +100,19 @@ fn the_power_distribution_turns_each_axis_its_way_and_caps() {
     let cfg = crazyflie([0.0; 3], 0.0, 1.0);
     let fp = FlightParams::pid(&cfg);
     let torque = |control: [f32; 3]| {
-        let m = power_distribution(38000.0f32, control, 0.0);
+        let (m, saturated) = power_distribution(38000.0f32, control, 0.0);
+        assert!(!saturated);
         applied(&fp, &rotor_thrust(&fp, &m))
     };
     let none = torque([0.0; 3]);
     assert!(torque([2000.0, 0.0, 0.0])[1] > none[1] + 1e-6);
     assert!(torque([0.0, 2000.0, 0.0])[2] < none[2] - 1e-6);
     assert!(torque([0.0, 0.0, 2000.0])[3] < none[3] - 1e-8);
+    // Over the top and at the floor, the mixer says it saturated.
     let m = power_distribution(65000.0f32, [4000.0, 0.0, 0.0], 0.0);
-    assert_eq!(m, [61535.0, 61535.0, 65535.0, 65535.0]);
+    assert_eq!(m, ([61535.0, 61535.0, 65535.0, 65535.0], true));
     let m = power_distribution(100.0f32, [4000.0, 0.0, 0.0], 500.0);
-    assert_eq!(m, [500.0, 500.0, 2100.0, 2100.0]);
+    assert_eq!(m, ([500.0, 500.0, 2100.0, 2100.0], true));
 }
 
 /// The kernel's f32 flight against the f64 model's (model::crazyflie_f64),
@@ -179,6 +181,109 @@ fn what_the_cascade_cannot_fly_is_refused_in_one_line() {
     ]);
     assert_bad_input(&o, "set [controller] cascade = \"crazyflie\" to tune it");
     assert!(!out.exists(), "nothing written");
+    // The pilot's penalties speak of a firmware mixer; the paper's cost is eq. 23.
+    let e = Config::from_toml_str("[cost.penalties]\ntilt = 1.0\n", "t")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("cost.penalties are read by the firmware cascades"),
+        "{e}"
+    );
+    let e = Config::from_toml_str("[impulse]\ntorque = [1e-3, 0, 0]\nlength = 0\n", "t")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("impulse.length"), "{e}");
+    let e = Config::from_toml_str(
+        "[noise.sigma]\nx = 0\ny = 0\nz = 0\nphi = 0\ntheta = 0\npsi = 0\nvz = 0\np = -1\n",
+        "t",
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("noise.sigma.p"), "{e}");
+}
+
+/// Each penalty adds what the flight did, counted from its recorded
+/// steps: the overshoot past 10 % of each 0.5 m (rad) step, the time over
+/// a tilt limit; the mixer's saturation is 0 on small steps and counts on
+/// a climb the motors cannot give. The knock at 5 s is a rate
+/// disturbance the defaults reject.
+#[test]
+fn each_penalty_adds_what_the_flight_did() {
+    use quadtune::config::Penalties;
+    let base = crazyflie([0.5, 0.5, 0.5], 0.5, 10.0);
+    let cost = |cfg: &Config, p: Penalties| {
+        let mut c = cfg.clone();
+        c.cost.penalties = p;
+        c.validate().unwrap();
+        let f = fly_recorded(&FlightParams::pid(&c), &UNIT_GAINS);
+        assert_eq!(f.last.status().unwrap().name(), "finished");
+        f.last.cost as f64
+    };
+    let off = Penalties::default();
+    let c0 = cost(&base, off);
+    let f = fly_recorded(&FlightParams::pid(&base), &UNIT_GAINS);
+    let mut peak = [0.0f64; 4];
+    let mut tilted = 0usize;
+    for s in &f.samples {
+        for (i, ax) in [0, 1, 2, 5].into_iter().enumerate() {
+            peak[i] = peak[i].max((s.state[ax] - s.raw[i]) as f64);
+        }
+        if s.state[3].abs().max(s.state[4].abs()) > 0.1 {
+            tilted += 1;
+        }
+    }
+    let over: f64 = peak.iter().map(|p| (p - 0.05).max(0.0)).sum();
+    assert!(
+        over > 0.05,
+        "the defaults overshoot x and y by 15-20 %: {peak:?}"
+    );
+    let c1 = cost(
+        &base,
+        Penalties {
+            overshoot: 2.0,
+            ..off
+        },
+    );
+    assert!(
+        (c1 - c0 - 2.0 * over).abs() < 1e-4,
+        "{c1} - {c0} against 2·{over}"
+    );
+    let tilt_time = tilted as f64 * base.sim.dt;
+    assert!(tilt_time > 0.05, "{tilt_time}");
+    let c2 = cost(
+        &base,
+        Penalties {
+            tilt: 1.0,
+            tilt_limit: 0.1,
+            ..off
+        },
+    );
+    assert!(
+        (c2 - c0 - tilt_time).abs() < 1e-4,
+        "{c2} - {c0} against {tilt_time}"
+    );
+    // The knock: roll and pitch rates of about 1.8 rad/s, rejected.
+    let kick = f
+        .samples
+        .iter()
+        .filter(|s| s.t >= 5.0 && s.t < 5.2)
+        .map(|s| s.state[9].abs().max(s.state[10].abs()))
+        .fold(0.0f32, f32::max);
+    assert!(kick > 1.0, "the knock turns it: {kick} rad/s");
+    let end = f.samples.last().unwrap().state;
+    assert!(end[3].abs() < 0.01 && end[4].abs() < 0.01, "{end:?}");
+    // Saturation: none on 5 cm steps; some on a 1.5 rad yaw step, whose
+    // yaw command drives the highest motor over the top.
+    let mut small = crazyflie([0.05, 0.05, 0.05], 0.0, 4.0);
+    small.impulse.torque = [0.0; 3];
+    let sat = Penalties {
+        saturation: 1.0,
+        ..off
+    };
+    assert_eq!(cost(&small, sat), cost(&small, off));
+    let turn = crazyflie([0.0, 0.0, 0.0], 1.5, 4.0);
+    let extra = cost(&turn, sat) - cost(&turn, off);
+    assert!(extra > 0.01 && extra < 4.0, "seconds saturated: {extra}");
 }
 
 #[test]
@@ -401,7 +506,27 @@ fn the_crazyflie_robust_preset_tunes_and_validates() {
             + p["equal"].as_u64().unwrap();
         assert_eq!(n, 8);
     }
-    assert_eq!(r["stress"].as_object().unwrap().len(), 6);
+    // The Crazyflie-scale stress set, every contender flown on each case.
+    let stress = r["stress"].as_object().unwrap();
+    let cases: Vec<&str> = quadtune::ensemble::stress::CRAZYFLIE_STRESS_CASES
+        .iter()
+        .map(|c| c.name)
+        .collect();
+    let mut written: Vec<&str> = stress.keys().map(String::as_str).collect();
+    written.sort();
+    let mut expected = cases.clone();
+    expected.sort();
+    assert_eq!(written, expected);
+    assert!(stress
+        .values()
+        .all(|per| per.as_object().unwrap().len() == 3));
     assert_eq!(r["swarms"]["PSO-Crazyflie (robust)"]["scenarios"], 4);
-    assert!(out.join("data/ensemble.json").is_file());
+    // The pilot's penalties and the knock are the preset's and the
+    // airframe's, carried into config.toml and each drawn scenario.
+    let config = std::fs::read_to_string(out.join("config.toml")).unwrap();
+    assert!(config.contains("[cost.penalties]"), "{config}");
+    assert!(config.contains("[impulse]"), "{config}");
+    let ensemble = std::fs::read_to_string(out.join("data/ensemble.json")).unwrap();
+    assert!(ensemble.contains("\"hard knock (x3)\""));
+    assert!(ensemble.contains("\"impulse\""));
 }

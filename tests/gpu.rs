@@ -116,7 +116,8 @@ fn shader_structs_match_the_rust_structs() {
         initial, pid, weights, mode, anfis, initial_motion, drag_translational, air, noise_seed, noise, wind, noise_sigma,
         airframe, motor_model, every_pos, every_att, dt_pos, dt_att, command_per_newton, command_max, curve_a, curve_a2,
         curve_4f, curve_inv_2f, rotor_min, rotor_span, thrust_gain, lag_up, lag_down, thrust_square, pad_airframe, mix,
-        effect, rotor_hover, cascade, pad_cascade, firmware, firmware_limits, firmware_lpf, firmware_misc);
+        effect, rotor_hover, cascade, pad_cascade, firmware, firmware_limits, firmware_lpf, firmware_misc, noise_motion, impulse, overshoot, penalty,
+        impulse_on, penalties, pad_penalty);
     assert_eq!(wgsl_layout(&m, "FlightParams"), params);
     let state = rust_layout!(FlightState; rel_state, integ, filt, pref, itae, block, step, status, diverged_at, cost, hold, firmware, rotor);
     assert_eq!(wgsl_layout(&m, "FlightState"), state);
@@ -654,6 +655,9 @@ fn every_airframe_path_is_bit_identical() {
     };
     for name in ["crazyflie21", "x500", "iris"] {
         let mut cfg = Config::default().with_airframe(name).unwrap();
+        // The paper's cascade on every airframe (crazyflie21's own is the
+        // next test's); on crazyflie21 with its knock at 5 s.
+        cfg.controller.cascade = quadtune::config::Cascade::Paper;
         cfg.sim.horizon = 10.0;
         let (sc, gains) = swarm_batch(&cfg, 500);
         let batch = Batch::new(&sc, &gains);
@@ -687,19 +691,33 @@ fn every_airframe_path_is_bit_identical() {
 
 /// The Crazyflie cascade: random firmware gains of the `crazyflie` space,
 /// each particle its own, on the nominal Crazyflie and on drawn scenarios
-/// with every realism term (wind, drag, sensor noise, motor lag, mass,
-/// inertia, payload), on both shader paths.
+/// with every realism term (wind, drag, sensor noise on every channel the
+/// firmware measures, motor lag, mass, inertia, payload), with the knock
+/// and every cost penalty, on both shader paths.
 #[test]
 fn the_crazyflie_cascade_is_bit_identical() {
     use quadtune::backend::gpu::ShaderChoice;
     use quadtune::config::SpaceKind;
+    let pilot = |cfg: &mut Config| {
+        cfg.sim.horizon = 4.0;
+        cfg.impulse.at = 2.0;
+        cfg.cost.penalties = quadtune::config::Penalties {
+            overshoot: 2.0,
+            saturation: 1.0,
+            tilt: 3.0,
+            tilt_limit: 0.1,
+            ..Default::default()
+        };
+    };
     let mut nominal = Config::default().with_airframe("crazyflie21").unwrap();
-    nominal.sim.horizon = 4.0;
+    pilot(&mut nominal);
     let mut robust = Config::from_toml_str(quadtune::config::preset("robust").unwrap().1, "robust")
         .unwrap()
         .with_airframe("crazyflie21")
         .unwrap();
-    robust.sim.horizon = 4.0;
+    pilot(&mut robust);
+    let n = &mut robust.ensemble.noise_sigma;
+    (n.vx, n.vy, n.p, n.q, n.r) = (0.02, 0.02, 0.05, 0.05, 0.05);
     for path in [ShaderChoice::Auto, ShaderChoice::Wgsl] {
         let Some(mut g) = gpu(GpuOptions {
             shader: path,

@@ -79,10 +79,12 @@ class Problem:
         aggregate: Optional[str] = None,
         fis_dir: Union[None, str, "PathLike[str]"] = None,
         airframe: Optional[str] = None,
+        cascade: Optional[str] = None,
     ) -> None: ...
     @property
     def dim(self) -> int:
-        """Dimensions of the space (12, 12 or 172)."""
+        """Dimensions of the space (12, 12 or 172; the Crazyflie's 33 with
+        roll/pitch and x/y tied, 49 apart)."""
     @property
     def names(self) -> list[str]:
         """One name per coordinate, ``"<family>.<name>"``: "xy.ge", "xy.gd",
@@ -97,7 +99,8 @@ class Problem:
         """(dim,) upper bounds of the box."""
     @property
     def x0(self) -> npt.NDArray[np.float64]:
-        """(dim,) the paper's controller in this space."""
+        """(dim,) the paper's controller in this space (the firmware's
+        defaults in the ``crazyflie`` space)."""
     @property
     def inert(self) -> npt.NDArray[np.bool_]:
         """(dim,) True where the coordinate cannot change a flight (pid's
@@ -212,10 +215,13 @@ def tune(
     ensemble: Optional[int] = None,
     holdout: Optional[int] = None,
     airframe: Optional[str] = None,
+    cascade: Optional[str] = None,
 ) -> dict[str, Any]:
-    """The whole paper (``quadtune tune``) with the CLI's overrides; returns
-    results.json's contents. With ``out`` the CLI's whole output directory
-    is written (results.json byte-identical to the CLI's)."""
+    """The whole paper (``quadtune tune``) with the CLI's overrides, or a
+    firmware cascade's tune when the config (or ``airframe="crazyflie21"``,
+    or ``cascade``) flies one; returns results.json's contents. With ``out``
+    the CLI's whole output directory is written (results.json
+    byte-identical to the CLI's)."""
 
 def default_config() -> str:
     """The embedded defaults, commented (``quadtune config``)."""

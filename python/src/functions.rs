@@ -9,7 +9,9 @@ use numpy::{IntoPyArray, PyArray1};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use quadtune::engine::spec::{DeviceSpec, Overrides};
-use quadtune::engine::{self as engine, Controller, OptimizerKind, SpaceKind, TuneOverrides};
+use quadtune::engine::{
+    self as engine, Cascade, Controller, OptimizerKind, SpaceKind, TuneOverrides,
+};
 use std::path::PathBuf;
 
 /// The embedded defaults, commented: every key with its unit and source.
@@ -127,10 +129,11 @@ pub fn simulate<'py>(
     Ok(out)
 }
 
-/// The whole paper (`quadtune tune`): returns results.json's contents as a
-/// dict; writes the CLI's whole output into `out` when given.
+/// The whole paper (`quadtune tune`), or a firmware cascade's tune when the
+/// config flies one: returns results.json's contents as a dict; writes the
+/// CLI's whole output into `out` when given.
 #[pyfunction]
-#[pyo3(signature = (config=None, out=None, *, preset=None, device="auto", threads=None, adapter=None, log=false, particles=None, iterations=None, seed=None, optimizer=None, space=None, ensemble=None, holdout=None, airframe=None, _fan_out=None, _backend_name=None))]
+#[pyo3(signature = (config=None, out=None, *, preset=None, device="auto", threads=None, adapter=None, log=false, particles=None, iterations=None, seed=None, optimizer=None, space=None, ensemble=None, holdout=None, airframe=None, cascade=None, _fan_out=None, _backend_name=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn tune<'py>(
     py: Python<'py>,
@@ -149,6 +152,7 @@ pub fn tune<'py>(
     ensemble: Option<usize>,
     holdout: Option<usize>,
     airframe: Option<String>,
+    cascade: Option<Wrap<Cascade>>,
     _fan_out: Option<Py<PyAny>>,
     _backend_name: Option<String>,
 ) -> PyResult<Bound<'py, PyAny>> {
@@ -168,6 +172,7 @@ pub fn tune<'py>(
         guard(|| {
             let chosen = Overrides {
                 airframe,
+                cascade: cascade.map(|c| c.0),
                 ..Overrides::default()
             };
             let mut cfg = config::load(&source, &chosen)?;
@@ -186,6 +191,13 @@ pub fn tune<'py>(
                 out: out.as_deref(),
                 ..Default::default()
             };
+            // A firmware cascade is tuned in its own space (the paper's
+            // ANFIS steps do not apply); its results.json is its own.
+            if cfg.controller.cascade != Cascade::Paper {
+                let tuned =
+                    engine::tune::tune_firmware(&cfg, backend.as_mut(), &job, &mut observers)?;
+                return Ok(tuned.results.to_json()?);
+            }
             let tuned = engine::tune::tune(&cfg, backend.as_mut(), &job, &mut observers)?;
             Ok(tuned.results.to_json()?)
         })

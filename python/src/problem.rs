@@ -17,7 +17,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 use quadtune::engine::problem::{is_diverged, Flights};
 use quadtune::engine::spec::{DeviceSpec, Overrides, ProblemSpec, ScenarioSet};
-use quadtune::engine::{bad_input, Families, SpaceKind};
+use quadtune::engine::{bad_input, Cascade, Families, SpaceKind};
 use std::sync::{Mutex, MutexGuard};
 
 /// What never changes after construction: read without the lock.
@@ -118,7 +118,7 @@ fn closed() -> Failure {
 impl Problem {
     /// See `quadtune/__init__.pyi` for the documented signature.
     #[new]
-    #[pyo3(signature = (config=None, *, preset=None, space=Wrap(SpaceKind::Scaling), device="auto", threads=None, adapter=None, ensemble=None, holdout=None, scenarios="training", aggregate=None, fis_dir=None, airframe=None))]
+    #[pyo3(signature = (config=None, *, preset=None, space=Wrap(SpaceKind::Scaling), device="auto", threads=None, adapter=None, ensemble=None, holdout=None, scenarios="training", aggregate=None, fis_dir=None, airframe=None, cascade=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -134,6 +134,7 @@ impl Problem {
         aggregate: Option<String>,
         fis_dir: Option<std::path::PathBuf>,
         airframe: Option<String>,
+        cascade: Option<Wrap<Cascade>>,
     ) -> PyResult<Problem> {
         let source = config::source(config, preset)?;
         let overrides = Overrides {
@@ -141,6 +142,7 @@ impl Problem {
             holdout,
             aggregate,
             airframe,
+            cascade: cascade.map(|c| c.0),
         };
         let space = space.0;
         let set: ScenarioSet = scenarios.parse().map_err(Failure::from)?;

@@ -35,3 +35,27 @@ def test_cflib_reads_the_tuned_parameters_bit_for_bit(cli, tmp_path):
     script = (exp / "store_params.py").read_text()
     compile(script, "store_params.py", "exec")
     assert "store_params_from_file(\"crazyflie_params.yaml\")" in script
+
+
+def test_python_tunes_the_crazyflie_cascade_as_the_cli_does(cli, tmp_path):
+    """quadtune.tune on crazyflie21 tunes the firmware's own cascade (the
+    airframe's default), its results.json byte for byte the CLI's; a
+    Problem of the crazyflie space flies the firmware defaults at x0 with
+    the cost the tune records for them."""
+    import quadtune
+
+    cfg = '[sim]\nhorizon = 2.0\n[pso]\nparticles = 6\niterations = 2\n'
+    (tmp_path / "cf.toml").write_text(cfg)
+    out_cli, out_py = tmp_path / "cli", tmp_path / "py"
+    cli("tune", "--config", tmp_path / "cf.toml", "--airframe", "crazyflie21", "--out", out_cli, "--quiet", "--device", "cpu")
+    results = quadtune.tune(cfg, out_py, airframe="crazyflie21", device="cpu")
+    assert results["cascade"] == "crazyflie"
+    assert (out_py / "results.json").read_bytes() == (out_cli / "results.json").read_bytes()
+    with quadtune.Problem(cfg, space="crazyflie", airframe="crazyflie21", device="cpu") as p:
+        assert p.dim == 33
+        assert "pid_rate.roll_kp" in p.names
+        cost = p.evaluate(p.x0[None, :])
+        assert np.float32(cost[0]).tobytes() == np.float32(results["defaults_cost"]).tobytes()
+    # The paper's cascade on the Crazyflie, asked for by name.
+    with quadtune.Problem(cfg, space="pid", airframe="crazyflie21", cascade="paper", device="cpu") as p:
+        assert p.dim == 12

@@ -28,10 +28,14 @@ def test_simulate_gives_the_clis_flight(cli, tmp_path):
 
 
 def test_simulate_an_airframe_gives_the_clis_flight(cli, tmp_path):
-    cli("simulate", "--airframe", "crazyflie21", "--out", tmp_path)
+    # The paper's PID (its cascade) on the Crazyflie, the same from both.
+    cli("simulate", "--airframe", "crazyflie21", "--controller", "pid", "--out", tmp_path)
     m = json.loads((tmp_path / "metrics.json").read_text())
     s = quadtune.simulate(controller="pid", airframe="crazyflie21")
     assert np.float32(s["cost"]) == np.float32(m["cost"])
+    # Without a controller the airframe's own cascade flies: the firmware's.
+    own = quadtune.simulate(airframe="crazyflie21")
+    assert own["controller"] == "crazyflie" and own["cost"] != s["cost"]
     for ch, metrics in m["channels"].items():
         assert s["metrics"][ch] == metrics, ch
     # It is another vehicle: hovering at its 0.5 m, not the paper's flight.

@@ -123,6 +123,8 @@ pub fn prelude() -> String {
             ("CF_ATT_D", cf::ATT_D),
             ("CF_THRUST", cf::THRUST),
             ("CF_CONTROL", cf::CONTROL),
+            ("CF_OVERSHOOT", cf::OVERSHOOT),
+            ("CF_PENALTY_TIME", cf::PENALTY_TIME),
         ] {
             s += &u(name, v);
         }

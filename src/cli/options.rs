@@ -24,6 +24,11 @@ pub struct ConfigOpt {
     /// over the config (docs/design.md §19).
     #[arg(long, value_name = "NAME|FILE")]
     pub airframe: Option<String>,
+    /// The cascade that flies, over what the config and the airframe say
+    /// (crazyflie21 flies the Crazyflie's own): `paper` flies the paper's
+    /// cascade on any airframe, `crazyflie` the firmware's.
+    #[arg(long, value_name = "NAME")]
+    pub cascade: Option<crate::config::Cascade>,
 }
 
 /// The configurations shipped in the binary.
@@ -52,12 +57,17 @@ impl Preset {
 impl ConfigOpt {
     /// The embedded defaults, or the user's file merged over them (validated).
     pub fn load(&self) -> Result<Config> {
-        if let (None, Some(p)) = (&self.config, self.preset) {
-            return Config::preset(p.name(), self.airframe.as_deref()).map_err(bad_input);
-        }
-        let cfg = self.load_file()?;
-        match &self.airframe {
-            Some(a) => cfg.with_airframe(a).map_err(bad_input),
+        let cfg = if let (None, Some(p)) = (&self.config, self.preset) {
+            Config::preset(p.name(), self.airframe.as_deref()).map_err(bad_input)?
+        } else {
+            let cfg = self.load_file()?;
+            match &self.airframe {
+                Some(a) => cfg.with_airframe(a).map_err(bad_input)?,
+                None => cfg,
+            }
+        };
+        match self.cascade {
+            Some(c) => with_overrides(cfg, |cfg| cfg.controller.cascade = c),
             None => Ok(cfg),
         }
     }

@@ -17,10 +17,12 @@ use std::path::PathBuf;
 pub struct SimulateArgs {
     #[command(flatten)]
     pub config: ConfigOpt,
-    /// Controller on every channel. `pso-anfis-i`, `pso-pid` and `pso-anfis`
-    /// are tuned ones: they need `--from`.
-    #[arg(long, value_enum, default_value_t = Controller::Pid)]
-    pub controller: Controller,
+    /// Controller on every channel (default: the cascade's own, `pid` on
+    /// the paper's, `crazyflie` on the Crazyflie's). `pso-anfis-i`,
+    /// `pso-pid`, `pso-anfis` and `pso-crazyflie` are tuned ones: they need
+    /// `--from`. A controller flies its own cascade.
+    #[arg(long, value_enum)]
+    pub controller: Option<Controller>,
     /// Fly the controller a `tune` wrote into this directory (the same
     /// `--from` as `export`): its gains and ANFIS, checked against the
     /// directory's results; the flight is the directory's config.toml, or
@@ -92,7 +94,7 @@ pub fn run(a: SimulateArgs) -> Result<()> {
     let sim = simulate::simulate(
         &cfg,
         &simulate::Request {
-            controller: Some(a.controller),
+            controller: a.controller,
             from: a.from.as_deref(),
             robust: a.robust,
             fis_dir: a.fis_dir.as_deref(),

@@ -33,6 +33,7 @@ pub const SHIPPED: &[(&str, &str)] = &[
 pub const OVERLAY_SECTIONS: &[&str] = &[
     "airframe",
     "noise",
+    "impulse",
     "reference",
     "controller",
     "pid",

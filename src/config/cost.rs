@@ -100,6 +100,61 @@ pub struct CostConfig {
     pub weights: ChannelWeights,
     /// Aggregation over `tune.scenarios`.
     pub aggregate: Aggregate,
+    /// A pilot's penalties beside the ITAE (firmware cascades; default off).
+    #[serde(default, skip_serializing_if = "Penalties::is_off")]
+    pub penalties: Penalties,
+}
+
+/// `[cost.penalties]` (docs/design.md §20): what a pilot wants of a flight
+/// beside a small ITAE, added to it. Read by the firmware cascades (the
+/// saturation is their mixer's cap), refused on the paper's: its cost is
+/// eq. 23 alone. Each term only grows as a flight goes on, so pruning stays
+/// exact.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Penalties {
+    /// Weight per m (rad for ψ) of overshoot beyond the allowance, summed
+    /// over the axes with a step (default 0: off). An axis's overshoot is
+    /// its largest excursion past the new setpoint after its step.
+    pub overshoot: f64,
+    /// The allowance, a fraction of each axis's |step| (default 0.1).
+    pub overshoot_limit: f64,
+    /// Weight per second with the mixer saturated: the highest motor over
+    /// the top and capped, or one held at its floor (default 0: off).
+    pub saturation: f64,
+    /// Weight per second with |φ| or |θ| beyond `tilt_limit` (default 0: off).
+    pub tilt: f64,
+    /// The tilt a pilot allows, rad (default 0.349066 = 20°, the
+    /// Crazyflie's rLimit/pLimit: the tilt its position loop may command).
+    pub tilt_limit: f64,
+}
+
+impl Default for Penalties {
+    fn default() -> Penalties {
+        Penalties {
+            overshoot: 0.0,
+            overshoot_limit: 0.1,
+            saturation: 0.0,
+            tilt: 0.0,
+            tilt_limit: 20f64.to_radians(),
+        }
+    }
+}
+
+impl Penalties {
+    /// Every weight zero.
+    pub fn is_off(&self) -> bool {
+        self.overshoot == 0.0 && self.saturation == 0.0 && self.tilt == 0.0
+    }
+
+    fn validate(&self) -> Result<()> {
+        let p = self;
+        non_negative("cost.penalties.overshoot", p.overshoot)?;
+        non_negative("cost.penalties.overshoot_limit", p.overshoot_limit)?;
+        non_negative("cost.penalties.saturation", p.saturation)?;
+        non_negative("cost.penalties.tilt", p.tilt)?;
+        non_negative("cost.penalties.tilt_limit", p.tilt_limit)
+    }
 }
 
 impl CostConfig {
@@ -112,6 +167,6 @@ impl CostConfig {
         if w.as_array().iter().all(|v| *v == 0.0) {
             bail!("cost.weights: at least one weight must be positive");
         }
-        Ok(())
+        self.penalties.validate()
     }
 }

@@ -53,14 +53,129 @@ pub struct NoiseSigma {
     pub psi: f64,
     /// Vertical rate ż, m/s (the z loop's D signal).
     pub vz: f64,
+    /// Horizontal velocity vx, vy (m/s, earth frame) and the gyro's body
+    /// rates p, q, r (rad/s): measured by the firmware cascades only (the
+    /// paper's cascade reads neither). Default 0, and then not written.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub vx: f64,
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub vy: f64,
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub p: f64,
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub q: f64,
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub r: f64,
 }
 
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
+}
+
+/// The names of [`NoiseSigma::motion`]'s channels.
+pub const MOTION_CHANNELS: [&str; 5] = ["vx", "vy", "p", "q", "r"];
+
 impl NoiseSigma {
+    /// No noise on any channel.
+    pub const ZERO: NoiseSigma = NoiseSigma {
+        x: 0.0,
+        y: 0.0,
+        z: 0.0,
+        phi: 0.0,
+        theta: 0.0,
+        psi: 0.0,
+        vz: 0.0,
+        vx: 0.0,
+        vy: 0.0,
+        p: 0.0,
+        q: 0.0,
+        r: 0.0,
+    };
+
     /// In `kernel::noise::NOISE_CHANNELS` order.
     pub fn as_array(&self) -> [f64; 7] {
         [
             self.x, self.y, self.z, self.phi, self.theta, self.psi, self.vz,
         ]
+    }
+
+    /// vx, vy, p, q, r ([`MOTION_CHANNELS`]): what only a firmware cascade
+    /// measures.
+    pub fn motion(&self) -> [f64; 5] {
+        [self.vx, self.vy, self.p, self.q, self.r]
+    }
+
+    /// Every channel scaled by `f`.
+    pub fn scaled(&self, f: f64) -> NoiseSigma {
+        NoiseSigma {
+            x: f * self.x,
+            y: f * self.y,
+            z: f * self.z,
+            phi: f * self.phi,
+            theta: f * self.theta,
+            psi: f * self.psi,
+            vz: f * self.vz,
+            vx: f * self.vx,
+            vy: f * self.vy,
+            p: f * self.p,
+            q: f * self.q,
+            r: f * self.r,
+        }
+    }
+
+    /// σ ≥ 0 on every channel, named under `section`.
+    pub(super) fn validate(&self, section: &str) -> Result<()> {
+        let names = crate::channels::SENSED.iter().chain(MOTION_CHANNELS.iter());
+        let values = self.as_array().into_iter().chain(self.motion());
+        for (name, v) in names.zip(values) {
+            non_negative(&format!("{section}.{name}"), v)?;
+        }
+        Ok(())
+    }
+}
+
+/// `[impulse]`: a rate disturbance (docs/design.md §20) — a torque τ (N·m,
+/// body x, y, z) held from `at` for `length` seconds, as a knock or a
+/// bump against a frame would give. Default none.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ImpulseConfig {
+    /// τ, N·m, body frame (default 0: none).
+    pub torque: [f64; 3],
+    /// Its start, s (default 5).
+    pub at: f64,
+    /// How long it acts, s (default 0.01; the angular impulse is τ·length).
+    pub length: f64,
+}
+
+impl Default for ImpulseConfig {
+    fn default() -> ImpulseConfig {
+        ImpulseConfig {
+            torque: [0.0; 3],
+            at: 5.0,
+            length: 0.01,
+        }
+    }
+}
+
+impl ImpulseConfig {
+    /// Whether any torque acts.
+    pub fn is_on(&self) -> bool {
+        self.torque != [0.0; 3]
+    }
+
+    /// Not written into a config when it is the default (none).
+    pub fn is_default(&self) -> bool {
+        *self == ImpulseConfig::default()
+    }
+
+    /// Finite torques, a start, a positive length.
+    pub(super) fn validate(&self) -> Result<()> {
+        for (i, v) in self.torque.iter().enumerate() {
+            finite(&format!("impulse.torque[{i}]"), *v)?;
+        }
+        finite("impulse.at", self.at)?;
+        positive("impulse.length", self.length)
     }
 }
 
@@ -137,9 +252,7 @@ impl WindConfig {
 impl NoiseConfig {
     /// σ ≥ 0 per channel; a seed the kernel's 32-bit hash takes.
     pub(super) fn validate(&self) -> Result<()> {
-        for (name, v) in crate::channels::SENSED.iter().zip(self.sigma.as_array()) {
-            non_negative(&format!("noise.sigma.{name}"), v)?;
-        }
+        self.sigma.validate("noise.sigma")?;
         if self.seed > u32::MAX as u64 {
             bail!(
                 "noise.seed is {}; at most {} (the kernel hashes 32 bits)",

@@ -229,12 +229,7 @@ impl EnsembleConfig {
                 self.unfiltered
             );
         }
-        for (name, v) in crate::channels::SENSED
-            .iter()
-            .zip(self.noise_sigma.as_array())
-        {
-            non_negative(&format!("ensemble.noise_sigma.{name}"), v)?;
-        }
+        self.noise_sigma.validate("ensemble.noise_sigma")?;
         if self.seed > i64::MAX as u64 {
             bail!("ensemble.seed is {}; at most 2^63 − 1", self.seed);
         }

@@ -36,9 +36,9 @@ pub use controller::{
     AnfisConfig, Cascade, ControllerConfig, FamilyGains, PidConfig, PidGains, ScalingConfig,
     TrainTarget,
 };
-pub use cost::{Aggregate, ChannelWeights, CostConfig};
+pub use cost::{Aggregate, ChannelWeights, CostConfig, Penalties};
 pub use crazyflie::CrazyflieConfig;
-pub use disturbance::{NoiseConfig, NoiseSigma, WindAxis, WindConfig, WindSine};
+pub use disturbance::{ImpulseConfig, NoiseConfig, NoiseSigma, WindAxis, WindConfig, WindSine};
 pub use ensemble::EnsembleConfig;
 pub use flight::{AxisReference, EnvelopeConfig, PayloadConfig, ReferenceConfig, SimConfig};
 use merge::{conform, merge, one_line, toml_error};
@@ -72,6 +72,9 @@ pub struct Config {
     pub wind: WindConfig,
     /// Sensor noise the controller sees (default none).
     pub noise: NoiseConfig,
+    /// A rate disturbance: a torque held for a moment (default none).
+    #[serde(default, skip_serializing_if = "ImpulseConfig::is_default")]
+    pub impulse: ImpulseConfig,
     /// Integration step and horizon.
     pub sim: SimConfig,
     /// The unknown payload of the paper's Fig. 12 (none by default).
@@ -315,6 +318,10 @@ impl Config {
         }
         self.wind.validate()?;
         self.noise.validate()?;
+        self.impulse.validate()?;
+        if self.controller.cascade == Cascade::Paper && !self.cost.penalties.is_off() {
+            bail!("cost.penalties are read by the firmware cascades (their mixers saturate); the paper cascade's cost is eq. 23's ITAE: set them to 0 or [controller] cascade = \"crazyflie\"");
+        }
         self.payload.validate()?;
         self.reference.validate(self.envelope.max_tilt())?;
         self.pid.validate(dt)?;

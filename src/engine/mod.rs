@@ -32,7 +32,7 @@ pub use crate::backend::bench::bench_swarm;
 pub use crate::backend::gpu::adapters;
 pub use crate::backend::{Backend, FlightResult};
 pub use crate::channels::{REFERENCE_AXES, SCALING_GAINS};
-pub use crate::config::{Aggregate, Config, OptimizerKind, SpaceKind, DEFAULT_TOML};
+pub use crate::config::{Aggregate, Cascade, Config, OptimizerKind, SpaceKind, DEFAULT_TOML};
 pub use crate::controllers::{Controller, Families};
 pub use crate::error::{bad, bad_input, BadInput};
 pub use crate::kernel::flight::Status;

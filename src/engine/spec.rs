@@ -39,6 +39,9 @@ pub struct Overrides {
     pub aggregate: Option<String>,
     /// `--airframe NAME|FILE`: a vehicle laid over the config.
     pub airframe: Option<String>,
+    /// `--cascade NAME`: the cascade that flies, over the config's and the
+    /// airframe's.
+    pub cascade: Option<crate::config::Cascade>,
 }
 
 /// The validated configuration of `source` with `overrides` applied. Its
@@ -57,6 +60,9 @@ pub fn load_config(source: &ConfigSource, overrides: &Overrides) -> Result<Confi
         matches!(source, ConfigSource::Preset(_)),
     ) {
         cfg = cfg.with_airframe(a)?;
+    }
+    if let Some(c) = overrides.cascade {
+        cfg.controller.cascade = c;
     }
     if let Some(n) = overrides.ensemble {
         cfg.ensemble.training = n;

@@ -14,7 +14,9 @@
 pub mod sample;
 pub mod stress;
 
-use crate::config::{Config, NoiseConfig, PayloadConfig, ReferenceConfig, TruthConfig, WindConfig};
+use crate::config::{
+    Config, ImpulseConfig, NoiseConfig, PayloadConfig, ReferenceConfig, TruthConfig, WindConfig,
+};
 use crate::error::bad;
 use anyhow::{Context, Result};
 use serde::{Deserialize, Serialize};
@@ -65,6 +67,9 @@ pub struct Scenario {
     pub noise: NoiseConfig,
     pub payload: PayloadConfig,
     pub reference: ReferenceConfig,
+    /// The knock, where there is one (not written when none).
+    #[serde(default, skip_serializing_if = "ImpulseConfig::is_default")]
+    pub impulse: ImpulseConfig,
     /// A pool scenario: which robust swarm mined it, before which iteration.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub mined: Vec<MinedBy>,
@@ -93,6 +98,7 @@ impl Scenario {
             noise: cfg.noise.clone(),
             payload: cfg.payload.clone(),
             reference: cfg.reference.clone(),
+            impulse: cfg.impulse.clone(),
             mined: Vec::new(),
         }
     }
@@ -108,6 +114,7 @@ impl Scenario {
         c.noise = self.noise.clone();
         c.payload = self.payload.clone();
         c.reference = self.reference.clone();
+        c.impulse = self.impulse.clone();
         c.validate()
             .with_context(|| format!("scenario {}", self.name))?;
         Ok(c)

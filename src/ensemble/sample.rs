@@ -83,14 +83,7 @@ pub fn draw(cfg: &Config, split: Split, k: usize) -> Scenario {
     s.wind.gust_start = d.range(e.gust_start);
 
     let noise = d.range(e.noise);
-    let base = e.noise_sigma;
-    s.noise.sigma.x = noise * base.x;
-    s.noise.sigma.y = noise * base.y;
-    s.noise.sigma.z = noise * base.z;
-    s.noise.sigma.phi = noise * base.phi;
-    s.noise.sigma.theta = noise * base.theta;
-    s.noise.sigma.psi = noise * base.psi;
-    s.noise.sigma.vz = noise * base.vz;
+    s.noise.sigma = e.noise_sigma.scaled(noise);
     s.noise.seed = d.0.next_u32() as u64;
 
     let r = &mut s.reference;

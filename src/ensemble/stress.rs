@@ -3,7 +3,7 @@
 //! default), flown by every controller after tuning.
 
 use super::{Scenario, Split};
-use crate::config::{Config, NoiseSigma};
+use crate::config::{Cascade, Config, NoiseSigma};
 
 /// c_d the gust case flies with when the config has no translational drag,
 /// N·s/m (a small quadrotor's order of magnitude; without drag wind does nothing).
@@ -21,6 +21,7 @@ pub const STRESS_NOISE: NoiseSigma = NoiseSigma {
     theta: 0.002,
     psi: 0.002,
     vz: 0.02,
+    ..NoiseSigma::ZERO
 };
 
 /// One stress case: its name (results.json `stress` key) and its change;
@@ -92,9 +93,98 @@ pub const STRESS_CASES: [StressCase; 6] = [
     },
 ];
 
+/// c_d of the Crazyflie's gust case when its config has no drag, N·s/m:
+/// the top of the crazyflie-robust preset's draw (c_d/m 0.34 /s at 29 g).
+pub const CRAZYFLIE_GUST_DRAG: f64 = 0.01;
+
+/// Sensor noise of the Crazyflie's noise case: twice the crazyflie-robust
+/// preset's deck-scale σ (a flow deck's order), on every channel the
+/// firmware measures.
+pub const CRAZYFLIE_STRESS_NOISE: NoiseSigma = NoiseSigma {
+    x: 0.004,
+    y: 0.004,
+    z: 0.004,
+    phi: 0.004,
+    theta: 0.004,
+    psi: 0.01,
+    vz: 0.02,
+    vx: 0.02,
+    vy: 0.02,
+    p: 0.02,
+    q: 0.02,
+    r: 0.02,
+};
+
+/// The stress set at the Crazyflie's scale (a 29 g vehicle indoors, a
+/// 10 s flight of half-metre steps), flown when the Crazyflie's cascade
+/// is: each is harder than anything the crazyflie-robust preset draws.
+pub const CRAZYFLIE_STRESS_CASES: [StressCase; 6] = [
+    StressCase {
+        name: "1 m steps",
+        change: |s| steps(s, 1.0),
+        on_airframe: None,
+    },
+    StressCase {
+        name: "1.5 m/s gust",
+        change: |s| {
+            if s.drag_coeff_translational == 0.0 {
+                s.drag_coeff_translational = CRAZYFLIE_GUST_DRAG;
+            }
+            s.wind.gust_amplitude = 1.5;
+            s.wind.gust_direction = [1.0, 1.0, 0.0];
+            s.wind.gust_start = 4.0;
+            s.wind.gust_length = 1.0;
+        },
+        on_airframe: None,
+    },
+    StressCase {
+        name: "+40 % mass",
+        change: |s| s.truth.mass_scale *= 1.4,
+        on_airframe: None,
+    },
+    StressCase {
+        name: "worn propellers (thrust x0.8)",
+        change: |s| s.truth.thrust_coeff_scale *= 0.8,
+        on_airframe: None,
+    },
+    StressCase {
+        name: "hard knock (x3)",
+        change: |s| {
+            if s.impulse.is_on() {
+                s.impulse.torque = s.impulse.torque.map(|t| 3.0 * t);
+            } else {
+                s.impulse.torque = [9.0e-3, 9.0e-3, 0.0];
+            }
+        },
+        on_airframe: None,
+    },
+    StressCase {
+        name: "deck noise x2",
+        change: |s| s.noise.sigma = CRAZYFLIE_STRESS_NOISE,
+        on_airframe: None,
+    },
+];
+
+/// The cases `cfg` is stressed with: the Crazyflie's when its cascade
+/// flies, else the paper's (with their airframe variants).
+pub fn stress_cases(cfg: &Config) -> &'static [StressCase] {
+    match cfg.controller.cascade {
+        Cascade::Crazyflie => &CRAZYFLIE_STRESS_CASES,
+        Cascade::Paper => &STRESS_CASES,
+    }
+}
+
+/// Every name a stress case may have in results.json, in report order.
+pub fn stress_names() -> impl Iterator<Item = &'static str> {
+    STRESS_CASES
+        .iter()
+        .chain(CRAZYFLIE_STRESS_CASES.iter())
+        .flat_map(|c| c.names())
+}
+
 /// The stress scenarios over `cfg`'s own.
 pub fn stress_set(cfg: &Config) -> Vec<Scenario> {
-    STRESS_CASES
+    stress_cases(cfg)
         .iter()
         .map(|case| {
             let (name, change) = match (cfg.airframe.is_some(), case.on_airframe) {

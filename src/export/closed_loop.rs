@@ -7,7 +7,7 @@
 use super::onboard::Command;
 use crate::config::Config;
 use crate::kernel::noise::irwin_hall;
-use crate::model::cascade_f64::{initial_state64, reference64, wind64, Plants64};
+use crate::model::cascade_f64::{impulse64, initial_state64, reference64, wind64, Plants64};
 use anyhow::Result;
 use nalgebra::Vector4;
 
@@ -68,10 +68,16 @@ pub fn fly(cfg: &Config, controller: &mut Step) -> Result<LoopFlight> {
         let plant = plants.at(cfg, t);
         let wind = wind64(&cfg.wind, t);
         let w_cmd = Vector4::from(out.omega.map(|w| w as f64));
+        let kick = impulse64(cfg, t);
         if plant.motor_tau > 0.0 {
-            (s, rotor) = plant.rk4_lag(&s, &rotor, &w_cmd, &wind, dt);
+            (s, rotor) = plant.rk4_lag(&s, &rotor, &w_cmd, &wind, &kick, dt);
         } else {
-            s = plant.rk4(&s, &(plant.ma * w_cmd.component_mul(&w_cmd)), &wind, dt);
+            s = plant.rk4(
+                &s,
+                &(plant.ma * w_cmd.component_mul(&w_cmd) + kick),
+                &wind,
+                dt,
+            );
         }
         for (i, at) in [0, 1, 2, 5].into_iter().enumerate() {
             itae[i] += t * dt * (raw[i] - a[at]).abs();

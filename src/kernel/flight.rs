@@ -132,7 +132,7 @@ pub fn advance_lanes_with<L: Lane, O: StepObserver, P: ControlSource<L>>(
                 prune_check(fp, st);
             }
         }
-    } else if fp.air != 0 || fp.noise != 0 || fp.inv_motor_tau != 0.0 {
+    } else if fp.air != 0 || fp.noise != 0 || fp.inv_motor_tau != 0.0 || fp.impulse_on != 0 {
         while st.flying.any() && st.step < end {
             step::<L, O, P, true, false, false>(fp, ctl, g, st, obs);
             if prune {
@@ -160,10 +160,61 @@ fn weighted_itae<L: Lane>(fp: &FlightParams, st: &FlightLanes<L>) -> L {
     let w = &fp.weights;
     let itae = |ch: usize| st.itae[ch] + st.block[ch];
     let wc = |ch: usize| c::<L>(w[ch]);
-    o(o(
+    let cost = o(o(
         o(o(o(wc(0) * itae(0) + wc(1) * itae(1)) + wc(2) * itae(2)) + wc(3) * itae(3))
             + wc(4) * itae(4),
-    ) + wc(5) * itae(5))
+    ) + wc(5) * itae(5));
+    if fp.penalties != 0 {
+        o(cost + penalty(fp, st))
+    } else {
+        cost
+    }
+}
+
+/// The cost penalties so far (`[cost.penalties]`, a firmware cascade's):
+/// the overshoot weight times each stepped axis's overshoot past its
+/// allowance, plus the weighted time saturated or over-tilted. Each term
+/// only grows over a flight, so the running cost still never decreases.
+#[inline(always)]
+fn penalty<L: Lane>(fp: &FlightParams, st: &FlightLanes<L>) -> L {
+    let mut over = c::<L>(0.0);
+    for i in 0..4 {
+        let [sign, allow, _, _] = fp.overshoot[i];
+        if sign != 0.0 {
+            over = over + (st.firmware[crazyflie::OVERSHOOT + i] - c(allow)).max(c(0.0));
+        }
+    }
+    o(o(over * c(fp.penalty[0])) + st.firmware[crazyflie::PENALTY_TIME])
+}
+
+/// One step's part of the penalties, in the lanes still flying: each
+/// stepped axis's largest excursion past its new setpoint (from its step
+/// on), and the weights·dt of a saturated mixer and of |φ| or |θ| over the
+/// tilt limit (the step's start state, as the ITAE's left rule has it).
+#[inline(always)]
+fn penalize<L: Lane>(
+    fp: &FlightParams,
+    st: &mut FlightLanes<L>,
+    t: f32,
+    saturated: L::M,
+    state: &[L; 12],
+    psi_rel: L,
+) {
+    let live = st.flying;
+    let errs = [state[0], state[1], state[2], psi_rel];
+    for (i, e) in errs.iter().enumerate() {
+        let [sign, _, at, _] = fp.overshoot[i];
+        if sign != 0.0 && t >= at {
+            let slot = crazyflie::OVERSHOOT + i;
+            let peak = st.firmware[slot].max(c::<L>(sign) * *e);
+            st.firmware[slot] = select(st.firmware[slot], peak, live);
+        }
+    }
+    let [_, w_sat, w_tilt, limit] = fp.penalty;
+    let tilted = c::<L>(limit).lt(state[3].abs().max(state[4].abs()));
+    let add = select(c::<L>(0.0), c(w_sat), saturated) + select(c::<L>(0.0), c(w_tilt), tilted);
+    let slot = crazyflie::PENALTY_TIME;
+    st.firmware[slot] = select(st.firmware[slot], st.firmware[slot] + add, live);
 }
 
 /// Every [`PRUNE_EVERY`] steps before the horizon: the flying lanes whose
@@ -341,15 +392,21 @@ fn drive<L: Lane, const REALISM: bool, const AIRFRAME: bool>(
     };
     let pay = t >= fp.t_payload;
     let inv_m_now = select(fp.inv_m, fp.inv_m_pay, pay);
-    let air = if REALISM && fp.air != 0 {
+    let mut air = if REALISM && fp.air != 0 {
         Air {
             on: true,
             wind: [wind(fp, 0, t), wind(fp, 1, t), wind(fp, 2, t)],
             cd_over_m: o(fp.drag_translational * inv_m_now),
+            ..Air::NONE
         }
     } else {
         Air::NONE
     };
+    let [tx, ty, tz, from, until, ..] = fp.impulse;
+    if REALISM && fp.impulse_on != 0 && t >= from && t < until {
+        air.kick = true;
+        air.torque = [tx, ty, tz];
+    }
     Drive {
         omega_sq,
         lag,
@@ -485,6 +542,9 @@ fn accumulate<L: Lane, const AIRFRAME: bool>(
 ) {
     if let Some(tick) = tick {
         crazyflie::update(st, tick);
+        if fp.penalties != 0 {
+            penalize(fp, st, t, tick.saturated, state, psi_rel);
+        }
     } else if AIRFRAME {
         paper::update_rated(fp, st, cmd, k);
     } else {

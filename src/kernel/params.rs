@@ -219,6 +219,25 @@ crate::kernel::wgsl::wgsl_struct! {
         /// rLimit, pLimit (degrees), and the PIDs' 1/dt of the position and
         /// attitude loops, 1/s.
         pub firmware_misc: [f32; 4],
+        /// σ of what only a firmware cascade measures (`NoiseSigma::motion`):
+        /// vx, vy (m/s), p, q, r (rad/s), 3 pads; read when `noise` is 1.
+        pub noise_motion: [f32; 8],
+        /// The rate disturbance (`[impulse]`): τx, τy, τz (N·m, body), its
+        /// start and end (s), 3 pads; read when `impulse_on` is 1.
+        pub impulse: [f32; 8],
+        /// The cost penalties (`[cost.penalties]`), per reference axis x,
+        /// y, z, ψ: the sign of its step (−1, 0 or 1; 0: no overshoot to
+        /// count), its allowance overshoot_limit·|step| (m or rad), the
+        /// step's time (s), pad.
+        pub overshoot: [[f32; 4]; 4],
+        /// The overshoot weight (per m or rad), the saturation and tilt
+        /// weights times dt (per step), the tilt limit (rad).
+        pub penalty: [f32; 4],
+        /// 1 when an impulse torque acts, else 0.
+        pub impulse_on: u32,
+        /// 1 when any penalty weight is non-zero, else 0 (a firmware cascade).
+        pub penalties: u32,
+        pub pad_penalty: [u32; 2],
     }
 }
 
@@ -253,6 +272,11 @@ const _: () = assert!(
             + 52
             + 48
             + 24
+            + 4
+            + 8
+            + 8
+            + 16
+            + 4
             + 4)
 );
 
@@ -402,7 +426,13 @@ impl FlightParams {
             drag_translational: p.drag_coeff_translational as f32,
             air: (p.drag_coeff_translational != 0.0 || !cfg.wind.is_calm()) as u32,
             noise_seed: cfg.noise.seed as u32,
-            noise: cfg.noise.sigma.as_array().iter().any(|s| *s != 0.0) as u32,
+            noise: cfg
+                .noise
+                .sigma
+                .as_array()
+                .iter()
+                .chain(cfg.noise.sigma.motion().iter())
+                .any(|s| *s != 0.0) as u32,
             wind: wind_rows(&cfg.wind),
             noise_sigma: {
                 let mut s = [0.0f32; 8];
@@ -424,6 +454,52 @@ impl FlightParams {
             .map(|v| v as f32),
             ..FlightParams::zeroed()
         }
+        .with_disturbances(cfg)
+    }
+
+    /// The impulse, the firmware-measured noise and the cost penalties
+    /// (each all zeros when off, as the paper's flights have them).
+    fn with_disturbances(mut self, cfg: &Config) -> FlightParams {
+        let f = |x: f64| x as f32;
+        for (d, v) in self.noise_motion.iter_mut().zip(cfg.noise.sigma.motion()) {
+            *d = f(v);
+        }
+        let imp = &cfg.impulse;
+        if imp.is_on() {
+            self.impulse_on = 1;
+            self.impulse = [
+                f(imp.torque[0]),
+                f(imp.torque[1]),
+                f(imp.torque[2]),
+                f(imp.at),
+                f(imp.at + imp.length),
+                0.0,
+                0.0,
+                0.0,
+            ];
+        }
+        let p = &cfg.cost.penalties;
+        if !p.is_off() {
+            self.penalties = 1;
+            for (row, a) in self.overshoot.iter_mut().zip(cfg.reference.axes()) {
+                let sign = if a.step > 0.0 {
+                    1.0
+                } else if a.step < 0.0 {
+                    -1.0
+                } else {
+                    0.0
+                };
+                *row = [sign, f(p.overshoot_limit * a.step.abs()), f(a.step_at), 0.0];
+            }
+            let dt = cfg.sim.dt;
+            self.penalty = [
+                f(p.overshoot),
+                f(p.saturation * dt),
+                f(p.tilt * dt),
+                f(p.tilt_limit),
+            ];
+        }
+        self
     }
 
     /// The airframe path: the scenario's flight as on the paper's path,

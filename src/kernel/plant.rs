@@ -7,22 +7,27 @@ use super::lane::c;
 use super::lane::{each, each_of, Lane};
 use super::params::{FlightParams, WIND_GUST, WIND_GUST_TIMING, WIND_MEAN, WIND_SINES};
 
-/// The air a step flies through, held over the step like the control: the
-/// wind w (m/s, earth frame) and c_d/m (1/s). `on` is false for the
+/// What acts on the body from outside over a step, held like the control:
+/// the wind w (m/s, earth frame) and c_d/m (1/s) when `on`, and the
+/// impulse's torque τ (N·m, body) when `kick`. Both are false for the
 /// paper's drag-free plant, whose lines are then exactly today's.
 #[derive(Debug, Clone, Copy)]
 pub struct Air {
     pub on: bool,
     pub wind: [f32; 3],
     pub cd_over_m: f32,
+    pub kick: bool,
+    pub torque: [f32; 3],
 }
 
 impl Air {
-    /// No drag, no wind.
+    /// No drag, no wind, no impulse.
     pub const NONE: Air = Air {
         on: false,
         wind: [0.0; 3],
         cd_over_m: 0.0,
+        kick: false,
+        torque: [0.0; 3],
     };
 }
 
@@ -42,7 +47,8 @@ pub fn wind(fp: &FlightParams, i: usize, t: f32) -> f32 {
 }
 
 /// Right-hand side of eq. (15) with the input u = (T, τφ, τθ, τψ) and the
-/// air held; with `air.on`, the drag c_d/m·(w − v) joins each v̇.
+/// air held; with `air.on`, the drag c_d/m·(w − v) joins each v̇; with
+/// `air.kick`, the impulse's τ/J each body rate's.
 #[inline(always)]
 pub(crate) fn deriv<L: Lane>(
     fp: &FlightParams,
@@ -83,6 +89,11 @@ pub(crate) fn deriv<L: Lane>(
         d[6] = o(d[6] + o(cd * o(c::<L>(air.wind[0]) - vx)));
         d[7] = o(d[7] + o(cd * o(c::<L>(air.wind[1]) - vy)));
         d[8] = o(d[8] + o(cd * o(c::<L>(air.wind[2]) - vz)));
+    }
+    if air.kick {
+        for i in 0..3 {
+            d[9 + i] = o(d[9 + i] + o(c::<L>(air.torque[i]) * inv_j[i]));
+        }
     }
     d
 }

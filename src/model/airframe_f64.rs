@@ -5,7 +5,7 @@
 //! own rate holding its output. Written from the config's [`Vehicle`], not
 //! from the kernel's lines.
 
-use super::cascade_f64::{add_itae, initial_state64, reference64, wind64, Flight64};
+use super::cascade_f64::{add_itae, impulse64, initial_state64, reference64, wind64, Flight64};
 use super::plant_f64::Plant64;
 use crate::config::{Config, MotorModel, Vehicle};
 use nalgebra::{Matrix3, Matrix4, Vector3, Vector4};
@@ -103,7 +103,7 @@ impl Airframe64 {
         };
         body.rk4(
             s,
-            &self.motors.applied(rotor),
+            &(self.motors.applied(rotor) + impulse64(cfg, t)),
             &wind64(&cfg.wind, t),
             cfg.sim.dt,
         )

@@ -21,6 +21,17 @@ pub fn reference_rate64(r: &AxisReference, t: f64) -> f64 {
     ramp + r.amplitude * r.omega * (r.omega * t + r.phase).cos()
 }
 
+/// The impulse's torque at time t as a U = (0, τx, τy, τz) to add (zero
+/// outside its window; see `config::ImpulseConfig`).
+pub fn impulse64(cfg: &Config, t: f64) -> Vector4<f64> {
+    let i = &cfg.impulse;
+    if i.is_on() && t >= i.at && t < i.at + i.length {
+        Vector4::new(0.0, i.torque[0], i.torque[1], i.torque[2])
+    } else {
+        Vector4::zeros()
+    }
+}
+
 /// w(t), m/s, earth frame: the mean, the 1−cos gust along its (normalised)
 /// direction, and the sinusoidal components (see `config::WindConfig`).
 pub fn wind64(w: &WindConfig, t: f64) -> Vector3<f64> {
@@ -183,9 +194,9 @@ pub fn fly_pid64_with_noise(cfg: &Config, noise: &dyn Fn(u32, usize) -> f64) -> 
         let wind = wind64(&cfg.wind, t);
         if plant.motor_tau > 0.0 {
             let w_cmd = plant.commanded_omega_sq(&u).map(f64::sqrt);
-            (s, rotor) = plant.rk4_lag(&s, &rotor, &w_cmd, &wind, dt);
+            (s, rotor) = plant.rk4_lag(&s, &rotor, &w_cmd, &wind, &impulse64(cfg, t), dt);
         } else {
-            let u = plant.actuate(&u);
+            let u = plant.actuate(&u) + impulse64(cfg, t);
             s = plant.rk4(&s, &u, &wind, dt);
         }
         for c in 0..6 {

@@ -166,17 +166,19 @@ impl Plant64 {
 
     /// With motor lag: the rigid body under the thrust and torques of the
     /// rotor speeds `w` (U = Ma·(ω₁², …, ω₄²)) and the rotors' first-order
-    /// response ẇ = (w_cmd − w)/τ_m, one RK4 step of length h.
+    /// response ẇ = (w_cmd − w)/τ_m, one RK4 step of length h; `kick` is
+    /// added to U (the impulse's torque, [`super::cascade_f64::impulse64`]).
     pub fn rk4_lag(
         &self,
         s: &State64,
         w: &Vector4<f64>,
         w_cmd: &Vector4<f64>,
         wind: &Vector3<f64>,
+        kick: &Vector4<f64>,
         h: f64,
     ) -> (State64, Vector4<f64>) {
         let f = |s: &State64, w: &Vector4<f64>| {
-            let u = self.ma * w.component_mul(w);
+            let u = self.ma * w.component_mul(w) + kick;
             (self.derivative(s, &u, wind), (w_cmd - w) / self.motor_tau)
         };
         let (k1, r1) = f(s, w);

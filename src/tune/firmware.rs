@@ -166,6 +166,11 @@ pub struct FirmwareResults {
 }
 
 impl FirmwareResults {
+    /// The results.json text.
+    pub fn to_json(&self) -> Result<String> {
+        canonical_json(self)
+    }
+
     pub fn new(cfg: &Config, run: &FirmwareRun) -> Result<FirmwareResults> {
         let fp = crate::controllers::flight_params(
             cfg,
@@ -281,10 +286,7 @@ pub fn write(
     start: Instant,
 ) -> Result<(FirmwareResults, FirmwareRunInfo)> {
     let results = FirmwareResults::new(cfg, run)?;
-    write_atomic(
-        &dir.join("results.json"),
-        canonical_json(&results)?.as_bytes(),
-    )?;
+    write_atomic(&dir.join("results.json"), results.to_json()?.as_bytes())?;
     // The effective config: what `export --from` and `simulate --from` fly.
     write_atomic(&dir.join("config.toml"), cfg.to_toml().as_bytes())?;
     if let Some(e) = &run.ensemble {

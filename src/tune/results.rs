@@ -436,10 +436,7 @@ fn robust_markdown(results: &Results) -> String {
             names.join(" | "),
             "---|".repeat(names.len())
         );
-        for case in crate::ensemble::stress::STRESS_CASES
-            .iter()
-            .flat_map(|c| c.names())
-        {
+        for case in crate::ensemble::stress::stress_names() {
             if let Some(per) = st.get(case) {
                 let cells: Vec<String> = names
                     .iter()

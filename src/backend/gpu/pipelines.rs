@@ -32,8 +32,11 @@ pub(super) fn terms(batch: &Batch) -> usize {
         PRUNE
     };
     batch.scenarios.iter().fold(own, |t, p| {
-        t | if p.air != 0 { AIR } else { 0 }
-            | if p.noise != 0 { NOISE } else { 0 }
+        t | if p.air != 0 || p.impulse_on != 0 {
+            AIR
+        } else {
+            0
+        } | if p.noise != 0 { NOISE } else { 0 }
             | if p.inv_motor_tau != 0.0 { LAG } else { 0 }
             | if p.airframe != 0 { AIRFRAME } else { 0 }
             | if p.cascade == crate::kernel::params::CRAZYFLIE {

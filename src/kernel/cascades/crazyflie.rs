@@ -21,6 +21,7 @@ use super::paper::CascadeOut;
 use crate::kernel::controller::ControlSource;
 use crate::kernel::fmath::{o, select, sincos};
 use crate::kernel::lane::{c, each, Lane, Mask};
+use crate::kernel::noise::irwin_hall;
 use crate::kernel::params::FlightParams;
 use crate::kernel::state::FlightLanes;
 
@@ -29,13 +30,18 @@ use crate::kernel::state::FlightLanes;
 /// then the two delay elements of each position-side PID's D filter; the
 /// attitude setpoint roll, pitch, yaw (degrees) and the thrust the position
 /// loop holds; the roll, pitch, yaw commands the attitude loop holds
-/// (int16 values). The rest are free.
+/// (int16 values). Then the cost penalties' running values, which the
+/// cascade carries and never reads (`kernel::flight`'s `penalize`): the
+/// largest overshoot of x, y, z, ψ past its new setpoint, and the weighted
+/// time saturated or over-tilted.
 pub const INTEG: usize = 0;
 pub const PREV: usize = 12;
 pub const LPF: usize = 24;
 pub const ATT_D: usize = 36;
 pub const THRUST: usize = 39;
 pub const CONTROL: usize = 40;
+pub const OVERSHOOT: usize = 43;
+pub const PENALTY_TIME: usize = 47;
 
 /// The PIDs, by their place in `config::crazyflie::PIDS`.
 const X: usize = 0;
@@ -64,12 +70,14 @@ const UINT16_TOP: f32 = 65535.0;
 /// What one tick computed beside the record every cascade gives the step
 /// ([`command`]'s `CascadeOut`: errors; u = θ_d, φ_d in rad, then the
 /// thrust and roll, pitch, yaw commands): the four motor commands, the
-/// cascade's state after the tick, and whether any PID went non-finite
-/// (the flight then ends before the motors see it).
+/// cascade's state after the tick, whether any PID went non-finite (the
+/// flight then ends before the motors see it), and whether the mixer
+/// saturated (the cost's penalty).
 pub(crate) struct Tick<L: Lane> {
     pub motors: [L; 4],
     pub state: [L; 48],
     pub bad: L::M,
+    pub saturated: L::M,
 }
 
 /// The firmware's state estimate and gyro, as it reads them.
@@ -82,6 +90,18 @@ struct Measured<L> {
     att: [L; 3],
     /// gyro x, y, z, deg/s (body).
     gyro: [L; 3],
+}
+
+/// What the firmware measures of vx, vy, p, q or r (`i` 0–4): the true
+/// value plus σ·n on noise channels 7–11 (after `flight::sense`'s 0–6)
+/// when the scenario has noise.
+#[inline(always)]
+fn motion<L: Lane>(fp: &FlightParams, i: usize, v: L, k: u32) -> L {
+    if fp.noise == 0 {
+        return v;
+    }
+    let n = o(fp.noise_motion[i] * irwin_hall(fp.noise_seed, k, 7 + i as u32));
+    o(v + c(n))
 }
 
 /// `a` wrapped once into [−180, 180] when the PID is the yaw angle's
@@ -261,9 +281,10 @@ fn attitude_loop<L: Lane, P: ControlSource<L>>(
 /// (power_distribution_quadrotor.c): r = roll/2 and p = pitch/2 as int16,
 /// m1 = T − r + p + y, m2 = T − r − p − y, m3 = T + r − p + y,
 /// m4 = T + r + p − y as int32; if the highest exceeds 65535 every motor
-/// drops by the excess; each is then at least idleThrust.
+/// drops by the excess; each is then at least idleThrust. Also whether it
+/// saturated: the cap lowered the motors, or one was raised to its floor.
 #[inline(always)]
-pub fn power_distribution<L: Lane>(thrust: L, control: [L; 3], idle: L) -> [L; 4] {
+pub fn power_distribution<L: Lane>(thrust: L, control: [L; 3], idle: L) -> ([L; 4], L::M) {
     let r = trunc(o(control[0] * c(0.5)));
     let p = trunc(o(control[1] * c(0.5)));
     let y = control[2];
@@ -275,10 +296,15 @@ pub fn power_distribution<L: Lane>(thrust: L, control: [L; 3], idle: L) -> [L; 4
     ];
     let high = c::<L>(0.0).max(m[0]).max(m[1]).max(m[2]).max(m[3]);
     let reduction = (high - c(UINT16_TOP)).max(c(0.0));
-    each(|i| {
-        let capped = m[i] - reduction;
-        select(capped, idle, capped.lt(idle))
-    })
+    let capped: [L; 4] = each(|i| m[i] - reduction);
+    let mut saturated = c::<L>(0.0).lt(reduction);
+    for v in capped {
+        saturated = saturated | v.lt(idle);
+    }
+    (
+        each(|i| select(capped[i], idle, capped[i].lt(idle))),
+        saturated,
+    )
 }
 
 /// One stabilizer tick of the cascade (controllerPid, controller_pid.c) on
@@ -311,9 +337,17 @@ pub(crate) fn command<L: Lane, P: ControlSource<L>>(
             c::<L>(r[1]) + sensed[1],
             c::<L>(r[2]) + sensed[2],
         ],
-        vel: [state[6], state[7], sensed[6]],
+        vel: [
+            motion(fp, 0, state[6], k),
+            motion(fp, 1, state[7], k),
+            sensed[6],
+        ],
         att: [deg(sensed[3]), -deg(sensed[4]), deg(sensed[5])],
-        gyro: [deg(state[9]), deg(state[10]), deg(state[11])],
+        gyro: [
+            deg(motion(fp, 2, state[9], k)),
+            deg(motion(fp, 3, state[10], k)),
+            deg(motion(fp, 4, state[11], k)),
+        ],
     };
     let mut s = if k == 0 {
         reinitialize(&st.firmware, &m)
@@ -343,7 +377,7 @@ pub(crate) fn command<L: Lane, P: ControlSource<L>>(
     }
     let idle = ctl.firmware(fp, 12)[2];
     let control = [s[CONTROL], s[CONTROL + 1], s[CONTROL + 2]];
-    let motors = power_distribution(s[THRUST], control, idle);
+    let (motors, saturated) = power_distribution(s[THRUST], control, idle);
     let phi_d = o(s[ATT_D] * c(RAD));
     let theta_d = -o(s[ATT_D + 1] * c(RAD));
     let record = CascadeOut {
@@ -369,6 +403,7 @@ pub(crate) fn command<L: Lane, P: ControlSource<L>>(
             motors,
             state: s,
             bad,
+            saturated,
         },
     )
 }
