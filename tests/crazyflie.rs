@@ -323,6 +323,24 @@ fn simulate_flies_the_firmware_defaults_and_a_changed_gain() {
     ]);
     assert_ok(&o);
     assert_ne!(stdout(&o), default, "a changed gain changes the flight");
+    // crazyflie21 flies its own cascade without being asked; `--cascade
+    // paper` flies the paper's (its PID) there instead.
+    let fly = |extra: &[&str]| {
+        let mut args = vec![
+            "simulate",
+            "--airframe",
+            "crazyflie21",
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        args.extend_from_slice(extra);
+        let o = quadtune(&args);
+        assert_ok(&o);
+        stdout(&o)
+    };
+    assert_eq!(fly(&[]), default);
+    let paper = fly(&["--cascade", "paper"]);
+    assert!(paper.contains("controller pid: finished"), "{paper}");
 }
 
 /// A small firmware tune: the crazyflie space swarmed, results.json with

@@ -47,6 +47,19 @@ fn steps(s: &mut Scenario, height: f64) {
     }
 }
 
+/// A gust of `amplitude` m/s along (1, 1, 0) from `start` for `length`
+/// seconds, through c_d `drag` N·s/m where the scenario has none (without
+/// drag, wind does nothing).
+fn gust(s: &mut Scenario, drag: f64, amplitude: f64, start: f64, length: f64) {
+    if s.drag_coeff_translational == 0.0 {
+        s.drag_coeff_translational = drag;
+    }
+    s.wind.gust_amplitude = amplitude;
+    s.wind.gust_direction = [1.0, 1.0, 0.0];
+    s.wind.gust_start = start;
+    s.wind.gust_length = length;
+}
+
 /// The cases, in order.
 pub const STRESS_CASES: [StressCase; 6] = [
     StressCase {
@@ -64,15 +77,7 @@ pub const STRESS_CASES: [StressCase; 6] = [
     },
     StressCase {
         name: "5 m/s gust",
-        change: |s| {
-            if s.drag_coeff_translational == 0.0 {
-                s.drag_coeff_translational = GUST_DRAG;
-            }
-            s.wind.gust_amplitude = 5.0;
-            s.wind.gust_direction = [1.0, 1.0, 0.0];
-            s.wind.gust_start = 10.0;
-            s.wind.gust_length = 2.0;
-        },
+        change: |s| gust(s, GUST_DRAG, 5.0, 10.0, 2.0),
         on_airframe: None,
     },
     StressCase {
@@ -126,15 +131,7 @@ pub const CRAZYFLIE_STRESS_CASES: [StressCase; 6] = [
     },
     StressCase {
         name: "1.5 m/s gust",
-        change: |s| {
-            if s.drag_coeff_translational == 0.0 {
-                s.drag_coeff_translational = CRAZYFLIE_GUST_DRAG;
-            }
-            s.wind.gust_amplitude = 1.5;
-            s.wind.gust_direction = [1.0, 1.0, 0.0];
-            s.wind.gust_start = 4.0;
-            s.wind.gust_length = 1.0;
-        },
+        change: |s| gust(s, CRAZYFLIE_GUST_DRAG, 1.5, 4.0, 1.0),
         on_airframe: None,
     },
     StressCase {
