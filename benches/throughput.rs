@@ -20,7 +20,7 @@ const STEPS: u32 = 1000;
 fn flights(c: &mut Criterion) {
     let cfg = Config::default();
     let fam = Families::train(&cfg).unwrap();
-    let params = [bench_params(&cfg, &fam, STEPS).unwrap()];
+    let params = [bench_params(&cfg, Some(&fam), STEPS).unwrap()];
     let mut g = c.benchmark_group("flights");
     g.sample_size(10).measurement_time(Duration::from_secs(5));
     for (name, width, threads, n) in [
@@ -70,7 +70,7 @@ fn flights(c: &mut Criterion) {
 fn ensemble_batch(c: &mut Criterion) {
     let cfg = Config::from_toml_str(include_str!("../config/robust.toml"), "robust").unwrap();
     let fam = Families::train(&cfg).unwrap();
-    let params = ensemble_bench_params(&cfg, &fam, 16, STEPS).unwrap();
+    let params = ensemble_bench_params(&cfg, Some(&fam), 16, STEPS).unwrap();
     let gains = bench_swarm(64, 7);
     let mut g = c.benchmark_group("ensemble");
     g.sample_size(10).measurement_time(Duration::from_secs(5));

@@ -136,3 +136,50 @@ fn bench_tune_times_the_swarm_phase_on_each_path() {
     assert!(steps[1] <= steps[0], "pruning flew more: {steps:?}");
     assert_eq!(rows[0]["best_cost"], rows[1]["best_cost"]);
 }
+
+/// On crazyflie21 (its own cascade) `verify` draws the `crazyflie` space's
+/// particles unasked, and `bench` times the firmware cascade's flight (no
+/// ANFIS to train); `bench --tune` says where that cascade's swarm rate is.
+#[test]
+fn verify_and_bench_fly_the_crazyflie_cascade_on_crazyflie21() {
+    let o = quadtune(&[
+        "verify",
+        "--airframe",
+        "crazyflie21",
+        "--json",
+        "--particles",
+        "16",
+    ]);
+    if skipped_for_no_adapter(&o) {
+        return;
+    }
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(v["bit_identical"], 16, "{v}");
+    let text = quadtune(&["verify", "--airframe", "crazyflie21", "--particles", "16"]);
+    assert_ok(&text);
+    assert!(
+        stdout(&text).contains("16 crazyflie particles"),
+        "{}",
+        stdout(&text)
+    );
+    let b = quadtune(&[
+        "bench",
+        "--airframe",
+        "crazyflie21",
+        "--particles",
+        "64",
+        "--steps",
+        "500",
+        "--json",
+    ]);
+    assert_ok(&b);
+    let rows: serde_json::Value = serde_json::from_str(&stdout(&b)).unwrap();
+    let rows = rows.as_array().unwrap();
+    assert!(!rows.is_empty());
+    for r in rows {
+        // The firmware defaults hover: every flight flies every step.
+        assert_eq!(r["particle_steps"], 64 * 500, "{r}");
+    }
+    let t = quadtune(&["bench", "--airframe", "crazyflie21", "--tune"]);
+    common::assert_bad_input(&t, "run.json");
+}

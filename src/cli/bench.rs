@@ -66,10 +66,23 @@ pub fn run(a: BenchArgs) -> Result<()> {
         .map_err(bad_input)?;
     }
     crate::limits::admit_steps("--steps", a.steps as u64).map_err(bad_input)?;
-    let fam = Families::train(&cfg)?;
+    // The paper cascade's ANFIS, trained once; a firmware cascade has none
+    // (its particles fly its defaults: the same work per step).
+    let paper = cfg.controller.cascade == crate::config::Cascade::Paper;
+    if a.tune && !paper {
+        return Err(bad(format!(
+            "bench --tune times the paper cascade's swarm; the {} cascade's swarm rate is in its tune's run.json (particle_steps over swarm_s)",
+            cfg.controller.cascade
+        )));
+    }
+    let fam = if paper {
+        Some(Families::train(&cfg)?)
+    } else {
+        None
+    };
     let params = match a.ensemble {
-        Some(n) => ensemble_bench_params(&cfg, &fam, n, a.steps).map_err(bad_input)?,
-        None => vec![bench_params(&cfg, &fam, a.steps)?],
+        Some(n) => ensemble_bench_params(&cfg, fam.as_ref(), n, a.steps).map_err(bad_input)?,
+        None => vec![bench_params(&cfg, fam.as_ref(), a.steps)?],
     };
     // One GPU backend per `--kernel` variant, measured side by side.
     let mut gpus: Vec<GpuBackend> = Vec::new();
@@ -91,7 +104,8 @@ pub fn run(a: BenchArgs) -> Result<()> {
     // The CPU backend's one vector width (8 lanes: AVX2 where present).
     let widths = [Width::Lanes8];
     if a.tune {
-        return tune_phase(&cfg, &fam, &widths, &mut gpus, a.device, a.json);
+        let fam = fam.as_ref().expect("the paper cascade trains its ANFIS");
+        return tune_phase(&cfg, fam, &widths, &mut gpus, a.device, a.json);
     }
     let mut ones = widths
         .iter()

@@ -63,9 +63,11 @@ pub struct VerifyArgs {
     #[arg(long, value_name = "N")]
     pub ensemble: Option<usize>,
     /// The search space the random particles come from: scaling (the
-    /// paper's gains), pid or anfis (each particle its own controller).
-    #[arg(long, value_enum, default_value = "scaling")]
-    pub space: crate::config::SpaceKind,
+    /// paper's gains), pid or anfis (each particle its own controller);
+    /// crazyflie (random firmware gains). Default: the cascade's first
+    /// (scaling on the paper's, crazyflie on the Crazyflie's).
+    #[arg(long, value_enum)]
+    pub space: Option<crate::config::SpaceKind>,
     /// A controller instead of a space: the space its tuned form is tuned
     /// in (`crazyflie`: random firmware gains around the config's).
     #[arg(long, value_enum, conflicts_with = "space")]
@@ -99,18 +101,34 @@ fn fly(
     cpu: &mut CpuBackend,
     g: &mut GpuBackend,
 ) -> Result<Comparison> {
-    verify::verify(cfg, space_of(a)?, a.particles, a.seed, a.ensemble, cpu, g)
+    verify::verify(
+        cfg,
+        space_of(a, cfg)?,
+        a.particles,
+        a.seed,
+        a.ensemble,
+        cpu,
+        g,
+    )
 }
 
-/// The space verify's particles come from (`--controller`'s, else `--space`).
-fn space_of(a: &VerifyArgs) -> Result<crate::config::SpaceKind> {
-    Ok(match a.controller {
-        Some(c) => c
+/// The space verify's particles come from: `--controller`'s, else
+/// `--space`, else the one the config's cascade is tuned in.
+fn space_of(a: &VerifyArgs, cfg: &crate::config::Config) -> Result<crate::config::SpaceKind> {
+    use crate::config::{Cascade, SpaceKind};
+    Ok(match (a.controller, a.space) {
+        (Some(c), _) => c
             .tuned_form()?
             .entry()
             .tuned_in
             .expect("a tuned form has a space"),
-        None => a.space,
+        (None, Some(s)) => s,
+        (None, None) if cfg.controller.cascade == Cascade::Paper => SpaceKind::Scaling,
+        (None, None) => crate::controllers::Controller::default_for(cfg.controller.cascade)
+            .tuned_form()?
+            .entry()
+            .tuned_in
+            .expect("a tuned form has a space"),
     })
 }
 
@@ -225,7 +243,7 @@ pub fn verify_cmd(a: VerifyArgs) -> Result<()> {
     } else {
         out(&format!(
             "adapter: {} ({})\n{}/{} flights bit-identical ({} {} particles × {} scenarios, {} diverged)\nmax ULP {}  max relative difference {:e}  divergence flags agree: {} ({} pairs differ)  max cost difference among flights finished on both: {:e}\n",
-            g.info.name, g.shader_description(), c.bit_identical, c.pairs, c.particles, space_of(&a)?, c.scenarios, c.diverged, c.max_ulp, c.max_rel_diff, c.divergence_agree, c.divergence_disagree, c.max_cost_rel_diff_finished
+            g.info.name, g.shader_description(), c.bit_identical, c.pairs, c.particles, space_of(&a, &cfg)?, c.scenarios, c.diverged, c.max_ulp, c.max_rel_diff, c.divergence_agree, c.divergence_disagree, c.max_cost_rel_diff_finished
         ));
     }
     Ok(())

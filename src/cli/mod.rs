@@ -37,7 +37,8 @@ pub enum Command {
     Simulate(simulate::SimulateArgs),
     /// Train a general ANFIS (Jang's hybrid learning) on a CSV; write MATLAB .fis or JSON.
     Train(train::TrainArgs),
-    /// The whole paper: PID → training data → four ANFIS → PSO → Table 6, payload test, figures.
+    /// The whole paper: PID → training data → four ANFIS → PSO → Table 6, payload test, figures
+    /// (a firmware cascade, e.g. on --airframe crazyflie21: its own gains, validated held-out).
     Tune(tune::TuneArgs),
     /// Particle-steps per second: CPU (1 thread, all threads) and GPU side by side.
     Bench(bench::BenchArgs),

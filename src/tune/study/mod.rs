@@ -321,7 +321,7 @@ pub fn run(
             .any(|s| s.cascade() != cfg.controller.cascade)
     {
         return Err(crate::error::bad(
-            "study compares the paper cascade's spaces; the crazyflie cascade's space is not in the study yet",
+            "study compares the paper cascade's spaces; the crazyflie cascade's space is not in the study yet (--cascade paper studies the paper's cascade on this airframe)",
         ));
     }
     let fingerprint = super::fingerprint(cfg);
