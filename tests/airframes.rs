@@ -277,6 +277,9 @@ fn ensembles_and_the_stress_set_act_on_the_airframes_numbers() {
     use quadtune::ensemble::stress::stress_set;
     use quadtune::ensemble::Split;
     let mut cfg = on("crazyflie21");
+    // The paper's cascade and its stress set, on the Crazyflie's numbers
+    // (its own cascade flies the Crazyflie-scale set: tests/crazyflie.rs).
+    cfg.controller.cascade = quadtune::config::Cascade::Paper;
     cfg.ensemble.mass = [0.8, 1.2];
     cfg.ensemble.motor_tau_scale = [0.5, 2.0];
     cfg.validate().unwrap();
