@@ -142,6 +142,11 @@ fn irwin_hall(seed: u32, step: u32, channel: u32) -> f32 {
     return o(o(o(f32(sum) * TWO_M24) - 2.0f) * SQRT3);
 }
 
+// What a sensor reads of v on a channel: v + σ·n (twin of kernel::noise::noisy).
+fn noisy(v: f32, sigma: f32, seed: u32, step: u32, channel: u32) -> f32 {
+    return o(v + o(sigma * irwin_hall(seed, step, channel)));
+}
+
 // ---- state and reference (kernel/state.rs, kernel/reference.rs) --------
 
 struct S12 {
@@ -659,8 +664,7 @@ fn cf_motion(fp: ptr<function, FlightParams>, i: u32, v: f32, k: u32) -> f32 {
     if ((*fp).noise == 0u) {
         return v;
     }
-    let n = o((*fp).noise_motion[i] * irwin_hall((*fp).noise_seed, k, 7u + i));
-    return o(v + n);
+    return noisy(v, (*fp).noise_motion[i], (*fp).noise_seed, k, 7u + i);
 }
 
 // Wrapped once into [-180, 180] (twin of crazyflie::wrap).
@@ -923,10 +927,10 @@ fn penalty(fp: ptr<function, FlightParams>, st: ptr<function, FlightState>) -> f
 fn penalize(fp: ptr<function, FlightParams>, st: ptr<function, FlightState>, t: f32, saturated: bool, state: array<f32, 12>, psi_rel: f32) {
     let errs = vec4<f32>(state[0], state[1], state[2], psi_rel);
     for (var i = 0u; i < 4u; i++) {
-        let row = (*fp).overshoot[i];
-        if (row[0] != 0.0f && t >= row[2]) {
+        let sign = (*fp).overshoot[i][0];
+        if (sign != 0.0f && t >= (*fp).reference[i][2]) {
             let slot = CF_OVERSHOOT + i;
-            (*st).firmware[slot] = max((*st).firmware[slot], row[0] * errs[i]);
+            (*st).firmware[slot] = max((*st).firmware[slot], sign * errs[i]);
         }
     }
     let w = (*fp).penalty;
@@ -1044,13 +1048,15 @@ fn step(fp: ptr<function, FlightParams>, g0: u32, st: ptr<function, FlightState>
 fn sense(fp: ptr<function, FlightParams>, state: array<f32, 12>, k: u32, noise: bool) -> array<f32, 7> {
     var sensed = array<f32, 7>(state[0], state[1], state[2], state[3], state[4], state[5], state[8]);
     if (noise) {
-        sensed[0] = o(state[0] + o((*fp).noise_sigma[0] * irwin_hall((*fp).noise_seed, k, 0u)));
-        sensed[1] = o(state[1] + o((*fp).noise_sigma[1] * irwin_hall((*fp).noise_seed, k, 1u)));
-        sensed[2] = o(state[2] + o((*fp).noise_sigma[2] * irwin_hall((*fp).noise_seed, k, 2u)));
-        sensed[3] = o(state[3] + o((*fp).noise_sigma[3] * irwin_hall((*fp).noise_seed, k, 3u)));
-        sensed[4] = o(state[4] + o((*fp).noise_sigma[4] * irwin_hall((*fp).noise_seed, k, 4u)));
-        sensed[5] = o(state[5] + o((*fp).noise_sigma[5] * irwin_hall((*fp).noise_seed, k, 5u)));
-        sensed[6] = o(state[8] + o((*fp).noise_sigma[6] * irwin_hall((*fp).noise_seed, k, 6u)));
+        let seed = (*fp).noise_seed;
+        let sigma = (*fp).noise_sigma;
+        sensed[0] = noisy(state[0], sigma[0], seed, k, 0u);
+        sensed[1] = noisy(state[1], sigma[1], seed, k, 1u);
+        sensed[2] = noisy(state[2], sigma[2], seed, k, 2u);
+        sensed[3] = noisy(state[3], sigma[3], seed, k, 3u);
+        sensed[4] = noisy(state[4], sigma[4], seed, k, 4u);
+        sensed[5] = noisy(state[5], sigma[5], seed, k, 5u);
+        sensed[6] = noisy(state[8], sigma[6], seed, k, 6u);
     }
     return sensed;
 }

@@ -137,6 +137,11 @@ fn the_f64_model_flies_the_kernel_s_flight() {
     assert!(worst[1] < 3e-4, "attitude {:.3e} rad", worst[1]);
 }
 
+/// The one-line refusal of a config file's text.
+fn refusal(toml: &str) -> String {
+    Config::from_toml_str(toml, "t").unwrap_err().to_string()
+}
+
 #[test]
 fn what_the_cascade_cannot_fly_is_refused_in_one_line() {
     let mut cfg = Config::default();
@@ -149,16 +154,12 @@ fn what_the_cascade_cannot_fly_is_refused_in_one_line() {
     let mut cfg = Config::default().with_airframe("x500").unwrap();
     cfg.controller.cascade = Cascade::Crazyflie;
     assert!(cfg.check_cascade().is_err());
-    let e = Config::from_toml_str("[crazyflie.pid_rate]\nroll_kq = 1.0\n", "t")
-        .unwrap_err()
-        .to_string();
+    let e = refusal("[crazyflie.pid_rate]\nroll_kq = 1.0\n");
     assert!(
         e.contains("crazyflie.pid_rate.roll_kq: no such parameter (expected one of: roll_kp"),
         "{e}"
     );
-    let e = Config::from_toml_str("[crazyflie.posCtlPid]\nthrustBase = 70000\n", "t")
-        .unwrap_err()
-        .to_string();
+    let e = refusal("[crazyflie.posCtlPid]\nthrustBase = 70000\n");
     assert!(e.contains("0 to 65535"), "{e}");
     let o = quadtune(&[
         "simulate",
@@ -182,23 +183,16 @@ fn what_the_cascade_cannot_fly_is_refused_in_one_line() {
     assert_bad_input(&o, "set [controller] cascade = \"crazyflie\" to tune it");
     assert!(!out.exists(), "nothing written");
     // The pilot's penalties speak of a firmware mixer; the paper's cost is eq. 23.
-    let e = Config::from_toml_str("[cost.penalties]\ntilt = 1.0\n", "t")
-        .unwrap_err()
-        .to_string();
+    let e = refusal("[cost.penalties]\ntilt = 1.0\n");
     assert!(
         e.contains("cost.penalties are read by the firmware cascades"),
         "{e}"
     );
-    let e = Config::from_toml_str("[impulse]\ntorque = [1e-3, 0, 0]\nlength = 0\n", "t")
-        .unwrap_err()
-        .to_string();
+    let e = refusal("[impulse]\ntorque = [1e-3, 0, 0]\nlength = 0\n");
     assert!(e.contains("impulse.length"), "{e}");
-    let e = Config::from_toml_str(
+    let e = refusal(
         "[noise.sigma]\nx = 0\ny = 0\nz = 0\nphi = 0\ntheta = 0\npsi = 0\nvz = 0\np = -1\n",
-        "t",
-    )
-    .unwrap_err()
-    .to_string();
+    );
     assert!(e.contains("noise.sigma.p"), "{e}");
 }
 

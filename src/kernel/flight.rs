@@ -33,7 +33,7 @@ use super::cascades::paper::{self, CascadeOut};
 use super::controller::{ControlSource, Shared};
 use super::fmath::{o, select, sqrt};
 use super::lane::{each, each_of, Lane, Mask};
-use super::noise::irwin_hall;
+use super::noise::noisy;
 use super::params::{FlightParams, Gains, CRAZYFLIE, ITAE_BLOCK, PENALTY, PRUNE_EVERY};
 
 pub use super::anfis::*;
@@ -203,8 +203,8 @@ fn penalize<L: Lane>(
     let live = st.flying;
     let errs = [state[0], state[1], state[2], psi_rel];
     for (i, e) in errs.iter().enumerate() {
-        let [sign, _, at, _] = fp.overshoot[i];
-        if sign != 0.0 && t >= at {
+        let sign = fp.overshoot[i][0];
+        if sign != 0.0 && t >= fp.reference[i][2] {
             let slot = crazyflie::OVERSHOOT + i;
             let peak = st.firmware[slot].max(c::<L>(sign) * *e);
             st.firmware[slot] = select(st.firmware[slot], peak, live);
@@ -346,13 +346,16 @@ fn step<
 #[inline(always)]
 fn sense<L: Lane>(fp: &FlightParams, state: &[L; 12], k: u32, noise: bool) -> [L; 7] {
     if noise {
-        let n = |ch: usize| {
-            c::<L>(o(
-                fp.noise_sigma[ch] * irwin_hall(fp.noise_seed, k, ch as u32)
-            ))
-        };
         let at = [0, 1, 2, 3, 4, 5, 8];
-        each(|ch| o(state[at[ch]] + n(ch)))
+        each(|ch| {
+            noisy(
+                state[at[ch]],
+                fp.noise_sigma[ch],
+                fp.noise_seed,
+                k,
+                ch as u32,
+            )
+        })
     } else {
         [
             state[0], state[1], state[2], state[3], state[4], state[5], state[8],

@@ -6,6 +6,7 @@
 //! random numbers — comparisons between particles are not blurred by it).
 
 use super::fmath::o;
+use super::lane::{c, Lane};
 
 /// Measured channels, in `FlightParams::noise_sigma` order.
 pub use crate::channels::SENSED as NOISE_CHANNELS;
@@ -46,6 +47,13 @@ pub fn irwin_hall(seed: u32, step: u32, channel: u32) -> f32 {
         + (noise_hash(seed, step, channel, 2) >> 8)
         + (noise_hash(seed, step, channel, 3) >> 8);
     o(o(o((sum as f32) * TWO_M24) - 2.0) * SQRT3)
+}
+
+/// What a sensor reads of `v` on `channel` at `step`: v + σ·n, n the
+/// scenario's Irwin–Hall sample (the same for every lane).
+#[inline(always)]
+pub fn noisy<L: Lane>(v: L, sigma: f32, seed: u32, step: u32, channel: u32) -> L {
+    o(v + c::<L>(o(sigma * irwin_hall(seed, step, channel))))
 }
 
 #[cfg(test)]

@@ -227,8 +227,8 @@ crate::kernel::wgsl::wgsl_struct! {
         pub impulse: [f32; 8],
         /// The cost penalties (`[cost.penalties]`), per reference axis x,
         /// y, z, ψ: the sign of its step (−1, 0 or 1; 0: no overshoot to
-        /// count), its allowance overshoot_limit·|step| (m or rad), the
-        /// step's time (s), pad.
+        /// count), its allowance overshoot_limit·|step| (m or rad), 2 pads
+        /// (the step's time is the axis's `reference` row's).
         pub overshoot: [[f32; 4]; 4],
         /// The overshoot weight (per m or rad), the saturation and tilt
         /// weights times dt (per step), the tilt limit (rad).
@@ -489,7 +489,7 @@ impl FlightParams {
                 } else {
                     0.0
                 };
-                *row = [sign, f(p.overshoot_limit * a.step.abs()), f(a.step_at), 0.0];
+                *row = [sign, f(p.overshoot_limit * a.step.abs()), 0.0, 0.0];
             }
             let dt = cfg.sim.dt;
             self.penalty = [

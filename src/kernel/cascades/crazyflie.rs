@@ -21,7 +21,7 @@ use super::paper::CascadeOut;
 use crate::kernel::controller::ControlSource;
 use crate::kernel::fmath::{o, select, sincos};
 use crate::kernel::lane::{c, each, Lane, Mask};
-use crate::kernel::noise::irwin_hall;
+use crate::kernel::noise::noisy;
 use crate::kernel::params::FlightParams;
 use crate::kernel::state::FlightLanes;
 
@@ -100,8 +100,7 @@ fn motion<L: Lane>(fp: &FlightParams, i: usize, v: L, k: u32) -> L {
     if fp.noise == 0 {
         return v;
     }
-    let n = o(fp.noise_motion[i] * irwin_hall(fp.noise_seed, k, 7 + i as u32));
-    o(v + c(n))
+    noisy(v, fp.noise_motion[i], fp.noise_seed, k, 7 + i as u32)
 }
 
 /// `a` wrapped once into [−180, 180] when the PID is the yaw angle's
