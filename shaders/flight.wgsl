@@ -49,6 +49,8 @@ override AIRFRAME: bool = false;
 // Some scenario flies the Crazyflie cascade (FlightParams.cascade; it is
 // always on the airframe path).
 override CRAZYFLIE: bool = false;
+// Some scenario flies PX4's cascade (always on the airframe path).
+override PX4: bool = false;
 
 
 // ---- fmath (kernel/fmath.rs) ---------------------------------------------
@@ -110,6 +112,34 @@ fn sincos(x: f32) -> vec2<f32> {
     let sn = select(select(select(-c, -s, q == 2), c, q == 1), s, q == 0);
     let cs = select(select(select(s, -c, q == 2), -s, q == 1), c, q == 0);
     return vec2<f32>(sn, cs);
+}
+
+// asin for |x| <= 1, the input clamped (a NaN taken as 0): Cephes' asinf
+// polynomial (twin of fmath::asin).
+fn fasin(x_in: f32) -> f32 {
+    let x = select(min(max(x_in, -1.0f), 1.0f), 0.0f, is_nan(x_in));
+    let a = abs(x);
+    let big = 0.5f < a;
+    let zb = o(1.0f - a) * 0.5f;
+    let z = select(a * a, zb, big);
+    let s = select(a, fsqrt(zb), big);
+    let p = z
+        * (0.16666752f
+            + z * (0.074953005f
+                + z * (0.045470025f + z * (0.024181312f + z * 0.0421632f))));
+    var r = s + s * p;
+    r = select(r, FRAC_PI_2 - o(r + r), big);
+    return select(r, -r, x < 0.0f);
+}
+
+// acos on fasin, the input clamped (twin of fmath::acos).
+fn facos(x_in: f32) -> f32 {
+    let x = select(min(max(x_in, -1.0f), 1.0f), 0.0f, is_nan(x_in));
+    let up = fasin(fsqrt(o(1.0f - x) * 0.5f));
+    let down = fasin(fsqrt(o(1.0f + x) * 0.5f));
+    let mid = FRAC_PI_2 - fasin(x);
+    let r = select(mid, o(up + up), 0.5f < x);
+    return select(r, PI - o(down + down), x < -0.5f);
 }
 
 // ---- noise (kernel/noise.rs) ---------------------------------------------
@@ -430,6 +460,16 @@ fn mat4_vec(m: array<array<f32, 4>, 4>, v: vec4<f32>) -> vec4<f32> {
     return out;
 }
 
+// PX4's thrust model THR_MDL_FAC on a normalised thrust (twin of
+// kernel::airframe::thrust_model).
+fn thrust_model(fp: ptr<function, FlightParams>, t: f32) -> f32 {
+    if ((*fp).curve_4f == 0.0f) {
+        return t;
+    }
+    let root = fsqrt(o((*fp).curve_a2 + o((*fp).curve_4f * t)));
+    return min(max(o(o(root - (*fp).curve_a) * (*fp).curve_inv_2f), 0.0f), 1.0f);
+}
+
 // The firmware's motor commands by command type (twin of
 // kernel::airframe::motor_command).
 fn motor_command(fp: ptr<function, FlightParams>, demand: vec4<f32>) -> vec4<f32> {
@@ -449,13 +489,7 @@ fn motor_command(fp: ptr<function, FlightParams>, demand: vec4<f32>) -> vec4<f32
     }
     if ((*fp).motor_model == 2u) {
         for (var i = 0u; i < 4u; i++) {
-            let t = min(max(o(demand[i] * per_newton), 0.0f), 1.0f);
-            if ((*fp).curve_4f == 0.0f) {
-                cmd[i] = t;
-            } else {
-                let root = fsqrt(o((*fp).curve_a2 + o((*fp).curve_4f * t)));
-                cmd[i] = min(max(o(o(root - (*fp).curve_a) * (*fp).curve_inv_2f), 0.0f), 1.0f);
-            }
+            cmd[i] = thrust_model(fp, min(max(o(demand[i] * per_newton), 0.0f), 1.0f));
         }
         return cmd;
     }
@@ -653,7 +687,7 @@ struct CfMeasured {
 // Twin of kernel::cascades::crazyflie::Tick.
 struct CfTick {
     motors: vec4<f32>,
-    s: array<f32, 48>,
+    s: array<f32, FIRMWARE_SLOTS>,
     bad: bool,
     saturated: bool,
 }
@@ -674,7 +708,7 @@ fn cf_wrap(a: f32) -> f32 {
 }
 
 // lpf2pApply of PID i's D signal (twin of crazyflie::lpf2p).
-fn cf_lpf2p(fp: ptr<function, FlightParams>, s: ptr<function, array<f32, 48>>, i: u32, sample: f32) -> f32 {
+fn cf_lpf2p(fp: ptr<function, FlightParams>, s: ptr<function, array<f32, FIRMWARE_SLOTS>>, i: u32, sample: f32) -> f32 {
     let b = (*fp).firmware_lpf[i];
     let d1 = (*s)[CF_LPF + 2u * i];
     let d2 = (*s)[CF_LPF + 2u * i + 1u];
@@ -687,7 +721,7 @@ fn cf_lpf2p(fp: ptr<function, FlightParams>, s: ptr<function, array<f32, 48>>, i
 }
 
 // pidUpdate of PID i (twin of crazyflie::pid).
-fn cf_pid(fp: ptr<function, FlightParams>, s: ptr<function, array<f32, 48>>, bad: ptr<function, bool>, i: u32, desired: f32, measured: f32, dt: f32, inv_dt: f32, yaw: bool) -> f32 {
+fn cf_pid(fp: ptr<function, FlightParams>, s: ptr<function, array<f32, FIRMWARE_SLOTS>>, bad: ptr<function, bool>, i: u32, desired: f32, measured: f32, dt: f32, inv_dt: f32, yaw: bool) -> f32 {
     let gain = (*fp).firmware[i];
     let lim = (*fp).firmware_limits[i];
     var error = desired - measured;
@@ -722,7 +756,7 @@ fn cf_pid(fp: ptr<function, FlightParams>, s: ptr<function, array<f32, 48>>, bad
 }
 
 // controllerPidReinitialize (twin of crazyflie::reinitialize).
-fn cf_reinitialize(s: array<f32, 48>, m: CfMeasured) -> array<f32, 48> {
+fn cf_reinitialize(s: array<f32, FIRMWARE_SLOTS>, m: CfMeasured) -> array<f32, FIRMWARE_SLOTS> {
     var out = s;
     for (var i = 0u; i < CF_ATT_D; i++) {
         out[i] = 0.0f;
@@ -739,7 +773,7 @@ fn cf_reinitialize(s: array<f32, 48>, m: CfMeasured) -> array<f32, 48> {
 }
 
 // The position and velocity PIDs (twin of crazyflie::position_loop).
-fn cf_position_loop(fp: ptr<function, FlightParams>, s: ptr<function, array<f32, 48>>, bad: ptr<function, bool>, m: CfMeasured, sp: vec3<f32>) {
+fn cf_position_loop(fp: ptr<function, FlightParams>, s: ptr<function, array<f32, FIRMWARE_SLOTS>>, bad: ptr<function, bool>, m: CfMeasured, sp: vec3<f32>) {
     let dt = (*fp).dt_pos;
     let inv_dt = (*fp).firmware_misc[2];
     let sc = sincos(o(m.att.z * CF_RAD));
@@ -769,7 +803,7 @@ fn cf_position_loop(fp: ptr<function, FlightParams>, s: ptr<function, array<f32,
 }
 
 // The attitude and rate PIDs (twin of crazyflie::attitude_loop).
-fn cf_attitude_loop(fp: ptr<function, FlightParams>, s: ptr<function, array<f32, 48>>, bad: ptr<function, bool>, m: CfMeasured) {
+fn cf_attitude_loop(fp: ptr<function, FlightParams>, s: ptr<function, array<f32, FIRMWARE_SLOTS>>, bad: ptr<function, bool>, m: CfMeasured) {
     let dt = (*fp).dt_att;
     let inv_dt = (*fp).firmware_misc[3];
     let roll_d = (*s)[CF_ATT_D];
@@ -863,6 +897,590 @@ fn cf_command(fp: ptr<function, FlightParams>, st: ptr<function, FlightState>, s
     );
 }
 
+// ---- quat (kernel/quat.rs) -----------------------------------------------
+
+// Quaternions w, x, y, z as PX4's matrix library computes them (twins of
+// kernel::quat).
+fn q_dot3(a: vec3<f32>, b: vec3<f32>) -> f32 {
+    return o(a[0] * b[0] + a[1] * b[1]) + a[2] * b[2];
+}
+
+fn q_cross(a: vec3<f32>, b: vec3<f32>) -> vec3<f32> {
+    return vec3<f32>(a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]);
+}
+
+fn q_normalized3(v: vec3<f32>) -> vec3<f32> {
+    let n = fsqrt(q_dot3(v, v));
+    return vec3<f32>(v[0] / n, v[1] / n, v[2] / n);
+}
+
+fn q_mul(a: vec4<f32>, b: vec4<f32>) -> vec4<f32> {
+    return vec4<f32>(
+        o(o(a[0] * b[0] - a[1] * b[1]) - a[2] * b[2]) - a[3] * b[3],
+        o(o(a[0] * b[1] + a[1] * b[0]) + a[2] * b[3]) - a[3] * b[2],
+        o(o(a[0] * b[2] - a[1] * b[3]) + a[2] * b[0]) + a[3] * b[1],
+        o(o(a[0] * b[3] + a[1] * b[2]) - a[2] * b[1]) + a[3] * b[0],
+    );
+}
+
+fn q_mul_pure(a: vec4<f32>, v: vec3<f32>) -> vec4<f32> {
+    return vec4<f32>(
+        o(-(a[1] * v[0]) - a[2] * v[1]) - a[3] * v[2],
+        o(a[0] * v[0] + a[2] * v[2]) - a[3] * v[1],
+        o(a[0] * v[1] - a[1] * v[2]) + a[3] * v[0],
+        o(a[0] * v[2] + a[1] * v[1]) - a[2] * v[0],
+    );
+}
+
+fn q_pure_mul(v: vec3<f32>, b: vec4<f32>) -> vec4<f32> {
+    return vec4<f32>(
+        o(-(v[0] * b[1]) - v[1] * b[2]) - v[2] * b[3],
+        o(v[0] * b[0] + v[1] * b[3]) - v[2] * b[2],
+        o(v[1] * b[0] - v[0] * b[3]) + v[2] * b[1],
+        o(v[0] * b[2] - v[1] * b[1]) + v[2] * b[0],
+    );
+}
+
+fn q_mul_yaw(a: vec4<f32>, w: f32, z: f32) -> vec4<f32> {
+    return vec4<f32>(a[0] * w - a[3] * z, a[1] * w + a[2] * z, a[2] * w - a[1] * z, a[0] * z + a[3] * w);
+}
+
+fn q_norm_sq(q: vec4<f32>) -> f32 {
+    return o(o(q[0] * q[0] + q[1] * q[1]) + q[2] * q[2]) + q[3] * q[3];
+}
+
+fn q_inversed(q: vec4<f32>) -> vec4<f32> {
+    let n = q_norm_sq(q);
+    return vec4<f32>(q[0] / n, -q[1] / n, -q[2] / n, -q[3] / n);
+}
+
+fn q_normalized(q: vec4<f32>) -> vec4<f32> {
+    let n = fsqrt(q_norm_sq(q));
+    return vec4<f32>(q[0] / n, q[1] / n, q[2] / n, q[3] / n);
+}
+
+fn q_canonical(q: vec4<f32>) -> vec4<f32> {
+    var negative = false;
+    for (var j = 0u; j < 4u; j++) {
+        let i = 3u - j;
+        let decides = FLT_EPSILON < abs(q[i]);
+        negative = (negative && !decides) || (q[i] < 0.0f && decides);
+    }
+    return vec4<f32>(select(q[0], -q[0], negative), select(q[1], -q[1], negative),
+        select(q[2], -q[2], negative), select(q[3], -q[3], negative));
+}
+
+fn q_dcm_z(q: vec4<f32>) -> vec3<f32> {
+    let a = q[0];
+    let b = q[1];
+    let c = q[2];
+    let d = q[3];
+    return vec3<f32>(2.0f * o(a * c + b * d), 2.0f * o(c * d - a * b), o(o(a * a - b * b) - c * c) + d * d);
+}
+
+fn q_rotate(q: vec4<f32>, v: vec3<f32>) -> vec3<f32> {
+    let r = q_mul(q_mul_pure(q, v), q_inversed(q));
+    return vec3<f32>(r[1], r[2], r[3]);
+}
+
+fn q_rotate_inverse(q: vec4<f32>, v: vec3<f32>) -> vec3<f32> {
+    let r = q_mul(q_inversed(q), q_pure_mul(v, q));
+    return vec3<f32>(r[1], r[2], r[3]);
+}
+
+fn q_from_axis_angle(v: vec3<f32>) -> vec4<f32> {
+    let angle = fsqrt(q_dot3(v, v));
+    let sc = sincos(o(angle * 0.5f));
+    let tiny = angle < 1e-10f;
+    let safe = select(angle, 1.0f, tiny);
+    let q = vec4<f32>(sc.y, (v[0] / safe) * sc.x, (v[1] / safe) * sc.x, (v[2] / safe) * sc.x);
+    return vec4<f32>(select(q[0], 1.0f, tiny), select(q[1], 0.0f, tiny), select(q[2], 0.0f, tiny),
+        select(q[3], 0.0f, tiny));
+}
+
+fn q_from_two_vectors(src: vec3<f32>, dst: vec3<f32>) -> vec4<f32> {
+    let cr = q_cross(src, dst);
+    let w = q_dot3(src, dst) + fsqrt(q_dot3(src, src) * q_dot3(dst, dst));
+    return q_normalized(vec4<f32>(w, cr[0], cr[1], cr[2]));
+}
+
+// sqrt(t) and 0.5/sqrt(t) of one Shepperd branch.
+fn q_branch(t_in: f32) -> vec2<f32> {
+    let t = fsqrt(t_in);
+    return vec2<f32>(o(0.5f * t), o(0.5f / t));
+}
+
+fn q_from_columns(x: vec3<f32>, y: vec3<f32>, z: vec3<f32>) -> vec4<f32> {
+    let r00 = x[0];
+    let r11 = y[1];
+    let r22 = z[2];
+    let r01 = y[0];
+    let r02 = z[0];
+    let r10 = x[1];
+    let r12 = z[1];
+    let r20 = x[2];
+    let r21 = y[2];
+    let trace = o(r00 + r11) + r22;
+    let b0 = q_branch(1.0f + trace);
+    let q0 = vec4<f32>(b0.x, (r21 - r12) * b0.y, (r02 - r20) * b0.y, (r10 - r01) * b0.y);
+    let b1 = q_branch(o(o(1.0f + r00) - r11) - r22);
+    let q1 = vec4<f32>((r21 - r12) * b1.y, b1.x, (r10 + r01) * b1.y, (r02 + r20) * b1.y);
+    let b2 = q_branch(o(o(1.0f - r00) + r11) - r22);
+    let q2 = vec4<f32>((r02 - r20) * b2.y, (r10 + r01) * b2.y, b2.x, (r21 + r12) * b2.y);
+    let b3 = q_branch(o(o(1.0f - r00) - r11) + r22);
+    let q3 = vec4<f32>((r10 - r01) * b3.y, (r02 + r20) * b3.y, (r21 + r12) * b3.y, b3.x);
+    let first = 0.0f < trace;
+    let second = r11 < r00 && r22 < r00;
+    let third = r22 < r11;
+    var out: vec4<f32>;
+    for (var i = 0u; i < 4u; i++) {
+        var rest = select(q3[i], q2[i], third);
+        rest = select(rest, q1[i], second);
+        out[i] = select(rest, q0[i], first);
+    }
+    return out;
+}
+
+fn q_from_euler(roll: f32, pitch: f32, yaw: f32) -> vec4<f32> {
+    let r = sincos(o(roll * 0.5f));
+    let p = sincos(o(pitch * 0.5f));
+    let y = sincos(o(yaw * 0.5f));
+    let sr = r.x;
+    let cr = r.y;
+    let sp = p.x;
+    let cp = p.y;
+    let sy = y.x;
+    let cy = y.y;
+    return vec4<f32>(
+        o(o(cr * cp) * cy) + o(o(sr * sp) * sy),
+        o(o(sr * cp) * cy) - o(o(cr * sp) * sy),
+        o(o(cr * sp) * cy) + o(o(sr * cp) * sy),
+        o(o(cr * cp) * sy) - o(o(sr * sp) * cy),
+    );
+}
+
+// ---- cascade: px4 (kernel/cascades/px4.rs) -------------------------------
+
+// Gain i of the particle (config::px4::PARAMS order).
+fn p4_gain(fp: ptr<function, FlightParams>, i: u32) -> f32 {
+    return (*fp).firmware[i / 4u][i % 4u];
+}
+
+fn p4_clamp(v: f32, lo: f32, hi: f32) -> f32 {
+    return min(max(v, lo), hi);
+}
+
+// VehicleAngularVelocity's filters (twin of px4::gyro_filters): rates in
+// [0], the D term's input in [1].
+fn p4_gyro_filters(fp: ptr<function, FlightParams>, s: ptr<function, array<f32, FIRMWARE_SLOTS>>, raw: vec3<f32>, first: bool) -> array<vec3<f32>, 2> {
+    let g = (*fp).px4[PX4_GYRO];
+    let dg = (*fp).px4[PX4_DGYRO];
+    var rate: vec3<f32>;
+    var accel: vec3<f32>;
+    for (var i = 0u; i < 3u; i++) {
+        if (first) {
+            let d = raw[i] * dg[2];
+            (*s)[P4_GYRO_LPF + 2u * i] = d;
+            (*s)[P4_GYRO_LPF + 2u * i + 1u] = d;
+            (*s)[P4_GYRO_PREV + i] = raw[i];
+            (*s)[P4_DGYRO_LPF + i] = 0.0f;
+        }
+        let diff = o(raw[i] - (*s)[P4_GYRO_PREV + i]) * dg[1];
+        (*s)[P4_GYRO_PREV + i] = raw[i];
+        let y0 = (*s)[P4_DGYRO_LPF + i];
+        let y = y0 + dg[0] * o(diff - y0);
+        (*s)[P4_DGYRO_LPF + i] = y;
+        accel[i] = y;
+        let d1 = (*s)[P4_GYRO_LPF + 2u * i];
+        let d2 = (*s)[P4_GYRO_LPF + 2u * i + 1u];
+        let d0 = o(raw[i] - d1 * g[2]) - d2 * g[3];
+        rate[i] = o(d0 * g[0] + d1 * g[1]) + d2 * g[0];
+        (*s)[P4_GYRO_LPF + 2u * i + 1u] = d1;
+        (*s)[P4_GYRO_LPF + 2u * i] = d0;
+    }
+    return array<vec3<f32>, 2>(rate, accel);
+}
+
+// BlockDerivative of the velocity (twin of px4::velocity_derivative).
+fn p4_velocity_derivative(fp: ptr<function, FlightParams>, s: ptr<function, array<f32, FIRMWARE_SLOTS>>, vel: vec3<f32>, first: bool) -> vec3<f32> {
+    let v = (*fp).px4[PX4_VELD];
+    var out: vec3<f32>;
+    for (var i = 0u; i < 3u; i++) {
+        var y = 0.0f;
+        if (!first) {
+            let d = o(vel[i] - (*s)[P4_VEL_PREV + i]) * v[2];
+            y = v[0] * d + v[1] * (*s)[P4_VEL_DOT + i];
+        }
+        (*s)[P4_VEL_PREV + i] = vel[i];
+        (*s)[P4_VEL_DOT + i] = y;
+        out[i] = y;
+    }
+    return out;
+}
+
+// ControlMath::limitTilt against world z (twin of px4::limit_tilt).
+fn p4_limit_tilt(body: vec3<f32>, max_angle: f32) -> vec3<f32> {
+    let angle = min(facos(body[2]), max_angle);
+    let tiny = o(body[0] * body[0] + body[1] * body[1]) < FLT_EPSILON;
+    let rx = select(body[0], 1.0f, tiny);
+    let n = fsqrt(o(rx * rx + body[1] * body[1]));
+    let sc = sincos(angle);
+    return vec3<f32>(sc.x * (rx / n), sc.x * (body[1] / n), sc.y);
+}
+
+// What thrustToAttitude gives (twin of px4::thrust_to_attitude).
+struct P4Attitude {
+    q: vec4<f32>,
+    collective: f32,
+    tilt: vec2<f32>,
+}
+
+fn p4_thrust_to_attitude(thr: vec3<f32>, yaw: f32, yaw_now: f32) -> P4Attitude {
+    var bz = vec3<f32>(-thr[0], -thr[1], -thr[2]);
+    let zero = q_dot3(bz, bz) < FLT_EPSILON;
+    bz[2] = select(bz[2], 1.0f, zero);
+    bz = q_normalized3(bz);
+    let ysc = sincos(yaw);
+    let sy = ysc.x;
+    let cy = ysc.y;
+    var bx = vec3<f32>(cy * bz[2], sy * bz[2], -(sy * bz[1]) - cy * bz[0]);
+    let inverted = bz[2] < 0.0f;
+    bx = vec3<f32>(select(bx[0], -bx[0], inverted), select(bx[1], -bx[1], inverted), select(bx[2], -bx[2], inverted));
+    let level = abs(bz[2]) < 0.000001f;
+    bx = vec3<f32>(select(bx[0], 0.0f, level), select(bx[1], 0.0f, level), select(bx[2], 1.0f, level));
+    bx = q_normalized3(bx);
+    let by = q_cross(bz, bx);
+    let q = q_from_columns(bx, by, bz);
+    let collective = -fsqrt(q_dot3(thr, thr));
+    let nsc = sincos(yaw_now);
+    let fwd = bz[0] * nsc.y + bz[1] * nsc.x;
+    let side = bz[1] * nsc.y - bz[0] * nsc.x;
+    let roll = fasin(-side);
+    let pitch = fasin(fwd / fsqrt(1.0f - side * side));
+    return P4Attitude(q, collective, vec2<f32>(roll, pitch));
+}
+
+// The position loop (twin of px4::position_loop).
+fn p4_position_loop(fp: ptr<function, FlightParams>, s: ptr<function, array<f32, FIRMWARE_SLOTS>>, bad: ptr<function, bool>, pos: vec3<f32>, vel: vec3<f32>, setpoint: vec3<f32>, yaw_sp: f32, yaw_now: f32, first: bool) {
+    let lim = (*fp).px4[PX4_LIMITS];
+    let th = (*fp).px4[PX4_THRUST];
+    let thr_min = th[0];
+    let thr_max = th[1];
+    let hover = th[2];
+    let margin = th[3];
+    let decouple = (*fp).px4[PX4_VELD][3] != 0.0f;
+    let dt = (*fp).dt_pos;
+    let g = (*fp).px4[PX4_REF_FF][3];
+    let vel_dot = p4_velocity_derivative(fp, s, vel, first);
+    let kp = vec3<f32>(p4_gain(fp, P4_XY_P), p4_gain(fp, P4_XY_P), p4_gain(fp, P4_Z_P));
+    let vp = vec3<f32>(p4_gain(fp, P4_XY_VEL_P), p4_gain(fp, P4_XY_VEL_P), p4_gain(fp, P4_Z_VEL_P));
+    let vi = vec3<f32>(p4_gain(fp, P4_XY_VEL_P + 1u), p4_gain(fp, P4_XY_VEL_P + 1u), p4_gain(fp, P4_Z_VEL_P + 1u));
+    let vd = vec3<f32>(p4_gain(fp, P4_XY_VEL_P + 2u), p4_gain(fp, P4_XY_VEL_P + 2u), p4_gain(fp, P4_Z_VEL_P + 2u));
+    var vel_sp: vec3<f32>;
+    for (var i = 0u; i < 3u; i++) {
+        vel_sp[i] = (setpoint[i] - pos[i]) * kp[i];
+    }
+    let n = fsqrt(vel_sp[0] * vel_sp[0] + vel_sp[1] * vel_sp[1]);
+    let over = lim[0] < n;
+    for (var i = 0u; i < 2u; i++) {
+        vel_sp[i] = select(vel_sp[i], (vel_sp[i] / n) * lim[0], over);
+    }
+    vel_sp[2] = p4_clamp(vel_sp[2], -lim[1], lim[2]);
+    (*s)[P4_VEL_INT + 2u] = p4_clamp((*s)[P4_VEL_INT + 2u], -g, g);
+    var err: vec3<f32>;
+    var acc: vec3<f32>;
+    for (var i = 0u; i < 3u; i++) {
+        err[i] = vel_sp[i] - vel[i];
+        acc[i] = o(err[i] * vp[i] + (*s)[P4_VEL_INT + i]) - vel_dot[i] * vd[i];
+    }
+    var z_force = -g;
+    if (!decouple) {
+        z_force = -g + acc[2];
+    }
+    var body = q_normalized3(vec3<f32>(-acc[0], -acc[1], -z_force));
+    body = p4_limit_tilt(body, lim[3]);
+    let thr_ned_z = acc[2] * (hover / g) - hover;
+    let collective = min(thr_ned_z / body[2], -thr_min);
+    var thr = vec3<f32>(body[0] * collective, body[1] * collective, body[2] * collective);
+    let low = -thr_min <= thr[2] && 0.0f <= err[2];
+    let high = thr[2] <= -thr_max && err[2] <= 0.0f;
+    err[2] = select(err[2], 0.0f, low || high);
+    let xy_norm = fsqrt(thr[0] * thr[0] + thr[1] * thr[1]);
+    let max_sq = thr_max * thr_max;
+    let kept = min(xy_norm, margin);
+    thr[2] = max(thr[2], -fsqrt(max_sq - kept * kept));
+    let xy_max_sq = max_sq - thr[2] * thr[2];
+    let xy_max = select(0.0f, fsqrt(xy_max_sq), 0.0f < xy_max_sq);
+    let cut = xy_max < xy_norm;
+    for (var i = 0u; i < 2u; i++) {
+        thr[i] = select(thr[i], (thr[i] / xy_norm) * xy_max, cut);
+    }
+    let to_acc = g / hover;
+    let produced = vec2<f32>(thr[0] * to_acc, thr[1] * to_acc);
+    let arw = 2.0f / vp[0];
+    let limit = (produced[0] * produced[0] + produced[1] * produced[1]) < (acc[0] * acc[0] + acc[1] * acc[1]);
+    for (var i = 0u; i < 2u; i++) {
+        let limited = select(acc[i], produced[i], limit);
+        err[i] = err[i] - arw * o(acc[i] - limited);
+    }
+    for (var i = 0u; i < 3u; i++) {
+        let e = select(err[i], 0.0f, non_finite(err[i]));
+        (*s)[P4_VEL_INT + i] = (*s)[P4_VEL_INT + i] + o(e * vi[i]) * dt;
+    }
+    *bad = *bad || non_finite(thr[0]) || non_finite(thr[1]) || non_finite(thr[2]);
+    let att = p4_thrust_to_attitude(thr, yaw_sp, yaw_now);
+    let q = q_normalized(att.q);
+    for (var i = 0u; i < 4u; i++) {
+        (*s)[P4_Q_SP + i] = q[i];
+    }
+    (*s)[P4_THRUST_SP] = att.collective;
+    (*s)[P4_TILT_SP] = att.tilt.x;
+    (*s)[P4_TILT_SP + 1u] = att.tilt.y;
+}
+
+fn p4_read_quat(s: ptr<function, array<f32, FIRMWARE_SLOTS>>, at: u32) -> vec4<f32> {
+    return vec4<f32>((*s)[at], (*s)[at + 1u], (*s)[at + 2u], (*s)[at + 3u]);
+}
+
+fn p4_write_quat(s: ptr<function, array<f32, FIRMWARE_SLOTS>>, at: u32, q: vec4<f32>) {
+    for (var i = 0u; i < 4u; i++) {
+        (*s)[at + i] = q[i];
+    }
+}
+
+// setAttitudeSetpoint's reference model (twin of px4::reference_model).
+fn p4_reference_model(fp: ptr<function, FlightParams>, s: ptr<function, array<f32, FIRMWARE_SLOTS>>, first: bool) {
+    let q_sp = p4_read_quat(s, P4_Q_SP);
+    if (first) {
+        p4_write_quat(s, P4_Q_REF, q_sp);
+        for (var i = 0u; i < 3u; i++) {
+            (*s)[P4_OMEGA_REF + i] = 0.0f;
+        }
+        return;
+    }
+    let r = (*fp).px4[PX4_REF];
+    let one_minus_a = (*fp).px4[PX4_REF_FF][0];
+    let q_ref = p4_read_quat(s, P4_Q_REF);
+    let q_err = q_canonical(q_mul(q_inversed(q_ref), q_sp));
+    var dphi: vec3<f32>;
+    for (var i = 0u; i < 3u; i++) {
+        let omega = (*s)[P4_OMEGA_REF + i];
+        let e = 2.0f * q_err[i + 1u];
+        dphi[i] = one_minus_a * e + r[1] * omega;
+        (*s)[P4_OMEGA_REF + i] = r[2] * e + r[3] * omega;
+    }
+    p4_write_quat(s, P4_Q_REF, q_normalized(q_mul(q_ref, q_from_axis_angle(dphi))));
+}
+
+// AttitudeControl::update (twin of px4::attitude_loop).
+fn p4_attitude_loop(fp: ptr<function, FlightParams>, s: ptr<function, array<f32, FIRMWARE_SLOTS>>, q: vec4<f32>) {
+    let rf = (*fp).px4[PX4_REF_FF];
+    let rm = (*fp).px4[PX4_RATE_MAX];
+    let ff_gain = rf[1];
+    let ff_max = rf[2];
+    let yaw_w = rm[3];
+    let ff = ff_gain > 0.0f;
+    let q_ref = p4_read_quat(s, P4_Q_REF);
+    var qd = q_ref;
+    if (!ff) {
+        qd = p4_read_quat(s, P4_Q_SP);
+    }
+    let e_z = q_dcm_z(q);
+    let e_z_d = q_dcm_z(qd);
+    let qd_red = q_mul(q_from_two_vectors(e_z, e_z_d), q);
+    let dyaw = q_canonical(q_mul(q_inversed(qd_red), qd));
+    let w = p4_clamp(dyaw[0], -1.0f, 1.0f);
+    let z = p4_clamp(dyaw[3], -1.0f, 1.0f);
+    let cw = sincos(yaw_w * facos(w)).y;
+    let sz = sincos(yaw_w * fasin(z)).x;
+    qd = q_mul_yaw(qd_red, cw, sz);
+    let qe = q_canonical(q_mul(q_inversed(q), qd));
+    var k = vec3<f32>(p4_gain(fp, P4_ROLL_P), p4_gain(fp, P4_ROLL_P + 1u), p4_gain(fp, P4_ROLL_P + 2u));
+    if (yaw_w > 1e-4f) {
+        k[2] = k[2] / yaw_w;
+    }
+    var rate: vec3<f32>;
+    for (var i = 0u; i < 3u; i++) {
+        rate[i] = o(2.0f * qe[i + 1u]) * k[i];
+    }
+    if (ff) {
+        let omega = vec3<f32>((*s)[P4_OMEGA_REF], (*s)[P4_OMEGA_REF + 1u], (*s)[P4_OMEGA_REF + 2u]);
+        let w_ff = q_rotate_inverse(q, q_rotate(q_ref, omega));
+        for (var i = 0u; i < 3u; i++) {
+            var v = ff_gain * w_ff[i];
+            if (ff_max > 0.0f) {
+                v = p4_clamp(v, -ff_max, ff_max);
+            }
+            rate[i] = rate[i] + v;
+        }
+    }
+    for (var i = 0u; i < 3u; i++) {
+        (*s)[P4_RATE_SP + i] = p4_clamp(rate[i], -rm[i], rm[i]);
+    }
+}
+
+// The mix's column j (twin of the closure in px4::allocate).
+fn p4_mix_col(fp: ptr<function, FlightParams>, j: u32) -> vec4<f32> {
+    return vec4<f32>((*fp).px4[PX4_MIX][j], (*fp).px4[PX4_MIX + 1u][j], (*fp).px4[PX4_MIX + 2u][j],
+        (*fp).px4[PX4_MIX + 3u][j]);
+}
+
+// computeDesaturationGain (twin of px4::desaturation_gain).
+fn p4_desaturation_gain(v: vec4<f32>, u: vec4<f32>, top: f32) -> f32 {
+    var k_min = 0.0f;
+    var k_max = 0.0f;
+    for (var i = 0u; i < 4u; i++) {
+        if (abs(v[i]) < FLT_EPSILON) {
+            continue;
+        }
+        let below = u[i] < 0.0f;
+        let k = -u[i] / v[i];
+        k_min = select(k_min, min(k_min, k), below);
+        k_max = select(k_max, max(k_max, k), below);
+        let above = top < u[i];
+        let k2 = (top - u[i]) / v[i];
+        k_min = select(k_min, min(k_min, k2), above);
+        k_max = select(k_max, max(k_max, k2), above);
+    }
+    return k_min + k_max;
+}
+
+// desaturateActuators (twin of px4::desaturate).
+fn p4_desaturate(u: vec4<f32>, v: vec4<f32>, top: f32, increase_only: bool) -> vec4<f32> {
+    let gain = p4_desaturation_gain(v, u, top);
+    var out: vec4<f32>;
+    for (var i = 0u; i < 4u; i++) {
+        out[i] = u[i] + gain * v[i];
+    }
+    let gain2 = 0.5f * p4_desaturation_gain(v, out, top);
+    for (var i = 0u; i < 4u; i++) {
+        out[i] = out[i] + gain2 * v[i];
+    }
+    let skip = increase_only && gain < 0.0f;
+    var res: vec4<f32>;
+    for (var i = 0u; i < 4u; i++) {
+        res[i] = select(out[i], u[i], skip);
+    }
+    return res;
+}
+
+// The allocation and its status (twin of px4::allocate).
+struct P4Allocation {
+    u: vec4<f32>,
+    flags: vec3<f32>,
+    short: bool,
+}
+
+fn p4_allocate(fp: ptr<function, FlightParams>, c_sp: vec4<f32>) -> P4Allocation {
+    var u: vec4<f32>;
+    for (var i = 0u; i < 4u; i++) {
+        let m = (*fp).px4[PX4_MIX + i];
+        u[i] = o(m[0] * c_sp[0] + m[1] * c_sp[1]) + m[3] * c_sp[3];
+    }
+    u = p4_desaturate(u, p4_mix_col(fp, 3u), 1.0f, true);
+    u = p4_desaturate(u, p4_mix_col(fp, 0u), 1.0f, false);
+    u = p4_desaturate(u, p4_mix_col(fp, 1u), 1.0f, false);
+    for (var i = 0u; i < 4u; i++) {
+        u[i] = u[i] + (*fp).px4[PX4_MIX + i][2] * c_sp[2];
+    }
+    u = p4_desaturate(u, p4_mix_col(fp, 2u), 1.0f + MINIMUM_YAW_MARGIN, false);
+    u = p4_desaturate(u, p4_mix_col(fp, 3u), 1.0f, true);
+    for (var i = 0u; i < 4u; i++) {
+        u[i] = p4_clamp(u[i], 0.0f, 1.0f);
+    }
+    var miss: vec4<f32>;
+    for (var j = 0u; j < 4u; j++) {
+        let b = (*fp).px4[PX4_EFFECT + j];
+        let got = o(o(o(b[0] * u[0] + b[1] * u[1]) + b[2] * u[2]) + b[3] * u[3]);
+        miss[j] = c_sp[j] - got * (*fp).px4[PX4_SCALE][j];
+    }
+    let short = 1e-6f <= o(miss[0] * miss[0] + miss[1] * miss[1]) + miss[2] * miss[2];
+    var flags: vec3<f32>;
+    for (var i = 0u; i < 3u; i++) {
+        flags[i] = select(0.0f, miss[i], short);
+    }
+    return P4Allocation(u, flags, short);
+}
+
+// The rate loop, allocation and thrust model (twin of px4::rate_loop).
+fn p4_rate_loop(fp: ptr<function, FlightParams>, s: ptr<function, array<f32, FIRMWARE_SLOTS>>, bad: ptr<function, bool>, rates: vec3<f32>, accel: vec3<f32>) {
+    let dt = (*fp).px4[PX4_DGYRO][3];
+    let lim = (*fp).px4[PX4_INT_LIM];
+    var torque: vec3<f32>;
+    for (var i = 0u; i < 3u; i++) {
+        let at = P4_ROLLRATE_P + 4u * i;
+        let kk = p4_gain(fp, P4_ROLLRATE_K + i);
+        let p = kk * p4_gain(fp, at);
+        let ig = kk * p4_gain(fp, at + 1u);
+        let d = kk * p4_gain(fp, at + 2u);
+        let ff = p4_gain(fp, at + 3u);
+        let sp = (*s)[P4_RATE_SP + i];
+        let err = sp - rates[i];
+        let int = (*s)[P4_RATE_INT + i];
+        torque[i] = o(o(p * err + int) - d * accel[i]) + ff * sp;
+        let flag = (*s)[P4_SAT + i];
+        var e = select(err, min(err, 0.0f), FLT_EPSILON < flag);
+        e = select(e, max(e, 0.0f), flag < -FLT_EPSILON);
+        let f0 = e / I_FACTOR_RATE;
+        let f = max(1.0f - f0 * f0, 0.0f);
+        let next = int + o(o(f * ig) * e) * dt;
+        let kept = p4_clamp(next, -lim[i], lim[i]);
+        (*s)[P4_RATE_INT + i] = select(kept, int, non_finite(next));
+    }
+    let y0 = (*s)[P4_YAW_TQ];
+    let y = y0 + lim[3] * o(torque[2] - y0);
+    (*s)[P4_YAW_TQ] = y;
+    torque[2] = y;
+    *bad = *bad || non_finite(torque[0]) || non_finite(torque[1]) || non_finite(torque[2]);
+    let a = p4_allocate(fp, vec4<f32>(torque[0], torque[1], torque[2], (*s)[P4_THRUST_SP]));
+    for (var i = 0u; i < 3u; i++) {
+        (*s)[P4_SAT + i] = a.flags[i];
+        (*s)[P4_TORQUE + i] = torque[i];
+    }
+    (*s)[P4_SATURATED] = select(0.0f, 1.0f, a.short);
+    for (var i = 0u; i < 4u; i++) {
+        (*s)[P4_MOTORS + i] = thrust_model(fp, a.u[i]);
+    }
+}
+
+// One base tick of PX4's cascade (twin of px4::command): the record for
+// the step and the tick's motors and state.
+fn px4_command(fp: ptr<function, FlightParams>, st: ptr<function, FlightState>, state: array<f32, 12>, sensed: array<f32, 7>, r: vec4<f32>, k: u32, tick: ptr<function, CfTick>) -> CascadeOut {
+    var s = (*st).firmware;
+    var bad = false;
+    let first = k == 0u;
+    let gyro = vec3<f32>(cf_motion(fp, 2u, state[9], k), -cf_motion(fp, 3u, state[10], k), -cf_motion(fp, 4u, state[11], k));
+    let filtered = p4_gyro_filters(fp, &s, gyro, first);
+    let pos_tick = k % (*fp).every_pos == 0u;
+    if (pos_tick) {
+        let pos = vec3<f32>(r.x + sensed[0], -(r.y + sensed[1]), -(r.z + sensed[2]));
+        let vel = vec3<f32>(cf_motion(fp, 0u, state[6], k), -cf_motion(fp, 1u, state[7], k), -sensed[6]);
+        p4_position_loop(fp, &s, &bad, pos, vel, vec3<f32>(r.x, -r.y, -r.z), -r.w, -sensed[5], first);
+    }
+    if (k % (*fp).every_att == 0u) {
+        let q = q_from_euler(sensed[3], -sensed[4], -sensed[5]);
+        if (pos_tick) {
+            p4_reference_model(fp, &s, first);
+        }
+        p4_attitude_loop(fp, &s, q);
+    }
+    if (k % (*fp).every_rate == 0u) {
+        p4_rate_loop(fp, &s, &bad, filtered[0], filtered[1]);
+    }
+    (*tick).motors = vec4<f32>(s[P4_MOTORS], s[P4_MOTORS + 1u], s[P4_MOTORS + 2u], s[P4_MOTORS + 3u]);
+    (*tick).s = s;
+    (*tick).bad = bad;
+    (*tick).saturated = 0.0f < s[P4_SATURATED];
+    let phi_d = s[P4_TILT_SP];
+    let theta_d = -s[P4_TILT_SP + 1u];
+    return CascadeOut(
+        vec4<f32>(0.0f, 0.0f, 0.0f, 0.0f),
+        array<f32, 6>(-sensed[0], -sensed[1], -sensed[2], phi_d - sensed[3], theta_d - sensed[4], r.w - sensed[5]),
+        array<f32, 6>(-state[6], -state[7], -sensed[6], -state[9], -state[10], -state[11]),
+        array<f32, 6>(theta_d, phi_d, -s[P4_THRUST_SP], s[P4_TORQUE], s[P4_TORQUE + 1u], s[P4_TORQUE + 2u]),
+    );
+}
+
 // ---- step (kernel/flight.rs) --------------------------------------------
 
 fn inside(fp: ptr<function, FlightParams>, state: array<f32, 12>, epsi: f32) -> bool {
@@ -905,7 +1523,7 @@ fn weighted_itae(fp: ptr<function, FlightParams>, st: ptr<function, FlightState>
     let i4 = (*st).itae[4] + (*st).block[4];
     let i5 = (*st).itae[5] + (*st).block[5];
     let cost = o(o(o(o(o(w[0] * i0 + w[1] * i1) + w[2] * i2) + w[3] * i3) + w[4] * i4) + w[5] * i5);
-    if (CRAZYFLIE && (*fp).penalties != 0u) {
+    if ((CRAZYFLIE || PX4) && (*fp).penalties != 0u) {
         return o(cost + penalty(fp, st));
     }
     return cost;
@@ -917,10 +1535,10 @@ fn penalty(fp: ptr<function, FlightParams>, st: ptr<function, FlightState>) -> f
     for (var i = 0u; i < 4u; i++) {
         let row = (*fp).overshoot[i];
         if (row[0] != 0.0f) {
-            over = over + max((*st).firmware[CF_OVERSHOOT + i] - row[1], 0.0f);
+            over = over + max((*st).firmware[FW_OVERSHOOT + i] - row[1], 0.0f);
         }
     }
-    return o(o(over * (*fp).penalty[0]) + (*st).firmware[CF_PENALTY_TIME]);
+    return o(o(over * (*fp).penalty[0]) + (*st).firmware[FW_PENALTY_TIME]);
 }
 
 // One step's part of the penalties (twin of kernel::flight::penalize).
@@ -929,14 +1547,14 @@ fn penalize(fp: ptr<function, FlightParams>, st: ptr<function, FlightState>, t: 
     for (var i = 0u; i < 4u; i++) {
         let sign = (*fp).overshoot[i][0];
         if (sign != 0.0f && t >= (*fp).reference[i][2]) {
-            let slot = CF_OVERSHOOT + i;
+            let slot = FW_OVERSHOOT + i;
             (*st).firmware[slot] = max((*st).firmware[slot], sign * errs[i]);
         }
     }
     let w = (*fp).penalty;
     let tilted = w[3] < max(abs(state[3]), abs(state[4]));
     let add = select(0.0f, w[1], saturated) + select(0.0f, w[2], tilted);
-    (*st).firmware[CF_PENALTY_TIME] = (*st).firmware[CF_PENALTY_TIME] + add;
+    (*st).firmware[FW_PENALTY_TIME] = (*st).firmware[FW_PENALTY_TIME] + add;
 }
 
 // Every PRUNE_EVERY steps before the horizon: a flying flight whose running
@@ -1001,12 +1619,17 @@ fn step(fp: ptr<function, FlightParams>, g0: u32, st: ptr<function, FlightState>
         psi_ctrl = sensed[5] - rpsi;
     }
     let rated = AIRFRAME && (*fp).airframe != 0u;
-    let firmware = CRAZYFLIE && (*fp).cascade == CASCADE_CRAZYFLIE;
+    let px4 = PX4 && (*fp).cascade == CASCADE_PX4;
+    let firmware = px4 || (CRAZYFLIE && (*fp).cascade == CASCADE_CRAZYFLIE);
     var cmd: CascadeOut;
     var tick: CfTick;
     if (firmware) {
         let r = vec4<f32>(reference(fp, 0u, t), reference(fp, 1u, t), reference(fp, 2u, t), rpsi);
-        cmd = cf_command(fp, st, state, sensed, r, k, &tick);
+        if (px4) {
+            cmd = px4_command(fp, st, state, sensed, r, k, &tick);
+        } else {
+            cmd = cf_command(fp, st, state, sensed, r, k, &tick);
+        }
         if (tick.bad) {
             diverge(fp, st, k);
             return;
@@ -1167,8 +1790,8 @@ fn integrate(fp: ptr<function, FlightParams>, st: ptr<function, FlightState>, st
 // Integrators, derivative filters, prefilter and the ITAE's block (twin of
 // kernel::flight::accumulate).
 fn accumulate(fp: ptr<function, FlightParams>, st: ptr<function, FlightState>, t: f32, k: u32, cmd: CascadeOut, d: vec4<f32>, state: array<f32, 12>, psi_rel: f32) {
-    if (CRAZYFLIE && (*fp).cascade == CASCADE_CRAZYFLIE) {
-        // Its update is the step's (above).
+    if ((CRAZYFLIE && (*fp).cascade == CASCADE_CRAZYFLIE) || (PX4 && (*fp).cascade == CASCADE_PX4)) {
+        // A firmware cascade's update is the step's (above).
     } else if (AIRFRAME && (*fp).airframe != 0u) {
         paper_update(st, cmd, k % (*fp).every_pos == 0u, (*fp).dt_pos, k % (*fp).every_att == 0u, (*fp).dt_att);
         // Every command held for the next step (twin of update_rated).
@@ -1220,7 +1843,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
         // The twin of `ParticleController::apply` (and of `PerLane` on the CPU).
         fp.pid = controllers[particle].pid;
         fp.anfis = controllers[particle].anfis;
-        if (CRAZYFLIE) {
+        if (CRAZYFLIE || PX4) {
             fp.firmware = controllers[particle].firmware;
         }
     }

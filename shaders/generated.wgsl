@@ -73,7 +73,8 @@ struct FlightParams {
     effect: array<array<f32, 4>, 4>,
     rotor_hover: array<f32, 4>,
     cascade: u32,
-    pad_cascade: array<u32, 3>,
+    every_rate: u32,
+    pad_cascade: array<u32, 2>,
     firmware: array<array<f32, 4>, 13>,
     firmware_limits: array<array<f32, 4>, 12>,
     firmware_lpf: array<array<f32, 4>, 6>,
@@ -85,6 +86,7 @@ struct FlightParams {
     impulse_on: u32,
     penalties: u32,
     pad_penalty: array<u32, 2>,
+    px4: array<array<f32, 4>, 20>,
 }
 
 // One particle's PID gains and ANFIS (src/kernel/controller.rs).
@@ -107,7 +109,7 @@ struct FlightState {
     diverged_at: u32,
     cost: f32,
     hold: array<f32, 8>,
-    firmware: array<f32, 48>,
+    firmware: array<f32, 64>,
     rotor: vec4<f32>,
 }
 
@@ -148,16 +150,62 @@ const WIND_SINES: u32 = 3u;
 // units (src/kernel/cascades/crazyflie.rs).
 const CASCADE_PAPER: u32 = 0u;
 const CASCADE_CRAZYFLIE: u32 = 1u;
+const CASCADE_PX4: u32 = 2u;
+const FIRMWARE_SLOTS: u32 = 64u;
+const FW_OVERSHOOT: u32 = 59u;
+const FW_PENALTY_TIME: u32 = 63u;
 const CF_INTEG: u32 = 0u;
 const CF_PREV: u32 = 12u;
 const CF_LPF: u32 = 24u;
 const CF_ATT_D: u32 = 36u;
 const CF_THRUST: u32 = 39u;
 const CF_CONTROL: u32 = 40u;
-const CF_OVERSHOOT: u32 = 43u;
-const CF_PENALTY_TIME: u32 = 47u;
 const CF_DEG: f32 = 57.29578f;
 const CF_RAD: f32 = 0.017453292f;
+// PX4's cascade: its constant block's rows (src/kernel/px4_layout.rs), its
+// state slots and gain cells (src/kernel/cascades/px4.rs).
+const PX4_LIMITS: u32 = 0u;
+const PX4_THRUST: u32 = 1u;
+const PX4_VELD: u32 = 2u;
+const PX4_RATE_MAX: u32 = 3u;
+const PX4_REF: u32 = 4u;
+const PX4_REF_FF: u32 = 5u;
+const PX4_INT_LIM: u32 = 6u;
+const PX4_GYRO: u32 = 7u;
+const PX4_DGYRO: u32 = 8u;
+const PX4_MIX: u32 = 9u;
+const PX4_EFFECT: u32 = 13u;
+const PX4_SCALE: u32 = 17u;
+const P4_VEL_INT: u32 = 0u;
+const P4_VEL_PREV: u32 = 3u;
+const P4_VEL_DOT: u32 = 6u;
+const P4_Q_SP: u32 = 9u;
+const P4_THRUST_SP: u32 = 13u;
+const P4_Q_REF: u32 = 14u;
+const P4_OMEGA_REF: u32 = 18u;
+const P4_RATE_SP: u32 = 21u;
+const P4_RATE_INT: u32 = 24u;
+const P4_YAW_TQ: u32 = 27u;
+const P4_SAT: u32 = 28u;
+const P4_MOTORS: u32 = 31u;
+const P4_GYRO_LPF: u32 = 35u;
+const P4_DGYRO_LPF: u32 = 41u;
+const P4_GYRO_PREV: u32 = 44u;
+const P4_TILT_SP: u32 = 47u;
+const P4_SATURATED: u32 = 49u;
+const P4_TORQUE: u32 = 50u;
+const P4_XY_P: u32 = 0u;
+const P4_Z_P: u32 = 1u;
+const P4_XY_VEL_P: u32 = 2u;
+const P4_Z_VEL_P: u32 = 5u;
+const P4_ROLL_P: u32 = 8u;
+const P4_ROLLRATE_P: u32 = 11u;
+const P4_ROLLRATE_K: u32 = 23u;
+const I_FACTOR_RATE: f32 = 6.981317f;
+const FLT_EPSILON: f32 = 1.1920929e-7f;
+const MINIMUM_YAW_MARGIN: f32 = 0.15f;
+const FRAC_PI_2: f32 = 1.5707964f;
+const PI: f32 = 3.1415927f;
 // Invocations per workgroup; gains per particle (Ge, Gd, Gu × 4 families).
 const WORKGROUP_SIZE: u32 = 64u;
 const GAINS_STRIDE: u32 = 12u;

@@ -116,8 +116,8 @@ fn shader_structs_match_the_rust_structs() {
         initial, pid, weights, mode, anfis, initial_motion, drag_translational, air, noise_seed, noise, wind, noise_sigma,
         airframe, motor_model, every_pos, every_att, dt_pos, dt_att, command_per_newton, command_max, curve_a, curve_a2,
         curve_4f, curve_inv_2f, rotor_min, rotor_span, thrust_gain, lag_up, lag_down, thrust_square, pad_airframe, mix,
-        effect, rotor_hover, cascade, pad_cascade, firmware, firmware_limits, firmware_lpf, firmware_misc, noise_motion, impulse, overshoot, penalty,
-        impulse_on, penalties, pad_penalty);
+        effect, rotor_hover, cascade, every_rate, pad_cascade, firmware, firmware_limits, firmware_lpf, firmware_misc, noise_motion, impulse, overshoot, penalty,
+        impulse_on, penalties, pad_penalty, px4);
     assert_eq!(wgsl_layout(&m, "FlightParams"), params);
     let state = rust_layout!(FlightState; rel_state, integ, filt, pref, itae, block, step, status, diverged_at, cost, hold, firmware, rotor);
     assert_eq!(wgsl_layout(&m, "FlightState"), state);

@@ -16,7 +16,7 @@ use crate::kernel::flight::{FlightState, Status};
 use crate::kernel::fmath::{LN2_HI, LN2_LO, LOG2E, PIO2_HI, PIO2_LO, TWO_OVER_PI};
 use crate::kernel::noise::{SQRT3, TWO_M24};
 use crate::kernel::params::{
-    FlightParams, Gains, Mode, CRAZYFLIE, ITAE_BLOCK, PAPER, PENALTY, PRUNE_EVERY, WIND_GUST,
+    FlightParams, Gains, Mode, CRAZYFLIE, ITAE_BLOCK, PAPER, PENALTY, PRUNE_EVERY, PX4, WIND_GUST,
     WIND_GUST_TIMING, WIND_MEAN, WIND_SINES,
 };
 use crate::kernel::wgsl::WgslStruct;
@@ -114,6 +114,17 @@ pub fn prelude() -> String {
           // units (src/kernel/cascades/crazyflie.rs).\n";
     s += &u("CASCADE_PAPER", PAPER as usize);
     s += &u("CASCADE_CRAZYFLIE", CRAZYFLIE as usize);
+    s += &u("CASCADE_PX4", PX4 as usize);
+    {
+        use crate::kernel::state as fw;
+        for (name, v) in [
+            ("FIRMWARE_SLOTS", fw::FIRMWARE_SLOTS),
+            ("FW_OVERSHOOT", fw::OVERSHOOT),
+            ("FW_PENALTY_TIME", fw::PENALTY_TIME),
+        ] {
+            s += &u(name, v);
+        }
+    }
     {
         use crate::kernel::cascades::crazyflie as cf;
         for (name, v) in [
@@ -123,13 +134,64 @@ pub fn prelude() -> String {
             ("CF_ATT_D", cf::ATT_D),
             ("CF_THRUST", cf::THRUST),
             ("CF_CONTROL", cf::CONTROL),
-            ("CF_OVERSHOOT", cf::OVERSHOOT),
-            ("CF_PENALTY_TIME", cf::PENALTY_TIME),
         ] {
             s += &u(name, v);
         }
         s += &f("CF_DEG", cf::DEG);
         s += &f("CF_RAD", cf::RAD);
+    }
+    s += "// PX4's cascade: its constant block's rows (src/kernel/px4_layout.rs), its\n\
+          // state slots and gain cells (src/kernel/cascades/px4.rs).\n";
+    {
+        use crate::config::px4::index;
+        use crate::kernel::cascades::px4 as p4;
+        use crate::kernel::px4_layout as l;
+        for (name, v) in [
+            ("PX4_LIMITS", l::LIMITS),
+            ("PX4_THRUST", l::THRUST),
+            ("PX4_VELD", l::VELD),
+            ("PX4_RATE_MAX", l::RATE_MAX),
+            ("PX4_REF", l::REF),
+            ("PX4_REF_FF", l::REF_FF),
+            ("PX4_INT_LIM", l::INT_LIM),
+            ("PX4_GYRO", l::GYRO),
+            ("PX4_DGYRO", l::DGYRO),
+            ("PX4_MIX", l::MIX),
+            ("PX4_EFFECT", l::EFFECT),
+            ("PX4_SCALE", l::SCALE),
+            ("P4_VEL_INT", p4::VEL_INT),
+            ("P4_VEL_PREV", p4::VEL_PREV),
+            ("P4_VEL_DOT", p4::VEL_DOT),
+            ("P4_Q_SP", p4::Q_SP),
+            ("P4_THRUST_SP", p4::THRUST_SP),
+            ("P4_Q_REF", p4::Q_REF),
+            ("P4_OMEGA_REF", p4::OMEGA_REF),
+            ("P4_RATE_SP", p4::RATE_SP),
+            ("P4_RATE_INT", p4::RATE_INT),
+            ("P4_YAW_TQ", p4::YAW_TQ),
+            ("P4_SAT", p4::SAT),
+            ("P4_MOTORS", p4::MOTORS),
+            ("P4_GYRO_LPF", p4::GYRO_LPF),
+            ("P4_DGYRO_LPF", p4::DGYRO_LPF),
+            ("P4_GYRO_PREV", p4::GYRO_PREV),
+            ("P4_TILT_SP", p4::TILT_SP),
+            ("P4_SATURATED", p4::SATURATED),
+            ("P4_TORQUE", p4::TORQUE),
+            ("P4_XY_P", index("MPC_XY_P")),
+            ("P4_Z_P", index("MPC_Z_P")),
+            ("P4_XY_VEL_P", index("MPC_XY_VEL_P_ACC")),
+            ("P4_Z_VEL_P", index("MPC_Z_VEL_P_ACC")),
+            ("P4_ROLL_P", index("MC_ROLL_P")),
+            ("P4_ROLLRATE_P", index("MC_ROLLRATE_P")),
+            ("P4_ROLLRATE_K", index("MC_ROLLRATE_K")),
+        ] {
+            s += &u(name, v);
+        }
+        s += &f("I_FACTOR_RATE", l::I_FACTOR_RATE);
+        s += &f("FLT_EPSILON", l::FLT_EPSILON);
+        s += &f("MINIMUM_YAW_MARGIN", l::MINIMUM_YAW_MARGIN);
+        s += &f("FRAC_PI_2", crate::kernel::fmath::FRAC_PI_2);
+        s += &f("PI", crate::kernel::fmath::PI);
     }
     s += "// Invocations per workgroup; gains per particle (Ge, Gd, Gu × 4 families).\n";
     s += &u("WORKGROUP_SIZE", super::gpu::WORKGROUP as usize);

@@ -28,7 +28,7 @@ pub struct ExportArgs {
     /// Directory for the files (created if missing).
     #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
-    /// With `--format crazyflie --from OUT`: the robust swarm's gains
+    /// With `--format crazyflie|px4 --from OUT`: the robust swarm's gains
     /// instead of the nominal swarm's.
     #[arg(long)]
     pub robust: bool,
@@ -49,8 +49,8 @@ pub fn run(a: ExportArgs) -> Result<()> {
         Some(p) => Some(crate::config::Config::load(p).map_err(crate::error::bad_input)?),
         None => None,
     };
-    if a.format == Export::Crazyflie {
-        return crazyflie(&a, cfg);
+    if matches!(a.format, Export::Crazyflie | Export::Px4) {
+        return firmware(&a, cfg);
     }
     let sel = match &a.from {
         Some(dir) => from_tune_output(dir, a.controller, cfg)?,
@@ -64,19 +64,30 @@ pub fn run(a: ExportArgs) -> Result<()> {
     Ok(())
 }
 
-/// The Crazyflie's parameter file and cflib script: a firmware tune's
-/// tuned values (`--from`), or the config's (`crazyflie`).
-fn crazyflie(a: &ExportArgs, cfg: Option<crate::config::Config>) -> Result<()> {
-    use crate::export::cflib;
+/// A firmware's parameter files — the Crazyflie's cflib file and script,
+/// PX4's QGroundControl file and shell lines: a firmware tune's tuned
+/// values (`--from`), or the config's (`crazyflie`, `px4`).
+fn firmware(a: &ExportArgs, cfg: Option<crate::config::Config>) -> Result<()> {
+    use crate::export::{cflib, qgc};
+    let what = if a.format == Export::Px4 {
+        "PX4"
+    } else {
+        "Crazyflie"
+    };
     let (values, about) = match (&a.from, a.controller.is_tuned()) {
         (Some(dir), true) => {
             let (v, key) = cflib::tuned_values(dir, a.robust)?;
             (v, format!("{key} tuned by quadtune ({})", dir.display()))
         }
-        (None, false) => (
-            cflib::config_values(&cfg.unwrap_or_default()),
-            "the config's Crazyflie parameters (quadtune)".to_string(),
-        ),
+        (None, false) => {
+            let cfg = cfg.unwrap_or_default();
+            let v = if a.format == Export::Px4 {
+                qgc::config_values(&cfg)
+            } else {
+                cflib::config_values(&cfg)
+            };
+            (v, format!("the config's {what} parameters (quadtune)"))
+        }
         (Some(_), false) => {
             return Err(crate::error::bad(format!(
                 "{} is untuned: export it without --from (the config's values)",
@@ -91,13 +102,22 @@ fn crazyflie(a: &ExportArgs, cfg: Option<crate::config::Config>) -> Result<()> {
         }
     };
     ensure_dir(&a.out)?;
-    let text = cflib::params_yaml(&values, &about)?;
-    write_atomic(
-        &a.out.join(cflib::SCRIPT_FILE),
-        cflib::store_script().as_bytes(),
-    )?;
-    write_atomic(&a.out.join(cflib::PARAMS_FILE), text.as_bytes())?;
-    for f in [cflib::PARAMS_FILE, cflib::SCRIPT_FILE] {
+    let files = if a.format == Export::Px4 {
+        let params = qgc::params_file(&values, &about)?;
+        let shell = qgc::shell_script(&values, &about)?;
+        write_atomic(&a.out.join(qgc::SHELL_FILE), shell.as_bytes())?;
+        write_atomic(&a.out.join(qgc::PARAMS_FILE), params.as_bytes())?;
+        [qgc::PARAMS_FILE, qgc::SHELL_FILE]
+    } else {
+        let text = cflib::params_yaml(&values, &about)?;
+        write_atomic(
+            &a.out.join(cflib::SCRIPT_FILE),
+            cflib::store_script().as_bytes(),
+        )?;
+        write_atomic(&a.out.join(cflib::PARAMS_FILE), text.as_bytes())?;
+        [cflib::PARAMS_FILE, cflib::SCRIPT_FILE]
+    };
+    for f in files {
         super::output::out(&format!("{}\n", a.out.join(f).display()));
     }
     Ok(())
@@ -134,6 +154,6 @@ fn write(sel: &Selected, format: Export, out: &std::path::Path) -> Result<Vec<St
             }
             Ok(names)
         }
-        Export::Crazyflie => unreachable!("written by crazyflie()"),
+        Export::Crazyflie | Export::Px4 => unreachable!("written by firmware()"),
     }
 }

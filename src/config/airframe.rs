@@ -27,8 +27,8 @@ pub const SHIPPED: &[(&str, &str)] = &[
 ];
 
 /// Sections an airframe file may hold besides `[airframe]`: the vehicle's
-/// sensor noise, the flight it starts from and its steps, its loop rates,
-/// gains scaled to it, and how uncertain its numbers are (`[ensemble]`'s
+/// sensor noise, the flight it starts from and its steps, its base tick
+/// and loop rates, gains scaled to it, a firmware's parameters for it, and how uncertain its numbers are (`[ensemble]`'s
 /// ranges, used when an ensemble is drawn).
 pub const OVERLAY_SECTIONS: &[&str] = &[
     "airframe",
@@ -39,6 +39,8 @@ pub const OVERLAY_SECTIONS: &[&str] = &[
     "pid",
     "ensemble",
     "crazyflie",
+    "px4",
+    "sim",
 ];
 
 /// The TOML of `--airframe NAME|FILE`: a shipped name, else a path.

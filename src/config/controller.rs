@@ -21,17 +21,24 @@ pub enum Cascade {
     /// firmware's units, its legacy power distribution, its parameters by
     /// their firmware names (`[crazyflie]`, docs/design.md §20).
     Crazyflie,
+    /// PX4's multicopter cascade (PX4-Autopilot main, mc_pos_control →
+    /// mc_att_control → mc_rate_control → control_allocator): position P,
+    /// velocity PID, thrust vector, quaternion attitude P with its
+    /// reference model, rate PID, sequential desaturation, its parameters
+    /// by their PX4 names (`[px4]`, docs/design.md §21).
+    Px4,
 }
 
 impl Keyed for Cascade {
     const WHAT: &'static str = "cascade";
-    const ALL: &'static [Cascade] = &[Cascade::Paper, Cascade::Crazyflie];
+    const ALL: &'static [Cascade] = &[Cascade::Paper, Cascade::Crazyflie, Cascade::Px4];
 
     /// The config spelling.
     fn key(self) -> &'static str {
         match self {
             Cascade::Paper => "paper",
             Cascade::Crazyflie => "crazyflie",
+            Cascade::Px4 => "px4",
         }
     }
 }
@@ -47,6 +54,9 @@ impl Cascade {
             Cascade::Paper => &["position", "attitude"],
             // Position and velocity PIDs; then attitude and rate PIDs.
             Cascade::Crazyflie => &["position", "attitude"],
+            // mc_pos_control; mc_att_control; mc_rate_control and the
+            // control allocator (the gyro filters run every base tick).
+            Cascade::Px4 => &["position", "attitude", "rate"],
         }
     }
 
@@ -58,6 +68,12 @@ impl Cascade {
         match (self, l) {
             (Cascade::Crazyflie, "position") => Some(100.0),
             (Cascade::Crazyflie, "attitude") => Some(500.0),
+            // mc_pos_control on each EKF2 output (100 Hz), mc_att_control on
+            // each vehicle_attitude (IMU_INTEG_RATE, 200 Hz), mc_rate_control
+            // on each vehicle_angular_velocity (IMU_GYRO_RATEMAX, 400 Hz).
+            (Cascade::Px4, "position") => Some(100.0),
+            (Cascade::Px4, "attitude") => Some(200.0),
+            (Cascade::Px4, "rate") => Some(400.0),
             _ => None,
         }
     }
@@ -112,6 +128,23 @@ impl ControllerConfig {
                     "controller.rates.{name} = {hz} Hz does not divide the base tick of {base} Hz (sim.dt = {dt} s): use {base} Hz divided by a whole number"
                 );
             }
+        }
+        self.validate_nesting(dt)
+    }
+
+    /// PX4's loops nest: the position loop's period a multiple of the
+    /// attitude loop's, the attitude's of the rate loop's (a new setpoint
+    /// then reaches the inner loop on the tick it is made).
+    pub(super) fn validate_nesting(&self, dt: f64) -> Result<()> {
+        if self.cascade != Cascade::Px4 {
+            return Ok(());
+        }
+        let e = self.every(dt);
+        if e[0] % e[1] != 0 || e[1] % e[2] != 0 {
+            bail!(
+                "controller.rates: PX4's loops must nest (the rate loop's rate a whole multiple of the attitude loop's, that of the position loop's): got position every {} ticks, attitude every {}, rate every {}",
+                e[0], e[1], e[2]
+            );
         }
         Ok(())
     }

@@ -37,7 +37,9 @@ const FIXED_ARRAYS: &[&str] = &[
 
 /// Tables whose keys are the user's (each value a number): the loop rates
 /// by loop name, which depend on the cascade.
-const OPEN_TABLES: &[&str] = &["controller.rates"];
+/// PX4's parameters by name (checked against its catalogue), a table the
+/// defaults leave out.
+const OPEN_TABLES: &[&str] = &["controller.rates", "px4"];
 /// Tables of open tables that the defaults leave out: the Crazyflie's
 /// parameters by group and name (checked against its catalogue).
 const OPEN_GROUPS: &[&str] = &["crazyflie"];
@@ -91,7 +93,11 @@ pub(super) fn conform(default: &toml::Value, user: toml::Value, path: &str) -> R
             let empty = V::Table(Default::default());
             for (k, v) in u {
                 let dv = match d.get(&k) {
-                    None if OPEN_GROUPS.contains(&name(&k).as_str()) => Some(&empty),
+                    None if OPEN_GROUPS.contains(&name(&k).as_str())
+                        || OPEN_TABLES.contains(&name(&k).as_str()) =>
+                    {
+                        Some(&empty)
+                    }
                     dv => dv,
                 };
                 let Some(dv) = dv else {

@@ -25,6 +25,7 @@ pub mod flight;
 mod merge;
 pub mod optimizers;
 pub mod plant;
+pub mod px4;
 pub mod reference;
 pub mod space;
 pub mod tune;
@@ -44,6 +45,7 @@ pub use flight::{AxisReference, EnvelopeConfig, PayloadConfig, ReferenceConfig, 
 use merge::{conform, merge, one_line, toml_error};
 pub use optimizers::{OptimizerKind, OPTIMIZERS};
 pub use plant::{PlantConfig, TruthConfig};
+pub use px4::Px4Config;
 use serde::{Deserialize, Serialize};
 pub use space::{SpaceConfig, SpaceKind, StudyConfig};
 use std::path::Path;
@@ -115,6 +117,12 @@ pub struct Config {
     /// `[controller] cascade = "crazyflie"`).
     #[serde(default, skip_serializing_if = "CrazyflieConfig::is_empty")]
     pub crazyflie: CrazyflieConfig,
+    /// PX4's multicopter cascade's parameters by PX4 name, where they
+    /// differ from PX4's defaults (docs/design.md §21; read when
+    /// `[controller] cascade = "px4"`; an airframe file sets its own, as
+    /// PX4's airframe scripts do).
+    #[serde(default, skip_serializing_if = "Px4Config::is_empty")]
+    pub px4: Px4Config,
 }
 
 /// The configurations shipped in the binary, by name: (origin for
@@ -241,6 +249,12 @@ impl Config {
                 bail!("the crazyflie cascade commands the Crazyflie's 16-bit motor ratio: it needs an airframe whose [airframe.motor] command is \"thrust_linear\" (--airframe crazyflie21)");
             }
         }
+        if self.controller.cascade == Cascade::Px4 {
+            let motor = self.airframe.as_ref().map(|a| a.motor.command);
+            if motor != Some(airframe::MotorCommand::Normalised) {
+                bail!("the px4 cascade commands PX4's normalised motor outputs: it needs an airframe whose [airframe.motor] command is \"normalised\" (--airframe x500 or iris)");
+            }
+        }
         Ok(())
     }
 
@@ -303,6 +317,7 @@ impl Config {
         }
         self.controller.validate(dt)?;
         self.crazyflie.validate()?;
+        self.px4.validate()?;
         if self.controller.cascade == Cascade::Paper {
             if let Some(s) = self
                 .tune
@@ -320,7 +335,7 @@ impl Config {
         self.noise.validate()?;
         self.impulse.validate()?;
         if self.controller.cascade == Cascade::Paper && !self.cost.penalties.is_off() {
-            bail!("cost.penalties are read by the firmware cascades (their mixers saturate); the paper cascade's cost is eq. 23's ITAE: set them to 0 or [controller] cascade = \"crazyflie\"");
+            bail!("cost.penalties are read by the firmware cascades (their mixers saturate); the paper cascade's cost is eq. 23's ITAE: set them to 0 or fly a firmware cascade ([controller] cascade = \"crazyflie\" or \"px4\")");
         }
         self.payload.validate()?;
         self.reference.validate(self.envelope.max_tilt())?;

@@ -20,14 +20,18 @@ pub enum SpaceKind {
     /// The Crazyflie cascade's gains by firmware name (kp, ki, kd, kff of
     /// its twelve PIDs, roll and pitch tied and x and y, and thrustBase).
     Crazyflie,
+    /// PX4's cascade's gains by PX4 name (position and velocity, attitude,
+    /// rate P, I, D, FF, K), in PX4's metadata ranges.
+    Px4,
 }
 
 impl SpaceKind {
-    pub const ALL: [SpaceKind; 4] = [
+    pub const ALL: [SpaceKind; 5] = [
         SpaceKind::Scaling,
         SpaceKind::Pid,
         SpaceKind::Anfis,
         SpaceKind::Crazyflie,
+        SpaceKind::Px4,
     ];
     /// The paper cascade's spaces.
     pub const PAPER: [SpaceKind; 3] = [SpaceKind::Scaling, SpaceKind::Pid, SpaceKind::Anfis];
@@ -36,6 +40,7 @@ impl SpaceKind {
     pub fn cascade(self) -> super::Cascade {
         match self {
             SpaceKind::Crazyflie => super::Cascade::Crazyflie,
+            SpaceKind::Px4 => super::Cascade::Px4,
             _ => super::Cascade::Paper,
         }
     }
@@ -52,6 +57,7 @@ impl Keyed for SpaceKind {
             SpaceKind::Pid => "pid",
             SpaceKind::Anfis => "anfis",
             SpaceKind::Crazyflie => "crazyflie",
+            SpaceKind::Px4 => "px4",
         }
     }
 
@@ -61,6 +67,7 @@ impl Keyed for SpaceKind {
             SpaceKind::Pid => "kp, ki, kd per family of the PID cascade, on a log scale around Table 4",
             SpaceKind::Anfis => "The four ANFIS themselves: every MF centre and width and every rule consequent, the scaling gains and ki per family",
             SpaceKind::Crazyflie => "The Crazyflie cascade's gains by firmware name (kp, ki, kd, kff per PID; roll/pitch and x/y tied unless space.crazyflie_tied = false) and thrustBase",
+            SpaceKind::Px4 => "PX4's cascade's gains by PX4 name (MPC_* position and velocity, MC_* attitude and rate P/I/D/FF/K) in PX4's metadata ranges; pitch tied to roll unless space.px4_tied = false",
         }
     }
 }
@@ -103,6 +110,10 @@ pub struct SpaceConfig {
     /// false tunes each on its own).
     #[serde(default = "yes", skip_serializing_if = "is_yes")]
     pub crazyflie_tied: bool,
+    /// `px4`: each pitch gain follows its roll gain (default true; false
+    /// tunes each on its own).
+    #[serde(default = "yes", skip_serializing_if = "is_yes")]
+    pub px4_tied: bool,
 }
 
 // Written only when changed: a config.toml (and a checkpoint's fingerprint)
@@ -137,6 +148,7 @@ impl Default for SpaceConfig {
             crazyflie_factor: crazyflie_factor(),
             crazyflie_zero_reach: crazyflie_reach(),
             crazyflie_tied: true,
+            px4_tied: true,
         }
     }
 }

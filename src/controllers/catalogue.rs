@@ -30,11 +30,18 @@ pub enum Export {
     Json,
     Fis,
     Crazyflie,
+    Px4,
 }
 
 impl Keyed for Export {
     const WHAT: &'static str = "format";
-    const ALL: &'static [Export] = &[Export::C, Export::Json, Export::Fis, Export::Crazyflie];
+    const ALL: &'static [Export] = &[
+        Export::C,
+        Export::Json,
+        Export::Fis,
+        Export::Crazyflie,
+        Export::Px4,
+    ];
 
     fn key(self) -> &'static str {
         match self {
@@ -42,6 +49,7 @@ impl Keyed for Export {
             Export::Json => "json",
             Export::Fis => "fis",
             Export::Crazyflie => "crazyflie",
+            Export::Px4 => "px4",
         }
     }
 
@@ -54,6 +62,9 @@ impl Keyed for Export {
             Export::Fis => "The four ANFIS as MATLAB .fis files, the tuned scaling folded in",
             Export::Crazyflie => {
                 "crazyflie_params.yaml (cflib's persistent parameter file) and store_params.py (cflib sets and stores them)"
+            }
+            Export::Px4 => {
+                "px4.params (QGroundControl's parameter file) and px4_params.txt (`param set` lines for the PX4 shell)"
             }
         }
     }
@@ -94,13 +105,15 @@ pub enum Controller {
     PsoAnfis,
     Crazyflie,
     PsoCrazyflie,
+    Px4,
+    PsoPx4,
 }
 
 const WITH_FIS: &[Export] = &[Export::C, Export::Json, Export::Fis];
 const WITHOUT_FIS: &[Export] = &[Export::C, Export::Json];
 
 /// The catalogue, in [`Controller`]'s order (Table 6's four first).
-pub const CONTROLLERS: [Entry; 8] = [
+pub const CONTROLLERS: [Entry; 10] = [
     Entry {
         controller: Controller::Pid,
         key: "pid",
@@ -197,6 +210,30 @@ pub const CONTROLLERS: [Entry; 8] = [
         table6: false,
         exports: &[Export::Crazyflie],
     },
+    Entry {
+        controller: Controller::Px4,
+        key: "px4",
+        name: "PX4",
+        help: "PX4's multicopter cascade with its parameters ([px4]: PX4's defaults for the airframe unless changed)",
+        cascade: Cascade::Px4,
+        flies: Mode::Pid,
+        tuned_in: None,
+        source: Source::Config,
+        table6: false,
+        exports: &[Export::Px4],
+    },
+    Entry {
+        controller: Controller::PsoPx4,
+        key: "pso-px4",
+        name: "PSO-PX4",
+        help: "PX4's cascade with its tuned gains (beyond.json's px4 space)",
+        cascade: Cascade::Px4,
+        flies: Mode::Pid,
+        tuned_in: Some(SpaceKind::Px4),
+        source: Source::Spaces,
+        table6: false,
+        exports: &[Export::Px4],
+    },
 ];
 
 impl Keyed for Controller {
@@ -210,6 +247,8 @@ impl Keyed for Controller {
         Controller::PsoAnfis,
         Controller::Crazyflie,
         Controller::PsoCrazyflie,
+        Controller::Px4,
+        Controller::PsoPx4,
     ];
 
     fn key(self) -> &'static str {

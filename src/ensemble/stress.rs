@@ -162,11 +162,60 @@ pub const CRAZYFLIE_STRESS_CASES: [StressCase; 6] = [
     },
 ];
 
+/// c_d of the PX4 gust case when its config has no drag, N·s/m: an X500's
+/// order (frontal area ~0.1 m², c_d·A·ρ·v/2 linearised at 5 m/s).
+pub const PX4_GUST_DRAG: f64 = 0.3;
+
+/// The stress set at a PX4 vehicle's scale (a 2 kg quadrotor outdoors,
+/// metre steps), flown when PX4's cascade is: each is harder than what
+/// the px4-robust preset draws.
+pub const PX4_STRESS_CASES: [StressCase; 6] = [
+    StressCase {
+        name: "3 m steps",
+        change: |s| steps(s, 3.0),
+        on_airframe: None,
+    },
+    StressCase {
+        name: "6 m/s gust",
+        change: |s| gust(s, PX4_GUST_DRAG, 6.0, 4.0, 2.0),
+        on_airframe: None,
+    },
+    StressCase {
+        name: "+50 % mass",
+        change: |s| s.truth.mass_scale *= 1.5,
+        on_airframe: None,
+    },
+    StressCase {
+        name: "low battery (thrust x0.75)",
+        change: |s| s.truth.thrust_coeff_scale *= 0.75,
+        on_airframe: None,
+    },
+    StressCase {
+        name: "motor lag x2",
+        change: |s| s.truth.motor_tau_scale *= 2.0,
+        on_airframe: None,
+    },
+    StressCase {
+        name: "knock x3",
+        change: |s| {
+            if s.impulse.is_on() {
+                s.impulse.torque = s.impulse.torque.map(|t| 3.0 * t);
+            } else {
+                s.impulse.torque = [1.5, 1.5, 0.0];
+                s.impulse.at = 5.0;
+                s.impulse.length = 0.02;
+            }
+        },
+        on_airframe: None,
+    },
+];
+
 /// The cases `cfg` is stressed with: the Crazyflie's when its cascade
 /// flies, else the paper's (with their airframe variants).
 pub fn stress_cases(cfg: &Config) -> &'static [StressCase] {
     match cfg.controller.cascade {
         Cascade::Crazyflie => &CRAZYFLIE_STRESS_CASES,
+        Cascade::Px4 => &PX4_STRESS_CASES,
         Cascade::Paper => &STRESS_CASES,
     }
 }
@@ -176,6 +225,7 @@ pub fn stress_names() -> impl Iterator<Item = &'static str> {
     STRESS_CASES
         .iter()
         .chain(CRAZYFLIE_STRESS_CASES.iter())
+        .chain(PX4_STRESS_CASES.iter())
         .flat_map(|c| c.names())
 }
 

@@ -58,18 +58,22 @@ pub fn motor_command<L: Lane>(fp: &FlightParams, demand: &[L; 4]) -> [L; 4] {
     }
     if fp.motor_model == NORMALISED {
         let one = c::<L>(1.0);
-        return each(|i| {
-            let t = o(demand[i] * per_newton).max(zero).min(one);
-            if fp.curve_4f == 0.0 {
-                return t;
-            }
-            let root = sqrt(o(c::<L>(fp.curve_a2) + o(c::<L>(fp.curve_4f) * t)));
-            o(o(root - c(fp.curve_a)) * c(fp.curve_inv_2f))
-                .max(zero)
-                .min(one)
-        });
+        return each(|i| thrust_model(fp, o(demand[i] * per_newton).max(zero).min(one)));
     }
     each(|i| o(demand[i] * per_newton).max(zero).min(top))
+}
+
+/// PX4's thrust model (THR_MDL_FAC f) on a normalised thrust t ∈ [0, 1]:
+/// the output u with (1 − f)·u + f·u² = t, in [0, 1] (u = t for f = 0).
+#[inline(always)]
+pub fn thrust_model<L: Lane>(fp: &FlightParams, t: L) -> L {
+    if fp.curve_4f == 0.0 {
+        return t;
+    }
+    let root = sqrt(o(c::<L>(fp.curve_a2) + o(c::<L>(fp.curve_4f) * t)));
+    o(o(root - c(fp.curve_a)) * c(fp.curve_inv_2f))
+        .max(c(0.0))
+        .min(c(1.0))
 }
 
 /// The output each rotor settles at under a command: √(ω²), the linear

@@ -28,13 +28,13 @@
 //! 1e-3 from the f64 model; in error coordinates it keeps full precision.
 
 use super::airframe;
-use super::cascades::crazyflie::{self, Tick};
 use super::cascades::paper::{self, CascadeOut};
+use super::cascades::{self, crazyflie, px4, Tick};
 use super::controller::{ControlSource, Shared};
 use super::fmath::{o, select, sqrt};
 use super::lane::{each, each_of, Lane, Mask};
 use super::noise::noisy;
-use super::params::{FlightParams, Gains, CRAZYFLIE, ITAE_BLOCK, PENALTY, PRUNE_EVERY};
+use super::params::{FlightParams, Gains, ITAE_BLOCK, PAPER, PENALTY, PRUNE_EVERY, PX4};
 
 pub use super::anfis::*;
 pub use super::cascades::paper::channel_command;
@@ -118,7 +118,7 @@ pub fn advance_lanes_with<L: Lane, O: StepObserver, P: ControlSource<L>>(
     let prune = st.threshold.lt(c(f32::INFINITY)).any();
     // The paper's plant gets a step compiled without the realism terms (the
     // twin of the shader's `override` flags), so it runs the code it always ran.
-    if fp.cascade == CRAZYFLIE {
+    if fp.cascade != PAPER {
         while st.flying.any() && st.step < end {
             step::<L, O, P, true, true, true>(fp, ctl, g, st, obs);
             if prune {
@@ -181,10 +181,10 @@ fn penalty<L: Lane>(fp: &FlightParams, st: &FlightLanes<L>) -> L {
     for i in 0..4 {
         let [sign, allow, _, _] = fp.overshoot[i];
         if sign != 0.0 {
-            over = over + (st.firmware[crazyflie::OVERSHOOT + i] - c(allow)).max(c(0.0));
+            over = over + (st.firmware[OVERSHOOT + i] - c(allow)).max(c(0.0));
         }
     }
-    o(o(over * c(fp.penalty[0])) + st.firmware[crazyflie::PENALTY_TIME])
+    o(o(over * c(fp.penalty[0])) + st.firmware[PENALTY_TIME])
 }
 
 /// One step's part of the penalties, in the lanes still flying: each
@@ -205,7 +205,7 @@ fn penalize<L: Lane>(
     for (i, e) in errs.iter().enumerate() {
         let sign = fp.overshoot[i][0];
         if sign != 0.0 && t >= fp.reference[i][2] {
-            let slot = crazyflie::OVERSHOOT + i;
+            let slot = OVERSHOOT + i;
             let peak = st.firmware[slot].max(c::<L>(sign) * *e);
             st.firmware[slot] = select(st.firmware[slot], peak, live);
         }
@@ -213,7 +213,7 @@ fn penalize<L: Lane>(
     let [_, w_sat, w_tilt, limit] = fp.penalty;
     let tilted = c::<L>(limit).lt(state[3].abs().max(state[4].abs()));
     let add = select(c::<L>(0.0), c(w_sat), saturated) + select(c::<L>(0.0), c(w_tilt), tilted);
-    let slot = crazyflie::PENALTY_TIME;
+    let slot = PENALTY_TIME;
     st.firmware[slot] = select(st.firmware[slot], st.firmware[slot] + add, live);
 }
 
@@ -307,7 +307,11 @@ fn step<
             reference(fp, 2, t),
             rpsi,
         ];
-        let (cmd, tick) = crazyflie::command(fp, ctl, st, &state, &sensed, &r, k);
+        let (cmd, tick) = if fp.cascade == PX4 {
+            px4::command(fp, ctl, st, &state, &sensed, &r, k)
+        } else {
+            crazyflie::command(fp, ctl, st, &state, &sensed, &r, k)
+        };
         (cmd, Some(tick))
     } else if AIRFRAME {
         (
@@ -544,7 +548,7 @@ fn accumulate<L: Lane, const AIRFRAME: bool>(
     psi_rel: L,
 ) {
     if let Some(tick) = tick {
-        crazyflie::update(st, tick);
+        cascades::update(st, tick);
         if fp.penalties != 0 {
             penalize(fp, st, t, tick.saturated, state, psi_rel);
         }

@@ -114,9 +114,62 @@ pub fn sqrt<L: Lane>(x: L) -> L {
     o(x * y)
 }
 
+/// π/2 and π, rounded to f32.
+pub const FRAC_PI_2: f32 = std::f32::consts::FRAC_PI_2;
+pub const PI: f32 = std::f32::consts::PI;
+
+/// asin x for f32, the input clamped to [−1, 1] (a NaN taken as 0): for
+/// |x| ≤ 0.5, x + x·z·P(z) with z = x² (the minimax P of Cephes' asinf);
+/// above, π/2 − 2·asin √((1 − |x|)/2) on the same polynomial; the sign of x.
+/// Absolute error < 5e-7 (tested).
+#[inline(always)]
+pub fn asin<L: Lane>(x: L) -> L {
+    let x = select(x.max(c(-1.0)).min(c(1.0)), c(0.0), x.is_nan());
+    let a = x.abs();
+    let big = c::<L>(0.5).lt(a);
+    let zb = o(c::<L>(1.0) - a) * c(0.5);
+    let z = select(a * a, zb, big);
+    let s = select(a, sqrt(zb), big);
+    let p = z
+        * (c::<L>(0.166_667_52)
+            + z * (c::<L>(0.074_953_005)
+                + z * (c::<L>(0.045_470_025) + z * (c::<L>(0.024_181_312) + z * c(0.042_163_2)))));
+    let r = s + s * p;
+    let r = select(r, c::<L>(FRAC_PI_2) - o(r + r), big);
+    select(r, -r, x.lt(c(0.0)))
+}
+
+/// acos x for f32 on [`asin`], the input clamped to [−1, 1]: π/2 − asin x
+/// for |x| ≤ 0.5, 2·asin √((1 − x)/2) above, π − 2·asin √((1 + x)/2)
+/// below (Cephes' acosf), so small angles keep their precision.
+#[inline(always)]
+pub fn acos<L: Lane>(x: L) -> L {
+    let x = select(x.max(c(-1.0)).min(c(1.0)), c(0.0), x.is_nan());
+    let up = asin(sqrt(o(c::<L>(1.0) - x) * c(0.5)));
+    let down = asin(sqrt(o(c::<L>(1.0) + x) * c(0.5)));
+    let mid = c::<L>(FRAC_PI_2) - asin(x);
+    let r = select(mid, o(up + up), c::<L>(0.5).lt(x));
+    select(r, c::<L>(PI) - o(down + down), x.lt(c(-0.5)))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn asin_and_acos_are_close_to_libm() {
+        let mut worst = 0.0f64;
+        let mut x = -1.0f32;
+        while x <= 1.0 {
+            worst = worst.max((asin(x) as f64 - (x as f64).asin()).abs());
+            worst = worst.max((acos(x) as f64 - (x as f64).acos()).abs());
+            x += 0.000_73;
+        }
+        assert!(worst < 5e-7, "asin/acos worst absolute error {worst}");
+        assert_eq!(acos(1.0f32), 0.0);
+        assert_eq!(asin(2.0f32), asin(1.0f32));
+        assert_eq!(asin(0.0f32), 0.0);
+    }
 
     #[test]
     fn exp_is_close_to_libm() {

@@ -11,7 +11,8 @@
 //! | [`mixer`] | `mixer` | thrust and torques to clamped ω² |
 //! | [`airframe`] | `airframe` | the airframe path: allocation, motor command, up/down lag, applied thrust and torques |
 //! | [`anfis`], [`anfis_layout`] | `anfis` | the nine-rule ANFIS and its 40-float block |
-//! | [`cascades`] | `cascade: paper` | the paper's cascade: its command (one channel's PID or scaled ANFIS(+I); the six channels in order) and its state update |
+//! | [`quat`], [`px4_layout`] | `quat`, generated.wgsl | PX4's quaternions (its matrix library's); the rows of PX4's constant block |
+//! | [`cascades`] | `cascade: paper`, `cascade: crazyflie`, `cascade: px4` | the paper's cascade: its command (one channel's PID or scaled ANFIS(+I); the six channels in order) and its state update |
 //! | [`flight`] | `step` | the envelope, ITAE, pruning, one step, `advance` |
 //! | [`lane`] | — | the number type the kernel is written over (1 or 8 lanes) |
 //!
@@ -34,6 +35,8 @@ pub mod mixer;
 pub mod noise;
 pub mod params;
 pub mod plant;
+pub mod px4_layout;
+pub mod quat;
 pub mod reference;
 pub mod state;
 pub mod wgsl;

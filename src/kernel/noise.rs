@@ -79,3 +79,14 @@ mod tests {
         assert_ne!(irwin_hall(7, 5, 3), irwin_hall(8, 5, 3));
     }
 }
+
+/// What a firmware cascade measures of vx, vy, p, q or r (`i` 0–4): the
+/// true value plus σ·n on noise channels 7–11 (after `flight::sense`'s
+/// 0–6) when the scenario has noise.
+#[inline(always)]
+pub fn motion<L: Lane>(fp: &crate::kernel::params::FlightParams, i: usize, v: L, k: u32) -> L {
+    if fp.noise == 0 {
+        return v;
+    }
+    noisy(v, fp.noise_motion[i], fp.noise_seed, k, 7 + i as u32)
+}

@@ -200,10 +200,12 @@ crate::kernel::wgsl::wgsl_struct! {
         pub effect: [[f32; 4]; 4],
         /// Rotor outputs at which the true vehicle hovers: where they start.
         pub rotor_hover: [f32; 4],
-        /// The cascade the step flies: [`PAPER`] or [`CRAZYFLIE`]
-        /// (`config::Cascade`), uniform over a scenario; 3 pads.
+        /// The cascade the step flies: [`PAPER`], [`CRAZYFLIE`] or [`PX4`]
+        /// (`config::Cascade`), uniform over a scenario.
         pub cascade: u32,
-        pub pad_cascade: [u32; 3],
+        /// Period of PX4's rate loop, base ticks (the third of its loops).
+        pub every_rate: u32,
+        pub pad_cascade: [u32; 2],
         /// The Crazyflie cascade's block (docs/design.md §20; zeros on the
         /// paper's): per PID in `config::crazyflie::PIDS` order kp, ki, kd,
         /// kff in the firmware's units; row 12 thrustBase, thrustMin,
@@ -238,12 +240,18 @@ crate::kernel::wgsl::wgsl_struct! {
         /// 1 when any penalty weight is non-zero, else 0 (a firmware cascade).
         pub penalties: u32,
         pub pad_penalty: [u32; 2],
+        /// PX4's cascade's constants (`kernel::px4_layout`'s rows: limits,
+        /// filters, the reference model, the allocation; zeros on the
+        /// other cascades). Its gains are the `firmware` block's first
+        /// cells (`config::px4::PARAMS` order).
+        pub px4: [[f32; 4]; 20],
     }
 }
 
 /// [`FlightParams::cascade`] codes.
 pub const PAPER: u32 = 0;
 pub const CRAZYFLIE: u32 = 1;
+pub const PX4: u32 = 2;
 
 /// Rows of [`FlightParams::wind`].
 pub const WIND_MEAN: usize = 0;
@@ -277,7 +285,8 @@ const _: () = assert!(
             + 8
             + 16
             + 4
-            + 4)
+            + 4
+            + 80)
 );
 
 /// Per-particle scaling gains: (Ge, Gd, Gu) for families xy, z, att, yaw
@@ -580,6 +589,9 @@ impl FlightParams {
     /// The cascade's code and, for the Crazyflie's, its block from
     /// `[crazyflie]` (the paper's block stays as the config has it).
     fn with_cascade(mut self, cfg: &Config) -> FlightParams {
+        if cfg.controller.cascade == Cascade::Px4 {
+            return super::px4_layout::with_px4(self, cfg);
+        }
         if cfg.controller.cascade != Cascade::Crazyflie {
             return self;
         }

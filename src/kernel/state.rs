@@ -57,6 +57,15 @@ impl PartialEq<Status> for u32 {
     }
 }
 
+/// Slots of `FlightState::firmware`: a firmware cascade's own state, then
+/// the cost penalties' running values, which the cascades carry and never
+/// read (`kernel::flight`'s `penalize`): the largest overshoot of x, y, z,
+/// ψ past its new setpoint (4 slots from `OVERSHOOT`), and the weighted
+/// time saturated or over-tilted (`PENALTY_TIME`).
+pub const FIRMWARE_SLOTS: usize = 64;
+pub const OVERSHOOT: usize = 59;
+pub const PENALTY_TIME: usize = 63;
+
 crate::kernel::wgsl::wgsl_struct! {
     /// State of one flight between chunks, declared here for both sides
     /// (`wgsl_struct!`: the shader's copy is generated).
@@ -91,11 +100,12 @@ crate::kernel::wgsl::wgsl_struct! {
         /// The cascade's commands θ_d, φ_d, u_z, τφ, τθ, τψ as its loops
         /// last set them, held between their ticks (airframe path), 2 pads.
         pub hold: [f32; 8],
-        /// The Crazyflie cascade's state (`kernel::cascades::crazyflie`'s
-        /// layout: its PIDs' integrals, previous measurements and D
-        /// filters, the setpoints and commands its loops hold); zeros on
-        /// the paper's cascade.
-        pub firmware: [f32; 48],
+        /// A firmware cascade's state, in its own layout
+        /// (`kernel::cascades::crazyflie`'s or `::px4`'s: integrals,
+        /// filters, the setpoints and commands its loops hold), and in the
+        /// last slots from [`OVERSHOOT`] the cost penalties' running values;
+        /// zeros on the paper's cascade.
+        pub firmware: [f32; FIRMWARE_SLOTS],
         /// Rotor speeds ω₁…ω₄, rad/s, with motor lag (0 without: the rotors
         /// then follow their command at once); on the airframe path each
         /// rotor's output in its motor model's unit (ω, or the linear command).
@@ -103,7 +113,7 @@ crate::kernel::wgsl::wgsl_struct! {
     }
 }
 
-const _: () = assert!(std::mem::size_of::<FlightState>() == 416);
+const _: () = assert!(std::mem::size_of::<FlightState>() == 480);
 
 impl FlightState {
     /// Its status; `None` for a code no kernel writes (a corrupted read-back).
@@ -151,7 +161,7 @@ pub struct FlightLanes<L: Lane> {
     pub cost: L,
     pub hold: [L; 6],
     /// The Crazyflie cascade's state ([`FlightState::firmware`]).
-    pub firmware: [L; 48],
+    pub firmware: [L; FIRMWARE_SLOTS],
     pub rotor: [L; 4],
     /// Per lane: stop (`Pruned`) once the running weighted ITAE reaches
     /// this, checked every [`PRUNE_EVERY`] steps; +∞ (what `pack` sets)

@@ -55,13 +55,16 @@ pub struct Space {
     firmware: Vec<FirmwareCoord>,
 }
 
-/// One coordinate of the `crazyflie` space: the `FlightParams::firmware`
-/// cells it sets (a tied pair sets two) and its scale.
+/// One coordinate of a firmware space (`crazyflie`, `px4`): the
+/// `FlightParams::firmware` cells it sets (a tied pair sets two), their
+/// firmware names, and its scale.
 #[derive(Debug, Clone)]
 struct FirmwareCoord {
-    /// `group.name` of the parameter (the first of a tied pair).
+    /// The parameter's firmware name (the first of a tied pair).
     name: String,
     cells: Vec<(usize, usize)>,
+    /// Each cell's firmware name.
+    cell_names: Vec<String>,
     scale: FirmwareScale,
 }
 
@@ -71,6 +74,9 @@ enum FirmwareScale {
     Log(f64),
     /// x itself, in [lo, hi] (x0 = the config's value).
     Linear { x0: f64 },
+    /// eˣ, x ∈ [ln lo, ln hi] (x0 = ln of the config's value): a PX4 gain
+    /// whose metadata range starts above 0.
+    Exp { x0: f64 },
 }
 
 impl Space {
@@ -128,9 +134,14 @@ impl Space {
                     upper.push(sc.crazyflie_zero_reach * gains[0].abs());
                     FirmwareScale::Linear { x0: 0.0 }
                 };
+                let cell_names = cells
+                    .iter()
+                    .map(|&(r, k)| format!("{}.{}", PIDS[r].group, PIDS[r].gains[k]))
+                    .collect();
                 firmware.push(FirmwareCoord {
                     name: format!("{}.{name}", pid.group),
                     cells,
+                    cell_names,
                     scale,
                 });
             }
@@ -141,6 +152,7 @@ impl Space {
         firmware.push(FirmwareCoord {
             name: "posCtlPid.thrustBase".into(),
             cells: vec![(12, 0)],
+            cell_names: vec!["posCtlPid.thrustBase".into()],
             scale: FirmwareScale::Linear { x0: base_thrust },
         });
         Ok(Space {
@@ -156,20 +168,71 @@ impl Space {
         })
     }
 
-    /// The firmware parameters a point of the `crazyflie` space sets, by
-    /// `group.name` (both of a tied pair), with the f32 values flown.
+    /// PX4's cascade's space around the config's `[px4]` (PX4's defaults
+    /// for the airframe unless changed): every gain of
+    /// `config::px4::PARAMS` by its PX4 name, in its metadata range (up
+    /// to the catalogue's search_max where the metadata has no max), log
+    /// scale where the range starts above 0; each pitch gain follows its
+    /// roll gain when `space.px4_tied` (20 dimensions; 26 untied).
+    pub fn px4(cfg: &Config) -> Result<Space> {
+        use crate::config::px4::{Role, PARAMS, TIED};
+        let mut cfg = cfg.clone();
+        cfg.controller.cascade = crate::config::Cascade::Px4;
+        let controller = Controller::tuned_in(SpaceKind::Px4);
+        let base = ParticleController::of(&flight_params(&cfg, controller, None)?);
+        let tied = cfg.space.px4_tied;
+        let (mut lower, mut upper, mut firmware) = (Vec::new(), Vec::new(), Vec::new());
+        for (i, p) in PARAMS.iter().enumerate() {
+            if p.role != Role::Gain || (tied && TIED.iter().any(|(_, f)| *f == p.name)) {
+                continue;
+            }
+            let mut cells = vec![(i / 4, i % 4)];
+            let mut cell_names = vec![p.name.to_string()];
+            if let Some((_, f)) = TIED.iter().find(|(l, _)| tied && *l == p.name) {
+                let j = crate::config::px4::index(f);
+                cells.push((j / 4, j % 4));
+                cell_names.push(f.to_string());
+            }
+            let lo = p.min.unwrap_or(0.0);
+            let hi = p.max.or(p.search_max).expect("a gain has an upper end");
+            let v = cfg.px4.get(p.name);
+            let scale = if lo > 0.0 {
+                lower.push(lo.ln());
+                upper.push(hi.ln());
+                FirmwareScale::Exp { x0: v.ln() }
+            } else {
+                lower.push(lo);
+                upper.push(hi);
+                FirmwareScale::Linear { x0: v }
+            };
+            firmware.push(FirmwareCoord {
+                name: p.name.to_string(),
+                cells,
+                cell_names,
+                scale,
+            });
+        }
+        Ok(Space {
+            kind: SpaceKind::Px4,
+            lower,
+            upper,
+            controller,
+            base,
+            pid0: [[0.0; 3]; 6],
+            fis0: None,
+            fis_scale: Vec::new(),
+            firmware,
+        })
+    }
+
+    /// The firmware parameters a point of a firmware space sets, by their
+    /// firmware names (both of a tied pair), with the f32 values flown.
     pub fn firmware_values(&self, x: &[f64]) -> Vec<(String, f32)> {
-        use crate::config::crazyflie::PIDS;
         let c = self.firmware_controller(x);
         let mut out = Vec::new();
         for fc in &self.firmware {
-            for &(row, col) in &fc.cells {
-                let name = if row == 12 {
-                    "posCtlPid.thrustBase".to_string()
-                } else {
-                    format!("{}.{}", PIDS[row].group, PIDS[row].gains[col])
-                };
-                out.push((name, c.firmware[row][col]));
+            for (&(row, col), name) in fc.cells.iter().zip(&fc.cell_names) {
+                out.push((name.clone(), c.firmware[row][col]));
             }
         }
         out
@@ -181,9 +244,11 @@ impl Space {
             let v = match fc.scale {
                 FirmwareScale::Log(k0) => k0 * u.exp(),
                 FirmwareScale::Linear { .. } => u,
+                FirmwareScale::Exp { .. } => u.exp(),
             };
             // thrustBase is a uint16 in the firmware: a whole number.
-            let v = if fc.cells[0].0 == 12 { v.round() } else { v };
+            let whole = self.kind == SpaceKind::Crazyflie && fc.cells[0].0 == 12;
+            let v = if whole { v.round() } else { v };
             for &(row, col) in &fc.cells {
                 c.firmware[row][col] = v as f32;
             }
@@ -197,6 +262,7 @@ impl Space {
         match (kind, fam) {
             (SpaceKind::Scaling, _) => Ok(Space::scaling(cfg)),
             (SpaceKind::Crazyflie, _) => Space::crazyflie(cfg),
+            (SpaceKind::Px4, _) => Space::px4(cfg),
             (_, Some(fam)) => Space::new(kind, cfg, fam),
             (_, None) => anyhow::bail!("the {kind} space needs trained ANFIS families"),
         }
@@ -210,6 +276,9 @@ impl Space {
         if kind == SpaceKind::Crazyflie {
             return Space::crazyflie(cfg);
         }
+        if kind == SpaceKind::Px4 {
+            return Space::px4(cfg);
+        }
         let controller = Controller::tuned_in(kind);
         let base = ParticleController::of(&flight_params(cfg, controller, Some(fam))?);
         let pid0 = cfg.pid.channels().map(|g| [g.kp, g.ki, g.kd]);
@@ -221,7 +290,9 @@ impl Space {
         };
         let mut fis_scale = Vec::new();
         match kind {
-            SpaceKind::Scaling | SpaceKind::Crazyflie => unreachable!("built on their own"),
+            SpaceKind::Scaling | SpaceKind::Crazyflie | SpaceKind::Px4 => {
+                unreachable!("built on their own")
+            }
             SpaceKind::Pid => {
                 let l = sc.pid_factor.ln();
                 (0..SCALING_GAINS).for_each(|_| push(-l, l));
@@ -261,9 +332,9 @@ impl Space {
     pub fn x0(&self) -> Vec<f64> {
         (0..self.dim())
             .map(|d| match self.kind {
-                SpaceKind::Crazyflie => match self.firmware[d].scale {
+                SpaceKind::Crazyflie | SpaceKind::Px4 => match self.firmware[d].scale {
                     FirmwareScale::Log(_) => 0.0,
-                    FirmwareScale::Linear { x0 } => x0,
+                    FirmwareScale::Linear { x0 } | FirmwareScale::Exp { x0 } => x0,
                 },
                 SpaceKind::Pid => 0.0,
                 SpaceKind::Anfis if d >= SCALING_GAINS => 0.0,
@@ -304,7 +375,9 @@ impl Space {
                 out.extend(per_family(&["ki"]));
                 out
             }
-            SpaceKind::Crazyflie => self.firmware.iter().map(|f| f.name.clone()).collect(),
+            SpaceKind::Crazyflie | SpaceKind::Px4 => {
+                self.firmware.iter().map(|f| f.name.clone()).collect()
+            }
         }
     }
 
@@ -319,7 +392,7 @@ impl Space {
         };
         match self.kind {
             SpaceKind::Scaling => vec![false; self.dim()],
-            SpaceKind::Crazyflie => vec![false; self.dim()],
+            SpaceKind::Crazyflie | SpaceKind::Px4 => vec![false; self.dim()],
             SpaceKind::Pid => (0..self.dim()).map(|d| zero_family(d / 3, d % 3)).collect(),
             SpaceKind::Anfis => {
                 let mut out = vec![false; SCALING_GAINS];
@@ -339,7 +412,9 @@ impl Space {
     pub fn controller(&self, x: &[f64]) -> Result<(Gains, Option<ParticleController>)> {
         match self.kind {
             SpaceKind::Scaling => Ok((gains(x), None)),
-            SpaceKind::Crazyflie => Ok((UNIT_GAINS, Some(self.firmware_controller(x)))),
+            SpaceKind::Crazyflie | SpaceKind::Px4 => {
+                Ok((UNIT_GAINS, Some(self.firmware_controller(x))))
+            }
             SpaceKind::Pid => {
                 let mut c = self.base;
                 self.set_pid(&mut c, x);

@@ -25,11 +25,11 @@ pub fn verify(
     reference: &mut dyn Backend,
     other: &mut dyn Backend,
 ) -> Result<Comparison> {
-    // The Crazyflie's space flies no ANFIS: nothing to train.
-    let (cfg, fam, sp) = if space == SpaceKind::Crazyflie {
+    // A firmware's space flies no ANFIS: nothing to train.
+    let (cfg, fam, sp) = if matches!(space, SpaceKind::Crazyflie | SpaceKind::Px4) {
         let mut cfg = cfg.clone();
         cfg.controller.cascade = space.cascade();
-        let sp = Space::crazyflie(&cfg)?;
+        let sp = Space::of(space, &cfg, None)?;
         (cfg, None, sp)
     } else {
         let fam = Families::train(cfg)?;

@@ -156,7 +156,7 @@ pub struct GpuBackend {
     /// particles bring their own controllers (`terms` bits), built on first
     /// use: the shader's `override` flags turn the unused code off, so the
     /// paper's plant runs the code it always ran.
-    pipelines: [Option<wgpu::ComputePipeline>; 128],
+    pipelines: [Option<wgpu::ComputePipeline>; pipelines::PIPELINES],
     layout: wgpu::BindGroupLayout,
     buffers: Option<Buffers>,
     chunk_steps: u32,

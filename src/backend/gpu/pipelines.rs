@@ -19,6 +19,10 @@ pub(super) const PRUNE: usize = 16;
 pub(super) const AIRFRAME: usize = 32;
 /// Some scenario flies the Crazyflie cascade.
 pub(super) const CRAZYFLIE: usize = 64;
+/// Some scenario flies PX4's cascade.
+pub(super) const PX4: usize = 128;
+/// Pipelines there can be: one per set of the bits above.
+pub(super) const PIPELINES: usize = 256;
 
 /// The terms any scenario of `batch` uses, and its controllers.
 pub(super) fn terms(batch: &Batch) -> usize {
@@ -41,6 +45,11 @@ pub(super) fn terms(batch: &Batch) -> usize {
             | if p.airframe != 0 { AIRFRAME } else { 0 }
             | if p.cascade == crate::kernel::params::CRAZYFLIE {
                 CRAZYFLIE
+            } else {
+                0
+            }
+            | if p.cascade == crate::kernel::params::PX4 {
+                PX4
             } else {
                 0
             }
@@ -67,6 +76,7 @@ pub(super) fn build_pipeline(
         ("PRUNE", on(PRUNE)),
         ("AIRFRAME", on(AIRFRAME)),
         ("CRAZYFLIE", on(CRAZYFLIE)),
+        ("PX4", on(PX4)),
         ("OPAQUE", if kernel == Kernel::Exact { 1.0 } else { 0.0 }),
     ];
     let own;

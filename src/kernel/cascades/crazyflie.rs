@@ -18,30 +18,27 @@
 //! (that state kept, in the lanes still flying).
 
 use super::paper::CascadeOut;
+use super::Tick;
 use crate::kernel::controller::ControlSource;
 use crate::kernel::fmath::{o, select, sincos};
 use crate::kernel::lane::{c, each, Lane, Mask};
-use crate::kernel::noise::noisy;
+use crate::kernel::noise::motion;
 use crate::kernel::params::FlightParams;
-use crate::kernel::state::FlightLanes;
+use crate::kernel::state::{FlightLanes, FIRMWARE_SLOTS as SLOTS};
 
 /// Slots of `FlightState::firmware`: ∫e of each PID (in
 /// `config::crazyflie::PIDS` order), then each PID's previous measurement,
 /// then the two delay elements of each position-side PID's D filter; the
 /// attitude setpoint roll, pitch, yaw (degrees) and the thrust the position
 /// loop holds; the roll, pitch, yaw commands the attitude loop holds
-/// (int16 values). Then the cost penalties' running values, which the
-/// cascade carries and never reads (`kernel::flight`'s `penalize`): the
-/// largest overshoot of x, y, z, ψ past its new setpoint, and the weighted
-/// time saturated or over-tilted.
+/// (int16 values). The last slots are the cost penalties'
+/// (`kernel::state::OVERSHOOT`).
 pub const INTEG: usize = 0;
 pub const PREV: usize = 12;
 pub const LPF: usize = 24;
 pub const ATT_D: usize = 36;
 pub const THRUST: usize = 39;
 pub const CONTROL: usize = 40;
-pub const OVERSHOOT: usize = 43;
-pub const PENALTY_TIME: usize = 47;
 
 /// The PIDs, by their place in `config::crazyflie::PIDS`.
 const X: usize = 0;
@@ -67,19 +64,6 @@ const THRUST_SCALE: f32 = 1000.0;
 const INT16_TOP: f32 = 32767.0;
 const UINT16_TOP: f32 = 65535.0;
 
-/// What one tick computed beside the record every cascade gives the step
-/// ([`command`]'s `CascadeOut`: errors; u = θ_d, φ_d in rad, then the
-/// thrust and roll, pitch, yaw commands): the four motor commands, the
-/// cascade's state after the tick, whether any PID went non-finite (the
-/// flight then ends before the motors see it), and whether the mixer
-/// saturated (the cost's penalty).
-pub(crate) struct Tick<L: Lane> {
-    pub motors: [L; 4],
-    pub state: [L; 48],
-    pub bad: L::M,
-    pub saturated: L::M,
-}
-
 /// The firmware's state estimate and gyro, as it reads them.
 struct Measured<L> {
     /// x, y, z, m (world).
@@ -90,17 +74,6 @@ struct Measured<L> {
     att: [L; 3],
     /// gyro x, y, z, deg/s (body).
     gyro: [L; 3],
-}
-
-/// What the firmware measures of vx, vy, p, q or r (`i` 0–4): the true
-/// value plus σ·n on noise channels 7–11 (after `flight::sense`'s 0–6)
-/// when the scenario has noise.
-#[inline(always)]
-fn motion<L: Lane>(fp: &FlightParams, i: usize, v: L, k: u32) -> L {
-    if fp.noise == 0 {
-        return v;
-    }
-    noisy(v, fp.noise_motion[i], fp.noise_seed, k, 7 + i as u32)
 }
 
 /// `a` wrapped once into [−180, 180] when the PID is the yaw angle's
@@ -119,7 +92,7 @@ pub fn trunc<L: Lane>(a: L) -> L {
 
 /// lpf2pApply (utils/src/filter.c) of PID `i`'s D signal.
 #[inline(always)]
-fn lpf2p<L: Lane>(fp: &FlightParams, s: &mut [L; 48], i: usize, sample: L) -> L {
+fn lpf2p<L: Lane>(fp: &FlightParams, s: &mut [L; SLOTS], i: usize, sample: L) -> L {
     let [b0, b1, a1, a2] = fp.firmware_lpf[i];
     let (d1, d2) = (s[LPF + 2 * i], s[LPF + 2 * i + 1]);
     let d0 = o(sample - d1 * c(a1)) - d2 * c(a2);
@@ -142,7 +115,7 @@ fn lpf2p<L: Lane>(fp: &FlightParams, s: &mut [L; 48], i: usize, sample: L) -> L 
 fn pid<L: Lane, P: ControlSource<L>>(
     fp: &FlightParams,
     ctl: &P,
-    s: &mut [L; 48],
+    s: &mut [L; SLOTS],
     bad: &mut L::M,
     i: usize,
     desired: L,
@@ -191,7 +164,7 @@ fn pid<L: Lane, P: ControlSource<L>>(
 /// position, as the firmware's reset passes it; velocity and rate PIDs'
 /// 0), the attitude setpoint's roll and pitch the state's.
 #[inline(always)]
-fn reinitialize<L: Lane>(s: &[L; 48], m: &Measured<L>) -> [L; 48] {
+fn reinitialize<L: Lane>(s: &[L; SLOTS], m: &Measured<L>) -> [L; SLOTS] {
     let mut out = *s;
     for v in out.iter_mut().take(ATT_D) {
         *v = c(0.0);
@@ -216,7 +189,7 @@ fn reinitialize<L: Lane>(s: &[L; 48], m: &Measured<L>) -> [L; 48] {
 fn position_loop<L: Lane, P: ControlSource<L>>(
     fp: &FlightParams,
     ctl: &P,
-    s: &mut [L; 48],
+    s: &mut [L; SLOTS],
     bad: &mut L::M,
     m: &Measured<L>,
     setpoint: &[f32; 3],
@@ -252,7 +225,7 @@ fn position_loop<L: Lane, P: ControlSource<L>>(
 fn attitude_loop<L: Lane, P: ControlSource<L>>(
     fp: &FlightParams,
     ctl: &P,
-    s: &mut [L; 48],
+    s: &mut [L; SLOTS],
     bad: &mut L::M,
     m: &Measured<L>,
 ) {
@@ -405,11 +378,4 @@ pub(crate) fn command<L: Lane, P: ControlSource<L>>(
             saturated,
         },
     )
-}
-
-/// The cascade's state after the tick, in the lanes still flying.
-#[inline(always)]
-pub(crate) fn update<L: Lane>(st: &mut FlightLanes<L>, tick: &Tick<L>) {
-    let live = st.flying;
-    st.firmware = each(|i| select(st.firmware[i], tick.state[i], live));
 }
