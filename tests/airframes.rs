@@ -164,6 +164,11 @@ fn every_airframe_agrees_with_the_f64_model() {
     cases.push(("paper at 100/500 Hz".into(), rated));
     for (name, mut cfg) in cases {
         cfg.sim.horizon = 10.0;
+        // PX4's own cascade on x500 and iris is checked against its f64
+        // model in tests/px4.rs; here the paper's cascade flies them.
+        if cfg.controller.cascade == quadtune::config::Cascade::Px4 {
+            cfg.controller.cascade = quadtune::config::Cascade::Paper;
+        }
         let f32_flight = fly_recorded(&FlightParams::pid(&cfg), &UNIT_GAINS);
         let f64_flight = fly_pid(&cfg);
         assert_eq!(f32_flight.samples.len() + 1, f64_flight.states.len());
@@ -237,8 +242,8 @@ fn bad_airframes_and_rates_are_refused_in_one_line() {
         "omega_max = 65535.0",
     ));
     assert!(m.contains("airframe.motor.omega_max has no meaning"), "{m}");
-    let m = refused("[airframe]\nname = \"x\"\n[sim]\ndt = 0.002\n");
-    assert!(m.contains("[sim] is not an airframe's"), "{m}");
+    let m = refused("[airframe]\nname = \"x\"\n[tune]\nlower = 0.2\n");
+    assert!(m.contains("[tune] is not an airframe's"), "{m}");
     // A config with the paper's vehicle changed under an airframe.
     let cfg = Config::from_toml_str("[plant]\nmass = 1.0\n", "test").unwrap();
     let e = cfg.with_airframe("crazyflie21").map(|_| ()).unwrap_err();

@@ -743,6 +743,59 @@ fn the_crazyflie_cascade_is_bit_identical() {
     }
 }
 
+/// PX4's cascade on both shader paths: random points of the px4 space on
+/// the x500's own flight (its knock, every penalty) and on drawn x500s with
+/// every realism term on (wind, drag, noise on every channel PX4 reads,
+/// mass, inertia, thrust and lag draws), every pair bit-identical.
+#[test]
+fn px4_s_cascade_is_bit_identical() {
+    use quadtune::backend::gpu::ShaderChoice;
+    use quadtune::config::SpaceKind;
+    let pilot = |cfg: &mut Config| {
+        cfg.sim.horizon = 7.0;
+        cfg.cost.penalties = quadtune::config::Penalties {
+            overshoot: 2.0,
+            saturation: 1.0,
+            tilt: 3.0,
+            tilt_limit: 0.3,
+            ..Default::default()
+        };
+    };
+    let mut nominal = Config::default().with_airframe("x500").unwrap();
+    pilot(&mut nominal);
+    let mut robust = Config::from_toml_str(
+        quadtune::config::preset("px4-robust").unwrap().1,
+        "px4-robust",
+    )
+    .unwrap()
+    .with_airframe("x500")
+    .unwrap();
+    pilot(&mut robust);
+    for path in [ShaderChoice::Auto, ShaderChoice::Wgsl] {
+        let Some(mut g) = gpu(GpuOptions {
+            shader: path,
+            ..GpuOptions::default()
+        }) else {
+            return;
+        };
+        for (cfg, ensemble, what) in [(&nominal, None, "nominal"), (&robust, Some(3), "drawn")] {
+            let mut cpu = quadtune::backend::cpu::CpuBackend::new(0).unwrap();
+            let c = quadtune::tune::verify::verify(
+                cfg,
+                SpaceKind::Px4,
+                48,
+                11,
+                ensemble,
+                &mut cpu,
+                &mut g,
+            )
+            .unwrap();
+            assert_eq!(c.bit_identical, c.pairs, "{path:?} {what}: {c:?}");
+            assert!(c.diverged < c.pairs, "{path:?} {what}: some flights finish");
+        }
+    }
+}
+
 /// A PD cascade (every ki = 0) with the config's gains scaled per channel
 /// by a factor in [0.5, 2) drawn from `k`.
 fn pd_fixture(cfg: &Config, k: u64) -> FlightParams {

@@ -338,9 +338,10 @@ fn catalogue_keys_are_spelled_only_in_their_catalogues() {
                 "config/space.rs",
                 "config/airframe.rs",
             ]
-        } else if e.key == "crazyflie" {
-            // Also the cascade's key and the config's `[crazyflie]` table
-            // (which merge.rs opens and an airframe file may hold).
+        } else if e.key == "crazyflie" || e.key == "px4" {
+            // Also the cascade's key and the config's `[crazyflie]` or
+            // `[px4]` table (which merge.rs opens and an airframe file may
+            // hold).
             &[
                 "controllers/catalogue.rs",
                 "config/space.rs",

@@ -186,3 +186,238 @@ fn what_the_cascade_cannot_fly_is_refused_in_one_line() {
         "{e}"
     );
 }
+
+/// The committed metadata table (tests/data/px4_params.tsv, typed from
+/// PX4's *_params.yaml at the commits it names): name → (MAV type, default,
+/// min, max).
+fn metadata() -> std::collections::BTreeMap<String, (u32, f64, Option<f64>, Option<f64>)> {
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/data/px4_params.tsv"
+    ))
+    .unwrap();
+    let num = |s: &str| (s != "-").then(|| s.parse::<f64>().unwrap());
+    text.lines()
+        .filter(|l| !l.starts_with('#'))
+        .map(|l| {
+            let f: Vec<&str> = l.split('\t').collect();
+            let ty = match f[1] {
+                "float" => 9,
+                "int32" | "boolean" => 6,
+                t => panic!("yaml type {t}"),
+            };
+            (
+                f[0].to_string(),
+                (ty, f[2].parse().unwrap(), num(f[3]), num(f[4])),
+            )
+        })
+        .collect()
+}
+
+/// Every catalogued parameter is in PX4's metadata with its type, default
+/// and range, and the `px4` space searches each gain in that range, log
+/// scale only where it starts above 0, from the airframe's defaults.
+#[test]
+fn the_catalogue_and_the_space_are_px4_s_metadata() {
+    let table = metadata();
+    for p in quadtune::config::px4::PARAMS {
+        let (ty, default, min, max) = table[p.name];
+        assert_eq!(p.ty.mav_type(), ty, "{}", p.name);
+        assert_eq!(p.default, default, "{}", p.name);
+        if p.name != "MPC_ACC_DECOUPLE" {
+            assert_eq!((p.min, p.max), (min, max), "{}", p.name);
+        }
+    }
+    let cfg = x500([0.0; 3], 0.0, 1.0);
+    let sp = quadtune::tune::space::Space::px4(&cfg).unwrap();
+    assert_eq!(sp.dim(), 20, "26 gains, the six pitch gains tied to roll");
+    let names = sp.names();
+    let x0 = sp.x0();
+    for (d, name) in names.iter().enumerate() {
+        let (_, default, min, max) = table[name.as_str()];
+        let min = min.unwrap();
+        if min > 0.0 {
+            assert_eq!(
+                (sp.lower[d], sp.upper[d]),
+                (min.ln(), max.unwrap().ln()),
+                "{name}"
+            );
+            assert!((x0[d].exp() - default).abs() < 1e-12, "{name}");
+        } else {
+            assert_eq!(sp.lower[d], min, "{name}");
+            assert_eq!(x0[d], default, "{name}");
+        }
+    }
+    let mut untied = cfg.clone();
+    untied.space.px4_tied = false;
+    assert_eq!(
+        quadtune::tune::space::Space::px4(&untied).unwrap().dim(),
+        26
+    );
+    // x0 flies PX4's defaults for the airframe bit for bit.
+    let (_, ctl) = sp.flown(&[x0]).unwrap();
+    assert_eq!(ctl[0].firmware, FlightParams::pid(&cfg).firmware);
+}
+
+/// A small PX4 tune: the px4 space swarmed, results.json with every tuned
+/// gain by its PX4 name; the QGroundControl file exported from it read as
+/// QGC reads it (header, TABs, types from PX4's metadata, the f32 values
+/// flown); `simulate --from` and `simulate --params FILE.params` fly the
+/// swarm's recorded cost bit for bit.
+#[test]
+fn a_px4_tune_exports_a_qgroundcontrol_file_that_flies_its_cost() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = common::write_config(
+        dir.path(),
+        "px4.toml",
+        "[sim]\nhorizon = 3.0\n[pso]\nparticles = 8\niterations = 2\n",
+    );
+    let out = dir.path().join("out");
+    let o = common::tune_cmd(&cfg, &out, &["--airframe", "x500", "--device", "cpu"]);
+    assert_ok(&o);
+    let r: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("results.json")).unwrap()).unwrap();
+    assert_eq!(r["cascade"], "px4");
+    assert_eq!(r["dimensions"], 20);
+    let s = &r["swarms"]["PSO-PX4 (nominal)"];
+    let fw = s["firmware"].as_object().unwrap();
+    assert_eq!(fw.len(), 26, "every gain, both of a tied pair");
+    assert_eq!(
+        fw["MC_ROLLRATE_P"], fw["MC_PITCHRATE_P"],
+        "roll and pitch tied"
+    );
+    assert!(s["best_cost"].as_f64().unwrap() <= r["defaults_cost"].as_f64().unwrap());
+    let exp = dir.path().join("exp");
+    let o = quadtune(&[
+        "export",
+        "--controller",
+        "pso-px4",
+        "--format",
+        "px4",
+        "--from",
+        out.to_str().unwrap(),
+        "--out",
+        exp.to_str().unwrap(),
+    ]);
+    assert_ok(&o);
+    // Read as QGroundControl's ParameterManager reads a .params file.
+    let text = std::fs::read_to_string(exp.join("px4.params")).unwrap();
+    assert!(
+        text.starts_with(
+            "# Onboard parameters for Vehicle 1\n#\n# Stack: PX4 Pro\n# Vehicle: Multi-Rotor\n"
+        ),
+        "{text}"
+    );
+    assert!(text.contains("\n# Vehicle-Id Component-Id Name Value Type\n"));
+    let table = metadata();
+    let mut rows = 0;
+    for line in text.lines().filter(|l| !l.starts_with('#')) {
+        let f: Vec<&str> = line.split('\t').collect();
+        assert_eq!(f.len(), 5, "{line:?}");
+        assert_eq!((f[0], f[1]), ("1", "1"));
+        let (ty, ..) = table[f[2]];
+        assert_eq!(f[4].parse::<u32>().unwrap(), ty, "{line}");
+        let decimals = f[3].split('.').nth(1).unwrap().len();
+        assert_eq!(decimals, 18, "QGC writes 18 decimals: {line}");
+        let flown = fw[f[2]].as_f64().unwrap() as f32;
+        assert_eq!(
+            f[3].parse::<f32>().unwrap().to_bits(),
+            flown.to_bits(),
+            "{line}"
+        );
+        rows += 1;
+    }
+    assert_eq!(rows, 26, "only what quadtune tuned");
+    let shell = std::fs::read_to_string(exp.join("px4_params.txt")).unwrap();
+    let kp = fw["MC_ROLLRATE_P"].as_f64().unwrap() as f32;
+    assert!(
+        shell.contains(&format!("\nparam set MC_ROLLRATE_P {kp:?}\n")),
+        "{shell}"
+    );
+    assert!(shell.ends_with("param save\n"));
+    let sim = dir.path().join("sim");
+    let cost_of = |args: &[&str]| {
+        let mut v = vec!["simulate", "--out", sim.to_str().unwrap()];
+        v.extend_from_slice(args);
+        let o = quadtune(&v);
+        assert_ok(&o);
+        let m: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(sim.join("metrics.json")).unwrap()).unwrap();
+        (m["cost"].as_f64().unwrap() as f32).to_bits()
+    };
+    let best = (s["best_cost"].as_f64().unwrap() as f32).to_bits();
+    assert_eq!(
+        cost_of(&["--from", out.to_str().unwrap(), "--controller", "pso-px4"]),
+        best
+    );
+    let params = exp.join("px4.params");
+    assert_eq!(
+        cost_of(&[
+            "--config",
+            cfg.to_str().unwrap(),
+            "--airframe",
+            "x500",
+            "--controller",
+            "px4",
+            "--params",
+            params.to_str().unwrap()
+        ]),
+        best,
+        "the exported file flies the tuned cost"
+    );
+    let bad = dir.path().join("bad.params");
+    std::fs::write(&bad, "# x\n1\t1\tMC_ROLLRATE_P\t0.1\t6\n").unwrap();
+    let o = quadtune(&[
+        "simulate",
+        "--airframe",
+        "x500",
+        "--params",
+        bad.to_str().unwrap(),
+        "--out",
+        sim.to_str().unwrap(),
+    ]);
+    assert_bad_input(&o, "MC_ROLLRATE_P is MAV_PARAM_TYPE 9, not 6");
+}
+
+/// The robust preset, reduced: the nominal and robust swarms, PX4's
+/// defaults and both tuned controllers on the held-out set (paired) and
+/// the PX4-scale stress set.
+#[test]
+fn the_px4_robust_preset_tunes_and_validates() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let o = quadtune(&[
+        "tune",
+        "--preset",
+        "px4-robust",
+        "--particles",
+        "6",
+        "--iterations",
+        "2",
+        "--ensemble",
+        "3",
+        "--holdout",
+        "6",
+        "--device",
+        "cpu",
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_ok(&o);
+    let r: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("results.json")).unwrap()).unwrap();
+    assert_eq!(r["airframe"], "x500");
+    let h = r["holdout"].as_object().unwrap();
+    let names: Vec<&str> = h.keys().map(String::as_str).collect();
+    assert_eq!(names, ["PSO-PX4 (nominal)", "PSO-PX4 (robust)", "PX4"]);
+    assert!(h.values().all(|v| v["scenarios"] == 6));
+    let stress = r["stress"].as_object().unwrap();
+    assert_eq!(
+        stress.len(),
+        quadtune::ensemble::stress::PX4_STRESS_CASES.len()
+    );
+    assert!(stress
+        .values()
+        .all(|per| per.as_object().unwrap().len() == 3));
+}

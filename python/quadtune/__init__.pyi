@@ -100,7 +100,7 @@ class Problem:
     @property
     def x0(self) -> npt.NDArray[np.float64]:
         """(dim,) the paper's controller in this space (the firmware's
-        defaults in the ``crazyflie`` space)."""
+        defaults in the ``crazyflie`` and ``px4`` spaces)."""
     @property
     def inert(self) -> npt.NDArray[np.bool_]:
         """(dim,) True where the coordinate cannot change a flight (pid's
@@ -219,7 +219,7 @@ def tune(
 ) -> dict[str, Any]:
     """The whole paper (``quadtune tune``) with the CLI's overrides, or a
     firmware cascade's tune when the config (or ``airframe="crazyflie21"``,
-    or ``cascade``) flies one; returns results.json's contents. With ``out``
+    ``"x500"``, ``"iris"``, or ``cascade``) flies one; returns results.json's contents. With ``out``
     the CLI's whole output directory is written (results.json
     byte-identical to the CLI's)."""
 

@@ -14,9 +14,10 @@ pub struct ConfigOpt {
     pub config: Option<PathBuf>,
     /// A configuration shipped with quadtune instead of a file: `robust`
     /// (config/robust.toml: 64 training and 256 held-out scenarios, the
-    /// stress set) or `crazyflie-robust` (config/crazyflie_robust.toml: the
+    /// stress set), `crazyflie-robust` (config/crazyflie_robust.toml: the
     /// Crazyflie cascade on crazyflie21, 64 training and 1,024 held-out
-    /// Crazyflies).
+    /// Crazyflies) or `px4-robust` (config/px4_robust.toml: PX4's cascade
+    /// on the x500, 64 training and 1,024 held-out vehicles).
     #[arg(long, value_enum, value_name = "NAME")]
     pub preset: Option<Preset>,
     /// The vehicle: a shipped airframe (paper, crazyflie21, x500, iris:
@@ -25,8 +26,9 @@ pub struct ConfigOpt {
     #[arg(long, value_name = "NAME|FILE")]
     pub airframe: Option<String>,
     /// The cascade that flies, over what the config and the airframe say
-    /// (crazyflie21 flies the Crazyflie's own): `paper` flies the paper's
-    /// cascade on any airframe, `crazyflie` the firmware's.
+    /// (crazyflie21 flies the Crazyflie's own, x500 and iris PX4's):
+    /// `paper` flies the paper's cascade on any airframe, `crazyflie` the
+    /// Crazyflie firmware's, `px4` PX4's.
     #[arg(long, value_name = "NAME")]
     pub cascade: Option<crate::config::Cascade>,
 }
@@ -39,6 +41,9 @@ pub enum Preset {
     /// config/crazyflie_robust.toml: the Crazyflie cascade tuned on drawn
     /// Crazyflies (docs/design.md §20).
     CrazyflieRobust,
+    /// config/px4_robust.toml: PX4's cascade tuned on drawn x500s
+    /// (docs/design.md §21).
+    Px4Robust,
 }
 
 impl Preset {
@@ -50,6 +55,7 @@ impl Preset {
         match self {
             Preset::Robust => crate::config::PRESETS[0],
             Preset::CrazyflieRobust => crate::config::PRESETS[1],
+            Preset::Px4Robust => crate::config::PRESETS[2],
         }
     }
 }

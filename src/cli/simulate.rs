@@ -33,10 +33,12 @@ pub struct SimulateArgs {
     /// of the nominal swarm's.
     #[arg(long, requires = "from")]
     pub robust: bool,
-    /// A cflib parameter file (crazyflie_params.yaml, as cflib's
-    /// ParamFileManager or `export --format crazyflie` writes it): its
-    /// stored values over the config's `[crazyflie]`.
-    #[arg(long, value_name = "FILE.yaml", conflicts_with = "from")]
+    /// A firmware's parameter file over the config: a cflib one
+    /// (crazyflie_params.yaml, as cflib's ParamFileManager or `export
+    /// --format crazyflie` writes it: its stored values over
+    /// `[crazyflie]`), or a QGroundControl one (`.params`, as QGC or
+    /// `export --format px4` writes it: its values over `[px4]`).
+    #[arg(long, value_name = "FILE", conflicts_with = "from")]
     pub params: Option<PathBuf>,
     /// Relative payload mass added during the flight (e.g. 0.15); overrides payload.delta.
     #[arg(long, allow_negative_numbers = true)]
@@ -80,13 +82,21 @@ pub fn run(a: SimulateArgs) -> Result<()> {
         .transpose()?;
     let mut cfg = simulate::flight_config(a.from.as_deref(), given)?;
     if let Some(file) = &a.params {
-        for (name, v) in
-            crate::export::cflib::read_params_yaml(file).map_err(crate::error::bad_input)?
-        {
-            let (group, param) = name
-                .split_once('.')
-                .expect("catalogued names are group.name");
-            cfg.crazyflie.set(group, param, v);
+        if file.extension().is_some_and(|e| e == "params") {
+            for (name, v) in
+                crate::export::qgc::read_params_file(file).map_err(crate::error::bad_input)?
+            {
+                cfg.px4.set(&name, v);
+            }
+        } else {
+            for (name, v) in
+                crate::export::cflib::read_params_yaml(file).map_err(crate::error::bad_input)?
+            {
+                let (group, param) = name
+                    .split_once('.')
+                    .expect("catalogued names are group.name");
+                cfg.crazyflie.set(group, param, v);
+            }
         }
         cfg.validate()
             .map_err(|e| crate::error::bad(format!("{}: {e}", file.display())))?;

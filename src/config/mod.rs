@@ -134,17 +134,22 @@ pub fn preset(name: &str) -> Option<(&'static str, &'static str)> {
             "preset crazyflie-robust",
             include_str!("../../config/crazyflie_robust.toml"),
         )),
+        "px4-robust" => Some((
+            "preset px4-robust",
+            include_str!("../../config/px4_robust.toml"),
+        )),
         _ => None,
     }
 }
 
 /// The shipped presets' names.
-pub const PRESETS: [&str; 2] = ["robust", "crazyflie-robust"];
+pub const PRESETS: [&str; 3] = ["robust", "crazyflie-robust", "px4-robust"];
 
 /// The airframe a preset flies unless `--airframe` names another.
 pub fn preset_airframe(name: &str) -> Option<&'static str> {
     match name {
         "crazyflie-robust" => Some("crazyflie21"),
+        "px4-robust" => Some("x500"),
         _ => None,
     }
 }

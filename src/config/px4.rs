@@ -425,10 +425,14 @@ pub fn allocation(v: &super::vehicle::Vehicle) -> Allocation {
 /// allocation and thrust model, the mean of its motors' hover outputs over
 /// the mix's mean thrust column — within MPC_THR_HOVER ± HTE_THR_RANGE, as
 /// the estimator keeps it.
-pub fn converged_hover_thrust(cfg: &super::Config, alloc: &Allocation) -> f64 {
-    let v = cfg.vehicle();
+pub fn converged_hover_thrust(
+    v: &super::vehicle::Vehicle,
+    g: f64,
+    px4: &Px4Config,
+    alloc: &Allocation,
+) -> f64 {
     let f = v.thrust_curve;
-    let rotors = v.hover_rotors(cfg.plant.g);
+    let rotors = v.hover_rotors(g);
     let t: f64 = rotors
         .iter()
         .map(|w| {
@@ -438,8 +442,8 @@ pub fn converged_hover_thrust(cfg: &super::Config, alloc: &Allocation) -> f64 {
         .sum::<f64>()
         / 4.0;
     let per_collective = alloc.mix.iter().map(|m| -m[3]).sum::<f64>() / 4.0;
-    let nominal = cfg.px4.get("MPC_THR_HOVER");
-    let range = cfg.px4.get("HTE_THR_RANGE");
+    let nominal = px4.get("MPC_THR_HOVER");
+    let range = px4.get("HTE_THR_RANGE");
     (t / per_collective).clamp(nominal - range, nominal + range)
 }
 

@@ -590,7 +590,12 @@ impl FlightParams {
     /// `[crazyflie]` (the paper's block stays as the config has it).
     fn with_cascade(mut self, cfg: &Config) -> FlightParams {
         if cfg.controller.cascade == Cascade::Px4 {
-            return super::px4_layout::with_px4(self, cfg);
+            let b = super::px4_layout::block(cfg);
+            self.cascade = PX4;
+            self.px4 = b.rows;
+            self.firmware = b.firmware;
+            self.every_rate = b.every_rate;
+            return self;
         }
         if cfg.controller.cascade != Cascade::Crazyflie {
             return self;

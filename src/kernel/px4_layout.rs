@@ -5,7 +5,6 @@
 //! `firmware` block's first cells, in `config::px4::PARAMS` order (a
 //! particle of the `px4` space brings its own).
 
-use super::params::{FlightParams, PX4};
 use crate::config::px4::{self as cat, allocation, alpha, lowpass2p, PARAMS};
 use crate::config::Config;
 
@@ -57,16 +56,23 @@ pub const FLT_EPSILON: f32 = f32::EPSILON;
 /// ControlAllocationSequentialDesaturation's MINIMUM_YAW_MARGIN.
 pub const MINIMUM_YAW_MARGIN: f32 = 0.15;
 
+/// A flight's PX4 part: `FlightParams::px4`, the gains' cells of
+/// `FlightParams::firmware` and the rate loop's period.
+pub struct Px4Block {
+    pub rows: [[f32; 4]; 20],
+    pub firmware: [[f32; 4]; 13],
+    pub every_rate: u32,
+}
+
 /// The flight's PX4 block and gains from `[px4]` and the vehicle.
-pub fn with_px4(mut fp: FlightParams, cfg: &Config) -> FlightParams {
+pub fn block(cfg: &Config) -> Px4Block {
     let f = |x: f64| x as f32;
     let p = &cfg.px4;
     let get = |n: &str| p.get(n);
-    fp.cascade = PX4;
     let every = cfg.controller.every(cfg.sim.dt);
-    fp.every_rate = every[2];
+    let mut firmware = [[0.0f32; 4]; 13];
     for (i, param) in PARAMS.iter().take(cat::GAINS).enumerate() {
-        fp.firmware[i / 4][i % 4] = f(get(param.name));
+        firmware[i / 4][i % 4] = f(get(param.name));
     }
     let dt = cfg.sim.dt;
     let dt_pos = every[0] as f64 * dt;
@@ -79,13 +85,14 @@ pub fn with_px4(mut fp: FlightParams, cfg: &Config) -> FlightParams {
         get("MPC_Z_VEL_MAX_DN"),
         rad("MPC_TILTMAX_AIR"),
     ];
-    let alloc = allocation(&cfg.vehicle());
+    let vehicle = cfg.vehicle();
+    let alloc = allocation(&vehicle);
     b[THRUST] = [
         // PositionControl::setThrustLimits: at least 10e-4 of thrust, so
         // the thrust vector always has a direction.
         get("MPC_THR_MIN").max(10e-4),
         get("MPC_THR_MAX"),
-        cat::converged_hover_thrust(cfg, &alloc),
+        cat::converged_hover_thrust(&vehicle, cfg.plant.g, p, &alloc),
         get("MPC_THR_XY_MARG"),
     ];
     let lp = 2.0 * std::f64::consts::PI * get("MPC_VELD_LP") * dt_pos;
@@ -126,6 +133,9 @@ pub fn with_px4(mut fp: FlightParams, cfg: &Config) -> FlightParams {
     b[MIX..MIX + 4].copy_from_slice(&alloc.mix);
     b[EFFECT..EFFECT + 4].copy_from_slice(&alloc.effect);
     b[SCALE] = alloc.scale;
-    fp.px4 = b.map(|r| r.map(f));
-    fp
+    Px4Block {
+        rows: b.map(|r| r.map(f)),
+        firmware,
+        every_rate: every[2],
+    }
 }

@@ -140,7 +140,7 @@ pub fn fly_px4_64(cfg: &Config) -> Flight64 {
     let dt = cfg.sim.dt;
     let every = cfg.controller.every(dt);
     let (dt_pos, dt_rate) = (every[0] as f64 * dt, every[2] as f64 * dt);
-    let hover = converged_hover_thrust(cfg, &alloc);
+    let hover = converged_hover_thrust(&v, cfg.plant.g, p, &alloc);
     let (thr_min, thr_max) = (get("MPC_THR_MIN").max(10e-4), get("MPC_THR_MAX"));
     let tilt_max = get("MPC_TILTMAX_AIR").to_radians();
     let b = 2.0 * std::f64::consts::PI * get("MPC_VELD_LP") * dt_pos;
