@@ -1453,7 +1453,7 @@ fn px4_command(fp: ptr<function, FlightParams>, st: ptr<function, FlightState>, 
     let filtered = p4_gyro_filters(fp, &s, gyro, first);
     let pos_tick = k % (*fp).every_pos == 0u;
     if (pos_tick) {
-        let pos = vec3<f32>(r.x + sensed[0], -(r.y + sensed[1]), -(r.z + sensed[2]));
+        let pos = vec3<f32>(o(r.x + sensed[0]), -o(r.y + sensed[1]), -o(r.z + sensed[2]));
         let vel = vec3<f32>(cf_motion(fp, 0u, state[6], k), -cf_motion(fp, 1u, state[7], k), -sensed[6]);
         p4_position_loop(fp, &s, &bad, pos, vel, vec3<f32>(r.x, -r.y, -r.z), -r.w, -sensed[5], first);
     }

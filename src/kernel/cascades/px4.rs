@@ -547,10 +547,12 @@ pub(crate) fn command<L: Lane, P: ControlSource<L>>(
     let (rates, accel) = gyro_filters(fp, &mut s, &gyro, first);
     let pos_tick = k % fp.every_pos == 0;
     if pos_tick {
+        // Through o(): the shader's compiler would cancel r out of
+        // setpoint − (r + x̃).
         let pos = [
-            c::<L>(r[0]) + sensed[0],
-            -(c::<L>(r[1]) + sensed[1]),
-            -(c::<L>(r[2]) + sensed[2]),
+            o(c::<L>(r[0]) + sensed[0]),
+            -o(c::<L>(r[1]) + sensed[1]),
+            -o(c::<L>(r[2]) + sensed[2]),
         ];
         let vel = [
             motion(fp, 0, state[6], k),
