@@ -352,23 +352,10 @@ pub(crate) fn command<L: Lane, P: ControlSource<L>>(
     let (motors, saturated) = power_distribution(s[THRUST], control, idle);
     let phi_d = o(s[ATT_D] * c(RAD));
     let theta_d = -o(s[ATT_D + 1] * c(RAD));
-    let record = CascadeOut {
-        q: [c(0.0); 4],
-        e: [
-            -sensed[0],
-            -sensed[1],
-            -sensed[2],
-            phi_d - sensed[3],
-            theta_d - sensed[4],
-            c::<L>(r[3]) - sensed[5],
-        ],
-        de: [
-            -state[6], -state[7], -sensed[6], -state[9], -state[10], -state[11],
-        ],
-        u: [
-            theta_d, phi_d, s[THRUST], control[0], control[1], control[2],
-        ],
-    };
+    let u = [
+        theta_d, phi_d, s[THRUST], control[0], control[1], control[2],
+    ];
+    let record = super::record(state, sensed, r[3], u);
     (
         record,
         Tick {

@@ -31,3 +31,31 @@ pub(crate) fn update<L: Lane>(st: &mut FlightLanes<L>, tick: &Tick<L>) {
     let live = st.flying;
     st.firmware = each(|i| select(st.firmware[i], tick.state[i], live));
 }
+
+/// The record a firmware cascade gives the step: the errors of x, y, z
+/// (toward the raw references), of φ, θ toward the commanded tilt
+/// u[1], u[0], of ψ toward `r_psi`; the rates' negatives; `u` itself (θ_d,
+/// φ_d, then the cascade's thrust and roll, pitch, yaw commands).
+#[inline(always)]
+pub(crate) fn record<L: Lane>(
+    state: &[L; 12],
+    sensed: &[L; 7],
+    r_psi: f32,
+    u: [L; 6],
+) -> paper::CascadeOut<L> {
+    paper::CascadeOut {
+        q: [crate::kernel::lane::c(0.0); 4],
+        e: [
+            -sensed[0],
+            -sensed[1],
+            -sensed[2],
+            u[1] - sensed[3],
+            u[0] - sensed[4],
+            crate::kernel::lane::c::<L>(r_psi) - sensed[5],
+        ],
+        de: [
+            -state[6], -state[7], -sensed[6], -state[9], -state[10], -state[11],
+        ],
+        u,
+    }
+}

@@ -578,28 +578,15 @@ pub(crate) fn command<L: Lane, P: ControlSource<L>>(
     let motors = [s[MOTORS], s[MOTORS + 1], s[MOTORS + 2], s[MOTORS + 3]];
     let phi_d = s[TILT_SP];
     let theta_d = -s[TILT_SP + 1];
-    let record = CascadeOut {
-        q: [c(0.0); 4],
-        e: [
-            -sensed[0],
-            -sensed[1],
-            -sensed[2],
-            phi_d - sensed[3],
-            theta_d - sensed[4],
-            c::<L>(r[3]) - sensed[5],
-        ],
-        de: [
-            -state[6], -state[7], -sensed[6], -state[9], -state[10], -state[11],
-        ],
-        u: [
-            theta_d,
-            phi_d,
-            -s[THRUST_SP],
-            s[TORQUE],
-            s[TORQUE + 1],
-            s[TORQUE + 2],
-        ],
-    };
+    let u = [
+        theta_d,
+        phi_d,
+        -s[THRUST_SP],
+        s[TORQUE],
+        s[TORQUE + 1],
+        s[TORQUE + 2],
+    ];
+    let record = super::record(state, sensed, r[3], u);
     let saturated = c::<L>(0.0).lt(s[SATURATED]);
     (
         record,
