@@ -39,7 +39,7 @@ def test_outside_the_box_is_refused_unless_clipped(p):
 
 
 def test_unknown_names():
-    with pytest.raises(ValueError, match="unknown space 'pdi' \\(expected: scaling, pid, anfis, crazyflie\\)"):
+    with pytest.raises(ValueError, match="unknown space 'pdi' \\(expected: scaling, pid, anfis, crazyflie, px4\\)"):
         quadtune.Problem(space="pdi")
     with pytest.raises(ValueError, match="unknown scenario set"):
         quadtune.Problem(scenarios="test")
@@ -50,7 +50,7 @@ def test_unknown_names():
     with pytest.raises(TypeError, match="config must be"):
         quadtune.Problem(config=3)
     # Every catalogued name is refused with the library's message, listing the keys.
-    with pytest.raises(ValueError, match="unknown controller 'pso-pdi' \\(expected: pid, anfis, anfis-i, pso-anfis-i, pso-pid, pso-anfis, crazyflie, pso-crazyflie\\)"):
+    with pytest.raises(ValueError, match="unknown controller 'pso-pdi' \\(expected: pid, anfis, anfis-i, pso-anfis-i, pso-pid, pso-anfis, crazyflie, pso-crazyflie, px4, pso-px4\\)"):
         quadtune.simulate(controller="pso-pdi")
     with pytest.raises(ValueError, match="unknown optimizer 'adam' \\(expected: pso, cmaes\\)"):
         quadtune.tune(optimizer="adam")

@@ -40,8 +40,15 @@ def test_simulate_an_airframe_gives_the_clis_flight(cli, tmp_path):
         assert s["metrics"][ch] == metrics, ch
     # It is another vehicle: hovering at its 0.5 m, not the paper's flight.
     assert s["z"][0] == 0.5 and s["cost"] != quadtune.simulate(controller="pid")["cost"]
-    with quadtune.Problem(device="cpu", airframe="x500") as p:
+    # The paper's space on the x500 (which flies PX4's cascade unless told).
+    with quadtune.Problem(device="cpu", airframe="x500", cascade="paper") as p:
         assert p.evaluate(p.x0[None, :])[0] != quadtune.Problem(device="cpu").evaluate(p.x0[None, :])[0]
+    # PX4's space there: its x0 is the x500's PX4 defaults, flown as simulate flies them.
+    with quadtune.Problem(device="cpu", airframe="x500", space="px4") as p:
+        assert len(p.x0) == 20
+        px4 = quadtune.simulate(airframe="x500")
+        assert px4["controller"] == "px4"
+        assert np.float32(p.evaluate(p.x0[None, :])[0]) == np.float32(px4["cost"])
     try:
         quadtune.simulate(airframe="no-such-vehicle")
     except quadtune.ConfigError as e:
