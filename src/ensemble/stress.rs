@@ -60,6 +60,20 @@ fn gust(s: &mut Scenario, drag: f64, amplitude: f64, start: f64, length: f64) {
     s.wind.gust_length = length;
 }
 
+/// The scenario's knock three times as hard; without one, a knock of
+/// `torque` N·m (from `at` for `length` s where given).
+fn knock_x3(s: &mut Scenario, torque: [f64; 3], timing: Option<(f64, f64)>) {
+    if s.impulse.is_on() {
+        s.impulse.torque = s.impulse.torque.map(|t| 3.0 * t);
+    } else {
+        s.impulse.torque = torque;
+        if let Some((at, length)) = timing {
+            s.impulse.at = at;
+            s.impulse.length = length;
+        }
+    }
+}
+
 /// The cases, in order.
 pub const STRESS_CASES: [StressCase; 6] = [
     StressCase {
@@ -146,13 +160,7 @@ pub const CRAZYFLIE_STRESS_CASES: [StressCase; 6] = [
     },
     StressCase {
         name: "hard knock (x3)",
-        change: |s| {
-            if s.impulse.is_on() {
-                s.impulse.torque = s.impulse.torque.map(|t| 3.0 * t);
-            } else {
-                s.impulse.torque = [9.0e-3, 9.0e-3, 0.0];
-            }
-        },
+        change: |s| knock_x3(s, [9.0e-3, 9.0e-3, 0.0], None),
         on_airframe: None,
     },
     StressCase {
@@ -198,15 +206,7 @@ pub const PX4_STRESS_CASES: [StressCase; 6] = [
     },
     StressCase {
         name: "knock x3",
-        change: |s| {
-            if s.impulse.is_on() {
-                s.impulse.torque = s.impulse.torque.map(|t| 3.0 * t);
-            } else {
-                s.impulse.torque = [1.5, 1.5, 0.0];
-                s.impulse.at = 5.0;
-                s.impulse.length = 0.02;
-            }
-        },
+        change: |s| knock_x3(s, [1.5, 1.5, 0.0], Some((5.0, 0.02))),
         on_airframe: None,
     },
 ];

@@ -96,6 +96,27 @@ impl Space {
         }
     }
 
+    /// A firmware cascade's space: its box, the base controller its
+    /// points change and its coordinates (no ANFIS, no paper PID).
+    fn firmware(
+        kind: SpaceKind,
+        (lower, upper): (Vec<f64>, Vec<f64>),
+        base: ParticleController,
+        firmware: Vec<FirmwareCoord>,
+    ) -> Space {
+        Space {
+            kind,
+            lower,
+            upper,
+            controller: Controller::tuned_in(kind),
+            base,
+            pid0: [[0.0; 3]; 6],
+            fis0: None,
+            fis_scale: Vec::new(),
+            firmware,
+        }
+    }
+
     /// The Crazyflie cascade's space around the config's `[crazyflie]`
     /// (the firmware defaults unless changed): every PID's kp, ki, kd, kff
     /// and thrustBase; y follows x and pitch roll when
@@ -155,17 +176,12 @@ impl Space {
             cell_names: vec!["posCtlPid.thrustBase".into()],
             scale: FirmwareScale::Linear { x0: base_thrust },
         });
-        Ok(Space {
-            kind: SpaceKind::Crazyflie,
-            lower,
-            upper,
-            controller,
+        Ok(Space::firmware(
+            SpaceKind::Crazyflie,
+            (lower, upper),
             base,
-            pid0: [[0.0; 3]; 6],
-            fis0: None,
-            fis_scale: Vec::new(),
             firmware,
-        })
+        ))
     }
 
     /// PX4's cascade's space around the config's `[px4]` (PX4's defaults
@@ -212,17 +228,12 @@ impl Space {
                 scale,
             });
         }
-        Ok(Space {
-            kind: SpaceKind::Px4,
-            lower,
-            upper,
-            controller,
+        Ok(Space::firmware(
+            SpaceKind::Px4,
+            (lower, upper),
             base,
-            pid0: [[0.0; 3]; 6],
-            fis0: None,
-            fis_scale: Vec::new(),
             firmware,
-        })
+        ))
     }
 
     /// The firmware parameters a point of a firmware space sets, by their
