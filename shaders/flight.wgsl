@@ -194,9 +194,11 @@ fn reference(fp: ptr<function, FlightParams>, i: u32, t: f32) -> f32 {
 // Twin of kernel::flight::init_state.
 fn init_state(fp: ptr<function, FlightParams>) -> FlightState {
     var st: FlightState;
-    st.rel_state[0] = (*fp).initial[0] - reference(fp, 0u, 0.0f);
-    st.rel_state[1] = (*fp).initial[1] - reference(fp, 1u, 0.0f);
-    st.rel_state[2] = (*fp).initial[2] - reference(fp, 2u, 0.0f);
+    // Below the position level the position is flown absolutely.
+    let absolute = (*fp).level != LEVEL_POSITION;
+    st.rel_state[0] = (*fp).initial[0] - select(reference(fp, 0u, 0.0f), 0.0f, absolute);
+    st.rel_state[1] = (*fp).initial[1] - select(reference(fp, 1u, 0.0f), 0.0f, absolute);
+    st.rel_state[2] = (*fp).initial[2] - select(reference(fp, 2u, 0.0f), 0.0f, absolute);
     st.rel_state[5] = (*fp).initial[3];
     // φ, θ, vx, vy, vz, p, q, r.
     st.rel_state[3] = (*fp).initial_motion[0];
@@ -217,6 +219,11 @@ fn init_state(fp: ptr<function, FlightParams>) -> FlightState {
     st.pref[1] = st.rel_state[1];
     st.pref[2] = st.rel_state[2];
     st.pref[3] = (*fp).initial[3] - reference(fp, 3u, 0.0f);
+    if ((*fp).penalties != 0u) {
+        for (var i = 0u; i < 4u; i++) {
+            st.firmware[FW_OVERSHOOT + i] = -FW_PEAK_START;
+        }
+    }
     return st;
 }
 
@@ -1161,7 +1168,7 @@ fn p4_thrust_to_attitude(thr: vec3<f32>, yaw: f32, yaw_now: f32) -> P4Attitude {
 }
 
 // The position loop (twin of px4::position_loop).
-fn p4_position_loop(fp: ptr<function, FlightParams>, s: ptr<function, array<f32, FIRMWARE_SLOTS>>, bad: ptr<function, bool>, pos: vec3<f32>, vel: vec3<f32>, setpoint: vec3<f32>, yaw_sp: f32, yaw_now: f32, first: bool) {
+fn p4_position_loop(fp: ptr<function, FlightParams>, s: ptr<function, array<f32, FIRMWARE_SLOTS>>, bad: ptr<function, bool>, pos: vec3<f32>, vel: vec3<f32>, setpoint: vec3<f32>, yaw_sp: f32, yaw_now: f32, first: bool, velocity: bool) {
     let lim = (*fp).px4[PX4_LIMITS];
     let th = (*fp).px4[PX4_THRUST];
     let thr_min = th[0];
@@ -1178,7 +1185,11 @@ fn p4_position_loop(fp: ptr<function, FlightParams>, s: ptr<function, array<f32,
     let vd = vec3<f32>(p4_gain(fp, P4_XY_VEL_P + 2u), p4_gain(fp, P4_XY_VEL_P + 2u), p4_gain(fp, P4_Z_VEL_P + 2u));
     var vel_sp: vec3<f32>;
     for (var i = 0u; i < 3u; i++) {
-        vel_sp[i] = (setpoint[i] - pos[i]) * kp[i];
+        if (velocity) {
+            vel_sp[i] = setpoint[i];
+        } else {
+            vel_sp[i] = (setpoint[i] - pos[i]) * kp[i];
+        }
     }
     let n = fsqrt(vel_sp[0] * vel_sp[0] + vel_sp[1] * vel_sp[1]);
     let over = lim[0] < n;
@@ -1443,6 +1454,16 @@ fn p4_rate_loop(fp: ptr<function, FlightParams>, s: ptr<function, array<f32, FIR
     }
 }
 
+// An Offboard attitude setpoint with the hover thrust (twin of
+// px4::attitude_setpoint).
+fn p4_attitude_setpoint(fp: ptr<function, FlightParams>, s: ptr<function, array<f32, FIRMWARE_SLOTS>>, r: vec4<f32>) {
+    let q = q_normalized(q_from_euler(r.x, -r.y, -r.w));
+    p4_write_quat(s, P4_Q_SP, q);
+    (*s)[P4_THRUST_SP] = -(*fp).px4[PX4_THRUST][2];
+    (*s)[P4_TILT_SP] = r.x;
+    (*s)[P4_TILT_SP + 1u] = -r.y;
+}
+
 // One base tick of PX4's cascade (twin of px4::command): the record for
 // the step and the tick's motors and state.
 fn px4_command(fp: ptr<function, FlightParams>, st: ptr<function, FlightState>, state: array<f32, 12>, sensed: array<f32, 7>, r: vec4<f32>, k: u32, tick: ptr<function, CfTick>) -> CascadeOut {
@@ -1452,12 +1473,23 @@ fn px4_command(fp: ptr<function, FlightParams>, st: ptr<function, FlightState>, 
     let gyro = vec3<f32>(cf_motion(fp, 2u, state[9], k), -cf_motion(fp, 3u, state[10], k), -cf_motion(fp, 4u, state[11], k));
     let filtered = p4_gyro_filters(fp, &s, gyro, first);
     let pos_tick = k % (*fp).every_pos == 0u;
-    if (pos_tick) {
+    let level = (*fp).level;
+    if (pos_tick && level == LEVEL_ATTITUDE) {
+        p4_attitude_setpoint(fp, &s, r);
+    }
+    if (pos_tick && (level == LEVEL_POSITION || level == LEVEL_VELOCITY)) {
         let pos = vec3<f32>(o(r.x + sensed[0]), -o(r.y + sensed[1]), -o(r.z + sensed[2]));
         let vel = vec3<f32>(cf_motion(fp, 0u, state[6], k), -cf_motion(fp, 1u, state[7], k), -sensed[6]);
-        p4_position_loop(fp, &s, &bad, pos, vel, vec3<f32>(r.x, -r.y, -r.z), -r.w, -sensed[5], first);
+        p4_position_loop(fp, &s, &bad, pos, vel, vec3<f32>(r.x, -r.y, -r.z), -r.w, -sensed[5], first, level == LEVEL_VELOCITY);
     }
-    if (k % (*fp).every_att == 0u) {
+    if (level == LEVEL_RATE) {
+        s[P4_RATE_SP] = r.x;
+        s[P4_RATE_SP + 1u] = -r.y;
+        s[P4_RATE_SP + 2u] = -r.w;
+        s[P4_THRUST_SP] = -(*fp).px4[PX4_THRUST][2];
+        s[P4_TILT_SP] = state[3];
+        s[P4_TILT_SP + 1u] = -state[4];
+    } else if (k % (*fp).every_att == 0u) {
         let q = q_from_euler(sensed[3], -sensed[4], -sensed[5]);
         if (pos_tick) {
             p4_reference_model(fp, &s, first);
@@ -1506,6 +1538,31 @@ fn inside(fp: ptr<function, FlightParams>, state: array<f32, 12>, epsi: f32) -> 
         && abs(epsi) <= (*fp).yaw_bound;
 }
 
+// The tracked axes' errors at the flight's level, measured − setpoint
+// (twin of kernel::flight::tracked); only PX4's flights leave the
+// position level.
+fn tracked(fp: ptr<function, FlightParams>, state: array<f32, 12>, t: f32, psi_rel: f32) -> vec4<f32> {
+    if (!PX4 || (*fp).level == LEVEL_POSITION) {
+        return vec4<f32>(state[0], state[1], state[2], psi_rel);
+    }
+    let level = (*fp).level;
+    if (level == LEVEL_VELOCITY) {
+        return vec4<f32>(state[6] - reference(fp, 0u, t), state[7] - reference(fp, 1u, t), state[8] - reference(fp, 2u, t), psi_rel);
+    }
+    if (level == LEVEL_ATTITUDE) {
+        return vec4<f32>(state[3] - reference(fp, 0u, t), state[4] - reference(fp, 1u, t), state[8], psi_rel);
+    }
+    return vec4<f32>(state[9] - reference(fp, 0u, t), state[10] - reference(fp, 1u, t), state[8], state[11] - reference(fp, 3u, t));
+}
+
+// The yaw error the envelope bounds: none at the rate level.
+fn tracked_yaw(fp: ptr<function, FlightParams>, e: vec4<f32>) -> f32 {
+    if (PX4 && (*fp).level == LEVEL_RATE) {
+        return 0.0f;
+    }
+    return e.w;
+}
+
 fn diverge(fp: ptr<function, FlightParams>, st: ptr<function, FlightState>, k: u32) {
     (*st).status = DIVERGED;
     (*st).diverged_at = k;
@@ -1538,17 +1595,38 @@ fn penalty(fp: ptr<function, FlightParams>, st: ptr<function, FlightState>) -> f
             over = over + max((*st).firmware[FW_OVERSHOOT + i] - row[1], 0.0f);
         }
     }
-    return o(o(over * (*fp).penalty[0]) + (*st).firmware[FW_PENALTY_TIME]);
+    let base = o(o(over * (*fp).penalty[0]) + (*st).firmware[FW_PENALTY_TIME]);
+    let w = (*fp).penalty_step;
+    if (w[0] == 0.0f && w[1] == 0.0f) {
+        return base;
+    }
+    var rise = 0.0f;
+    var swings = 0.0f;
+    for (var i = 0u; i < 4u; i++) {
+        if ((*fp).overshoot[i][0] != 0.0f) {
+            rise = rise + (*st).firmware[FW_RISE + i];
+            swings = swings + max(abs((*st).firmware[FW_CROSSINGS + i]) - 1.0f, 0.0f);
+        }
+    }
+    return o(base + o(o(rise * w[0]) + swings * w[1]));
 }
 
 // One step's part of the penalties (twin of kernel::flight::penalize).
-fn penalize(fp: ptr<function, FlightParams>, st: ptr<function, FlightState>, t: f32, saturated: bool, state: array<f32, 12>, psi_rel: f32) {
-    let errs = vec4<f32>(state[0], state[1], state[2], psi_rel);
+fn penalize(fp: ptr<function, FlightParams>, st: ptr<function, FlightState>, t: f32, saturated: bool, state: array<f32, 12>, errs: vec4<f32>) {
     for (var i = 0u; i < 4u; i++) {
-        let sign = (*fp).overshoot[i][0];
+        let row = (*fp).overshoot[i];
+        let sign = row[0];
         if (sign != 0.0f && t >= (*fp).reference[i][2]) {
+            let v = sign * errs[i];
             let slot = FW_OVERSHOOT + i;
-            (*st).firmware[slot] = max((*st).firmware[slot], sign * errs[i]);
+            let peak = max((*st).firmware[slot], v);
+            (*st).firmware[slot] = peak;
+            let rising = row[2] <= peak && peak < row[3];
+            (*st).firmware[FW_RISE + i] = (*st).firmware[FW_RISE + i] + select(0.0f, (*fp).dt, rising);
+            let n = (*st).firmware[FW_CROSSINGS + i];
+            let up = row[1] < v && n <= 0.0f;
+            let down = v < -row[1] && 0.0f < n;
+            (*st).firmware[FW_CROSSINGS + i] = select(select(n, -n - 1.0f, down), 1.0f - n, up);
         }
     }
     let w = (*fp).penalty;
@@ -1574,7 +1652,8 @@ fn prune_check(fp: ptr<function, FlightParams>, st: ptr<function, FlightState>, 
 fn finish(fp: ptr<function, FlightParams>, st: ptr<function, FlightState>) {
     let t = o(f32((*fp).n_steps) * (*fp).dt);
     let rpsi = reference(fp, 3u, t);
-    if (!inside(fp, (*st).rel_state, (*st).rel_state[5] - rpsi)) {
+    let e = tracked(fp, (*st).rel_state, t, (*st).rel_state[5] - rpsi);
+    if (!inside(fp, (*st).rel_state, tracked_yaw(fp, e))) {
         diverge(fp, st, (*fp).n_steps);
         return;
     }
@@ -1608,7 +1687,8 @@ fn step(fp: ptr<function, FlightParams>, g0: u32, st: ptr<function, FlightState>
     let rpsi = reference(fp, 3u, t);
     // ψ in error coordinates (ψ is integrated absolutely; the others relative).
     let psi_rel = state[5] - rpsi;
-    if (!inside(fp, state, psi_rel)) {
+    let errs = tracked(fp, state, t, psi_rel);
+    if (!inside(fp, state, tracked_yaw(fp, errs))) {
         diverge(fp, st, k);
         return;
     }
@@ -1660,10 +1740,10 @@ fn step(fp: ptr<function, FlightParams>, g0: u32, st: ptr<function, FlightState>
         // The cascade's state after the tick (twin of crazyflie::update).
         (*st).firmware = tick.s;
         if ((*fp).penalties != 0u) {
-            penalize(fp, st, t, tick.saturated, state, psi_rel);
+            penalize(fp, st, t, tick.saturated, state, errs);
         }
     }
-    accumulate(fp, st, t, k, cmd, d, state, psi_rel);
+    accumulate(fp, st, t, k, cmd, d, state, errs);
     (*st).step = k + 1u;
 }
 
@@ -1768,9 +1848,12 @@ fn integrate(fp: ptr<function, FlightParams>, st: ptr<function, FlightState>, st
         reference_increment(fp, 2u, k),
         reference_increment(fp, 3u, k),
     );
-    next[0] = next[0] - d.x;
-    next[1] = next[1] - d.y;
-    next[2] = next[2] - d.z;
+    // Below the position level the position is flown absolutely.
+    if (!PX4 || (*fp).level == LEVEL_POSITION) {
+        next[0] = next[0] - d.x;
+        next[1] = next[1] - d.y;
+        next[2] = next[2] - d.z;
+    }
     var bad_next = non_finite(rotor_next.x) || non_finite(rotor_next.y)
         || non_finite(rotor_next.z) || non_finite(rotor_next.w);
     bad_next = bad_next || non_finite(next[0]) || non_finite(next[1]) || non_finite(next[2]);
@@ -1789,7 +1872,7 @@ fn integrate(fp: ptr<function, FlightParams>, st: ptr<function, FlightState>, st
 
 // Integrators, derivative filters, prefilter and the ITAE's block (twin of
 // kernel::flight::accumulate).
-fn accumulate(fp: ptr<function, FlightParams>, st: ptr<function, FlightState>, t: f32, k: u32, cmd: CascadeOut, d: vec4<f32>, state: array<f32, 12>, psi_rel: f32) {
+fn accumulate(fp: ptr<function, FlightParams>, st: ptr<function, FlightState>, t: f32, k: u32, cmd: CascadeOut, d: vec4<f32>, state: array<f32, 12>, errs: vec4<f32>) {
     if ((CRAZYFLIE && (*fp).cascade == CASCADE_CRAZYFLIE) || (PX4 && (*fp).cascade == CASCADE_PX4)) {
         // A firmware cascade's update is the step's (above).
     } else if (AIRFRAME && (*fp).airframe != 0u) {
@@ -1808,12 +1891,12 @@ fn accumulate(fp: ptr<function, FlightParams>, st: ptr<function, FlightState>, t
     (*st).pref[3] = cmd.q.w - d.w;
 
     let t_dt = o(t * dt);
-    (*st).block[0] = (*st).block[0] + t_dt * abs(state[0]);
-    (*st).block[1] = (*st).block[1] + t_dt * abs(state[1]);
-    (*st).block[2] = (*st).block[2] + t_dt * abs(state[2]);
+    (*st).block[0] = (*st).block[0] + t_dt * abs(errs.x);
+    (*st).block[1] = (*st).block[1] + t_dt * abs(errs.y);
+    (*st).block[2] = (*st).block[2] + t_dt * abs(errs.z);
     (*st).block[3] = (*st).block[3] + t_dt * abs(cmd.u[1] - state[3]);
     (*st).block[4] = (*st).block[4] + t_dt * abs(cmd.u[0] - state[4]);
-    (*st).block[5] = (*st).block[5] + t_dt * abs(psi_rel);
+    (*st).block[5] = (*st).block[5] + t_dt * abs(errs.w);
     if ((k + 1u) % ITAE_BLOCK == 0u) {
         (*st).itae[0] = (*st).itae[0] + (*st).block[0];
         (*st).itae[1] = (*st).itae[1] + (*st).block[1];

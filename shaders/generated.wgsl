@@ -74,7 +74,8 @@ struct FlightParams {
     rotor_hover: array<f32, 4>,
     cascade: u32,
     every_rate: u32,
-    pad_cascade: array<u32, 2>,
+    level: u32,
+    pad_cascade: u32,
     firmware: array<array<f32, 4>, 13>,
     firmware_limits: array<array<f32, 4>, 12>,
     firmware_lpf: array<array<f32, 4>, 6>,
@@ -83,6 +84,7 @@ struct FlightParams {
     impulse: array<f32, 8>,
     overshoot: array<array<f32, 4>, 4>,
     penalty: array<f32, 4>,
+    penalty_step: array<f32, 4>,
     impulse_on: u32,
     penalties: u32,
     pad_penalty: array<u32, 2>,
@@ -109,7 +111,7 @@ struct FlightState {
     diverged_at: u32,
     cost: f32,
     hold: array<f32, 8>,
-    firmware: array<f32, 64>,
+    firmware: array<f32, 72>,
     rotor: vec4<f32>,
 }
 
@@ -151,9 +153,17 @@ const WIND_SINES: u32 = 3u;
 const CASCADE_PAPER: u32 = 0u;
 const CASCADE_CRAZYFLIE: u32 = 1u;
 const CASCADE_PX4: u32 = 2u;
-const FIRMWARE_SLOTS: u32 = 64u;
+// `FlightParams::level` codes.
+const LEVEL_POSITION: u32 = 0u;
+const LEVEL_VELOCITY: u32 = 1u;
+const LEVEL_ATTITUDE: u32 = 2u;
+const LEVEL_RATE: u32 = 3u;
+const FIRMWARE_SLOTS: u32 = 72u;
 const FW_OVERSHOOT: u32 = 59u;
 const FW_PENALTY_TIME: u32 = 63u;
+const FW_RISE: u32 = 64u;
+const FW_CROSSINGS: u32 = 68u;
+const FW_PEAK_START: f32 = 1e30f;
 const CF_INTEG: u32 = 0u;
 const CF_PREV: u32 = 12u;
 const CF_LPF: u32 = 24u;

@@ -116,7 +116,7 @@ fn shader_structs_match_the_rust_structs() {
         initial, pid, weights, mode, anfis, initial_motion, drag_translational, air, noise_seed, noise, wind, noise_sigma,
         airframe, motor_model, every_pos, every_att, dt_pos, dt_att, command_per_newton, command_max, curve_a, curve_a2,
         curve_4f, curve_inv_2f, rotor_min, rotor_span, thrust_gain, lag_up, lag_down, thrust_square, pad_airframe, mix,
-        effect, rotor_hover, cascade, every_rate, pad_cascade, firmware, firmware_limits, firmware_lpf, firmware_misc, noise_motion, impulse, overshoot, penalty,
+        effect, rotor_hover, cascade, every_rate, level, pad_cascade, firmware, firmware_limits, firmware_lpf, firmware_misc, noise_motion, impulse, overshoot, penalty, penalty_step,
         impulse_on, penalties, pad_penalty, px4);
     assert_eq!(wgsl_layout(&m, "FlightParams"), params);
     let state = rust_layout!(FlightState; rel_state, integ, filt, pref, itae, block, step, status, diverged_at, cost, hold, firmware, rotor);
@@ -778,7 +778,40 @@ fn px4_s_cascade_is_bit_identical() {
         }) else {
             return;
         };
-        for (cfg, ensemble, what) in [(&nominal, None, "nominal"), (&robust, Some(3), "drawn")] {
+        // PX4's own flights below the position level, with the rise and
+        // oscillation penalties on.
+        let levels: Vec<(Config, &str)> = [
+            ("velocity", [1.0, -0.5, 0.3, 0.2], 3.0),
+            ("attitude", [0.2, -0.15, 0.0, 0.3], 1.5),
+            ("rate", [1.0, -0.8, 0.0, 0.6], 0.8),
+        ]
+        .into_iter()
+        .map(|(level, step, horizon)| {
+            let mut c = nominal.clone();
+            c.reference.level = quadtune::config::Level::from_key(level).unwrap();
+            for (a, s) in [
+                &mut c.reference.x,
+                &mut c.reference.y,
+                &mut c.reference.z,
+                &mut c.reference.psi,
+            ]
+            .into_iter()
+            .zip(step)
+            {
+                *a = Default::default();
+                a.step = s;
+                a.step_at = 0.1;
+            }
+            c.sim.horizon = horizon;
+            c.cost.penalties.rise_time = 2.0;
+            c.cost.penalties.oscillation = 0.5;
+            c.validate().unwrap();
+            (c, level)
+        })
+        .collect();
+        let mut flights = vec![(&nominal, None, "nominal"), (&robust, Some(3), "drawn")];
+        flights.extend(levels.iter().map(|(c, l)| (c, None, *l)));
+        for (cfg, ensemble, what) in flights {
             let mut cpu = quadtune::backend::cpu::CpuBackend::new(0).unwrap();
             let c = quadtune::tune::verify::verify(
                 cfg,

@@ -124,6 +124,162 @@ fn the_f64_model_flies_the_kernel_s_flight() {
     assert!(worst[1] < 1e-3, "attitude {:.3e} rad", worst[1]);
 }
 
+/// PX4's cascade on the x500 at a reference level ("velocity", "attitude",
+/// "rate") with steps on rows x, y, z, ψ at 0.1 s.
+fn x500_level(level: &str, step: [f64; 4], horizon: f64) -> Config {
+    let mut cfg = x500([0.0; 3], 0.0, horizon);
+    cfg.reference.level = quadtune::config::Level::from_key(level).unwrap();
+    let r = &mut cfg.reference;
+    for (a, v) in [&mut r.x, &mut r.y, &mut r.z, &mut r.psi]
+        .into_iter()
+        .zip(step)
+    {
+        // The x500 hovers at z offset 2 m: below position that would be
+        // a 2 m/s climb setpoint.
+        *a = Default::default();
+        a.step = v;
+        // Between two ticks, so f32 and f64 time agree on the step's tick.
+        a.step_at = 0.1005;
+    }
+    cfg.validate().unwrap();
+    cfg
+}
+
+/// PX4's own flights (Offboard-style setpoints below the position loop)
+/// with PX4's defaults: each level's tracked quantity reaches its
+/// setpoint; the rate loop rises within PX4's tuning guide's tens of
+/// milliseconds.
+#[test]
+fn px4_s_own_flights_reach_their_setpoints_at_every_level() {
+    // (level, steps, horizon, state index per row, tolerance at the end)
+    let cases: [(&str, [f64; 4], f64, [usize; 4], f32); 3] = [
+        // The rate I term overshoots and settles slowly (no FF on the x500).
+        ("rate", [1.0, -0.8, 0.0, 0.6], 0.8, [9, 10, 8, 11], 0.1),
+        // Yaw, weighted 0.4 against tilt (MC_YAW_WEIGHT), is the slow axis.
+        ("attitude", [0.2, -0.15, 0.0, 0.3], 2.5, [3, 4, 8, 5], 0.01),
+        // The velocity I term's overshoot too decays over seconds.
+        ("velocity", [1.0, -0.5, 0.3, 0.2], 5.0, [6, 7, 8, 5], 0.1),
+    ];
+    for (level, step, horizon, at, tol) in cases {
+        let cfg = x500_level(level, step, horizon);
+        let f = fly_recorded(&FlightParams::pid(&cfg), &UNIT_GAINS);
+        assert_eq!(f.last.status().unwrap().name(), "finished", "{level}");
+        let end = f.samples.last().unwrap().state;
+        for row in 0..4 {
+            if level != "velocity" && row == 2 {
+                continue; // z: the climb rate under the held hover thrust
+            }
+            let got = end[at[row]];
+            assert!(
+                (got - step[row] as f32).abs() < tol,
+                "{level} row {row}: {got} toward {}",
+                step[row]
+            );
+        }
+        let m: std::collections::BTreeMap<_, _> = f.metrics(&cfg).into_iter().collect();
+        let rise = m["x"].rise_time_s.unwrap();
+        eprintln!(
+            "{level}: rise x {rise:.4} s, overshoot {:?} %",
+            m["x"].overshoot_pct
+        );
+        if level == "rate" {
+            assert!(
+                rise < 0.12,
+                "PX4's default roll rate loop rises in {rise} s"
+            );
+        }
+    }
+}
+
+/// The f64 model (docs/design.md §16) flies PX4's own flights as the
+/// kernel does: rates within 1 mrad/s (10 through the velocity steps'
+/// transients), attitude within 1 mrad, velocity within 1 mm/s.
+#[test]
+fn the_f64_model_flies_px4_s_own_flights() {
+    for (level, step, horizon) in [
+        ("rate", [1.0, -0.8, 0.0, 0.6], 0.8),
+        ("attitude", [0.2, -0.15, 0.0, 0.3], 2.0),
+        ("velocity", [1.0, -0.5, 0.3, 0.2], 4.0),
+    ] {
+        let cfg = x500_level(level, step, horizon);
+        let f = fly_recorded(&FlightParams::pid(&cfg), &UNIT_GAINS);
+        let m = quadtune::model::fly_pid(&cfg);
+        let mut worst = [0.0f64; 3];
+        for (s, r) in f.samples.iter().zip(&m.states) {
+            for i in 0..3 {
+                worst[0] = worst[0].max((s.state[6 + i] as f64 - r[6 + i]).abs());
+                worst[1] = worst[1].max((s.state[3 + i] as f64 - r[3 + i]).abs());
+                worst[2] = worst[2].max((s.state[9 + i] as f64 - r[9 + i]).abs());
+            }
+        }
+        eprintln!(
+            "{level}: worst velocity {:.2e} m/s, attitude {:.2e} rad, rate {:.2e} rad/s",
+            worst[0], worst[1], worst[2]
+        );
+        assert!(worst[0] < 1e-3, "{level}: velocity {:.3e}", worst[0]);
+        assert!(worst[1] < 1e-3, "{level}: attitude {:.3e}", worst[1]);
+        // The velocity steps' tilting transients carry f32's rounding into
+        // the rates at the few-mrad/s level (of rates near 1 rad/s).
+        let rate_tol = if level == "velocity" { 1e-2 } else { 1e-3 };
+        assert!(worst[2] < rate_tol, "{level}: rate {:.3e}", worst[2]);
+    }
+}
+
+/// The cost's rise-time and oscillation terms count what the recorded
+/// flight shows: the 10 → 90 % rise within a step of the step metrics',
+/// the swings past the band as counted here from the samples, and the
+/// cost grows by exactly their weighted sum.
+#[test]
+fn the_rise_and_oscillation_terms_count_what_the_record_shows() {
+    let mut cfg = x500_level("rate", [1.0, 0.0, 0.0, 0.0], 0.8);
+    // A roll rate P five times PX4's makes it ring.
+    cfg.px4.values.insert("MC_ROLLRATE_P".into(), 0.5);
+    cfg.px4.values.insert("MC_ROLLRATE_K".into(), 2.0);
+    cfg.cost.penalties.overshoot_limit = 0.02;
+    cfg.cost.penalties.saturation = 1e-9; // on, so the slots are kept
+    cfg.validate().unwrap();
+    let plain = fly_recorded(&FlightParams::pid(&cfg), &UNIT_GAINS);
+    cfg.cost.penalties.rise_time = 3.0;
+    cfg.cost.penalties.oscillation = 0.25;
+    let f = fly_recorded(&FlightParams::pid(&cfg), &UNIT_GAINS);
+    let (rise_slot, cross_slot) = (
+        quadtune::kernel::state::RISE,
+        quadtune::kernel::state::CROSSINGS,
+    );
+    let rise = f.last.firmware[rise_slot] as f64;
+    let m: std::collections::BTreeMap<_, _> = f.metrics(&cfg).into_iter().collect();
+    let want = m["x"].rise_time_s.unwrap();
+    assert!(
+        (rise - want).abs() <= 2.0 * cfg.sim.dt,
+        "kernel {rise} s, metrics {want} s"
+    );
+    // Swings of the roll rate error past ±2 % of the step, alternating.
+    let (band, mut side, mut swings) = (0.02f32, -1, 0u32);
+    for s in f.samples.iter().filter(|s| s.t >= 0.1) {
+        let v = s.state[9] - 1.0;
+        if v > band && side < 0 {
+            side = 1;
+            swings += 1;
+        } else if v < -band && side > 0 {
+            side = -1;
+            swings += 1;
+        }
+    }
+    let n = f.last.firmware[cross_slot];
+    assert_eq!(n.abs() as u32, swings, "the kernel's signed count {n}");
+    assert!(swings >= 3, "P·K = 1.0 rings: {swings} swings");
+    let extra = 3.0 * rise as f32 + 0.25 * (swings - 1) as f32;
+    let grown = f.last.cost - plain.last.cost;
+    assert!(
+        (grown - extra).abs() < 1e-4 * extra.max(1.0),
+        "cost grew by {grown}, terms {extra}"
+    );
+    assert_eq!(
+        plain.last.firmware[rise_slot], f.last.firmware[rise_slot],
+        "the slots do not depend on the weights"
+    );
+}
+
 /// PX4's allocation of the x500's CA_ROTORn geometry: the normalised mix
 /// turns each axis its way (a unit of roll torque raises the left motors
 /// in FRD), the thrust column is −1 on average, and the effectiveness
@@ -178,6 +334,37 @@ fn what_the_cascade_cannot_fly_is_refused_in_one_line() {
     let e = refusal("[px4]\nMC_ROLLRATE_P = 0.9\n");
     assert!(
         e.contains("px4.MC_ROLLRATE_P = 0.9 is outside PX4's range for it ([0.01, 0.5])"),
+        "{e}"
+    );
+    let cfg =
+        Config::from_toml_str("[reference]\nlevel = \"rate\"\nz = { step = 0.0 }\n", "t").unwrap();
+    let e = cfg.check_cascade().unwrap_err().to_string();
+    assert!(
+        e.contains("reference.level = \"rate\" feeds a setpoint into PX4's cascade below its position loop; the paper cascade flies position setpoints"),
+        "{e}"
+    );
+    // Over the x500 (the file's keys over the airframe's, as --airframe
+    // with --config lays them) PX4's cascade flies it.
+    let cfg = Config::default()
+        .with_airframe("x500")
+        .unwrap()
+        .overlaid_toml("[reference]\nlevel = \"rate\"\nz = { step = 0.0 }\n", "t")
+        .unwrap();
+    cfg.check_cascade().unwrap();
+    let e = refusal(
+        "[sim]\ndt = 0.00125\n[controller]\ncascade = \"px4\"\n[reference]\nlevel = \"attitude\"\n",
+    );
+    assert!(e.contains("reference.z: at the attitude level the thrust is held at hover, so reference.z must not step, ramp or oscillate"), "{e}");
+    let e = refusal("[reference]\nlevel = \"yaw\"\n");
+    assert!(
+        e.contains("unknown reference level 'yaw' (expected: position, velocity, attitude, rate)"),
+        "{e}"
+    );
+    let e = refusal("[space]\npx4_loops = [\"rates\"]\n");
+    assert!(
+        e.contains(
+            "space.px4_loops: unknown loop 'rates' (expected: position, velocity, attitude, rate)"
+        ),
         "{e}"
     );
     let e = refusal("[px4]\nMC_ROLRATE_P = 0.1\n");
@@ -287,6 +474,38 @@ fn a_px4_tune_exports_a_qgroundcontrol_file_that_flies_its_cost() {
         "roll and pitch tied"
     );
     assert!(s["best_cost"].as_f64().unwrap() <= r["defaults_cost"].as_f64().unwrap());
+    // table.md and report.html: every tuned parameter against the x500's
+    // default, the tuned value results.json's f32.
+    let table = std::fs::read_to_string(out.join("table.md")).unwrap();
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(
+        html.contains("tuned against its defaults"),
+        "report.html has the diff"
+    );
+    for (name, v) in fw {
+        let row = table
+            .lines()
+            .find(|l| l.starts_with(&format!("| {name} |")))
+            .unwrap_or_else(|| panic!("{name} not in table.md"));
+        let cells: Vec<&str> = row.split('|').map(str::trim).collect();
+        let default = Config::default()
+            .with_airframe("x500")
+            .unwrap()
+            .px4
+            .get(name) as f32;
+        assert_eq!(cells[2].parse::<f32>().unwrap(), default, "{row}");
+        assert_eq!(
+            cells[3].parse::<f32>().unwrap(),
+            v.as_f64().unwrap() as f32,
+            "{row}"
+        );
+        let same = cells[2] == cells[3];
+        assert_eq!(cells[4] == "=", same, "{row}");
+        assert!(
+            html.contains(&format!("<td>{name}</td>")),
+            "{name} in report.html"
+        );
+    }
     let exp = dir.path().join("exp");
     let o = quadtune(&[
         "export",
@@ -420,4 +639,27 @@ fn the_px4_robust_preset_tunes_and_validates() {
     assert!(stress
         .values()
         .all(|per| per.as_object().unwrap().len() == 3));
+}
+
+/// `space.px4_loops = ["rate"]`: the rate loop alone (PX4 autotune's
+/// scope): only MC_*RATE_* gains, pitch tied to roll, every other gain
+/// at the airframe's default.
+#[test]
+fn the_rate_loop_alone_is_autotune_s_scope() {
+    let mut cfg = Config::default().with_airframe("x500").unwrap();
+    cfg.space.px4_loops = vec!["rate".into()];
+    cfg.validate().unwrap();
+    let sp = quadtune::tune::space::Space::px4(&cfg).unwrap();
+    let names = sp.names();
+    assert_eq!(
+        names.len(),
+        10,
+        "roll (pitch tied) and yaw P, I, D, FF, K: {names:?}"
+    );
+    assert!(names.iter().all(|n| n.contains("RATE_")), "{names:?}");
+    let values = sp.firmware_values(&sp.x0());
+    assert_eq!(values.len(), 15, "both of each tied pair");
+    for (name, v) in values {
+        assert_eq!(v, cfg.px4.get(&name) as f32, "{name} at x0 is the default");
+    }
 }

@@ -55,7 +55,7 @@ class Problem:
     - ``fis_dir``: read the four ANFIS (xy, z, att, yaw .fis/.json) from a
       directory instead of training them on the PID flight.
     - ``airframe``: ``--airframe``: a shipped vehicle ("crazyflie21",
-      "x500", "iris", "paper") or an airframe TOML file, laid over the config.
+      "x500", "iris", "paper") or an airframe TOML file, laid under the config (its keys win).
 
     The ANFIS are trained once, here. The object owns its backend (device,
     pipelines, buffers): ``close()`` or ``with Problem(...) as p:`` frees it.

@@ -115,15 +115,30 @@ pub fn prelude() -> String {
     s += &u("CASCADE_PAPER", PAPER as usize);
     s += &u("CASCADE_CRAZYFLIE", CRAZYFLIE as usize);
     s += &u("CASCADE_PX4", PX4 as usize);
+    s += "// `FlightParams::level` codes.\n";
+    {
+        use crate::kernel::params as p;
+        for (name, v) in [
+            ("LEVEL_POSITION", p::POSITION),
+            ("LEVEL_VELOCITY", p::VELOCITY),
+            ("LEVEL_ATTITUDE", p::ATTITUDE),
+            ("LEVEL_RATE", p::RATE),
+        ] {
+            s += &u(name, v as usize);
+        }
+    }
     {
         use crate::kernel::state as fw;
         for (name, v) in [
             ("FIRMWARE_SLOTS", fw::FIRMWARE_SLOTS),
             ("FW_OVERSHOOT", fw::OVERSHOOT),
             ("FW_PENALTY_TIME", fw::PENALTY_TIME),
+            ("FW_RISE", fw::RISE),
+            ("FW_CROSSINGS", fw::CROSSINGS),
         ] {
             s += &u(name, v);
         }
+        s += &f("FW_PEAK_START", fw::PEAK_START);
     }
     {
         use crate::kernel::cascades::crazyflie as cf;

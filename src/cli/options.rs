@@ -22,7 +22,8 @@ pub struct ConfigOpt {
     pub preset: Option<Preset>,
     /// The vehicle: a shipped airframe (paper, crazyflie21, x500, iris:
     /// config/airframes/) or a TOML file with an [airframe] table, laid
-    /// over the config (docs/design.md §19).
+    /// under --config's file (its keys win) and over a preset
+    /// (docs/design.md §19).
     #[arg(long, value_name = "NAME|FILE")]
     pub airframe: Option<String>,
     /// The cascade that flies, over what the config and the airframe say
@@ -66,10 +67,25 @@ impl ConfigOpt {
         let cfg = if let (None, Some(p)) = (&self.config, self.preset) {
             Config::preset(p.name(), self.airframe.as_deref()).map_err(bad_input)?
         } else {
-            let cfg = self.load_file()?;
             match &self.airframe {
-                Some(a) => cfg.with_airframe(a).map_err(bad_input)?,
-                None => cfg,
+                // The file's keys over the airframe's: the vehicle under it.
+                Some(a) => {
+                    let base = Config::default().with_airframe(a).map_err(bad_input)?;
+                    match (&self.config, self.preset) {
+                        (Some(p), _) => {
+                            let text = crate::fsutil::read_text(
+                                p,
+                                crate::limits::MAX_CONFIG_BYTES,
+                                "config file",
+                            )
+                            .map_err(bad_input)?;
+                            base.overlaid_toml(&text, &p.display().to_string())
+                                .map_err(bad_input)?
+                        }
+                        (None, _) => base,
+                    }
+                }
+                None => self.load_file()?,
             }
         };
         match self.cascade {

@@ -194,7 +194,7 @@ fn firmware_summary(tuned: &engine::tune::FirmwareTuned, dir: &std::path::Path) 
         ));
     }
     out(&format!(
-        "wrote {}: results.json, config.toml, run.json, checkpoints/\n",
+        "wrote {}: results.json, table.md, report.html, config.toml, run.json, checkpoints/\n",
         dir.display()
     ));
 }

@@ -127,6 +127,21 @@ pub struct Penalties {
     /// The tilt a pilot allows, rad (default 0.349066 = 20°, the
     /// Crazyflie's rLimit/pLimit: the tilt its position loop may command).
     pub tilt_limit: f64,
+    /// Weight per second of rise time, summed over the axes with a step
+    /// (default 0: off): the time from the response's 10 % to its 90 %
+    /// of the step, as PX4's tuning guide reads a step response.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub rise_time: f64,
+    /// Weight per oscillation, summed over the axes with a step (default
+    /// 0: off): each swing of the error past ±overshoot_limit·|step| to
+    /// the other side after the first peak (the zero crossings after the
+    /// first overshoot, with that band against noise).
+    #[serde(skip_serializing_if = "is_zero")]
+    pub oscillation: f64,
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
 }
 
 impl Default for Penalties {
@@ -137,6 +152,8 @@ impl Default for Penalties {
             saturation: 0.0,
             tilt: 0.0,
             tilt_limit: 20f64.to_radians(),
+            rise_time: 0.0,
+            oscillation: 0.0,
         }
     }
 }
@@ -144,7 +161,11 @@ impl Default for Penalties {
 impl Penalties {
     /// Every weight zero.
     pub fn is_off(&self) -> bool {
-        self.overshoot == 0.0 && self.saturation == 0.0 && self.tilt == 0.0
+        self.overshoot == 0.0
+            && self.saturation == 0.0
+            && self.tilt == 0.0
+            && self.rise_time == 0.0
+            && self.oscillation == 0.0
     }
 
     fn validate(&self) -> Result<()> {
@@ -153,7 +174,9 @@ impl Penalties {
         non_negative("cost.penalties.overshoot_limit", p.overshoot_limit)?;
         non_negative("cost.penalties.saturation", p.saturation)?;
         non_negative("cost.penalties.tilt", p.tilt)?;
-        non_negative("cost.penalties.tilt_limit", p.tilt_limit)
+        non_negative("cost.penalties.tilt_limit", p.tilt_limit)?;
+        non_negative("cost.penalties.rise_time", p.rise_time)?;
+        non_negative("cost.penalties.oscillation", p.oscillation)
     }
 }
 

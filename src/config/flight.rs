@@ -60,6 +60,76 @@ pub struct ReferenceConfig {
     pub z: AxisReference,
     /// ψ, rad (default 0).
     pub psi: AxisReference,
+    /// The loop the setpoints enter (default `position`; the others fly
+    /// PX4's cascade only). See [`Level`].
+    #[serde(default, skip_serializing_if = "Level::is_position")]
+    pub level: Level,
+}
+
+/// Where a flight's setpoints enter the cascade, as an Offboard setpoint
+/// would (docs/design.md §21, "PX4's own flights"): no flight-task
+/// smoothing, the rows x, y, z, psi read in the level's units and in
+/// quadtune's frames (world z up, body z up).
+///
+/// - `position`: x, y, z (m) and ψ (rad), every cascade.
+/// - `velocity`: x, y, z are vx, vy, vz (m/s, world), psi the heading
+///   (rad); the position is free.
+/// - `attitude`: x is φ, y is θ (rad), psi the heading ψ (rad); the
+///   thrust is held at the hover thrust (z must not move).
+/// - `rate`: x, y, psi are the body rates p, q, r (rad/s), what
+///   PX4's autotune steps; the thrust is held at hover (z must not move).
+///
+/// The cost's channels x, y, z, ψ are the level's errors: position,
+/// velocity, (φ, θ, climb rate ż, ψ) or (p, q, ż, r), measured − setpoint.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Level {
+    #[default]
+    Position,
+    Velocity,
+    Attitude,
+    Rate,
+}
+
+impl crate::keyed::Keyed for Level {
+    const WHAT: &'static str = "reference level";
+    const ALL: &'static [Level] = &[
+        Level::Position,
+        Level::Velocity,
+        Level::Attitude,
+        Level::Rate,
+    ];
+
+    fn key(self) -> &'static str {
+        match self {
+            Level::Position => "position",
+            Level::Velocity => "velocity",
+            Level::Attitude => "attitude",
+            Level::Rate => "rate",
+        }
+    }
+}
+
+crate::keyed::keyed!(Level);
+
+impl Level {
+    pub fn is_position(&self) -> bool {
+        *self == Level::Position
+    }
+
+    /// The kernel's code (`FlightParams::level`).
+    pub fn code(self) -> u32 {
+        self as u32
+    }
+
+    /// The units of rows x, y, z, psi at this level (the cost's units).
+    pub fn units(self) -> [&'static str; 4] {
+        match self {
+            Level::Position => ["m", "m", "m", "rad"],
+            Level::Velocity => ["m/s", "m/s", "m/s", "rad"],
+            Level::Attitude => ["rad", "rad", "m/s", "rad"],
+            Level::Rate => ["rad/s", "rad/s", "m/s", "rad/s"],
+        }
+    }
 }
 
 impl ReferenceConfig {
@@ -175,6 +245,13 @@ impl ReferenceConfig {
             ] {
                 finite(&format!("reference.{axis}.{f}"), v)?;
             }
+        }
+        let z_moves = r.z.step != 0.0 || r.z.ramp != 0.0 || r.z.amplitude != 0.0;
+        if matches!(r.level, Level::Attitude | Level::Rate) && z_moves {
+            bail!(
+                "reference.z: at the {} level the thrust is held at hover, so reference.z must not step, ramp or oscillate (its cost channel is the climb rate)",
+                r.level
+            );
         }
         Ok(())
     }

@@ -41,7 +41,7 @@ pub use cost::{Aggregate, ChannelWeights, CostConfig, Penalties};
 pub use crazyflie::CrazyflieConfig;
 pub use disturbance::{ImpulseConfig, NoiseConfig, NoiseSigma, WindAxis, WindConfig, WindSine};
 pub use ensemble::EnsembleConfig;
-pub use flight::{AxisReference, EnvelopeConfig, PayloadConfig, ReferenceConfig, SimConfig};
+pub use flight::{AxisReference, EnvelopeConfig, Level, PayloadConfig, ReferenceConfig, SimConfig};
 use merge::{conform, merge, one_line, toml_error};
 pub use optimizers::{OptimizerKind, OPTIMIZERS};
 pub use plant::{PlantConfig, TruthConfig};
@@ -205,6 +205,33 @@ impl Config {
         Ok(cfg)
     }
 
+    /// TOML text merged over this config rather than over the embedded
+    /// defaults: a file's keys over an airframe's, so `--config` with
+    /// `--airframe` changes what the file names and flies the vehicle
+    /// otherwise (its flight, loop rates and firmware parameters).
+    pub fn overlaid_toml(&self, text: &str, origin: &str) -> Result<Config> {
+        let user: toml::Value = toml::from_str(text).map_err(|e| toml_error(origin, text, &e))?;
+        self.overlaid(user, origin)
+    }
+
+    /// [`Config::overlaid_toml`] for JSON text (a Python dict).
+    pub fn overlaid_json(&self, text: &str, origin: &str) -> Result<Config> {
+        let user: toml::Value = serde_json::from_str(text)
+            .map_err(|e| anyhow!("config {origin}: {}", one_line(&e.to_string())))?;
+        if !user.is_table() {
+            bail!("config {origin}: expected a table of sections");
+        }
+        self.overlaid(user, origin)
+    }
+
+    fn overlaid(&self, user: toml::Value, origin: &str) -> Result<Config> {
+        let base = toml::Value::try_from(self).expect("config serialises");
+        let cfg = Config::layered(base, user, origin)?;
+        cfg.validate()
+            .map_err(|e| anyhow!("config {origin}: {e}"))?;
+        Ok(cfg)
+    }
+
     /// `user` conformed to the defaults' shape and merged over `base`; its
     /// `[airframe]`, whose shape depends on its motor, is parsed on its own
     /// and replaces base's whole.
@@ -243,8 +270,9 @@ impl Config {
         Ok(cfg)
     }
 
-    /// Whether this config's cascade can fly its vehicle: the Crazyflie's
-    /// commands a 16-bit linear thrust ratio. Checked where flights are
+    /// Whether this config's cascade can fly its vehicle (the Crazyflie's
+    /// commands a 16-bit linear thrust ratio, PX4's normalised outputs)
+    /// and its reference level (below position only PX4's). Checked where flights are
     /// built (a config file may name the cascade and `--airframe` the
     /// vehicle).
     pub fn check_cascade(&self) -> Result<()> {
@@ -253,6 +281,13 @@ impl Config {
             if motor != Some(airframe::MotorCommand::ThrustLinear) {
                 bail!("the crazyflie cascade commands the Crazyflie's 16-bit motor ratio: it needs an airframe whose [airframe.motor] command is \"thrust_linear\" (--airframe crazyflie21)");
             }
+        }
+        if !self.reference.level.is_position() && self.controller.cascade != Cascade::Px4 {
+            bail!(
+                "reference.level = \"{}\" feeds a setpoint into PX4's cascade below its position loop; the {} cascade flies position setpoints: set [controller] cascade = \"px4\" (--airframe x500) or reference.level = \"position\"",
+                self.reference.level,
+                self.controller.cascade
+            );
         }
         if self.controller.cascade == Cascade::Px4 {
             let motor = self.airframe.as_ref().map(|a| a.motor.command);

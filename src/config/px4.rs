@@ -58,6 +58,28 @@ pub struct Param {
     pub source: &'static str,
 }
 
+/// PX4's loops as the `px4` space names them (`space.px4_loops`), outer
+/// to inner: mc_pos_control's position P and velocity PID, mc_att_control's
+/// attitude P, mc_rate_control's rate PID.
+pub const LOOPS: [&str; 4] = ["position", "velocity", "attitude", "rate"];
+
+/// The loop a gain belongs to (one of [`LOOPS`]): by its name, as PX4
+/// groups them (MPC_*_P position, MPC_*_VEL_* velocity, MC_*RATE_* rate,
+/// the other MC_*_P attitude).
+pub fn loop_of(name: &str) -> &'static str {
+    if name.starts_with("MPC_") {
+        if name.contains("_VEL_") {
+            "velocity"
+        } else {
+            "position"
+        }
+    } else if name.contains("RATE_") {
+        "rate"
+    } else {
+        "attitude"
+    }
+}
+
 /// The metadata files and the commits their text was read at.
 pub const SOURCES: [(&str, &str); 7] = [
     (

@@ -114,6 +114,21 @@ pub struct SpaceConfig {
     /// tunes each on its own).
     #[serde(default = "yes", skip_serializing_if = "is_yes")]
     pub px4_tied: bool,
+    /// `px4`: the loops whose gains are tuned (default every one:
+    /// position, velocity, attitude, rate); the others stay at the
+    /// config's `[px4]`. `["rate"]` is the scope of PX4's autotune.
+    #[serde(default = "every_px4_loop", skip_serializing_if = "is_every_px4_loop")]
+    pub px4_loops: Vec<String>,
+}
+
+fn every_px4_loop() -> Vec<String> {
+    crate::config::px4::LOOPS
+        .iter()
+        .map(|l| l.to_string())
+        .collect()
+}
+fn is_every_px4_loop(v: &[String]) -> bool {
+    v == every_px4_loop()
 }
 
 // Written only when changed: a config.toml (and a checkpoint's fingerprint)
@@ -149,12 +164,23 @@ impl Default for SpaceConfig {
             crazyflie_zero_reach: crazyflie_reach(),
             crazyflie_tied: true,
             px4_tied: true,
+            px4_loops: every_px4_loop(),
         }
     }
 }
 
 impl SpaceConfig {
     pub fn validate(&self) -> Result<()> {
+        let loops = crate::config::px4::LOOPS;
+        if self.px4_loops.is_empty() {
+            bail!("space.px4_loops: name at least one of {}", loops.join(", "));
+        }
+        if let Some(l) = self.px4_loops.iter().find(|l| !loops.contains(&l.as_str())) {
+            bail!(
+                "space.px4_loops: unknown loop '{l}' (expected: {})",
+                loops.join(", ")
+            );
+        }
         for (name, v) in [
             ("space.pid_factor", self.pid_factor),
             ("space.width_factor", self.width_factor),

@@ -37,7 +37,7 @@ pub struct Overrides {
     pub ensemble: Option<usize>,
     pub holdout: Option<usize>,
     pub aggregate: Option<String>,
-    /// `--airframe NAME|FILE`: a vehicle laid over the config.
+    /// `--airframe NAME|FILE`: a vehicle under the config (its keys win).
     pub airframe: Option<String>,
     /// `--cascade NAME`: the cascade that flies, over the config's and the
     /// airframe's.
@@ -47,20 +47,33 @@ pub struct Overrides {
 /// The validated configuration of `source` with `overrides` applied. Its
 /// errors are the CLI's one-line config messages.
 pub fn load_config(source: &ConfigSource, overrides: &Overrides) -> Result<Config> {
-    let mut cfg = match source {
-        ConfigSource::Default => Config::default(),
-        ConfigSource::File(p) => Config::load(p)?,
-        ConfigSource::Toml(text) => Config::from_toml_str(text, "(TOML text)")?,
-        ConfigSource::Json(text) => Config::from_json_str(text, "(dict)")?,
-        ConfigSource::Preset(name) => Config::preset(name, overrides.airframe.as_deref())
+    // With an airframe, the source's keys are laid over the airframe's
+    // (the vehicle under the file, as the CLI's --airframe with --config).
+    let airframe = match (&overrides.airframe, source) {
+        (
+            Some(a),
+            ConfigSource::Default
+            | ConfigSource::File(_)
+            | ConfigSource::Toml(_)
+            | ConfigSource::Json(_),
+        ) => Some(Config::default().with_airframe(a)?),
+        _ => None,
+    };
+    let mut cfg = match (source, airframe) {
+        (ConfigSource::Default, Some(base)) => base,
+        (ConfigSource::File(p), Some(base)) => {
+            let text = crate::fsutil::read_text(p, crate::limits::MAX_CONFIG_BYTES, "config file")?;
+            base.overlaid_toml(&text, &p.display().to_string())?
+        }
+        (ConfigSource::Toml(text), Some(base)) => base.overlaid_toml(text, "(TOML text)")?,
+        (ConfigSource::Json(text), Some(base)) => base.overlaid_json(text, "(dict)")?,
+        (ConfigSource::Default, None) => Config::default(),
+        (ConfigSource::File(p), None) => Config::load(p)?,
+        (ConfigSource::Toml(text), None) => Config::from_toml_str(text, "(TOML text)")?,
+        (ConfigSource::Json(text), None) => Config::from_json_str(text, "(dict)")?,
+        (ConfigSource::Preset(name), _) => Config::preset(name, overrides.airframe.as_deref())
             .map_err(|e| bad(format!("{e:#}")))?,
     };
-    if let (Some(a), false) = (
-        &overrides.airframe,
-        matches!(source, ConfigSource::Preset(_)),
-    ) {
-        cfg = cfg.with_airframe(a)?;
-    }
     if let Some(c) = overrides.cascade {
         cfg.controller.cascade = c;
     }

@@ -34,7 +34,9 @@ use super::controller::{ControlSource, Shared};
 use super::fmath::{o, select, sqrt};
 use super::lane::{each, each_of, Lane, Mask};
 use super::noise::noisy;
-use super::params::{FlightParams, Gains, ITAE_BLOCK, PAPER, PENALTY, PRUNE_EVERY, PX4};
+use super::params::{
+    FlightParams, Gains, ATTITUDE, ITAE_BLOCK, PAPER, PENALTY, POSITION, PRUNE_EVERY, PX4, VELOCITY,
+};
 
 pub use super::anfis::*;
 pub use super::cascades::paper::channel_command;
@@ -59,6 +61,39 @@ fn inside<L: Lane>(fp: &FlightParams, state: &[L; 12], epsi: L) -> L::M {
         & state[1].abs().le(pos)
         & state[2].abs().le(pos)
         & epsi.abs().le(c(fp.yaw_bound))
+}
+
+/// The errors of the four tracked axes at the flight's level (the cost's
+/// x, y, z, ψ channels and the penalties' axes), measured − setpoint:
+/// position (x̃, ỹ, z̃, ψ − r_ψ), velocity (v − r, ψ − r_ψ), attitude
+/// (φ − r_x, θ − r_y, ż, ψ − r_ψ), rate (p − r_x, q − r_y, ż, r − r_ψ);
+/// and the yaw error the envelope bounds (none at the rate level, where
+/// the heading is free). `psi_rel` is ψ − r_ψ.
+#[inline(always)]
+fn tracked<L: Lane>(fp: &FlightParams, state: &[L; 12], t: f32, psi_rel: L) -> ([L; 4], L) {
+    if fp.level == POSITION {
+        return ([state[0], state[1], state[2], psi_rel], psi_rel);
+    }
+    let r = |i: usize| c::<L>(reference(fp, i, t));
+    if fp.level == VELOCITY {
+        (
+            [state[6] - r(0), state[7] - r(1), state[8] - r(2), psi_rel],
+            psi_rel,
+        )
+    } else if fp.level == ATTITUDE {
+        (
+            [state[3] - r(0), state[4] - r(1), state[8], psi_rel],
+            psi_rel,
+        )
+    } else {
+        let e = [
+            state[9] - r(0),
+            state[10] - r(1),
+            state[8],
+            state[11] - r(3),
+        ];
+        (e, c(0.0))
+    }
 }
 
 /// Marks the lanes in `m` as diverged at step k with the ranked penalty.
@@ -173,8 +208,10 @@ fn weighted_itae<L: Lane>(fp: &FlightParams, st: &FlightLanes<L>) -> L {
 
 /// The cost penalties so far (`[cost.penalties]`, a firmware cascade's):
 /// the overshoot weight times each stepped axis's overshoot past its
-/// allowance, plus the weighted time saturated or over-tilted. Each term
-/// only grows over a flight, so the running cost still never decreases.
+/// allowance, plus the weighted time saturated or over-tilted; with their
+/// weights, the stepped axes' rise times and their oscillations (swings
+/// after the first). Each term only grows over a flight, so the running
+/// cost still never decreases.
 #[inline(always)]
 fn penalty<L: Lane>(fp: &FlightParams, st: &FlightLanes<L>) -> L {
     let mut over = c::<L>(0.0);
@@ -184,13 +221,29 @@ fn penalty<L: Lane>(fp: &FlightParams, st: &FlightLanes<L>) -> L {
             over = over + (st.firmware[OVERSHOOT + i] - c(allow)).max(c(0.0));
         }
     }
-    o(o(over * c(fp.penalty[0])) + st.firmware[PENALTY_TIME])
+    let base = o(o(over * c(fp.penalty[0])) + st.firmware[PENALTY_TIME]);
+    let [w_rise, w_osc, _, _] = fp.penalty_step;
+    if w_rise == 0.0 && w_osc == 0.0 {
+        return base;
+    }
+    let (mut rise, mut swings) = (c::<L>(0.0), c::<L>(0.0));
+    for i in 0..4 {
+        if fp.overshoot[i][0] != 0.0 {
+            rise = rise + st.firmware[RISE + i];
+            swings = swings + (st.firmware[CROSSINGS + i].abs() - c(1.0)).max(c(0.0));
+        }
+    }
+    o(base + o(o(rise * c(w_rise)) + swings * c(w_osc)))
 }
 
 /// One step's part of the penalties, in the lanes still flying: each
-/// stepped axis's largest excursion past its new setpoint (from its step
-/// on), and the weights·dt of a saturated mixer and of |φ| or |θ| over the
-/// tilt limit (the step's start state, as the ITAE's left rule has it).
+/// stepped axis's progress peak (its largest sign·error from its step
+/// on: the overshoot past the new setpoint), the time while that peak is
+/// between 10 % and 90 % of the step (rise), the swings of sign·error past
+/// ±allowance, alternating sides (oscillation); and the weights·dt of a
+/// saturated mixer and of |φ| or |θ| over the tilt limit (the step's
+/// start state, as the ITAE's left rule has it). `errs` are the tracked
+/// axes' errors ([`tracked`]).
 #[inline(always)]
 fn penalize<L: Lane>(
     fp: &FlightParams,
@@ -198,16 +251,24 @@ fn penalize<L: Lane>(
     t: f32,
     saturated: L::M,
     state: &[L; 12],
-    psi_rel: L,
+    errs: &[L; 4],
 ) {
     let live = st.flying;
-    let errs = [state[0], state[1], state[2], psi_rel];
     for (i, e) in errs.iter().enumerate() {
-        let sign = fp.overshoot[i][0];
+        let [sign, allow, lo, hi] = fp.overshoot[i];
         if sign != 0.0 && t >= fp.reference[i][2] {
+            let v = c::<L>(sign) * *e;
             let slot = OVERSHOOT + i;
-            let peak = st.firmware[slot].max(c::<L>(sign) * *e);
+            let peak = st.firmware[slot].max(v);
             st.firmware[slot] = select(st.firmware[slot], peak, live);
+            let rising = c::<L>(lo).le(peak) & peak.lt(c(hi));
+            let rise = st.firmware[RISE + i] + select(c(0.0), c(fp.dt), rising);
+            st.firmware[RISE + i] = select(st.firmware[RISE + i], rise, live);
+            let n = st.firmware[CROSSINGS + i];
+            let up = c::<L>(allow).lt(v) & n.le(c(0.0));
+            let down = v.lt(c(-allow)) & c::<L>(0.0).lt(n);
+            let n = select(select(n, -n - c(1.0), down), c::<L>(1.0) - n, up);
+            st.firmware[CROSSINGS + i] = select(st.firmware[CROSSINGS + i], n, live);
         }
     }
     let [_, w_sat, w_tilt, limit] = fp.penalty;
@@ -238,7 +299,8 @@ fn prune_check<L: Lane>(fp: &FlightParams, st: &mut FlightLanes<L>) {
 fn finish<L: Lane>(fp: &FlightParams, st: &mut FlightLanes<L>) {
     let t = o((fp.n_steps as f32) * fp.dt);
     let rpsi = reference(fp, 3, t);
-    let out = st.flying & !inside(fp, &st.rel_state, st.rel_state[5] - c(rpsi));
+    let (_, yaw) = tracked(fp, &st.rel_state, t, st.rel_state[5] - c(rpsi));
+    let out = st.flying & !inside(fp, &st.rel_state, yaw);
     diverge(fp, st, out, fp.n_steps);
     let cost = weighted_itae(fp, st);
     let bad = st.flying & (cost.non_finite() | cost.ge(c(PENALTY)));
@@ -290,7 +352,8 @@ fn step<
     let rpsi = reference(fp, 3, t);
     // ψ in error coordinates (ψ is integrated absolutely; the others relative).
     let psi_rel = state[5] - c(rpsi);
-    let out = st.flying & !inside(fp, &state, psi_rel);
+    let (errs, yaw) = tracked(fp, &state, t, psi_rel);
+    let out = st.flying & !inside(fp, &state, yaw);
     if out.any() {
         diverge(fp, st, out, k);
     }
@@ -341,7 +404,7 @@ fn step<
         sample(fp, obs, t, rpsi, &state, &cmd, &drive, st);
     }
     let d = integrate(fp, st, &state, &drive, k);
-    accumulate::<L, AIRFRAME>(fp, st, t, k, &cmd, tick.as_ref(), &d, &state, psi_rel);
+    accumulate::<L, AIRFRAME>(fp, st, t, k, &cmd, tick.as_ref(), &d, &state, &errs);
     st.step = k + 1;
 }
 
@@ -451,9 +514,11 @@ fn sample<L: Lane, O: StepObserver>(
     ];
     let l0 = |v: L| v.lane(0);
     let mut abs = state.map(l0);
-    abs[0] = raw[0] + abs[0];
-    abs[1] = raw[1] + abs[1];
-    abs[2] = raw[2] + abs[2];
+    if fp.level == POSITION {
+        abs[0] = raw[0] + abs[0];
+        abs[1] = raw[1] + abs[1];
+        abs[2] = raw[2] + abs[2];
+    }
     let q = cmd.q.map(l0);
     obs.sample(&Sample {
         t,
@@ -514,9 +579,12 @@ fn integrate<L: Lane>(
         reference_increment(fp, 2, k),
         reference_increment(fp, 3, k),
     ];
-    next[0] = next[0] - c(d[0]);
-    next[1] = next[1] - c(d[1]);
-    next[2] = next[2] - c(d[2]);
+    // Below the position level the position is flown absolutely.
+    if fp.level == POSITION {
+        next[0] = next[0] - c(d[0]);
+        next[1] = next[1] - c(d[1]);
+        next[2] = next[2] - c(d[2]);
+    }
     let mut bad_next = L::M::splat(false);
     for v in next.iter().chain(rotor_next.iter()) {
         bad_next = bad_next | v.non_finite();
@@ -545,12 +613,12 @@ fn accumulate<L: Lane, const AIRFRAME: bool>(
     tick: Option<&Tick<L>>,
     d: &[f32; 4],
     state: &[L; 12],
-    psi_rel: L,
+    tracked: &[L; 4],
 ) {
     if let Some(tick) = tick {
         cascades::update(st, tick);
         if fp.penalties != 0 {
-            penalize(fp, st, t, tick.saturated, state, psi_rel);
+            penalize(fp, st, t, tick.saturated, state, tracked);
         }
     } else if AIRFRAME {
         paper::update_rated(fp, st, cmd, k);
@@ -570,12 +638,12 @@ fn accumulate<L: Lane, const AIRFRAME: bool>(
 
     let t_dt = c::<L>(o(t * fp.dt));
     let errs = [
-        state[0],
-        state[1],
-        state[2],
+        tracked[0],
+        tracked[1],
+        tracked[2],
         cmd.u[1] - state[3],
         cmd.u[0] - state[4],
-        psi_rel,
+        tracked[3],
     ];
     let block: [L; 6] = each(|i| st.block[i] + t_dt * errs[i].abs());
     if (k + 1) % ITAE_BLOCK == 0 {

@@ -205,7 +205,11 @@ crate::kernel::wgsl::wgsl_struct! {
         pub cascade: u32,
         /// Period of PX4's rate loop, base ticks (the third of its loops).
         pub every_rate: u32,
-        pub pad_cascade: [u32; 2],
+        /// Where the setpoints enter ([`POSITION`], [`VELOCITY`],
+        /// [`ATTITUDE`], [`RATE`]: `config::Level`); below `POSITION` the
+        /// position is flown absolutely (its reference rows are setpoints).
+        pub level: u32,
+        pub pad_cascade: u32,
         /// The Crazyflie cascade's block (docs/design.md §20; zeros on the
         /// paper's): per PID in `config::crazyflie::PIDS` order kp, ki, kd,
         /// kff in the firmware's units; row 12 thrustBase, thrustMin,
@@ -229,12 +233,18 @@ crate::kernel::wgsl::wgsl_struct! {
         pub impulse: [f32; 8],
         /// The cost penalties (`[cost.penalties]`), per reference axis x,
         /// y, z, ψ: the sign of its step (−1, 0 or 1; 0: no overshoot to
-        /// count), its allowance overshoot_limit·|step| (m or rad), 2 pads
-        /// (the step's time is the axis's `reference` row's).
+        /// count), its allowance overshoot_limit·|step| (m or rad; also
+        /// the oscillation band), and where its signed progress
+        /// sign·(measured − setpoint) has covered 10 % and 90 % of the
+        /// step: −0.9·|step|, −0.1·|step| (the step's time is the axis's
+        /// `reference` row's).
         pub overshoot: [[f32; 4]; 4],
         /// The overshoot weight (per m or rad), the saturation and tilt
         /// weights times dt (per step), the tilt limit (rad).
         pub penalty: [f32; 4],
+        /// The rise-time weight (per s), the oscillation weight (per
+        /// swing), 2 pads; both 0 leave the cost as it was without them.
+        pub penalty_step: [f32; 4],
         /// 1 when an impulse torque acts, else 0.
         pub impulse_on: u32,
         /// 1 when any penalty weight is non-zero, else 0 (a firmware cascade).
@@ -247,6 +257,12 @@ crate::kernel::wgsl::wgsl_struct! {
         pub px4: [[f32; 4]; 20],
     }
 }
+
+/// [`FlightParams::level`] codes (`config::Level::code`).
+pub const POSITION: u32 = 0;
+pub const VELOCITY: u32 = 1;
+pub const ATTITUDE: u32 = 2;
+pub const RATE: u32 = 3;
 
 /// [`FlightParams::cascade`] codes.
 pub const PAPER: u32 = 0;
@@ -284,6 +300,7 @@ const _: () = assert!(
             + 8
             + 8
             + 16
+            + 4
             + 4
             + 4
             + 80)
@@ -498,8 +515,14 @@ impl FlightParams {
                 } else {
                     0.0
                 };
-                *row = [sign, f(p.overshoot_limit * a.step.abs()), 0.0, 0.0];
+                *row = [
+                    sign,
+                    f(p.overshoot_limit * a.step.abs()),
+                    f(-0.9 * a.step.abs()),
+                    f(-0.1 * a.step.abs()),
+                ];
             }
+            self.penalty_step = [f(p.rise_time), f(p.oscillation), 0.0, 0.0];
             let dt = cfg.sim.dt;
             self.penalty = [
                 f(p.overshoot),
@@ -595,6 +618,7 @@ impl FlightParams {
             self.px4 = b.rows;
             self.firmware = b.firmware;
             self.every_rate = b.every_rate;
+            self.level = cfg.reference.level.code();
             return self;
         }
         if cfg.controller.cascade != Cascade::Crazyflie {

@@ -2,8 +2,9 @@
 //! [`FlightState`] (shared with the shader), [`FlightLanes`], the recorded
 //! [`Sample`], and the start of a flight ([`init_state`]). Shader section: `state`.
 
+use super::fmath::select;
 use super::lane::{each, Lane, Mask};
-use super::params::FlightParams;
+use super::params::{FlightParams, POSITION};
 use super::reference::reference;
 use bytemuck::{Pod, Zeroable};
 
@@ -60,11 +61,21 @@ impl PartialEq<Status> for u32 {
 /// Slots of `FlightState::firmware`: a firmware cascade's own state, then
 /// the cost penalties' running values, which the cascades carry and never
 /// read (`kernel::flight`'s `penalize`): the largest overshoot of x, y, z,
-/// ψ past its new setpoint (4 slots from `OVERSHOOT`), and the weighted
-/// time saturated or over-tilted (`PENALTY_TIME`).
-pub const FIRMWARE_SLOTS: usize = 64;
+/// ψ past its new setpoint (4 slots from `OVERSHOOT`: the running peak of
+/// sign·(measured − setpoint) from the step on, from −[`PEAK_START`]),
+/// the weighted time saturated or over-tilted (`PENALTY_TIME`), each
+/// axis's time between 10 % and 90 % of its step (`RISE`) and its signed
+/// count of swings past the band (`CROSSINGS`: |n| swings, n > 0 when the
+/// last was above the setpoint).
+pub const FIRMWARE_SLOTS: usize = 72;
 pub const OVERSHOOT: usize = 59;
 pub const PENALTY_TIME: usize = 63;
+pub const RISE: usize = 64;
+pub const CROSSINGS: usize = 68;
+/// Where the overshoot slots start: below every step's −|step|, so the
+/// running peak is the progress itself (the overshoot penalty reads only
+/// its part past the allowance, so it is what a peak from 0 gave).
+pub const PEAK_START: f32 = 1.0e30;
 
 crate::kernel::wgsl::wgsl_struct! {
     /// State of one flight between chunks, declared here for both sides
@@ -113,7 +124,7 @@ crate::kernel::wgsl::wgsl_struct! {
     }
 }
 
-const _: () = assert!(std::mem::size_of::<FlightState>() == 480);
+const _: () = assert!(std::mem::size_of::<FlightState>() == 512);
 
 impl FlightState {
     /// Its status; `None` for a code no kernel writes (a corrupted read-back).
@@ -305,9 +316,11 @@ impl<F: FnMut(&Sample)> StepObserver for F {
 /// A flight at rest, hovering at the configured start.
 pub fn init_state(fp: &FlightParams) -> FlightState {
     let mut st = FlightState::zeroed();
-    st.rel_state[0] = fp.initial[0] - reference(fp, 0, 0.0);
-    st.rel_state[1] = fp.initial[1] - reference(fp, 1, 0.0);
-    st.rel_state[2] = fp.initial[2] - reference(fp, 2, 0.0);
+    // Below the position level the position is flown absolutely.
+    let r = |i: usize| select(reference(fp, i, 0.0), 0.0, fp.level != POSITION);
+    st.rel_state[0] = fp.initial[0] - r(0);
+    st.rel_state[1] = fp.initial[1] - r(1);
+    st.rel_state[2] = fp.initial[2] - r(2);
     st.rel_state[5] = fp.initial[3];
     // φ, θ, vx, vy, vz, p, q, r.
     st.rel_state[3] = fp.initial_motion[0];
@@ -329,5 +342,10 @@ pub fn init_state(fp: &FlightParams) -> FlightState {
         st.rel_state[2],
         fp.initial[3] - reference(fp, 3, 0.0),
     ];
+    if fp.penalties != 0 {
+        for i in 0..4 {
+            st.firmware[OVERSHOOT + i] = -PEAK_START;
+        }
+    }
     st
 }

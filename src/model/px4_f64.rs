@@ -11,7 +11,7 @@
 use super::airframe_f64::Airframe64;
 use super::cascade_f64::{add_itae, initial_state64, reference64, Flight64};
 use crate::config::px4::{allocation, alpha, converged_hover_thrust, lowpass2p, Allocation};
-use crate::config::Config;
+use crate::config::{Config, Level};
 use nalgebra::{Quaternion, UnitQuaternion, Vector3, Vector4};
 
 type Q = Quaternion<f64>;
@@ -223,7 +223,14 @@ pub fn fly_px4_64(cfg: &Config) -> Flight64 {
         d_state += d_alpha * (diff - d_state);
         let rates = Vector3::from_fn(|i, _| gyro_lpf[i].apply(gyro[i]));
         let pos_tick = k % every[0] as usize == 0;
-        if pos_tick {
+        let level = cfg.reference.level;
+        if pos_tick && level == Level::Attitude {
+            // An Offboard attitude setpoint with the hover thrust.
+            q_sp = *UnitQuaternion::from_euler_angles(r[0], -r[1], -r[3]).quaternion();
+            thrust_sp = -hover;
+            tilt_d = [r[0], -r[1]];
+        }
+        if pos_tick && matches!(level, Level::Position | Level::Velocity) {
             let pos = Vector3::new(a[0], -a[1], -a[2]);
             let vel = Vector3::new(a[6], -a[7], -a[8]);
             let sp = Vector3::new(r[0], -r[1], -r[2]);
@@ -238,7 +245,11 @@ pub fn fly_px4_64(cfg: &Config) -> Flight64 {
             let vp = g3("MPC_XY_VEL_P_ACC", "MPC_Z_VEL_P_ACC");
             let vi = g3("MPC_XY_VEL_I_ACC", "MPC_Z_VEL_I_ACC");
             let vd = g3("MPC_XY_VEL_D_ACC", "MPC_Z_VEL_D_ACC");
-            let mut vel_sp = (sp - pos).component_mul(&kp_pos);
+            let mut vel_sp = if level == Level::Velocity {
+                sp
+            } else {
+                (sp - pos).component_mul(&kp_pos)
+            };
             let n = vel_sp.xy().norm();
             if n > get("MPC_XY_VEL_MAX") {
                 let xy = vel_sp.xy() / n * get("MPC_XY_VEL_MAX");
@@ -317,7 +328,12 @@ pub fn fly_px4_64(cfg: &Config) -> Flight64 {
             let side = bz.y * now.cos() - bz.x * now.sin();
             tilt_d = [(-side).asin(), (fwd / (1.0 - side * side).sqrt()).asin()];
         }
-        if k % every[1] as usize == 0 {
+        if level == Level::Rate {
+            // An Offboard rate setpoint (FRD) with the hover thrust.
+            rate_sp = Vector3::new(r[0], -r[1], -r[3]);
+            thrust_sp = -hover;
+            tilt_d = [a[3], -a[4]];
+        } else if k % every[1] as usize == 0 {
             let q = *UnitQuaternion::from_euler_angles(a[3], -a[4], -a[5]).quaternion();
             if pos_tick {
                 if k == 0 {
@@ -386,7 +402,20 @@ pub fn fly_px4_64(cfg: &Config) -> Flight64 {
         }
         let cmd = Vector4::from(motors);
         s = frame.step(cfg, &s, &mut rotor, &frame.motors.target(&cmd), t);
-        add_itae(&mut itae, t * dt, &r, &a, tilt_d[0], -tilt_d[1]);
+        if level == Level::Position {
+            add_itae(&mut itae, t * dt, &r, &a, tilt_d[0], -tilt_d[1]);
+        } else {
+            // The level's tracked errors (kernel::flight's `tracked`).
+            let e = match level {
+                Level::Velocity => [a[6] - r[0], a[7] - r[1], a[8] - r[2], a[5] - r[3]],
+                Level::Attitude => [a[3] - r[0], a[4] - r[1], a[8], a[5] - r[3]],
+                _ => [a[9] - r[0], a[10] - r[1], a[8], a[11] - r[3]],
+            };
+            let err = [e[0], e[1], e[2], tilt_d[0] - a[3], -tilt_d[1] - a[4], e[3]];
+            for c in 0..6 {
+                itae[c] += t * dt * err[c].abs();
+            }
+        }
     }
     states.push(s.to_array());
     Flight64 { states, itae }

@@ -3,7 +3,7 @@
 
 use super::metrics::{step_metrics, StepMetrics};
 use crate::channels::CHANNELS;
-use crate::config::{AxisReference, Config};
+use crate::config::{AxisReference, Config, Level};
 use crate::kernel::flight::{advance, init_state, FlightState, Sample};
 use crate::kernel::params::{FlightParams, Gains};
 
@@ -24,6 +24,54 @@ pub fn fly_recorded(params: &FlightParams, gains: &Gains) -> Recorded {
     Recorded { samples, last: st }
 }
 
+/// Per channel (x, y, z, φ, θ, ψ), the state component a step on its
+/// reference row moves at the flight's level and where it starts: the
+/// position and ψ; the velocity; φ, θ and ψ; the body rates p, q, r
+/// (none where the row is not a setpoint at that level).
+pub fn tracked_state(cfg: &Config) -> [Option<(usize, f64)>; 6] {
+    let r = &cfg.reference;
+    let (p, a, v, w) = (
+        r.initial,
+        r.initial_attitude,
+        r.initial_velocity,
+        r.initial_body_rates,
+    );
+    match r.level {
+        Level::Position => [
+            Some((0, p[0])),
+            Some((1, p[1])),
+            Some((2, p[2])),
+            None,
+            None,
+            Some((5, p[3])),
+        ],
+        Level::Velocity => [
+            Some((6, v[0])),
+            Some((7, v[1])),
+            Some((8, v[2])),
+            None,
+            None,
+            Some((5, p[3])),
+        ],
+        Level::Attitude => [
+            Some((3, a[0])),
+            Some((4, a[1])),
+            None,
+            None,
+            None,
+            Some((5, p[3])),
+        ],
+        Level::Rate => [
+            Some((9, w[0])),
+            Some((10, w[1])),
+            None,
+            None,
+            None,
+            Some((11, w[2])),
+        ],
+    }
+}
+
 /// The reference is a pure step (no ramp, no sine): step metrics apply.
 fn is_step(r: &AxisReference) -> bool {
     r.step != 0.0 && r.ramp == 0.0 && r.amplitude == 0.0
@@ -36,22 +84,22 @@ impl Recorded {
     }
 
     /// Table 6 metrics per channel (x, y, z, φ, θ, ψ). φ and θ follow their
-    /// commands, not a step, so only their ITAE is given.
+    /// commands, not a step, so only their ITAE is given. Below the
+    /// position level (`reference.level`) the channels x, y, z, ψ are
+    /// that level's tracked quantities ([`tracked_state`]).
     pub fn metrics(&self, cfg: &Config) -> Vec<(&'static str, StepMetrics)> {
         let t: Vec<f64> = self.samples.iter().map(|s| s.t as f64).collect();
         let itae = self.itae();
         let [rx, ry, rz, rpsi] = cfg.reference.axes();
         // φ and θ have no reference of their own.
         let refs = [Some(rx), Some(ry), Some(rz), None, None, Some(rpsi)];
-        let init = cfg.reference.initial;
-        let y0 = [init[0], init[1], init[2], 0.0, 0.0, init[3]];
+        let tracked = tracked_state(cfg);
         (0..6)
             .map(|c| {
-                // Channel c's response is state component c (x y z φ θ ψ).
-                let y: Vec<f64> = self.samples.iter().map(|s| s.state[c] as f64).collect();
-                let m = match refs[c] {
-                    Some(r) if is_step(r) => {
-                        step_metrics(&t, &y, y0[c], r.offset + r.step, r.step_at, itae[c])
+                let m = match (refs[c], tracked[c]) {
+                    (Some(r), Some((at, y0))) if is_step(r) => {
+                        let y: Vec<f64> = self.samples.iter().map(|s| s.state[at] as f64).collect();
+                        step_metrics(&t, &y, y0, r.offset + r.step, r.step_at, itae[c])
                     }
                     _ => StepMetrics {
                         overshoot_pct: None,

@@ -12,6 +12,9 @@
 //! - [`results`], [`summary`]: what a run writes (typed, computed once);
 //!   [`figures`]: its PNG figures; [`report_page`]: report.html;
 //!   [`run_info`]: run.json, and the whole output directory written at once.
+//! - [`firmware`]: a firmware cascade's tune (its results.json);
+//!   [`firmware_report`]: its table.md and report.html, the diff against
+//!   the airframe's defaults.
 //! - [`validate`]: held-out and stress flights of every controller.
 //! - [`verify`], [`bench`]: the workloads `quadtune verify` and `bench` fly.
 //!
@@ -24,6 +27,7 @@ pub mod aggregate;
 pub mod bench;
 pub mod figures;
 pub mod firmware;
+pub mod firmware_report;
 pub mod overrides;
 pub mod problem;
 pub mod prune;

@@ -189,9 +189,10 @@ impl Space {
     /// `config::px4::PARAMS` by its PX4 name, in its metadata range (up
     /// to the catalogue's search_max where the metadata has no max), log
     /// scale where the range starts above 0; each pitch gain follows its
-    /// roll gain when `space.px4_tied` (20 dimensions; 26 untied).
+    /// roll gain when `space.px4_tied` (20 dimensions; 26 untied); only
+    /// the gains of `space.px4_loops` (rate alone: 11 tied, 15 untied).
     pub fn px4(cfg: &Config) -> Result<Space> {
-        use crate::config::px4::{Role, PARAMS, TIED};
+        use crate::config::px4::{loop_of, Role, PARAMS, TIED};
         let mut cfg = cfg.clone();
         cfg.controller.cascade = crate::config::Cascade::Px4;
         let controller = Controller::tuned_in(SpaceKind::Px4);
@@ -200,6 +201,9 @@ impl Space {
         let (mut lower, mut upper, mut firmware) = (Vec::new(), Vec::new(), Vec::new());
         for (i, p) in PARAMS.iter().enumerate() {
             if p.role != Role::Gain || (tied && TIED.iter().any(|(_, f)| *f == p.name)) {
+                continue;
+            }
+            if !cfg.space.px4_loops.iter().any(|l| l == loop_of(p.name)) {
                 continue;
             }
             let mut cells = vec![(i / 4, i % 4)];

@@ -25,7 +25,7 @@ use crate::kernel::controller::ControlSource;
 use crate::kernel::fmath::{acos, asin, o, select, sincos, sqrt};
 use crate::kernel::lane::{c, each, Lane, Mask};
 use crate::kernel::noise::motion;
-use crate::kernel::params::FlightParams;
+use crate::kernel::params::{FlightParams, ATTITUDE, POSITION, RATE, VELOCITY};
 use crate::kernel::px4_layout::{
     DGYRO, EFFECT, FLT_EPSILON, GYRO, INT_LIM, I_FACTOR_RATE, LIMITS, MINIMUM_YAW_MARGIN, MIX,
     RATE_MAX, REF, REF_FF, SCALE, THRUST, VELD,
@@ -195,7 +195,9 @@ fn thrust_to_attitude<L: Lane>(thr: &Vec3<L>, yaw: f32, yaw_now: L) -> (Quat<L>,
 
 /// PositionControl::_positionControl, _velocityControl and
 /// _accelerationControl (Offboard position setpoints: no velocity or
-/// acceleration feed-forward), then the attitude setpoint.
+/// acceleration feed-forward; or, at the velocity level, a velocity
+/// setpoint alone: no position, the same limits), then the attitude
+/// setpoint.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn position_loop<L: Lane, P: ControlSource<L>>(
@@ -209,6 +211,7 @@ fn position_loop<L: Lane, P: ControlSource<L>>(
     yaw_sp: f32,
     yaw_now: L,
     first: bool,
+    velocity: bool,
 ) {
     let [vxy_max, vz_up, vz_dn, tilt_max] = fp.px4[LIMITS];
     let [thr_min, thr_max, hover, margin] = fp.px4[THRUST];
@@ -234,7 +237,11 @@ fn position_loop<L: Lane, P: ControlSource<L>>(
     ];
     // Position P, the horizontal speed limited by its norm
     // (constrainXY with no feed-forward), the vertical by its limits.
-    let mut vel_sp: Vec3<L> = each(|i| (c::<L>(setpoint[i]) - pos[i]) * kp[i]);
+    let mut vel_sp: Vec3<L> = if velocity {
+        each(|i| c(setpoint[i]))
+    } else {
+        each(|i| (c::<L>(setpoint[i]) - pos[i]) * kp[i])
+    };
     let n = sqrt(vel_sp[0] * vel_sp[0] + vel_sp[1] * vel_sp[1]);
     let over = c::<L>(vxy_max).lt(n);
     for v in vel_sp.iter_mut().take(2) {
@@ -518,13 +525,31 @@ fn rate_loop<L: Lane, P: ControlSource<L>>(
     }
 }
 
+/// An Offboard attitude setpoint (the attitude level: φ = r_x, θ = r_y,
+/// ψ = r_ψ in quadtune's frames) with the hover thrust, on the position
+/// loop's ticks (the setpoint stream's rate).
+#[inline(always)]
+fn attitude_setpoint<L: Lane>(fp: &FlightParams, s: &mut [L; SLOTS], r: &[f32; 4]) {
+    let q = quat::normalized(&quat::from_euler(c::<L>(r[0]), c(-r[1]), c(-r[3])));
+    write_quat(s, Q_SP, &q);
+    s[THRUST_SP] = c(-fp.px4[THRUST][2]);
+    s[TILT_SP] = c(r[0]);
+    s[TILT_SP + 1] = c(-r[1]);
+}
+
 /// One base tick of the cascade on what was sensed: the gyro filters, then
 /// the position loop on its ticks, the attitude loop on its (the
 /// reference model first when the position loop gave a new setpoint), the
 /// rate loop and allocation on its; the motors the rate loop holds.
+/// Below the position level ([`crate::config::Level`]) the setpoint
+/// enters where an Offboard setpoint of that kind would: a velocity
+/// setpoint into the position controller, an attitude setpoint with the
+/// hover thrust into the attitude loop's reference model, a rate
+/// setpoint with the hover thrust straight into the rate loop.
 ///
 /// `state` is the true state in error coordinates, `sensed` what the
-/// sensors give of x̃ ỹ z̃ φ θ ψ ż, `r` the raw references x, y, z, ψ.
+/// sensors give of x̃ ỹ z̃ φ θ ψ ż, `r` the raw references x, y, z, ψ
+/// (the level's setpoints).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn command<L: Lane, P: ControlSource<L>>(
@@ -546,7 +571,11 @@ pub(crate) fn command<L: Lane, P: ControlSource<L>>(
     ];
     let (rates, accel) = gyro_filters(fp, &mut s, &gyro, first);
     let pos_tick = k % fp.every_pos == 0;
-    if pos_tick {
+    let level = fp.level;
+    if pos_tick && level == ATTITUDE {
+        attitude_setpoint(fp, &mut s, r);
+    }
+    if pos_tick && (level == POSITION || level == VELOCITY) {
         // Through o(): the shader's compiler would cancel r out of
         // setpoint − (r + x̃).
         let pos = [
@@ -561,11 +590,26 @@ pub(crate) fn command<L: Lane, P: ControlSource<L>>(
         ];
         let setpoint = [r[0], -r[1], -r[2]];
         let yaw_now = -sensed[5];
+        let velocity = level == VELOCITY;
+        let setpoint = if velocity {
+            [r[0], -r[1], -r[2]]
+        } else {
+            setpoint
+        };
         position_loop(
-            fp, ctl, &mut s, &mut bad, &pos, &vel, &setpoint, -r[3], yaw_now, first,
+            fp, ctl, &mut s, &mut bad, &pos, &vel, &setpoint, -r[3], yaw_now, first, velocity,
         );
     }
-    if k % fp.every_att == 0 {
+    if level == RATE {
+        // An Offboard rate setpoint (p, q, r = r_x, r_y, r_ψ, FRD) and
+        // the hover thrust; the record's tilt setpoint is the attitude.
+        s[RATE_SP] = c(r[0]);
+        s[RATE_SP + 1] = c(-r[1]);
+        s[RATE_SP + 2] = c(-r[3]);
+        s[THRUST_SP] = c(-fp.px4[THRUST][2]);
+        s[TILT_SP] = state[3];
+        s[TILT_SP + 1] = -state[4];
+    } else if k % fp.every_att == 0 {
         let q = quat::from_euler(sensed[3], -sensed[4], -sensed[5]);
         if pos_tick {
             reference_model(fp, &mut s, first);
