@@ -83,6 +83,7 @@ pub fn tune_firmware(
     let (results, info) = match job.out {
         Some(dir) => {
             let (r, i) = tune::firmware::write(dir, cfg, &run, &backend.describe(), start)?;
+            tune::firmware_report::write(dir, cfg, &run, &r)?;
             (r, Some(i))
         }
         None => (FirmwareResults::new(cfg, &run)?, None),

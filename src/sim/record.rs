@@ -36,40 +36,16 @@ pub fn tracked_state(cfg: &Config) -> [Option<(usize, f64)>; 6] {
         r.initial_velocity,
         r.initial_body_rates,
     );
-    match r.level {
-        Level::Position => [
-            Some((0, p[0])),
-            Some((1, p[1])),
-            Some((2, p[2])),
-            None,
-            None,
-            Some((5, p[3])),
-        ],
-        Level::Velocity => [
-            Some((6, v[0])),
-            Some((7, v[1])),
-            Some((8, v[2])),
-            None,
-            None,
-            Some((5, p[3])),
-        ],
-        Level::Attitude => [
-            Some((3, a[0])),
-            Some((4, a[1])),
-            None,
-            None,
-            None,
-            Some((5, p[3])),
-        ],
-        Level::Rate => [
-            Some((9, w[0])),
-            Some((10, w[1])),
-            None,
-            None,
-            None,
-            Some((11, w[2])),
-        ],
-    }
+    // Per row x, y, z, ψ: the state index (NONE: not a setpoint) and start.
+    const NONE: usize = usize::MAX;
+    let (at, start) = match r.level {
+        Level::Position => ([0, 1, 2, 5], [p[0], p[1], p[2], p[3]]),
+        Level::Velocity => ([6, 7, 8, 5], [v[0], v[1], v[2], p[3]]),
+        Level::Attitude => ([3, 4, NONE, 5], [a[0], a[1], 0.0, p[3]]),
+        Level::Rate => ([9, 10, NONE, 11], [w[0], w[1], 0.0, w[2]]),
+    };
+    let row = |i: usize| (at[i] != NONE).then_some((at[i], start[i]));
+    [row(0), row(1), row(2), None, None, row(3)]
 }
 
 /// The reference is a pure step (no ramp, no sine): step metrics apply.

@@ -276,8 +276,8 @@ pub struct FirmwareRunInfo {
     pub particle_steps: BTreeMap<String, u64>,
 }
 
-/// Writes results.json, table.md and report.html (`firmware_report`),
-/// config.toml, the ensemble (data/ensemble.json) and run.json into `dir`.
+/// Writes results.json, config.toml, the ensemble (data/ensemble.json)
+/// and run.json into `dir` (`firmware_report` writes the pages).
 pub fn write(
     dir: &Path,
     cfg: &Config,
@@ -287,7 +287,6 @@ pub fn write(
 ) -> Result<(FirmwareResults, FirmwareRunInfo)> {
     let results = FirmwareResults::new(cfg, run)?;
     write_atomic(&dir.join("results.json"), results.to_json()?.as_bytes())?;
-    super::firmware_report::write(dir, cfg, run, &results)?;
     // The effective config: what `export --from` and `simulate --from` fly.
     write_atomic(&dir.join("config.toml"), cfg.to_toml().as_bytes())?;
     if let Some(e) = &run.ensemble {

@@ -31,19 +31,21 @@ fn change(from: f32, to: f32) -> String {
     }
 }
 
+/// A markdown table's head row and rule.
+fn head(cols: &[String]) -> String {
+    format!("| {} |\n|{}\n", cols.join(" | "), "---|".repeat(cols.len()))
+}
+
 /// The diff table: one row per parameter a swarm tunes, its default
 /// (the airframe's, as flown) and each swarm's value with its change.
 fn diff(results: &FirmwareResults, defaults: &BTreeMap<String, f32>) -> String {
     let keys: Vec<&String> = results.swarms.keys().collect();
-    let mut s = String::from("| parameter | default |");
+    let mut cols = vec!["parameter".to_string(), "default".to_string()];
     for k in &keys {
-        let _ = write!(s, " {k} | change |");
+        cols.push(k.to_string());
+        cols.push("change".into());
     }
-    s += "\n|---|---|";
-    for _ in &keys {
-        s += "---|---|";
-    }
-    s += "\n";
+    let mut s = head(&cols);
     for (name, d) in defaults {
         let _ = write!(s, "| {name} | {} |", value(*d));
         for k in &keys {
@@ -109,15 +111,11 @@ pub fn markdown(cfg: &Config, run: &FirmwareRun, results: &FirmwareResults) -> S
             .next()
             .map(|m| m.keys().collect())
             .unwrap_or_default();
-        s += "\n## Stress cases\n\n| case |";
-        for n in &names {
-            let _ = write!(s, " {n} |");
-        }
-        s += "\n|---|";
-        for _ in &names {
-            s += "---|";
-        }
-        s += "\n";
+        s += "\n## Stress cases\n\n";
+        let cols: Vec<String> = std::iter::once("case".to_string())
+            .chain(names.iter().map(|n| n.to_string()))
+            .collect();
+        s += &head(&cols);
         for (case, by) in st {
             let _ = write!(s, "| {case} |");
             for n in &names {
