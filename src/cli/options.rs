@@ -69,22 +69,7 @@ impl ConfigOpt {
         } else {
             match &self.airframe {
                 // The file's keys over the airframe's: the vehicle under it.
-                Some(a) => {
-                    let base = Config::default().with_airframe(a).map_err(bad_input)?;
-                    match (&self.config, self.preset) {
-                        (Some(p), _) => {
-                            let text = crate::fsutil::read_text(
-                                p,
-                                crate::limits::MAX_CONFIG_BYTES,
-                                "config file",
-                            )
-                            .map_err(bad_input)?;
-                            base.overlaid_toml(&text, &p.display().to_string())
-                                .map_err(bad_input)?
-                        }
-                        (None, _) => base,
-                    }
-                }
+                Some(a) => Config::airframe_under(a, self.config.as_deref()).map_err(bad_input)?,
                 None => self.load_file()?,
             }
         };

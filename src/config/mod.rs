@@ -214,6 +214,20 @@ impl Config {
         self.overlaid(user, origin)
     }
 
+    /// The defaults, then airframe `a`, then the file at `path` when given
+    /// (its keys win): what `--airframe A --config F` flies.
+    pub fn airframe_under(a: &str, path: Option<&Path>) -> Result<Config> {
+        let base = Config::default().with_airframe(a)?;
+        match path {
+            Some(p) => {
+                let text =
+                    crate::fsutil::read_text(p, crate::limits::MAX_CONFIG_BYTES, "config file")?;
+                base.overlaid_toml(&text, &p.display().to_string())
+            }
+            None => Ok(base),
+        }
+    }
+
     /// [`Config::overlaid_toml`] for JSON text (a Python dict).
     pub fn overlaid_json(&self, text: &str, origin: &str) -> Result<Config> {
         let user: toml::Value = serde_json::from_str(text)

@@ -49,24 +49,12 @@ pub struct Overrides {
 pub fn load_config(source: &ConfigSource, overrides: &Overrides) -> Result<Config> {
     // With an airframe, the source's keys are laid over the airframe's
     // (the vehicle under the file, as the CLI's --airframe with --config).
-    let airframe = match (&overrides.airframe, source) {
-        (
-            Some(a),
-            ConfigSource::Default
-            | ConfigSource::File(_)
-            | ConfigSource::Toml(_)
-            | ConfigSource::Json(_),
-        ) => Some(Config::default().with_airframe(a)?),
-        _ => None,
-    };
-    let mut cfg = match (source, airframe) {
-        (ConfigSource::Default, Some(base)) => base,
-        (ConfigSource::File(p), Some(base)) => {
-            let text = crate::fsutil::read_text(p, crate::limits::MAX_CONFIG_BYTES, "config file")?;
-            base.overlaid_toml(&text, &p.display().to_string())?
-        }
-        (ConfigSource::Toml(text), Some(base)) => base.overlaid_toml(text, "(TOML text)")?,
-        (ConfigSource::Json(text), Some(base)) => base.overlaid_json(text, "(dict)")?,
+    let under = |a: &str| Config::default().with_airframe(a);
+    let mut cfg = match (source, overrides.airframe.as_deref()) {
+        (ConfigSource::Default, Some(a)) => Config::airframe_under(a, None)?,
+        (ConfigSource::File(p), Some(a)) => Config::airframe_under(a, Some(p))?,
+        (ConfigSource::Toml(text), Some(a)) => under(a)?.overlaid_toml(text, "(TOML text)")?,
+        (ConfigSource::Json(text), Some(a)) => under(a)?.overlaid_json(text, "(dict)")?,
         (ConfigSource::Default, None) => Config::default(),
         (ConfigSource::File(p), None) => Config::load(p)?,
         (ConfigSource::Toml(text), None) => Config::from_toml_str(text, "(TOML text)")?,
