@@ -123,6 +123,25 @@ struct Dispatch {
     steps: u32,
 }
 
+// The replay kernel's sample, window and hypothesis (src/kernel/replay.rs).
+struct ReplaySample {
+    cmd: array<f32, 4>,
+    meas: array<f32, 12>,
+}
+struct ReplayWindow {
+    first: u32,
+    len: u32,
+    kind: u32,
+    warm: u32,
+}
+struct ReplayHypothesis {
+    delay: u32,
+    pad: array<u32, 3>,
+    bias: array<f32, 4>,
+    inv_scale: array<f32, 4>,
+}
+const REPLAY_VERTICAL: u32 = 1u;
+
 // `Status` codes.
 const FLYING: u32 = 0u;
 const FINISHED: u32 = 1u;

@@ -35,6 +35,7 @@ pub mod ensemble;
 pub mod error;
 pub mod export;
 pub mod fsutil;
+pub mod identify;
 pub mod kernel;
 pub mod keyed;
 pub mod limits;

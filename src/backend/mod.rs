@@ -10,6 +10,7 @@ pub mod compare;
 pub mod cpu;
 pub mod device;
 pub mod gpu;
+pub mod replay;
 pub mod spirv;
 pub mod wgsl_prelude;
 

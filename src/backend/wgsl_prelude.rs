@@ -19,6 +19,7 @@ use crate::kernel::params::{
     FlightParams, Gains, Mode, CRAZYFLIE, ITAE_BLOCK, PAPER, PENALTY, PRUNE_EVERY, PX4, WIND_GUST,
     WIND_GUST_TIMING, WIND_MEAN, WIND_SINES,
 };
+use crate::kernel::replay::{ReplayHypothesis, ReplaySample, ReplayWindow, VERTICAL_WINDOW};
 use crate::kernel::wgsl::WgslStruct;
 
 /// The checked-in file's path, relative to the repository root.
@@ -69,6 +70,11 @@ pub fn prelude() -> String {
     s += &FlightState::declaration();
     s += "\n// The per-dispatch uniform (src/backend/gpu.rs).\n";
     s += &super::gpu::Dispatch::declaration();
+    s += "\n// The replay kernel's sample, window and hypothesis (src/kernel/replay.rs).\n";
+    s += &ReplaySample::declaration();
+    s += &ReplayWindow::declaration();
+    s += &ReplayHypothesis::declaration();
+    s += &u("REPLAY_VERTICAL", VERTICAL_WINDOW as usize);
     s += "\n// `Status` codes.\n";
     for (name, st) in [
         ("FLYING", Status::Flying),

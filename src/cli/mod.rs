@@ -6,6 +6,7 @@ mod bench;
 mod config_cmd;
 mod export;
 mod gpu_cmds;
+mod identify;
 mod optimize;
 pub mod options;
 pub mod output;
@@ -54,6 +55,11 @@ pub enum Command {
     Study(study::StudyArgs),
     /// A tuned controller for firmware: C99 source, a JSON parameter file, or .fis files.
     Export(export::ExportArgs),
+    /// Identify the airframe from a flight log (ULog or CSV): mass-given thrust, inertia, motor
+    /// lag, drag, delay, with an ensemble from the uncertainty, to tune on (docs/identify.md).
+    Identify(identify::IdentifyArgs),
+    /// Write a flight log (ULog or CSV) of a simulated vehicle whose truth is known, to try identify on.
+    SynthLog(identify::SynthLogArgs),
 }
 
 pub fn run(cli: Cli) -> Result<()> {
@@ -69,6 +75,8 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Optimize(a) => optimize::run(a),
         Command::Study(a) => study::run(a),
         Command::Export(a) => export::run(a),
+        Command::Identify(a) => identify::run(a),
+        Command::SynthLog(a) => identify::synth_log(a),
     }
 }
 

@@ -9,8 +9,9 @@ use std::path::PathBuf;
 /// Options every command that flies shares.
 #[derive(Debug, Clone, clap::Args)]
 pub struct ConfigOpt {
-    /// A TOML file merged over the embedded defaults (see `quadtune config`).
-    #[arg(long, value_name = "FILE", conflicts_with = "preset")]
+    /// A TOML file merged over the embedded defaults (see `quadtune config`),
+    /// or over a preset and its airframe (the file's keys win).
+    #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
     /// A configuration shipped with quadtune instead of a file: `robust`
     /// (config/robust.toml: 64 training and 256 held-out scenarios, the
@@ -64,8 +65,23 @@ impl Preset {
 impl ConfigOpt {
     /// The embedded defaults, or the user's file merged over them (validated).
     pub fn load(&self) -> Result<Config> {
-        let cfg = if let (None, Some(p)) = (&self.config, self.preset) {
-            Config::preset(p.name(), self.airframe.as_deref()).map_err(bad_input)?
+        let cfg = if let Some(p) = self.preset {
+            let cfg = Config::preset(p.name(), self.airframe.as_deref()).map_err(bad_input)?;
+            match &self.config {
+                // The file over the preset and its airframe: e.g. an
+                // identified vehicle's ensemble.toml (docs/identify.md).
+                Some(path) => {
+                    let text = crate::fsutil::read_text(
+                        path,
+                        crate::limits::MAX_CONFIG_BYTES,
+                        "config file",
+                    )
+                    .map_err(bad_input)?;
+                    cfg.overlaid_toml(&text, &path.display().to_string())
+                        .map_err(bad_input)?
+                }
+                None => cfg,
+            }
         } else {
             match &self.airframe {
                 // The file's keys over the airframe's: the vehicle under it.

@@ -22,6 +22,7 @@ pub mod crazyflie;
 pub mod disturbance;
 pub mod ensemble;
 pub mod flight;
+pub mod identify;
 mod merge;
 pub mod optimizers;
 pub mod plant;

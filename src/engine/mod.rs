@@ -13,9 +13,13 @@
 //!   `quadtune simulate` and Python's `simulate`.
 //! - [`tune`]: the whole of `quadtune tune`, optionally into a directory —
 //!   the command and Python's `tune`.
+//! - [`identify`]: the whole of `quadtune identify` — a flight log to an
+//!   identified airframe, its ensemble and report — the command and Python's
+//!   `identify`.
 //! - [`remote`]: a backend whose batches fly on other machines (Ray), and
 //!   the worker's side of it.
 
+pub mod identify;
 pub mod points;
 pub mod problem;
 pub mod remote;

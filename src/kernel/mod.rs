@@ -13,6 +13,7 @@
 //! | [`anfis`], [`anfis_layout`] | `anfis` | the nine-rule ANFIS and its 40-float block |
 //! | [`quat`], [`px4_layout`] | `quat`, generated.wgsl | PX4's quaternions (its matrix library's); the rows of PX4's constant block |
 //! | [`cascades`] | `cascade: paper`, `cascade: crazyflie`, `cascade: px4` | the paper's cascade: its command (one channel's PID or scaled ANFIS(+I); the six channels in order) and its state update |
+//! | [`replay`] | shaders/replay.wgsl | identification's open-loop replay of a flight log (one window under one airframe hypothesis) |
 //! | [`flight`] | `step` | the envelope, ITAE, pruning, one step, `advance` |
 //! | [`lane`] | — | the number type the kernel is written over (1 or 8 lanes) |
 //!
@@ -38,5 +39,6 @@ pub mod plant;
 pub mod px4_layout;
 pub mod quat;
 pub mod reference;
+pub mod replay;
 pub mod state;
 pub mod wgsl;

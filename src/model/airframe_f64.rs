@@ -174,6 +174,7 @@ pub fn fly_pid64_airframe(cfg: &Config) -> Flight64 {
     let (mut integ, mut filt, mut itae) = ([0.0f64; 6], [0.0f64; 6], [0.0f64; 6]);
     let mut hold = [0.0f64; 6];
     let mut states = Vec::with_capacity(n + 1);
+    let mut commands = Vec::with_capacity(n);
     for k in 0..n {
         let t = k as f64 * dt;
         let a = s.to_array();
@@ -215,7 +216,9 @@ pub fn fly_pid64_airframe(cfg: &Config) -> Flight64 {
             hold[4],
             hold[5],
         );
-        let target = frame.motors.target(&frame.motors.command(&u));
+        let cmd = frame.motors.command(&u);
+        commands.push([cmd[0], cmd[1], cmd[2], cmd[3]]);
+        let target = frame.motors.target(&cmd);
         s = frame.step(cfg, &s, &mut rotor, &target, t);
         if pos {
             for c in 0..3 {
@@ -232,5 +235,9 @@ pub fn fly_pid64_airframe(cfg: &Config) -> Flight64 {
         add_itae(&mut itae, t * dt, &raw, &a, phi_d, theta_d);
     }
     states.push(s.to_array());
-    Flight64 { states, itae }
+    Flight64 {
+        states,
+        itae,
+        commands,
+    }
 }

@@ -118,6 +118,10 @@ pub struct Flight64 {
     pub states: Vec<[f64; 12]>,
     /// ITAE per channel x y z φ θ ψ.
     pub itae: [f64; 6],
+    /// The firmware's motor commands of every step, in the airframe's
+    /// command units (the airframe path's cascades; empty on the paper's
+    /// plant): what a flight log records.
+    pub commands: Vec<[f64; 4]>,
 }
 
 /// Flies the configured scenario under the PID cascade in f64, without
@@ -206,5 +210,9 @@ pub fn fly_pid64_with_noise(cfg: &Config, noise: &dyn Fn(u32, usize) -> f64) -> 
         add_itae(&mut itae, t * dt, &raw, &a, phi_d, theta_d);
     }
     states.push(s.to_array());
-    Flight64 { states, itae }
+    Flight64 {
+        states,
+        itae,
+        commands: Vec::new(),
+    }
 }

@@ -124,6 +124,7 @@ pub fn fly_crazyflie64(cfg: &Config) -> Flight64 {
     let mut rotor = frame.hover(cfg.plant.g);
     let mut itae = [0.0f64; 6];
     let mut states = Vec::with_capacity(n + 1);
+    let mut commands = Vec::with_capacity(n);
     // attitudeDesired (deg), actuatorThrust, control roll, pitch, yaw.
     let (mut att_d, mut thrust, mut control) = ([0.0f64; 3], 0.0f64, [0.0f64; 3]);
     let deg = 180.0 / std::f64::consts::PI;
@@ -201,10 +202,15 @@ pub fn fly_crazyflie64(cfg: &Config) -> Flight64 {
         let high = m.iter().fold(0.0f64, |h, v| h.max(*v));
         let reduction = (high - 65535.0).max(0.0);
         let cmd = Vector4::from(m.map(|v| (v - reduction).max(idle)));
+        commands.push([cmd[0], cmd[1], cmd[2], cmd[3]]);
         s = frame.step(cfg, &s, &mut rotor, &frame.motors.target(&cmd), t);
         let (phi_d, theta_d) = (att_d[0] / deg, -att_d[1] / deg);
         add_itae(&mut itae, t * dt, &r, &a, phi_d, theta_d);
     }
     states.push(s.to_array());
-    Flight64 { states, itae }
+    Flight64 {
+        states,
+        itae,
+        commands,
+    }
 }

@@ -190,6 +190,7 @@ pub fn fly_px4_64(cfg: &Config) -> Flight64 {
     let mut rotor = frame.hover(cfg.plant.g);
     let mut itae = [0.0f64; 6];
     let mut states = Vec::with_capacity(n + 1);
+    let mut commands = Vec::with_capacity(n);
     // Module state.
     let (mut vel_int, mut vel_prev, mut vel_dot) = (
         Vector3::<f64>::zeros(),
@@ -401,6 +402,7 @@ pub fn fly_px4_64(cfg: &Config) -> Flight64 {
             });
         }
         let cmd = Vector4::from(motors);
+        commands.push([cmd[0], cmd[1], cmd[2], cmd[3]]);
         s = frame.step(cfg, &s, &mut rotor, &frame.motors.target(&cmd), t);
         if level == Level::Position {
             add_itae(&mut itae, t * dt, &r, &a, tilt_d[0], -tilt_d[1]);
@@ -418,5 +420,9 @@ pub fn fly_px4_64(cfg: &Config) -> Flight64 {
         }
     }
     states.push(s.to_array());
-    Flight64 { states, itae }
+    Flight64 {
+        states,
+        itae,
+        commands,
+    }
 }

@@ -18,6 +18,7 @@ mod adapter;
 mod buffers;
 mod dispatch;
 mod pipelines;
+pub mod replay;
 pub use adapter::{adapters, AdapterSummary};
 use adapter::{choose, summary};
 use buffers::{Buffers, STATE};
