@@ -136,7 +136,8 @@ struct ReplayWindow {
 }
 struct ReplayHypothesis {
     delay: u32,
-    pad: array<u32, 3>,
+    delay_frac: f32,
+    pad: array<u32, 2>,
     bias: array<f32, 4>,
     inv_scale: array<f32, 4>,
 }

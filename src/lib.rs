@@ -19,7 +19,9 @@
 //!    batch flight, comparison, throughput measurement).
 //! 6. [`controllers`] (the paper's four controllers and their training) and
 //!    [`report`] (tables, CSV, figures).
-//! 7. [`tune`]: the whole paper as a pipeline, and `verify`'s pipeline.
+//! 7. [`tune`]: the whole paper as a pipeline, and `verify`'s pipeline;
+//!    [`identify`]: an airframe identified from a flight log (replayed
+//!    windows searched by CMA-ES, a bootstrap, the files a tune reads).
 //! 8. [`export`]: a tuned controller on its own, exported as C99, JSON and .fis.
 //! 9. [`engine`]: the one application layer — `simulate`, `tune`, the
 //!    batch evaluator — that the command line and the Python package call.

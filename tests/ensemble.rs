@@ -379,8 +379,12 @@ fn the_robust_preset_and_the_count_overrides_drive_tune_and_bench() {
         // Every flight of the bench swarm survives its 200 steps.
         assert!((steps / flights - 200.0).abs() < 1e-6 * steps, "{r}");
     }
-    // A usage error: clap's own message and exit status 2.
-    let o = quadtune(&["tune", "--preset", "robust", "--config", "x.toml"]);
+    // A file over a preset must exist: one line naming it, exit status 2.
+    let o = quadtune(&["tune", "--preset", "robust", "--config", "no-such-x.toml"]);
     assert_eq!(o.status.code(), Some(2));
-    assert!(common::stderr(&o).contains("'--preset <NAME>' cannot be used with '--config <FILE>'"));
+    assert!(
+        common::stderr(&o).contains("no-such-x.toml"),
+        "{}",
+        common::stderr(&o)
+    );
 }

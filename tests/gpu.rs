@@ -69,7 +69,10 @@ fn every_shader_parses_and_validates() {
         // A kernel file is compiled after the generated prelude; the prelude
         // stands alone.
         let mut src = std::fs::read_to_string(&path).unwrap();
-        if !path.ends_with("generated.wgsl") {
+        if path.ends_with("replay.wgsl") {
+            // The replay kernel calls flight.wgsl's airframe and RK4.
+            src = quadtune::backend::gpu::replay::REPLAY_WGSL.to_string();
+        } else if !path.ends_with("generated.wgsl") {
             src = wgsl_prelude::prelude() + &src;
         }
         let m = naga::front::wgsl::parse_str(&src)
@@ -853,4 +856,66 @@ fn pd_fixture(cfg: &Config, k: u64) -> FlightParams {
         ch.kd *= draw();
     }
     FlightParams::pid(&c)
+}
+
+/// Identification's replay kernel (shaders/replay.wgsl) gives the CPU
+/// twin's bits: a synthetic x500 log with noise, jitter, a dropout and a
+/// fractional delay, attitude and vertical windows, random airframe
+/// hypotheses across the whole box (some far enough to diverge).
+#[test]
+fn replay_is_bit_identical() {
+    use quadtune::backend::gpu::replay::GpuReplayer;
+    use quadtune::backend::replay::{CpuReplayer, ReplayBatch, Replayer};
+    use quadtune::config::identify::IdentifyConfig;
+    use quadtune::identify::{space::IdSpace, synth, track, windows};
+    let mut g = match GpuReplayer::new(&GpuOptions {
+        fallback: true,
+        ..GpuOptions::default()
+    }) {
+        Ok(g) => g,
+        Err(e) => {
+            if std::env::var_os("QUADTUNE_REQUIRE_GPU").is_some_and(|v| v == "1") {
+                panic!("QUADTUNE_REQUIRE_GPU=1 but no GPU adapter: {e:#}");
+            }
+            eprintln!("skipping GPU test (no adapter): {e:#}");
+            return;
+        }
+    };
+    for name in ["x500", "crazyflie21"] {
+        let base = Config::default().with_airframe(name).unwrap();
+        let log = synth::synthesize(&base, &synth::SynthOptions::default()).unwrap();
+        let cfg = IdentifyConfig::default();
+        let tr = track::prepare(&log, &cfg).unwrap();
+        let space = IdSpace::new(&base, &cfg, tr.dt).unwrap();
+        let w = windows::cut(&tr, &cfg, space.max_delay as usize + 1).unwrap();
+        let points: Vec<_> = (0..24)
+            .map(|p| {
+                let x: Vec<f64> = (0..space.lo.len())
+                    .map(|i| {
+                        let u = quadtune::rng::uniform(35, 1, p, i as u64, 0);
+                        space.lo[i] + u * (space.hi[i] - space.lo[i])
+                    })
+                    .collect();
+                space.kernel(&space.decode(&x), space.mass, [20.0, 50.0, 20.0])
+            })
+            .collect();
+        let (params, hyps): (Vec<_>, Vec<_>) = points.into_iter().unzip();
+        let batch = ReplayBatch {
+            params: &params,
+            hypotheses: &hyps,
+            windows: &w.list,
+            samples: &tr.samples,
+        };
+        let cpu = CpuReplayer.replay(&batch).unwrap();
+        let gpu = g.replay(&batch).unwrap();
+        assert_eq!(cpu.len(), params.len() * w.list.len());
+        for (i, (a, b)) in cpu.iter().zip(&gpu).enumerate() {
+            assert_eq!(
+                a.to_bits(),
+                b.to_bits(),
+                "{name}: pair {i}: cpu {a} gpu {b}"
+            );
+        }
+        assert!(cpu.iter().any(|c| *c < 1e3), "{name}: some hypothesis fits");
+    }
 }

@@ -14,7 +14,7 @@ const LAYERS: &[&[&str]] = &[
     &["kernel", "model", "ensemble"],
     &["sim", "backend"],
     &["controllers", "report"],
-    &["tune"],
+    &["tune", "identify"],
     &["export"],
     &["engine"],
     &["cli"],
