@@ -39,3 +39,25 @@ pub fn select(
         },
     }
 }
+
+/// The replayer for `device`: the CPU, the GPU (an error when none opens),
+/// or the GPU when one opens and else the CPU (said in one line).
+pub fn select_replayer(
+    device: Device,
+    gpu: &gpu::GpuOptions,
+) -> Result<Box<dyn super::replay::Replayer>> {
+    match device {
+        Device::Cpu => Ok(Box::new(super::replay::CpuReplayer)),
+        Device::Gpu => match gpu::replay::GpuReplayer::new(gpu) {
+            Ok(g) => Ok(Box::new(g)),
+            Err(e) => Err(crate::error::bad(format!("--device gpu: {e:#}"))),
+        },
+        Device::Auto => match gpu::replay::GpuReplayer::new(gpu) {
+            Ok(g) => Ok(Box::new(g)),
+            Err(e) => {
+                eprintln!("quadtune: no usable GPU ({e:#}); replaying on the CPU");
+                Ok(Box::new(super::replay::CpuReplayer))
+            }
+        },
+    }
+}

@@ -60,26 +60,3 @@ impl Replayer for CpuReplayer {
         format!("cpu: {} threads", rayon::current_num_threads())
     }
 }
-
-/// The replayer for `device`: the CPU, the GPU (an error when none opens),
-/// or the GPU when one opens and else the CPU (said in one line).
-pub fn select(
-    device: super::device::Device,
-    gpu: &super::gpu::GpuOptions,
-) -> Result<Box<dyn Replayer>> {
-    use super::device::Device;
-    match device {
-        Device::Cpu => Ok(Box::new(CpuReplayer)),
-        Device::Gpu => match super::gpu::replay::GpuReplayer::new(gpu) {
-            Ok(g) => Ok(Box::new(g)),
-            Err(e) => Err(crate::error::bad(format!("--device gpu: {e:#}"))),
-        },
-        Device::Auto => match super::gpu::replay::GpuReplayer::new(gpu) {
-            Ok(g) => Ok(Box::new(g)),
-            Err(e) => {
-                eprintln!("quadtune: no usable GPU ({e:#}); replaying on the CPU");
-                Ok(Box::new(CpuReplayer))
-            }
-        },
-    }
-}

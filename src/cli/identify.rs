@@ -38,7 +38,7 @@ pub struct IdentifyArgs {
 }
 
 pub fn run(a: IdentifyArgs) -> Result<()> {
-    let mut replayer = crate::backend::replay::select(a.device, &a.gpu.options()?)?;
+    let mut replayer = crate::backend::device::select_replayer(a.device, &a.gpu.options()?)?;
     let req = IdentifyRequest {
         log: a.log,
         airframe: a.airframe,

@@ -133,6 +133,7 @@ pub struct Fit {
     pub refits: Vec<Vec<f64>>,
     pub evaluations: usize,
     pub steps: u64,
+    pub optimizer: IdOptimizer,
 }
 
 pub fn fit(
@@ -198,5 +199,6 @@ pub fn fit(
         refits,
         evaluations,
         steps: problem.steps,
+        optimizer: cfg.optimizer,
     })
 }

@@ -224,7 +224,7 @@ pub fn json(id: &Identification, rows: &[ParamRow]) -> serde_json::Value {
         },
         "windows": win,
         "search": {
-            "optimizer": "pso",
+            "optimizer": id.fit.optimizer,
             "evaluations": id.fit.evaluations,
             "bootstrap_refits": id.fit.refits.len(),
             "replay_steps": id.fit.steps,
