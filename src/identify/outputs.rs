@@ -244,7 +244,7 @@ pub fn write(id: &Identification, out: &Path, base_overlay: &str, base_origin: &
     crate::config::airframe::parse(check.get("airframe").cloned().context("no [airframe]")?)?;
     let ensemble = ensemble_toml(id, &rows);
     let json = crate::fsutil::canonical_json(&json(id, &rows))?;
-    let page = super::report::page(id, &rows, out)?;
+    let page = super::report::page(id, &rows)?;
     crate::fsutil::ensure_dir(out)?;
     crate::fsutil::write_atomic(&out.join("airframe.toml"), airframe.as_bytes())?;
     crate::fsutil::write_atomic(&out.join("ensemble.toml"), ensemble.as_bytes())?;

@@ -106,7 +106,7 @@ fn chart(id: &Identification, w: usize, dir: &Path) -> Result<Figure> {
     )
 }
 
-pub fn page(id: &Identification, rows: &[ParamRow], _out: &Path) -> Result<String> {
+pub fn page(id: &Identification, rows: &[ParamRow]) -> Result<String> {
     let mut md = String::from("## Parameters\n\n| parameter | unit | base | identified | bootstrap σ | 5 % | 95 % |\n|---|---|---|---|---|---|---|\n");
     for r in rows {
         let o = |v: Option<f64>| v.map_or("given".into(), g);

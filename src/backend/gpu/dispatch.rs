@@ -151,29 +151,35 @@ impl GpuBackend {
         if let Some(e) = pollster::block_on(scope.pop()) {
             bail!("GPU dispatch failed: {e}");
         }
-        let slice = b.readback.slice(..bytes);
-        let (tx, rx) = std::sync::mpsc::channel();
-        slice.map_async(wgpu::MapMode::Read, move |r| {
-            let _ = tx.send(r);
-        });
-        self.device
-            .poll(wgpu::PollType::Wait {
-                submission_index: None,
-                timeout: None,
-            })
-            .map_err(|e| anyhow!("waiting for the GPU failed: {e}"))?;
-        rx.recv()
-            .map_err(|_| anyhow!("GPU readback was dropped"))?
-            .map_err(|e| anyhow!("GPU readback failed: {e}"))?;
-        let out: Vec<u8> = {
-            let view = slice
-                .get_mapped_range()
-                .map_err(|e| anyhow!("GPU readback failed: {e}"))?;
-            view.to_vec()
-        };
-        b.readback.unmap();
-        Ok(out)
+        read_back(&self.device, &b.readback, bytes)
     }
+}
+
+/// The first `bytes` of a mappable buffer, after the GPU is done with it
+/// (the flight and the replay backends' readback).
+pub(super) fn read_back(device: &wgpu::Device, buf: &wgpu::Buffer, bytes: u64) -> Result<Vec<u8>> {
+    let slice = buf.slice(..bytes);
+    let (tx, rx) = std::sync::mpsc::channel();
+    slice.map_async(wgpu::MapMode::Read, move |r| {
+        let _ = tx.send(r);
+    });
+    device
+        .poll(wgpu::PollType::Wait {
+            submission_index: None,
+            timeout: None,
+        })
+        .map_err(|e| anyhow!("waiting for the GPU failed: {e}"))?;
+    rx.recv()
+        .map_err(|_| anyhow!("GPU readback was dropped"))?
+        .map_err(|e| anyhow!("GPU readback failed: {e}"))?;
+    let out: Vec<u8> = {
+        let view = slice
+            .get_mapped_range()
+            .map_err(|e| anyhow!("GPU readback failed: {e}"))?;
+        view.to_vec()
+    };
+    buf.unmap();
+    Ok(out)
 }
 
 /// After the last dispatch no flight may still be flying: one that is means

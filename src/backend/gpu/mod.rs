@@ -171,6 +171,28 @@ pub struct GpuBackend {
     pub shader_path: ShaderPath,
 }
 
+/// The adapter's device with all its limits and `features`; errors are
+/// caught with error scopes, anything else is logged, never a panic.
+pub(super) fn open_device(
+    adapter: &wgpu::Adapter,
+    info: &AdapterSummary,
+    features: wgpu::Features,
+) -> Result<(wgpu::Device, wgpu::Queue)> {
+    let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+        label: Some("quadtune"),
+        required_features: features,
+        required_limits: adapter.limits(),
+        experimental_features: wgpu::ExperimentalFeatures::disabled(),
+        memory_hints: wgpu::MemoryHints::Performance,
+        trace: wgpu::Trace::Off,
+    }))
+    .with_context(|| format!("cannot open the GPU device {}", info.name))?;
+    device.on_uncaptured_error(std::sync::Arc::new(|e| {
+        eprintln!("quadtune: GPU error: {e}")
+    }));
+    Ok((device, queue))
+}
+
 impl GpuBackend {
     pub fn new(opts: &GpuOptions) -> Result<GpuBackend> {
         if opts.chunk_steps == 0 {
@@ -200,23 +222,12 @@ impl GpuBackend {
         } else {
             ShaderPath::Wgsl
         };
-        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
-            label: Some("quadtune"),
-            required_features: if passthrough {
-                wgpu::Features::PASSTHROUGH_SHADERS
-            } else {
-                wgpu::Features::empty()
-            },
-            required_limits: limits.clone(),
-            experimental_features: wgpu::ExperimentalFeatures::disabled(),
-            memory_hints: wgpu::MemoryHints::Performance,
-            trace: wgpu::Trace::Off,
-        }))
-        .with_context(|| format!("cannot open the GPU device {}", info.name))?;
-        // Errors are caught with error scopes below; anything else is logged, never a panic.
-        device.on_uncaptured_error(std::sync::Arc::new(|e| {
-            eprintln!("quadtune: GPU error: {e}")
-        }));
+        let features = if passthrough {
+            wgpu::Features::PASSTHROUGH_SHADERS
+        } else {
+            wgpu::Features::empty()
+        };
+        let (device, queue) = open_device(&adapter, &info, features)?;
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("flight.wgsl"),

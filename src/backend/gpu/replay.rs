@@ -11,7 +11,7 @@ use super::{AdapterSummary, Dispatch, GpuOptions, WORKGROUP};
 use crate::backend::replay::{ReplayBatch, Replayer};
 use crate::kernel::params::FlightParams;
 use crate::kernel::replay::{ReplayHypothesis, ReplayWindow};
-use anyhow::{anyhow, bail, Context, Result};
+use anyhow::{bail, Result};
 use std::borrow::Cow;
 
 /// The replay shader's source, embedded.
@@ -38,18 +38,7 @@ impl GpuReplayer {
         let adapter = choose(opts)?;
         let info = summary(&adapter);
         let limits = adapter.limits();
-        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
-            label: Some("quadtune replay"),
-            required_features: wgpu::Features::empty(),
-            required_limits: limits.clone(),
-            experimental_features: wgpu::ExperimentalFeatures::disabled(),
-            memory_hints: wgpu::MemoryHints::Performance,
-            trace: wgpu::Trace::Off,
-        }))
-        .with_context(|| format!("cannot open the GPU device {}", info.name))?;
-        device.on_uncaptured_error(std::sync::Arc::new(|e| {
-            eprintln!("quadtune: GPU error: {e}")
-        }));
+        let (device, queue) = super::open_device(&adapter, &info, wgpu::Features::empty())?;
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("replay.wgsl"),
@@ -114,29 +103,6 @@ impl GpuReplayer {
         });
         self.queue.write_buffer(&buf, 0, bytes);
         buf
-    }
-
-    fn read(&self, buf: &wgpu::Buffer, bytes: u64) -> Result<Vec<u8>> {
-        let slice = buf.slice(..bytes);
-        let (tx, rx) = std::sync::mpsc::channel();
-        slice.map_async(wgpu::MapMode::Read, move |r| {
-            let _ = tx.send(r);
-        });
-        self.device
-            .poll(wgpu::PollType::Wait {
-                submission_index: None,
-                timeout: None,
-            })
-            .map_err(|e| anyhow!("waiting for the GPU failed: {e}"))?;
-        rx.recv()
-            .map_err(|_| anyhow!("GPU readback was dropped"))?
-            .map_err(|e| anyhow!("GPU readback failed: {e}"))?;
-        let out = slice
-            .get_mapped_range()
-            .map_err(|e| anyhow!("GPU readback failed: {e}"))?
-            .to_vec();
-        buf.unmap();
-        Ok(out)
     }
 }
 
@@ -234,7 +200,11 @@ impl Replayer for GpuReplayer {
         if let Some(e) = pollster::block_on(scope.pop()) {
             bail!("GPU replay failed: {e}");
         }
-        Ok(bytemuck::pod_collect_to_vec(&self.read(&readback, bytes)?))
+        Ok(bytemuck::pod_collect_to_vec(&super::dispatch::read_back(
+            &self.device,
+            &readback,
+            bytes,
+        )?))
     }
 
     fn describe(&self) -> String {
