@@ -3,8 +3,9 @@
 ``Problem`` evaluates a whole batch of points of a search space — every
 point's closed-loop quadrotor flight in every scenario, in one backend batch
 (GPU or CPU, bit-identical) — in the shape every ask/tell optimiser takes.
-``simulate``, ``tune`` and ``default_config`` are the command line's
-``simulate``, ``tune`` and ``config`` as functions. See ``__init__.pyi`` for
+``simulate``, ``tune``, ``identify``, ``synth_log`` and ``default_config``
+are the command line's ``simulate``, ``tune``, ``identify``, ``synth-log``
+and ``config`` as functions. See ``__init__.pyi`` for
 shapes and units, and the README's "From Python".
 """
 
@@ -13,7 +14,9 @@ from ._quadtune import (
     Problem,
     __version__,
     default_config,
+    identify,
     simulate,
+    synth_log,
     tune,
 )
 from ._adapters import (
@@ -32,10 +35,12 @@ __all__ = [
     "cma_options",
     "default_config",
     "from_unit",
+    "identify",
     "nevergrad_parametrization",
     "optuna_distributions",
     "optuna_points",
     "simulate",
+    "synth_log",
     "to_unit",
     "tune",
 ]

@@ -223,6 +223,48 @@ def tune(
     the CLI's whole output directory is written (results.json
     byte-identical to the CLI's)."""
 
+def identify(
+    log: Union[str, "PathLike[str]"],
+    airframe: str,
+    *,
+    out: Union[None, str, "PathLike[str]"] = None,
+    config: ConfigLike = None,
+    mass: Optional[float] = None,
+    device: str = "cpu",
+    adapter: Optional[str] = None,
+) -> dict[str, Any]:
+    """``quadtune identify``: the airframe's parameters from a flight log
+    (a PX4 ULog ``.ulg`` or a CSV in quadtune's schema) around the base
+    ``airframe`` (a shipped name or a file); ``config`` is an identify
+    config (a path, TOML text with an ``[identify]`` table, or a dict of
+    that table's document, e.g. ``{"identify": {"iterations": 60}}``);
+    ``mass`` the weighed mass in kg. Returns identify.json's contents; with
+    ``out`` writes airframe.toml, ensemble.toml, report.html and
+    identify.json there, as the command does. Raises ``ConfigError`` for a
+    bad airframe or identify config, ``ValueError`` for a log it refuses
+    (too slow, a topic or column missing, too little flight)."""
+
+def synth_log(
+    out: Union[str, "PathLike[str]"],
+    config: ConfigLike = None,
+    *,
+    preset: Optional[str] = None,
+    airframe: Optional[str] = None,
+    seconds: float = 16.0,
+    rate: Optional[float] = None,
+    state_rate: float = 50.0,
+    delay: int = 1,
+    clean: bool = False,
+) -> int:
+    """``quadtune synth-log``: flies the configured vehicle (its ``[truth]``
+    factors applied, e.g. ``{"truth": {"mass_scale": 1.2}}``) through an
+    exciting flight under its firmware cascade and writes the log to
+    ``out`` (``.ulg``: PX4's topics; ``.csv``: quadtune's schema), with
+    sensor noise, gyro bias, a ``delay``-sample input delay, jitter and a
+    dropout unless ``clean``. Motors and gyro at ``rate`` Hz (default: the
+    cascade's fastest loop), states at ``state_rate`` Hz. Returns the motor
+    samples written."""
+
 def default_config() -> str:
     """The embedded defaults, commented (``quadtune config``)."""
 

@@ -1,7 +1,9 @@
 //! A Python `config=` argument → the library's [`ConfigSource`]: `None`
 //! (the embedded defaults), a path (`str` or `os.PathLike`), TOML text (a
 //! `str` holding `=` or a newline) or a `dict` (sent as JSON and merged over
-//! the defaults exactly like a file); `preset=` instead of a config.
+//! the defaults exactly like a file); `preset=`, with a config laid over
+//! it when both are given (the config's keys win, as `--preset` with
+//! `--config`).
 
 use crate::errors::Failure;
 use pyo3::exceptions::PyTypeError;
@@ -14,10 +16,11 @@ use quadtune::engine::ConfigSource;
 pub fn source(config: Option<&Bound<'_, PyAny>>, preset: Option<String>) -> PyResult<ConfigSource> {
     let py_none = config.is_none_or(|c| c.is_none());
     match (py_none, preset) {
-        (false, Some(_)) => Err(Failure::Config(
-            "config and preset cannot be used together (as --config and --preset on the command line)".into(),
-        )
-        .into()),
+        // The config over the preset (as --config with --preset).
+        (false, Some(p)) => Ok(ConfigSource::PresetUnder(
+            p,
+            Box::new(source(config, None)?),
+        )),
         (true, Some(p)) => Ok(ConfigSource::Preset(p)),
         (true, None) => Ok(ConfigSource::Default),
         (false, None) => {

@@ -8,6 +8,7 @@ mod config;
 mod conversions;
 mod errors;
 mod functions;
+mod identify;
 mod points;
 mod problem;
 
@@ -26,6 +27,8 @@ fn _quadtune(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(problem::_adapters, m)?)?;
     m.add_function(wrap_pyfunction!(functions::simulate, m)?)?;
     m.add_function(wrap_pyfunction!(functions::tune, m)?)?;
+    m.add_function(wrap_pyfunction!(identify::identify, m)?)?;
+    m.add_function(wrap_pyfunction!(identify::synth_log, m)?)?;
     m.add_function(wrap_pyfunction!(functions::default_config, m)?)?;
     m.add_function(wrap_pyfunction!(functions::_bench_points, m)?)?;
     m.add_function(wrap_pyfunction!(errors::_panic_for_test, m)?)?;

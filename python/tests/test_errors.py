@@ -79,8 +79,9 @@ def test_a_bad_config_field_raises_config_error_with_the_clis_message(cli, tmp_p
         quadtune.Problem({"sim": {"dt": -0.001}})
     with pytest.raises(quadtune.ConfigError, match="unknown"):
         quadtune.Problem({"sim": {"dtt": 0.001}})
-    with pytest.raises(quadtune.ConfigError, match="cannot be used together"):
-        quadtune.Problem({"sim": {"dt": 0.001}}, preset="robust")
+    # A config over a preset is validated as one (as --preset with --config).
+    with pytest.raises(quadtune.ConfigError, match="sim.dt"):
+        quadtune.Problem({"sim": {"dt": -0.001}}, preset="robust")
     with pytest.raises(quadtune.ConfigError, match="aggregate"):
         quadtune.Problem(aggregate="median")
     with pytest.raises(quadtune.ConfigError):

@@ -70,3 +70,23 @@ def test_pycma_matches_quadtunes_own_cmaes_at_the_papers_budget(cli, tmp_path):
     print("pycma vs tune --optimizer cmaes:", report)
     assert report["median_pycma"] <= 1.10 * report["median_cli"], report
     assert np.all(np.isfinite(theirs))
+
+
+def test_sim_to_real(tmp_path):
+    """The loop closed at a tiny budget: a log of a heavier x500 →
+    identify → the preset tuned on the datasheet and on the identified
+    airframe (its ensemble.toml over the preset) → all flown on the truth."""
+    fast = {"identify": {"iterations": 30, "bootstrap": 4, "bootstrap_iterations": 5}}
+    out = example("sim_to_real").main(tmp_path, particles=8, iterations=1, ensemble=2,
+                                      holdout=8, identify_config=fast)
+    assert out["draws"] == 8
+    assert set(out["on_the_truth"]) == {"PX4 defaults", "datasheet, robust", "identified, robust"}
+    for row in out["on_the_truth"].values():
+        assert np.isfinite(row["median"]) and row["p90"] >= row["median"] and 0 <= row["diverged"] <= 8
+    assert out["paired"]["identified better"] + out["paired"]["datasheet better"] <= 8
+    # The identified tune flew the identified vehicle, under the preset.
+    cfg = (tmp_path / "identified" / "config.toml").read_text()
+    mass = [l for l in cfg.splitlines() if l.startswith("mass = ")]
+    assert mass and abs(float(mass[0].split("=")[1].split("#")[0]) - 1.2 * 2.0643077) < 1e-6, mass
+    assert 'cascade = "px4"' in cfg and 'aggregate = "cvar:0.25"' in cfg
+    assert (tmp_path / "sim_to_real.json").is_file()

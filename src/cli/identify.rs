@@ -4,9 +4,7 @@
 
 use super::options::{ConfigOpt, GpuOpt};
 use super::output::out;
-use crate::engine::identify::{run as run_identify, IdentifyRequest};
-use crate::error::bad;
-use crate::identify::synth::{synthesize, ulog_bytes, SynthOptions};
+use crate::engine::identify::{run as run_identify, IdentifyRequest, SynthRequest};
 use anyhow::Result;
 use std::path::PathBuf;
 
@@ -43,6 +41,7 @@ pub fn run(a: IdentifyArgs) -> Result<()> {
         log: a.log,
         airframe: a.airframe,
         config: a.config,
+        config_text: None,
         mass: a.mass,
     };
     let (id, json) = run_identify(&req, replayer.as_mut(), Some(&a.out))?;
@@ -59,7 +58,7 @@ pub fn run(a: IdentifyArgs) -> Result<()> {
         id.wall_s,
         id.replayer
     ));
-    for r in crate::identify::outputs::rows(&id)
+    for r in crate::identify::table::rows(&id)
         .iter()
         .filter(|r| r.fitted)
     {
@@ -110,51 +109,20 @@ pub struct SynthLogArgs {
 
 pub fn synth_log(a: SynthLogArgs) -> Result<()> {
     let cfg = a.config.load()?;
-    let fastest = cfg
-        .controller
-        .every(cfg.sim.dt)
-        .into_iter()
-        .min()
-        .unwrap_or(1)
-        .max(1);
-    let rate = a.rate.unwrap_or(1.0 / (fastest as f64 * cfg.sim.dt));
-    if !(a.seconds > 2.0 && a.seconds <= 600.0) || !(10.0..=5000.0).contains(&rate) {
-        return Err(bad(
-            "--seconds must be in (2, 600] and --rate in [10, 5000] Hz",
-        ));
-    }
-    let mut opts = SynthOptions {
+    let req = SynthRequest {
         seconds: a.seconds,
-        log_rate: rate,
-        state_rate: a.state_rate.min(rate),
+        rate: a.rate,
+        state_rate: a.state_rate,
         delay: a.delay,
-        ..SynthOptions::default()
+        clean: a.clean,
     };
-    if a.clean {
-        opts.noise = [0.0; 4];
-        opts.gyro_bias = [0.0; 3];
-        opts.jitter = 0.0;
-        opts.dropout = None;
-    }
-    let log = synthesize(&cfg, &opts).map_err(crate::error::bad_input)?;
-    match a.out.extension().and_then(|e| e.to_str()) {
-        Some("ulg") => {
-            let a_cfg = cfg.airframe.as_ref().expect("synthesize checked");
-            if a_cfg.motor.command != crate::config::airframe::MotorCommand::Normalised {
-                return Err(bad("a .ulg log holds PX4's normalised motor outputs: this airframe's commands are not (write a .csv)"));
-            }
-            let curve = a_cfg.motor.thrust_curve.unwrap_or(0.0);
-            crate::fsutil::write_atomic(&a.out, &ulog_bytes(&log, curve))?;
-        }
-        Some("csv") => crate::identify::log::csv::write(&log, &a.out)?,
-        _ => return Err(bad("--out must end in .ulg or .csv")),
-    }
+    let written = crate::engine::identify::synth_log(&cfg, &req, &a.out)?;
     out(&format!(
         "wrote {} ({:.1} s of {}, {} motor samples)\n",
         a.out.display(),
         a.seconds,
         cfg.airframe.as_ref().map_or("", |x| x.name.as_str()),
-        log.motors.t.len()
+        written.motor_samples
     ));
     Ok(())
 }

@@ -28,6 +28,10 @@ pub enum ConfigSource {
     Json(String),
     /// A preset shipped in the binary (`--preset`).
     Preset(String),
+    /// A preset with a file, TOML text or JSON laid over it (`--preset`
+    /// with `--config`: the second's keys win, e.g. an identified
+    /// vehicle's ensemble.toml).
+    PresetUnder(String, Box<ConfigSource>),
 }
 
 /// The counts and aggregate a caller may override, as `tune --ensemble N
@@ -61,6 +65,23 @@ pub fn load_config(source: &ConfigSource, overrides: &Overrides) -> Result<Confi
         (ConfigSource::Json(text), None) => Config::from_json_str(text, "(dict)")?,
         (ConfigSource::Preset(name), _) => Config::preset(name, overrides.airframe.as_deref())
             .map_err(|e| bad(format!("{e:#}")))?,
+        (ConfigSource::PresetUnder(name, over), _) => {
+            let preset = Config::preset(name, overrides.airframe.as_deref())
+                .map_err(|e| bad(format!("{e:#}")))?;
+            match over.as_ref() {
+                ConfigSource::File(p) => {
+                    let text = crate::fsutil::read_text(
+                        p,
+                        crate::limits::MAX_CONFIG_BYTES,
+                        "config file",
+                    )?;
+                    preset.overlaid_toml(&text, &p.display().to_string())?
+                }
+                ConfigSource::Toml(text) => preset.overlaid_toml(text, "(TOML text)")?,
+                ConfigSource::Json(text) => preset.overlaid_json(text, "(dict)")?,
+                _ => preset,
+            }
+        }
     };
     if let Some(c) = overrides.cascade {
         cfg.controller.cascade = c;
@@ -150,8 +171,8 @@ impl DeviceSpec {
         }
     }
 
-    /// The backend it names, opened (its device and pipelines built once).
-    pub fn open(&self) -> Result<Box<dyn crate::backend::Backend + Send>> {
+    /// The device it names and the GPU options it picks.
+    fn parts(&self) -> Result<(Device, GpuOptions)> {
         let device = match self.device.as_str() {
             "cpu" => Device::Cpu,
             "gpu" => Device::Gpu,
@@ -167,7 +188,19 @@ impl DeviceSpec {
             adapter_index: self.adapter_index,
             ..GpuOptions::default()
         };
+        Ok((device, gpu))
+    }
+
+    /// The backend it names, opened (its device and pipelines built once).
+    pub fn open(&self) -> Result<Box<dyn crate::backend::Backend + Send>> {
+        let (device, gpu) = self.parts()?;
         crate::backend::device::select(device, self.threads, &gpu)
+    }
+
+    /// The replayer it names (`identify`'s windows), opened.
+    pub fn replayer(&self) -> Result<Box<dyn crate::backend::replay::Replayer>> {
+        let (device, gpu) = self.parts()?;
+        crate::backend::device::select_replayer(device, &gpu)
     }
 }
 

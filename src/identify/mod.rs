@@ -1,7 +1,7 @@
 //! Identification of an airframe from a flight log (docs/identify.md):
 //! the log read ([`log`]) and prepared ([`track`]), cut into windows
 //! ([`windows`]), the airframe's parameters as a space ([`space`]) searched
-//! through the replay kernel ([`fit`]), the outputs ([`outputs`], [`report`])
+//! through the replay kernel ([`fit`]), the outputs ([`table`], [`outputs`], [`report`])
 //! — the identified airframe, an ensemble from its uncertainty, a report,
 //! identify.json — and synthetic logs of a known vehicle ([`synth`]).
 //! Imports point down: the config, the kernel's replay, the replay
@@ -13,6 +13,7 @@ pub mod outputs;
 pub mod report;
 pub mod space;
 pub mod synth;
+pub mod table;
 pub mod track;
 pub mod windows;
 

@@ -3,7 +3,7 @@
 //! identified, held-out windows marked), and predicted against logged
 //! motion on held-out windows, under the identified and the base airframe.
 
-use super::outputs::ParamRow;
+use super::table::ParamRow;
 use super::Identification;
 use crate::kernel::replay::{replay_observed, VERTICAL_WINDOW};
 use crate::report::html::{figure, page as html_page, Figure};
