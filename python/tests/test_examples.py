@@ -85,8 +85,12 @@ def test_sim_to_real(tmp_path):
         assert np.isfinite(row["median"]) and row["p90"] >= row["median"] and 0 <= row["diverged"] <= 8
     assert out["paired"]["identified better"] + out["paired"]["datasheet better"] <= 8
     # The identified tune flew the identified vehicle, under the preset.
-    cfg = (tmp_path / "identified" / "config.toml").read_text()
-    mass = [l for l in cfg.splitlines() if l.startswith("mass = ")]
-    assert mass and abs(float(mass[0].split("=")[1].split("#")[0]) - 1.2 * 2.0643077) < 1e-6, mass
-    assert 'cascade = "px4"' in cfg and 'aggregate = "cvar:0.25"' in cfg
+    tomllib = pytest.importorskip("tomllib")
+    cfg = tomllib.loads((tmp_path / "identified" / "config.toml").read_text())
+    assert abs(cfg["airframe"]["mass"] - 1.2 * 2.0643077) < 1e-6, cfg["airframe"]
+    assert cfg["controller"]["cascade"] == "px4" and cfg["cost"]["aggregate"] == "cvar:0.25"
+    # ... with the ensemble identify wrote laid over the preset's.
+    ens = tomllib.loads((tmp_path / "id" / "ensemble.toml").read_text())["ensemble"]
+    assert cfg["ensemble"]["thrust_coeff"] == ens["thrust_coeff"]
+    assert cfg["ensemble"]["wind_speed"] == [0.0, 3.0]
     assert (tmp_path / "sim_to_real.json").is_file()

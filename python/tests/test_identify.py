@@ -3,6 +3,7 @@ numbers as the CLI, the same files, and its refusals as exceptions with the
 CLI's one-line messages, nothing written."""
 
 import json
+import math
 
 import pytest
 
@@ -79,3 +80,51 @@ def test_identify_refuses_with_the_clis_messages(cli, crazyflie_log, tmp_path):
     assert not out.exists()
     with pytest.raises(ValueError, match="unknown device"):
         quadtune.identify(crazyflie_log, "crazyflie21", device="tpu")
+
+
+def test_a_crazyflie_sd_card_log_converts(cli, tmp_path):
+    """quadtune.crazyflie_sdlog: cfusdlog's decoded events (deg/s, ms, two
+    events at their own rates) → the CSV schema, the same numbers as the
+    log they came from, and identify takes it."""
+    import csv
+
+    from quadtune import crazyflie_sdlog
+
+    log = tmp_path / "flight.csv"
+    (tmp_path / "truth.toml").write_text("[truth]\nmass_scale = 1.2\nthrust_coeff_scale = 0.9\n")
+    quadtune.synth_log(log, tmp_path / "truth.toml", airframe="crazyflie21", seconds=8, clean=True)
+    with open(log) as f:
+        rows = list(csv.DictReader(f))
+    fast = ["m1", "m2", "m3", "m4", "p", "q", "r"]
+    slow = ["qw", "qx", "qy", "qz", "x", "y", "z", "vx", "vy", "vz"]
+
+    def event(cols, scale):
+        sel = [r for r in rows if r[cols[0]] != ""]
+        ev = {"timestamp": [round(float(r["t"]) * 1000) for r in sel]}
+        for c in cols:
+            name = crazyflie_sdlog.COLUMNS[c][0]
+            ev[name] = [float(r[c]) * scale.get(c, 1.0) for r in sel]
+        return ev
+
+    deg = {c: 180.0 / math.pi for c in "pqr"}
+    decoded = {"fixedFrequency": event(fast, deg), "estimator": event(slow, {})}
+    header, out = crazyflie_sdlog.convert(decoded)
+    converted = tmp_path / "converted.csv"
+    crazyflie_sdlog.write_csv(converted, header, out)
+    with open(converted) as f:
+        back = list(csv.DictReader(f))
+    assert len(back) == len(rows)
+    t0 = float(rows[0]["t"])
+    for a, b in zip(rows, back):
+        assert abs(float(b["t"]) - (float(a["t"]) - t0)) < 1e-9
+        for c in fast + slow:
+            assert (a[c] == "") == (b[c] == ""), c
+            if a[c]:
+                assert abs(float(b[c]) - float(a[c])) <= 1e-12 * max(1.0, abs(float(a[c]))), c
+    got = quadtune.identify(converted, "crazyflie21", mass=0.0348, config=FAST)
+    thrust = {r["name"]: r for r in got["parameters"]}["thrust_max"]
+    assert abs(thrust["identified"] / thrust["base"] / 0.9 - 1.0) < 0.05, thrust
+    # A log without the motor requests is refused, naming them.
+    del decoded["fixedFrequency"]["motor.m3req"]
+    with pytest.raises(ValueError, match="motor.m3req"):
+        crazyflie_sdlog.convert(decoded)

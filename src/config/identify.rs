@@ -160,7 +160,19 @@ impl IdentifyConfig {
             }
         }
         let cfg: IdentifyConfig = match table.get("identify") {
-            Some(v) => v.clone().try_into().map_err(|e: toml::de::Error| {
+            Some(v) => {
+                // Checked against the defaults' shape first, so that a
+                // wrong type or an unknown key is named (identify.iterations).
+                let shape = toml::Value::try_from(IdentifyConfig {
+                    mass: Some(0.0),
+                    ..IdentifyConfig::default()
+                })
+                .expect("the defaults serialise");
+                super::merge::conform(&shape, v.clone(), "identify")
+                    .map_err(|e| anyhow!("{origin}: {e}"))?
+            }
+            .try_into()
+            .map_err(|e: toml::de::Error| {
                 anyhow!(
                     "{origin}: identify: {}",
                     super::merge::one_line(e.message())

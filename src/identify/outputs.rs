@@ -71,8 +71,10 @@ pub fn ensemble_toml(id: &Identification, rows: &[ParamRow]) -> String {
          # {} refits over the fitting windows (each range: the refits' 5–95 %, as a factor\n\
          # on the identified number, at least ±2 %). Use with\n\
          #   quadtune tune --airframe airframe.toml --config ensemble.toml --preset …-robust\n\
-         # Mass is weighed, so it has no range here (a preset's mass range still applies).\n\n\
+         # The mass is weighed, not identified: ±2 % here, the others' floor (widen it\n\
+         # for a payload; without this key a preset's own mass range would apply).\n\n\
          [ensemble]\n\
+         mass = [0.98, 1.02]\n\
          thrust_coeff = {}\n\
          inertia = {}\n\
          drag_coeff = {}\n\
