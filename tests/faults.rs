@@ -458,3 +458,43 @@ fn kill_9_during_the_pid_and_anfis_swarms_and_resume_gives_the_identical_result(
         }
     }
 }
+
+/// `--max-time`: the run stops at the first iteration boundary past the
+/// budget with exit status 3, one line naming --resume, its checkpoint
+/// complete; `--resume` gives the uninterrupted run's results.json.
+#[test]
+fn max_time_stops_with_status_3_and_resume_gives_the_identical_result() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = slow(dir.path());
+    let whole = dir.path().join("whole");
+    let t = Instant::now();
+    assert_ok(&tune(&cfg, &whole, &[]));
+    let needs = t.elapsed();
+
+    let out = dir.path().join("out");
+    let budget = format!("{:.3}s", (needs.as_secs_f64() * 0.3).max(0.05));
+    let o = tune(&cfg, &out, &["--max-time", &budget]);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(3), "{err}");
+    assert!(
+        err.contains("time budget of") && err.contains("run the same command with --resume"),
+        "{err}"
+    );
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    assert!(!out.join("results.json").exists(), "stopped before the end");
+    let ck: serde_json::Value =
+        serde_json::from_slice(&read(&out.join("checkpoints/checkpoint.json"))).unwrap();
+    let done = ck["state"]["iteration"].as_u64().unwrap();
+    assert!((1..300).contains(&done), "iteration {done}");
+
+    assert_ok(&tune(&cfg, &out, &["--resume"]));
+    assert!(
+        read(&out.join("results.json")) == read(&whole.join("results.json")),
+        "resumed results.json differs from the uninterrupted run's"
+    );
+    // A budget that is not one is refused before anything runs.
+    let o = tune(&cfg, &dir.path().join("never"), &["--max-time", "soon"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("not a duration"), "{}", stderr(&o));
+    assert!(!dir.path().join("never").exists());
+}

@@ -15,6 +15,9 @@ what its flight log says it is, and both flown on the vehicle itself.
 4. Both tuned gains, and PX4's defaults, fly the real x500 on the same
    held-out draws: the preset's flights, winds, gusts, noise, steps and
    starts, the vehicle itself not drawn (it is the one vehicle).
+5. The control (``with_oracle``): the same robust tune on the real x500
+   itself, its flights drawn as in 4 (different draws: the training
+   seed's) — what identification could give at best.
 
 Run ``python sim_to_real.py OUT_DIR`` for the full budget (the preset's);
 ``main(..., particles=8, iterations=1, ...)`` is the test's small one.
@@ -71,7 +74,7 @@ def robust_point(results):
 
 
 def main(work, particles=None, iterations=None, ensemble=None, holdout=None,
-         device="cpu", log=False, identify_config=None):
+         device="cpu", log=False, identify_config=None, with_oracle=True):
     work = pathlib.Path(work)
     work.mkdir(parents=True, exist_ok=True)
     flight = work / "flight.ulg"
@@ -87,6 +90,11 @@ def main(work, particles=None, iterations=None, ensemble=None, holdout=None,
                                airframe=str(work / "id" / "airframe.toml"),
                                out=work / "identified", **knobs)
 
+    # The control: the same robust tune on the truth itself (what a perfect
+    # identification with no uncertainty would give).
+    oracle = quadtune.tune(ON_THE_TRUTH, preset="px4-robust", out=work / "oracle",
+                           **knobs) if with_oracle else None
+
     with quadtune.Problem(ON_THE_TRUTH, preset="px4-robust", space="px4",
                           scenarios="holdout", holdout=holdout,
                           device=device) as truth:
@@ -95,6 +103,8 @@ def main(work, particles=None, iterations=None, ensemble=None, holdout=None,
             "datasheet, robust": robust_point(datasheet),
             "identified, robust": robust_point(identified),
         }
+        if oracle is not None:
+            points["the truth itself, robust"] = robust_point(oracle)
         flown = truth.evaluate_status(np.array(list(points.values())))
         table = {
             name: summary(flown["flight_cost"][i], flown["diverged"][i])

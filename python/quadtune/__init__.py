@@ -11,6 +11,7 @@ shapes and units, and the README's "From Python".
 
 from ._quadtune import (
     ConfigError,
+    OutOfTime,
     Problem,
     __version__,
     default_config,
@@ -30,6 +31,7 @@ from ._adapters import (
 
 __all__ = [
     "ConfigError",
+    "OutOfTime",
     "Problem",
     "__version__",
     "cma_options",

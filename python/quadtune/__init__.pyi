@@ -35,6 +35,10 @@ defaults exactly like ``quadtune --config``."""
 class ConfigError(ValueError):
     """A configuration quadtune refuses; the message is the CLI's, naming the field."""
 
+class OutOfTime(TimeoutError):
+    """A tune stopped by its ``max_time`` at an iteration boundary, its
+    checkpoints complete; ``tune(..., resume=True)`` continues it."""
+
 class Problem:
     """A batch evaluator: points of a search space flown in every scenario.
 
@@ -216,12 +220,17 @@ def tune(
     holdout: Optional[int] = None,
     airframe: Optional[str] = None,
     cascade: Optional[str] = None,
+    max_time: Optional[float] = None,
+    resume: bool = False,
 ) -> dict[str, Any]:
     """The whole paper (``quadtune tune``) with the CLI's overrides, or a
     firmware cascade's tune when the config (or ``airframe="crazyflie21"``,
     ``"x500"``, ``"iris"``, or ``cascade``) flies one; returns results.json's contents. With ``out``
     the CLI's whole output directory is written (results.json
-    byte-identical to the CLI's)."""
+    byte-identical to the CLI's). ``max_time`` (seconds, needs ``out``):
+    ``--max-time``, raising ``OutOfTime`` at the first iteration boundary
+    past it; ``resume=True`` continues from ``out``'s checkpoints to the
+    identical result."""
 
 def identify(
     log: Union[str, "PathLike[str]"],

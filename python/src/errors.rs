@@ -4,6 +4,8 @@
 //! - A bad configuration → `quadtune.ConfigError` (a `ValueError`).
 //! - Any other bad input (the library's `BadInput`: the CLI's exit status 2)
 //!   → `ValueError`.
+//! - A tune out of its `max_time` (exit status 3) → `quadtune.OutOfTime`
+//!   (a `TimeoutError`).
 //! - Anything else → `RuntimeError`.
 //!
 //! Every message is the one line the CLI prints. Every call into the
@@ -23,10 +25,18 @@ pyo3::create_exception!(
     "A configuration (file, TOML text, dict, preset or override) quadtune refuses; the message names the field."
 );
 
+pyo3::create_exception!(
+    quadtune,
+    OutOfTime,
+    pyo3::exceptions::PyTimeoutError,
+    "A tune stopped by its max_time at an iteration boundary, its checkpoints complete: tune(..., resume=True) continues it to the identical result."
+);
+
 /// A failure on its way to Python (built without the GIL).
 pub enum Failure {
     Config(String),
     Input(String),
+    OutOfTime(String),
     Runtime(String),
     Panic(String),
 }
@@ -43,6 +53,8 @@ impl From<anyhow::Error> for Failure {
         let msg = format!("{e:#}");
         if e.is::<BadInput>() {
             Failure::Input(msg)
+        } else if e.is::<quadtune::engine::OutOfTime>() {
+            Failure::OutOfTime(msg)
         } else {
             Failure::Runtime(msg)
         }
@@ -54,6 +66,7 @@ impl From<Failure> for PyErr {
         match f {
             Failure::Config(m) => ConfigError::new_err(m),
             Failure::Input(m) => PyValueError::new_err(m),
+            Failure::OutOfTime(m) => OutOfTime::new_err(m),
             Failure::Runtime(m) => PyRuntimeError::new_err(m),
             Failure::Panic(m) => PyRuntimeError::new_err(format!(
                 "quadtune internal error (a bug, please report it): {m}"

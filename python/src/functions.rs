@@ -133,7 +133,7 @@ pub fn simulate<'py>(
 /// config flies one: returns results.json's contents as a dict; writes the
 /// CLI's whole output into `out` when given.
 #[pyfunction]
-#[pyo3(signature = (config=None, out=None, *, preset=None, device="auto", threads=None, adapter=None, log=false, particles=None, iterations=None, seed=None, optimizer=None, space=None, ensemble=None, holdout=None, airframe=None, cascade=None, _fan_out=None, _backend_name=None))]
+#[pyo3(signature = (config=None, out=None, *, preset=None, device="auto", threads=None, adapter=None, log=false, particles=None, iterations=None, seed=None, optimizer=None, space=None, ensemble=None, holdout=None, airframe=None, cascade=None, max_time=None, resume=false, _fan_out=None, _backend_name=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn tune<'py>(
     py: Python<'py>,
@@ -153,10 +153,27 @@ pub fn tune<'py>(
     holdout: Option<usize>,
     airframe: Option<String>,
     cascade: Option<Wrap<Cascade>>,
+    max_time: Option<f64>,
+    resume: bool,
     _fan_out: Option<Py<PyAny>>,
     _backend_name: Option<String>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let source = config::source(config, preset)?;
+    let max_time = match max_time {
+        Some(s) if !(s > 0.0 && s.is_finite()) => {
+            return Err(Failure::Input(format!(
+                "max_time must be a positive number of seconds, got {s}"
+            ))
+            .into())
+        }
+        s => s.map(std::time::Duration::from_secs_f64),
+    };
+    if (max_time.is_some() || resume) && out.is_none() {
+        return Err(Failure::Input(
+            "max_time and resume need out= (the checkpoints are kept there)".into(),
+        )
+        .into());
+    }
     let overrides = TuneOverrides {
         particles,
         iterations,
@@ -189,6 +206,8 @@ pub fn tune<'py>(
             }
             let job = engine::tune::Job {
                 out: out.as_deref(),
+                resume,
+                max_time,
                 ..Default::default()
             };
             // A firmware cascade is tuned in its own space (the paper's

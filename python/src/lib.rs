@@ -18,6 +18,7 @@ use pyo3::prelude::*;
 fn _quadtune(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
     m.add("ConfigError", py.get_type::<errors::ConfigError>())?;
+    m.add("OutOfTime", py.get_type::<errors::OutOfTime>())?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add_class::<problem::Problem>()?;
     m.add_class::<functions::Backend>()?;

@@ -80,7 +80,8 @@ def test_sim_to_real(tmp_path):
     out = example("sim_to_real").main(tmp_path, particles=8, iterations=1, ensemble=2,
                                       holdout=8, identify_config=fast)
     assert out["draws"] == 8
-    assert set(out["on_the_truth"]) == {"PX4 defaults", "datasheet, robust", "identified, robust"}
+    assert set(out["on_the_truth"]) == {"PX4 defaults", "datasheet, robust", "identified, robust",
+                                        "the truth itself, robust"}
     for row in out["on_the_truth"].values():
         assert np.isfinite(row["median"]) and row["p90"] >= row["median"] and 0 <= row["diverged"] <= 8
     assert out["paired"]["identified better"] + out["paired"]["datasheet better"] <= 8

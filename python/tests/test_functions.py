@@ -92,3 +92,32 @@ def test_tune_writes_the_clis_results(cli, tmp_path):
     assert (tmp_path / "py" / "results.json").read_bytes() == (tmp_path / "cli" / "results.json").read_bytes()
     assert r == json.loads((tmp_path / "cli" / "results.json").read_text())
     assert quadtune.tune(**args) == r  # without out: nothing written, same results
+
+
+def test_tune_keeps_to_max_time_and_resumes_to_the_same_result(tmp_path):
+    """max_time: OutOfTime (a TimeoutError) at an iteration boundary, the
+    checkpoint complete; resume=True gives the uninterrupted results."""
+    import time
+
+    import pytest
+
+    slow = {"sim": {"horizon": 1.0}, "payload": {"at": 0.5},
+            "pso": {"particles": 40, "iterations": 300}}
+    knobs = dict(space=["scaling"], device="cpu")
+    t = time.monotonic()
+    whole = quadtune.tune(slow, tmp_path / "whole", **knobs)
+    needs = time.monotonic() - t
+    with pytest.raises(quadtune.OutOfTime, match="time budget of .*--resume") as e:
+        quadtune.tune(slow, tmp_path / "out", max_time=max(0.3 * needs, 0.05), **knobs)
+    assert isinstance(e.value, TimeoutError)
+    assert not (tmp_path / "out" / "results.json").exists()
+    ck = json.loads((tmp_path / "out" / "checkpoints" / "checkpoint.json").read_text())
+    assert 1 <= ck["state"]["iteration"] < 300
+    resumed = quadtune.tune(slow, tmp_path / "out", resume=True, **knobs)
+    assert resumed == whole
+    assert (tmp_path / "out" / "results.json").read_bytes() == \
+        (tmp_path / "whole" / "results.json").read_bytes()
+    with pytest.raises(ValueError, match="need out="):
+        quadtune.tune(slow, max_time=1.0, **knobs)
+    with pytest.raises(ValueError, match="positive"):
+        quadtune.tune(slow, tmp_path / "x", max_time=-1.0, **knobs)

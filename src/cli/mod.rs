@@ -127,7 +127,7 @@ fn run_main() -> i32 {
         Ok(()) => 0,
         Err(e) => {
             let msg = format!("{e:#}").replace('\n', " ");
-            if e.is::<crate::error::Interrupted>() {
+            if e.is::<crate::error::Interrupted>() || e.is::<crate::error::OutOfTime>() {
                 eprintln!("quadtune: {msg}");
             } else {
                 eprintln!("quadtune: error: {msg}");

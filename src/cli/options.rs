@@ -203,3 +203,63 @@ pub enum Switch {
     On,
     Off,
 }
+
+/// A wall-clock budget on the command line: `90` or `90s`, `15m`, `2h`,
+/// `1h30m`, `1.5h` (each part a number with s, m or h; a bare number is
+/// seconds).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MaxTime(pub std::time::Duration);
+
+impl std::str::FromStr for MaxTime {
+    type Err = String;
+    fn from_str(text: &str) -> std::result::Result<MaxTime, String> {
+        let err = || format!("'{text}' is not a duration (e.g. 90s, 15m, 1h30m)");
+        let t = text.trim();
+        if t.is_empty() {
+            return Err(err());
+        }
+        let (mut total, mut number) = (0.0f64, String::new());
+        for c in t.chars() {
+            match c {
+                '0'..='9' | '.' => number.push(c),
+                's' | 'm' | 'h' => {
+                    let v: f64 = number.parse().map_err(|_| err())?;
+                    total += v * match c {
+                        's' => 1.0,
+                        'm' => 60.0,
+                        _ => 3600.0,
+                    };
+                    number.clear();
+                }
+                _ => return Err(err()),
+            }
+        }
+        if !number.is_empty() {
+            total += number.parse::<f64>().map_err(|_| err())?;
+        }
+        if !(total > 0.0 && total.is_finite() && total < 1e9) {
+            return Err(format!("--max-time must be positive, got '{text}'"));
+        }
+        Ok(MaxTime(std::time::Duration::from_secs_f64(total)))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::MaxTime;
+    use std::time::Duration;
+
+    #[test]
+    fn durations_read_as_people_write_them() {
+        let s = |t: &str| t.parse::<MaxTime>().map(|m| m.0);
+        assert_eq!(s("90"), Ok(Duration::from_secs(90)));
+        assert_eq!(s("30s"), Ok(Duration::from_secs(30)));
+        assert_eq!(s("15m"), Ok(Duration::from_secs(900)));
+        assert_eq!(s("1h30m"), Ok(Duration::from_secs(5400)));
+        assert_eq!(s("1.5h"), Ok(Duration::from_secs(5400)));
+        assert_eq!(s("0.5s"), Ok(Duration::from_millis(500)));
+        for bad in ["", "s", "10x", "-5s", "0", "1..2s"] {
+            assert!(s(bad).is_err(), "{bad}");
+        }
+    }
+}

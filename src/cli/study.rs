@@ -38,6 +38,11 @@ pub struct StudyArgs {
     /// interrupted one from its checkpoint.
     #[arg(long)]
     pub resume: bool,
+    /// A wall-clock budget (90s, 15m, 1h30m): the study stops at the first
+    /// iteration boundary past it, the run in flight checkpointed, and
+    /// exits with status 3; --resume continues it.
+    #[arg(long, value_name = "DURATION")]
+    pub max_time: Option<super::options::MaxTime>,
     /// Print every iteration (default: one line per run).
     #[arg(long, short)]
     pub verbose: bool,
@@ -139,6 +144,7 @@ pub fn run(a: StudyArgs) -> Result<()> {
         checkpoint: None,
         resume: a.resume,
         stop: Some(super::tune::stop_on_signals()?),
+        deadline: a.max_time.map(|m| crate::tune::Deadline::after(m.0)),
     };
     let (runs, timing) = study::run(
         &cfg,

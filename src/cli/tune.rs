@@ -58,6 +58,11 @@ pub struct TuneArgs {
     /// Continue from the checkpoint to the same result a whole run gives.
     #[arg(long)]
     pub resume: bool,
+    /// A wall-clock budget (90s, 15m, 1h30m): the run stops at the first
+    /// iteration boundary past it, its checkpoints complete, and exits with
+    /// status 3; --resume continues it to the identical result.
+    #[arg(long, value_name = "DURATION")]
+    pub max_time: Option<super::options::MaxTime>,
     /// No per-iteration lines.
     #[arg(long, short)]
     pub quiet: bool,
@@ -118,6 +123,7 @@ pub fn run(a: TuneArgs) -> Result<()> {
         checkpoint: a.checkpoint.clone(),
         resume: a.resume,
         stop: Some(stop_on_signals()?),
+        max_time: a.max_time.map(|m| m.0),
     };
     if cfg.controller.cascade != crate::config::Cascade::Paper {
         let tuned = engine::tune::tune_firmware(&cfg, backend.as_mut(), &job, &mut observers)?;

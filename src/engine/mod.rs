@@ -38,7 +38,7 @@ pub use crate::backend::{Backend, FlightResult};
 pub use crate::channels::{REFERENCE_AXES, SCALING_GAINS};
 pub use crate::config::{Aggregate, Cascade, Config, OptimizerKind, SpaceKind, DEFAULT_TOML};
 pub use crate::controllers::{Controller, Families};
-pub use crate::error::{bad, bad_input, BadInput};
+pub use crate::error::{bad, bad_input, BadInput, OutOfTime};
 pub use crate::kernel::flight::Status;
 pub use crate::keyed::Keyed;
 pub use crate::swarm::observer::{LogObserver, Observer};

@@ -7,7 +7,7 @@
 
 use crate::backend::Backend;
 use crate::config::Config;
-use crate::error::{bad, BadInput, Interrupted};
+use crate::error::{bad, BadInput, Interrupted, OutOfTime};
 use crate::fsutil::{ensure_dir, lock_dir, outdir};
 use crate::swarm::observer::Observer;
 use crate::swarm::state::SolverState;
@@ -19,7 +19,7 @@ use anyhow::Result;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicUsize;
 use std::sync::Arc;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 /// How a tune is carried out (what it computes is the config's).
 #[derive(Debug, Default)]
@@ -33,6 +33,10 @@ pub struct Job<'a> {
     pub resume: bool,
     /// Set to a signal number to stop after the iteration in flight.
     pub stop: Option<Arc<AtomicUsize>>,
+    /// A time budget (`--max-time`), counted from when the tune starts:
+    /// the run stops at the first iteration boundary past it, its
+    /// checkpoints complete, with [`OutOfTime`] (exit status 3).
+    pub max_time: Option<Duration>,
 }
 
 /// A finished tune.
@@ -91,10 +95,10 @@ pub fn tune_firmware(
     Ok(FirmwareTuned { run, results, info })
 }
 
-/// A tune's error as the caller sees it: bad input and interruptions as
-/// they are, anything else as a failed tuning.
+/// A tune's error as the caller sees it: bad input, interruptions and a
+/// spent time budget as they are, anything else as a failed tuning.
 fn failed(e: anyhow::Error) -> anyhow::Error {
-    if e.is::<BadInput>() || e.is::<Interrupted>() {
+    if e.is::<BadInput>() || e.is::<Interrupted>() || e.is::<OutOfTime>() {
         e
     } else {
         e.context("tuning failed")
@@ -137,6 +141,7 @@ fn prepare(job: &Job) -> Result<(Option<crate::fsutil::DirLock>, RunOptions)> {
         checkpoint,
         resume: job.resume,
         stop: job.stop.clone(),
+        deadline: job.max_time.map(tune::Deadline::after),
     };
     Ok((_lock, opts))
 }

@@ -2,7 +2,7 @@
 //! iterations done, an evaluation budget spent, a target reached, the best
 //! value no longer improving or a signal noted (it says which: [`Stop`]) —
 //! from a fresh or a resumed state, telling every observer after each
-//! iteration (or every k-th) and at the end. A signal stops a run between
+//! iteration (or every k-th) and at the end. A signal or a deadline stops a run between
 //! iterations, after the observers (a checkpointer among them) have seen the
 //! last one: never half-way through a state.
 
@@ -12,6 +12,7 @@ use super::solver::{Solver, Stop};
 use super::state::SolverState;
 use anyhow::Result;
 use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::Instant;
 
 pub struct Executor<'a, S: Solver> {
     solver: &'a S,
@@ -23,6 +24,7 @@ pub struct Executor<'a, S: Solver> {
     /// (tolerance, window): see [`Executor::tolerance`].
     tolerance: Option<(f64, usize)>,
     signal: Option<&'a AtomicUsize>,
+    deadline: Option<Instant>,
 }
 
 impl<'a, S: Solver> Executor<'a, S> {
@@ -35,6 +37,7 @@ impl<'a, S: Solver> Executor<'a, S> {
             target: None,
             tolerance: None,
             signal: None,
+            deadline: None,
         }
     }
 
@@ -73,6 +76,13 @@ impl<'a, S: Solver> Executor<'a, S> {
     /// handler stores the signal's number there): [`Stop::Signal`].
     pub fn stop_on(mut self, flag: &'a AtomicUsize) -> Self {
         self.signal = Some(flag);
+        self
+    }
+
+    /// Stops after the first iteration that ends at or past `at`:
+    /// [`Stop::Deadline`] (a time budget; never half-way through a batch).
+    pub fn deadline(mut self, at: Instant) -> Self {
+        self.deadline = Some(at);
         self
     }
 
@@ -132,6 +142,9 @@ impl<'a, S: Solver> Executor<'a, S> {
             match self.signal.map(|f| f.load(Ordering::SeqCst)) {
                 Some(sig) if sig != 0 => break Stop::Signal(sig as i32),
                 _ => {}
+            }
+            if self.deadline.is_some_and(|d| Instant::now() >= d) && !self.solver.done(&state) {
+                break Stop::Deadline;
             }
         };
         for (o, _) in self.observers.iter_mut() {

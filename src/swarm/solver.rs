@@ -44,6 +44,9 @@ pub enum Stop {
     /// A signal (its number: SIGINT 2, SIGTERM 15) asked the run to stop;
     /// it stopped after the iteration in flight, every observer told.
     Signal(i32),
+    /// The time budget ran out; it stopped after the iteration in flight,
+    /// every observer told.
+    Deadline,
 }
 
 impl std::fmt::Display for Stop {
@@ -56,6 +59,7 @@ impl std::fmt::Display for Stop {
             Stop::Signal(2) => "SIGINT asked it to stop",
             Stop::Signal(15) => "SIGTERM asked it to stop",
             Stop::Signal(_) => "a signal asked it to stop",
+            Stop::Deadline => "its time budget ran out",
         })
     }
 }

@@ -44,7 +44,7 @@ pub mod swarms;
 pub mod validate;
 pub mod verify;
 
-pub use search::{fingerprint, RunOptions, Tuned};
+pub use search::{fingerprint, show_duration, Deadline, RunOptions, Tuned};
 pub use summary::gains_by_family;
 pub use swarm_spec::{Scenarios, SwarmSpec};
 pub use swarms::SwarmRun;

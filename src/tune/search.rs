@@ -6,7 +6,7 @@
 use super::problem::TuneProblem;
 use super::swarm_spec::SwarmSpec;
 use crate::config::{Config, OptimizerKind};
-use crate::error::{bad, bad_input, Interrupted};
+use crate::error::{bad, bad_input, Interrupted, OutOfTime};
 use crate::swarm::checkpoint::{self, CheckpointId, Checkpointer};
 use crate::swarm::cmaes::Cmaes;
 use crate::swarm::executor::Executor;
@@ -18,6 +18,7 @@ use anyhow::Result;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicUsize;
 use std::sync::Arc;
+use std::time::{Duration, Instant};
 
 /// How a tuning run is carried out (not what it computes).
 #[derive(Debug, Default)]
@@ -28,6 +29,43 @@ pub struct RunOptions {
     /// Set to a signal number (by a SIGINT/SIGTERM handler): the swarm stops
     /// after the iteration in flight, once its checkpoint is on disk.
     pub stop: Option<Arc<AtomicUsize>>,
+    /// A time budget (`--max-time`): a swarm stops after the first
+    /// iteration that ends past it, its checkpoint written ([`OutOfTime`],
+    /// exit status 3). A swarm started past it flies one iteration first,
+    /// so that every stop leaves a checkpoint to resume from.
+    pub deadline: Option<Deadline>,
+}
+
+/// When a run's time budget runs out.
+#[derive(Debug, Clone, Copy)]
+pub struct Deadline {
+    pub at: Instant,
+    pub budget: Duration,
+}
+
+impl Deadline {
+    /// `budget` from now.
+    pub fn after(budget: Duration) -> Deadline {
+        Deadline {
+            at: Instant::now() + budget,
+            budget,
+        }
+    }
+}
+
+/// "1h 2m 3s", "2m 30s", "45s", "1.5s".
+pub fn show_duration(d: Duration) -> String {
+    let s = d.as_secs_f64();
+    if s < 60.0 {
+        return format!("{}s", (s * 10.0).round() / 10.0);
+    }
+    let whole = s.round() as u64;
+    let (h, m, sec) = (whole / 3600, whole / 60 % 60, whole % 60);
+    match (h, m, sec) {
+        (0, m, 0) => format!("{m}m"),
+        (0, m, s) => format!("{m}m {s}s"),
+        (h, m, s) => format!("{h}h {m}m {s}s"),
+    }
 }
 
 fn signal_name(signal: i32) -> &'static str {
@@ -158,6 +196,9 @@ where
     if let Some(flag) = opts.stop.as_deref() {
         exec = exec.stop_on(flag);
     }
+    if let Some(d) = opts.deadline {
+        exec = exec.deadline(d.at);
+    }
     let (st, why) =
         exec.run_to_stop(resume)
             .map_err(|e| match e.downcast_ref::<Interrupted>() {
@@ -185,6 +226,16 @@ where
                 resume_hint(checkpoint)
             ),
         }
+        .into());
+    }
+    if why == Stop::Deadline {
+        return Err(OutOfTime(format!(
+            "the time budget of {} was spent: stopped after iteration {} of {}; {}",
+            show_duration(opts.deadline.map_or(Duration::ZERO, |d| d.budget)),
+            st.iteration(),
+            spec.label(),
+            resume_hint(checkpoint)
+        ))
         .into());
     }
     Ok(Tuned::of(&st))

@@ -382,6 +382,7 @@ pub fn run(
                 checkpoint: Some(ck.clone()),
                 resume: opts.resume,
                 stop: opts.stop.clone(),
+                deadline: opts.deadline,
             };
             let spec = SwarmSpec {
                 space: kind,
