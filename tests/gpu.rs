@@ -391,6 +391,7 @@ fn a_seeded_pso_run_is_identical_on_both_backends() {
         checkpoint: None,
         resume: false,
         stop: None,
+        deadline: None,
     };
     let a = tune::run(&cfg, &mut CpuBackend::new(2).unwrap(), &none, &mut []).unwrap();
     let b = tune::run(&cfg, &mut g, &none, &mut []).unwrap();

@@ -27,6 +27,7 @@ fn no_checkpoint() -> RunOptions {
         checkpoint: None,
         resume: false,
         stop: None,
+        deadline: None,
     }
 }
 
@@ -114,6 +115,7 @@ fn killed_during_iteration_3_then_resumed_gives_the_same_gains() {
         checkpoint: Some(ck.clone()),
         resume: false,
         stop: None,
+        deadline: None,
     };
     let err = tune::run(&cfg, &mut dying, &first, &mut []).err().unwrap();
     assert!(format!("{err:#}").contains("killed during iteration 3"));
@@ -121,6 +123,7 @@ fn killed_during_iteration_3_then_resumed_gives_the_same_gains() {
         checkpoint: Some(ck),
         resume: true,
         stop: None,
+        deadline: None,
     };
     let resumed = tune::run(&cfg, &mut CpuBackend::new(1).unwrap(), &again, &mut []).unwrap();
     assert_eq!(
