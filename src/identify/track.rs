@@ -148,17 +148,16 @@ pub fn prepare(log: &FlightLog, cfg: &IdentifyConfig) -> Result<Track> {
     check_stream(&log.attitude, cfg.min_state_rate)?;
     check_stream(&log.position, cfg.min_state_rate)?;
     check_stream(&log.velocity, cfg.min_state_rate)?;
-    let dt = log.motors.median_interval();
-    let common = [
+    // Every stream's time stamps: the grid spans where they all overlap.
+    let stamps = [
         &log.motors.t,
         &log.gyro.t,
         &log.attitude.t,
         &log.position.t,
         &log.velocity.t,
-    ]
-    .iter()
-    .map(|t| t[0])
-    .fold(f64::MIN, f64::max);
+    ];
+    let dt = log.motors.median_interval();
+    let common = stamps.iter().map(|t| t[0]).fold(f64::MIN, f64::max);
     // The grid starts on a motor command's time stamp, so that a log
     // without jitter has a command exactly at every grid point.
     let start = log
@@ -168,16 +167,10 @@ pub fn prepare(log: &FlightLog, cfg: &IdentifyConfig) -> Result<Track> {
         .copied()
         .find(|t| *t >= common)
         .unwrap_or(common);
-    let end = [
-        &log.motors.t,
-        &log.gyro.t,
-        &log.attitude.t,
-        &log.position.t,
-        &log.velocity.t,
-    ]
-    .iter()
-    .map(|t| *t.last().unwrap())
-    .fold(f64::MAX, f64::min);
+    let end = stamps
+        .iter()
+        .map(|t| *t.last().unwrap())
+        .fold(f64::MAX, f64::min);
     if end <= start {
         bail!("the log's streams do not overlap in time");
     }

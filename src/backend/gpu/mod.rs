@@ -23,7 +23,7 @@ pub use adapter::{adapters, AdapterSummary};
 use adapter::{choose, summary};
 use buffers::{Buffers, STATE};
 use dispatch::{check_complete, slots_to_pairs};
-use pipelines::{build_pipeline, storage_entry};
+use pipelines::{build_pipeline, storage_entry, uniform_entry};
 
 /// The shader source, embedded.
 pub const FLIGHT_WGSL: &str = concat!(
@@ -242,16 +242,7 @@ impl GpuBackend {
                 storage_entry(4, false),
                 storage_entry(5, true),
                 storage_entry(6, true),
-                wgpu::BindGroupLayoutEntry {
-                    binding: 3,
-                    visibility: wgpu::ShaderStages::COMPUTE,
-                    ty: wgpu::BindingType::Buffer {
-                        ty: wgpu::BufferBindingType::Uniform,
-                        has_dynamic_offset: false,
-                        min_binding_size: None,
-                    },
-                    count: None,
-                },
+                uniform_entry(3),
             ],
         });
         let pl = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {

@@ -6,7 +6,7 @@
 //! takes the WGSL path (exactness from `o()`, as `--shader wgsl`).
 
 use super::adapter::{choose, summary};
-use super::pipelines::storage_entry;
+use super::pipelines::{storage_entry, uniform_entry};
 use super::{AdapterSummary, Dispatch, GpuOptions, WORKGROUP};
 use crate::backend::replay::{ReplayBatch, Replayer};
 use crate::kernel::params::FlightParams;
@@ -47,16 +47,7 @@ impl GpuReplayer {
         let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("replay"),
             entries: &[
-                wgpu::BindGroupLayoutEntry {
-                    binding: 3,
-                    visibility: wgpu::ShaderStages::COMPUTE,
-                    ty: wgpu::BindingType::Buffer {
-                        ty: wgpu::BufferBindingType::Uniform,
-                        has_dynamic_offset: false,
-                        min_binding_size: None,
-                    },
-                    count: None,
-                },
+                uniform_entry(3),
                 storage_entry(10, true),
                 storage_entry(11, true),
                 storage_entry(12, true),

@@ -16,7 +16,7 @@
 //! Frames: body FRD → FLU is (p, −q, −r); earth NED → quadtune's (x north,
 //! y west, z up) is (x, −y, −z); a quaternion (w, x, y, z) → (w, x, −y, −z).
 
-use super::ulog::Ulog;
+use super::ulog::{Topic, Ulog};
 use super::{FlightLog, Stream};
 use crate::config::airframe::MotorCommand;
 use crate::config::AirframeConfig;
@@ -28,6 +28,19 @@ pub const MAX_LOG_BYTES: u64 = 1 << 31;
 
 fn seconds(t: &[u64]) -> Vec<f64> {
     t.iter().map(|u| *u as f64 * 1e-6).collect()
+}
+
+/// The four motor columns of `tp`, each value mapped by `f(motor, value)`.
+fn motor_stream(source: &str, tp: &Topic, f: impl Fn(usize, f64) -> f64) -> Stream<4> {
+    Stream {
+        source: source.into(),
+        t: seconds(&tp.timestamp),
+        v: tp
+            .values
+            .iter()
+            .map(|v| std::array::from_fn(|i| f(i, v[i])))
+            .collect(),
+    }
 }
 
 /// The relative thrust t → the motor output u with (1 − f)·u + f·u² = t
@@ -67,22 +80,13 @@ pub fn from_ulog(log: &Ulog, origin: &str) -> Result<FlightLog> {
         out.notes.push(format!(
             "motor commands: actuator_motors through THR_MDL_FAC = {fac}"
         ));
-        let mut s = Stream::named("actuator_motors");
-        s.t = seconds(&tp.timestamp);
-        s.v = tp
-            .values
-            .iter()
-            .map(|v| {
-                std::array::from_fn(|i| {
-                    if v[i].is_nan() {
-                        f64::NAN
-                    } else {
-                        thrust_curve_inverse(v[i], fac)
-                    }
-                })
-            })
-            .collect();
-        s
+        motor_stream("actuator_motors", &tp, |_, u| {
+            if u.is_nan() {
+                f64::NAN
+            } else {
+                thrust_curve_inverse(u, fac)
+            }
+        })
     } else if log.has("actuator_outputs", 0) {
         let tp = log.topic(
             "actuator_outputs",
@@ -110,18 +114,9 @@ pub fn from_ulog(log: &Ulog, origin: &str) -> Result<FlightLog> {
         let ranges = [range(0)?, range(1)?, range(2)?, range(3)?];
         out.notes
             .push("motor commands: actuator_outputs through PWM_MAIN_MIN/MAX".into());
-        let mut s = Stream::named("actuator_outputs");
-        s.t = seconds(&tp.timestamp);
-        s.v = tp
-            .values
-            .iter()
-            .map(|v| {
-                std::array::from_fn(|i| {
-                    ((v[i] - ranges[i].0) / (ranges[i].1 - ranges[i].0)).clamp(0.0, 1.0)
-                })
-            })
-            .collect();
-        s
+        motor_stream("actuator_outputs", &tp, |i, pwm| {
+            ((pwm - ranges[i].0) / (ranges[i].1 - ranges[i].0)).clamp(0.0, 1.0)
+        })
     } else {
         bail!(
             "the log has no motor commands: neither actuator_motors nor actuator_outputs is logged"
