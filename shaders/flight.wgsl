@@ -31,6 +31,11 @@
 // placeholder): the flight stops, PRUNED, once its running weighted ITAE
 // reaches it (the twin of `prune_check` in src/kernel/flight.rs).
 @group(0) @binding(6) var<storage, read> thresholds: array<f32>;
+// The slots of this chunk still flying, in slot order (index: local): the
+// host compacts them between dispatches, so an invocation whose flight
+// stopped (pruned, diverged, done) is given back instead of idling in its
+// SIMD group. A flight's bits do not depend on the invocation that flies it.
+@group(0) @binding(7) var<storage, read> live: array<u32>;
 
 // Realism terms compiled in (pipeline-overridable; the host sets them from
 // the batch's scenarios, so the paper's plant runs without their code). The
@@ -1915,10 +1920,11 @@ fn accumulate(fp: ptr<function, FlightParams>, st: ptr<function, FlightState>, t
 
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
-    let local = gid.x + gid.y * nwg.x * WORKGROUP_SIZE;
-    if (local >= dispatch.slots) {
+    let invocation = gid.x + gid.y * nwg.x * WORKGROUP_SIZE;
+    if (invocation >= dispatch.count) {
         return;
     }
+    let local = live[invocation];
     let slot = dispatch.first_slot + local;
     var fp = params[slot / dispatch.particles];
     let particle = slot % dispatch.particles;

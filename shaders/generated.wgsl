@@ -118,7 +118,7 @@ struct FlightState {
 // The per-dispatch uniform (src/backend/gpu.rs).
 struct Dispatch {
     first_slot: u32,
-    slots: u32,
+    count: u32,
     particles: u32,
     steps: u32,
 }
@@ -236,8 +236,9 @@ const FLT_EPSILON: f32 = 1.1920929e-7f;
 const MINIMUM_YAW_MARGIN: f32 = 0.15f;
 const FRAC_PI_2: f32 = 1.5707964f;
 const PI: f32 = 3.1415927f;
-// Invocations per workgroup; gains per particle (Ge, Gd, Gu × 4 families).
-const WORKGROUP_SIZE: u32 = 64u;
+// Invocations per workgroup (a pipeline override: the host picks it per
+// adapter); gains per particle (Ge, Gd, Gu × 4 families).
+override WORKGROUP_SIZE: u32 = 64u;
 const GAINS_STRIDE: u32 = 12u;
 // fmath (src/kernel/fmath.rs) and noise (src/kernel/noise.rs) constants.
 const LOG2E: f32 = 1.442695f;

@@ -28,7 +28,7 @@ fn sample_cmd(i: u32, frac: f32) -> vec4<f32> {
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn replay(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let pair = dispatch.first_slot + gid.x + gid.y * nwg.x * WORKGROUP_SIZE;
-    if (pair >= dispatch.first_slot + dispatch.slots) {
+    if (pair >= dispatch.first_slot + dispatch.count) {
         return;
     }
     let hi = pair / dispatch.particles;

@@ -47,7 +47,7 @@ fn the_generated_prelude_is_the_rust_declarations() {
         "struct Dispatch {",
         "fn family(c: u32) -> u32",
         "fn channel_sign(c: u32) -> f32",
-        "const WORKGROUP_SIZE: u32 = 64u;",
+        "override WORKGROUP_SIZE: u32 = 64u;",
         "const GAINS_STRIDE: u32 = 12u;",
     ] {
         assert!(committed.contains(decl), "{decl} not generated");
@@ -127,7 +127,7 @@ fn shader_structs_match_the_rust_structs() {
     let ctl = rust_layout!(quadtune::kernel::controller::ParticleController; pid, anfis, firmware);
     assert_eq!(wgsl_layout(&m, "ParticleController"), ctl);
     let dispatch =
-        rust_layout!(quadtune::backend::gpu::Dispatch; first_slot, slots, particles, steps);
+        rust_layout!(quadtune::backend::gpu::Dispatch; first_slot, count, particles, steps);
     assert_eq!(wgsl_layout(&m, "Dispatch"), dispatch);
 }
 
@@ -361,6 +361,7 @@ fn a_two_dimensional_grid_flies_every_pair_once() {
     // whose last invocations must stay idle.
     let Some(mut g) = gpu(GpuOptions {
         max_workgroups_per_dimension: Some(3),
+        workgroup: Some(64),
         ..Default::default()
     }) else {
         return;
@@ -392,6 +393,7 @@ fn a_seeded_pso_run_is_identical_on_both_backends() {
         resume: false,
         stop: None,
         deadline: None,
+        flown: None,
     };
     let a = tune::run(&cfg, &mut CpuBackend::new(2).unwrap(), &none, &mut []).unwrap();
     let b = tune::run(&cfg, &mut g, &none, &mut []).unwrap();

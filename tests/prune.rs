@@ -235,6 +235,21 @@ fn the_kernel_prunes_each_flight_at_its_own_threshold_on_every_path() {
             r, from_states,
             "the GPU's compact read-back carries the same outcome"
         );
+        // Short dispatches and small pair chunks: the flights still flying
+        // are compacted a dozen times per chunk, each stopped one leaving
+        // the list at a different dispatch.
+        let mut short =
+            quadtune::backend::gpu::GpuBackend::new(&quadtune::backend::gpu::GpuOptions {
+                fallback: true,
+                chunk_steps: 250,
+                max_pairs_per_dispatch: Some(7),
+                ..Default::default()
+            })
+            .unwrap();
+        outs.push((
+            "gpu, compacted every 250 steps".into(),
+            short.run(&batch).unwrap(),
+        ));
     }
     let reference = &outs[0].1;
     for (name, o) in &outs[1..] {

@@ -57,6 +57,8 @@ pub struct CpuBackend {
     pool: rayon::ThreadPool,
     width: Width,
     stop: Option<Arc<AtomicUsize>>,
+    /// Steps a pruning batch's lane groups fly between repackings.
+    repack_steps: u32,
 }
 
 impl CpuBackend {
@@ -75,7 +77,16 @@ impl CpuBackend {
             pool,
             width,
             stop: None,
+            repack_steps: REPACK_STEPS,
         })
+    }
+
+    /// Repack a pruning batch's flights every `steps` steps (at least 1;
+    /// `bench --tune --repack-steps` measures the period). The bits do not
+    /// depend on it.
+    pub fn with_repack_steps(mut self, steps: u32) -> CpuBackend {
+        self.repack_steps = steps.max(1);
+        self
     }
 
     pub fn threads(&self) -> usize {
@@ -144,12 +155,13 @@ fn fly_dispatch(
     fly_group::<F32x8>(p, gains, ctl, thr, states, steps)
 }
 
-/// Steps a pruning batch's lane groups fly before they are repacked.
-const REPACK_STEPS: u32 = 1000;
+/// Steps a pruning batch's lane groups fly before they are repacked, by
+/// default (docs/measurements.md, "Pruning that pays": the period measured).
+pub const REPACK_STEPS: u32 = 1000;
 
 impl CpuBackend {
     /// A batch with pruning thresholds: every scenario's flights in groups
-    /// of 8, flown [`REPACK_STEPS`] at a time; between chunks the flights
+    /// of 8, flown `repack_steps` ([`REPACK_STEPS`]) at a time; between chunks the flights
     /// still flying are packed into full groups again, so a flight that
     /// was pruned (or diverged) frees its lane instead of idling it until
     /// its group ends. A flight's bits do not depend on its group or on
@@ -161,6 +173,7 @@ impl CpuBackend {
             .map(|pair| init_state(&batch.scenarios[pair % ns]))
             .collect();
         let stop = self.stop.as_deref();
+        let period = self.repack_steps;
         loop {
             let mut groups: Vec<(usize, Vec<usize>)> = Vec::new();
             for sc in 0..ns {
@@ -189,7 +202,7 @@ impl CpuBackend {
                             .then(|| (0..w).map(|i| batch.controllers[at(i) / ns]).collect());
                         let mut st: Vec<FlightState> = (0..w).map(|i| now[at(i)]).collect();
                         let fp = &batch.scenarios[sc];
-                        fly_dispatch(fp, &gains, ctl.as_deref(), &thr, &mut st, REPACK_STEPS);
+                        fly_dispatch(fp, &gains, ctl.as_deref(), &thr, &mut st, period);
                         (pairs, st)
                     })
                     .collect()

@@ -214,8 +214,11 @@ pub fn prelude() -> String {
         s += &f("FRAC_PI_2", crate::kernel::fmath::FRAC_PI_2);
         s += &f("PI", crate::kernel::fmath::PI);
     }
-    s += "// Invocations per workgroup; gains per particle (Ge, Gd, Gu × 4 families).\n";
-    s += &u("WORKGROUP_SIZE", super::gpu::WORKGROUP as usize);
+    s += "// Invocations per workgroup (a pipeline override: the host picks it per\n// adapter); gains per particle (Ge, Gd, Gu × 4 families).\n";
+    s += &format!(
+        "override WORKGROUP_SIZE: u32 = {}u;\n",
+        super::gpu::WORKGROUP
+    );
     s += &u("GAINS_STRIDE", std::mem::size_of::<Gains>() / 4);
     s += "// fmath (src/kernel/fmath.rs) and noise (src/kernel/noise.rs) constants.\n";
     for (name, v) in [

@@ -43,6 +43,10 @@ pub struct BenchArgs {
     /// `[ensemble]` on (`--preset robust`), the robust swarm's.
     #[arg(long)]
     pub tune: bool,
+    /// With --tune: steps the CPU path flies between repackings of a
+    /// pruning batch's lane groups (the GPU path's period is --chunk-steps).
+    #[arg(long, value_name = "STEPS", default_value_t = crate::backend::cpu::REPACK_STEPS)]
+    pub repack_steps: u32,
     #[command(flatten)]
     pub gpu: super::options::GpuOpt,
 }
@@ -105,7 +109,18 @@ pub fn run(a: BenchArgs) -> Result<()> {
     let widths = [Width::Lanes8];
     if a.tune {
         let fam = fam.as_ref().expect("the paper cascade trains its ANFIS");
-        return tune_phase(&cfg, fam, &widths, &mut gpus, a.device, a.json);
+        if a.repack_steps == 0 {
+            return Err(bad("--repack-steps must be at least 1"));
+        }
+        return tune_phase(
+            &cfg,
+            fam,
+            &widths,
+            a.repack_steps,
+            &mut gpus,
+            a.device,
+            a.json,
+        );
     }
     let mut ones = widths
         .iter()
@@ -229,6 +244,7 @@ fn tune_phase(
     cfg: &crate::config::Config,
     fam: &Families,
     widths: &[Width],
+    repack_steps: u32,
     gpus: &mut [GpuBackend],
     device: Device,
     json: bool,
@@ -237,7 +253,9 @@ fn tune_phase(
     let mut backends: Vec<Box<dyn Backend>> = Vec::new();
     if device != Device::Gpu {
         for w in widths {
-            backends.push(Box::new(CpuBackend::with_width(0, *w)?));
+            backends.push(Box::new(
+                CpuBackend::with_width(0, *w)?.with_repack_steps(repack_steps),
+            ));
         }
     }
     // With `[ensemble]` on (e.g. `--preset robust`) the robust swarm's

@@ -132,9 +132,19 @@ pub struct GpuOpt {
     /// Use the software (fallback) adapter: llvmpipe / lavapipe.
     #[arg(long)]
     pub fallback_adapter: bool,
-    /// Steps per GPU dispatch.
+    /// Steps per GPU dispatch (the flights still flying are compacted
+    /// between dispatches).
     #[arg(long, default_value_t = 2000)]
     pub chunk_steps: u32,
+    /// Invocations per GPU workgroup (default: 8 on a software adapter,
+    /// 64 elsewhere); the bits do not depend on it.
+    #[arg(long, value_name = "N")]
+    pub workgroup: Option<u32>,
+    /// Do not compact the flights still flying between GPU dispatches
+    /// (stopped ones then idle in their SIMD group): to measure what
+    /// compaction gives. The bits do not depend on it.
+    #[arg(long)]
+    pub no_compact: bool,
     /// The GPU kernel: exact (bit-identical to the CPU; the default),
     /// declared (NoContraction alone, Vulkan passthrough only) or fast
     /// (the driver may fuse and reassociate). `bench` takes a list.
@@ -174,6 +184,8 @@ impl GpuOpt {
             chunk_steps: self.chunk_steps,
             max_pairs_per_dispatch: None,
             max_workgroups_per_dimension: None,
+            workgroup: self.workgroup,
+            compact: !self.no_compact,
         })
     }
 }

@@ -22,6 +22,8 @@ pub(super) struct Buffers {
     pub(super) results: wgpu::Buffer,
     /// One pruning threshold per slot of a chunk.
     pub(super) thresholds: wgpu::Buffer,
+    /// The chunk's slots still flying (the dispatch's invocations).
+    pub(super) live: wgpu::Buffer,
     pub(super) readback: wgpu::Buffer,
     pub(super) uniform: wgpu::Buffer,
     pub(super) bind_group: wgpu::BindGroup,
@@ -70,6 +72,7 @@ impl GpuBackend {
         );
         let results = buf("results", qc as u64 * RESULT, U::STORAGE | U::COPY_SRC);
         let thresholds = buf("thresholds", qc as u64 * 4, U::STORAGE | U::COPY_DST);
+        let live = buf("live", qc as u64 * 4, U::STORAGE | U::COPY_DST);
         let readback = buf("readback", qc as u64 * STATE, U::MAP_READ | U::COPY_DST);
         let uniform = buf("dispatch", 16, U::UNIFORM | U::COPY_DST);
         let bind_group = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
@@ -104,6 +107,10 @@ impl GpuBackend {
                     binding: 6,
                     resource: thresholds.as_entire_binding(),
                 },
+                wgpu::BindGroupEntry {
+                    binding: 7,
+                    resource: live.as_entire_binding(),
+                },
             ],
         });
         self.buffers = Some(Buffers {
@@ -113,6 +120,7 @@ impl GpuBackend {
             states,
             results,
             thresholds,
+            live,
             readback,
             uniform,
             bind_group,

@@ -1,11 +1,12 @@
 //! Flying a batch on the GPU: the batch's bindings written once, its pairs
-//! in chunks of one dispatch grid, each flown in `chunk_steps` dispatches
-//! and read back; then the results put back in the batch's pair order and
-//! checked complete.
+//! in chunks of one dispatch grid, each flown in dispatches of
+//! `chunk_steps` steps with the flights still flying compacted between
+//! them, and read back; then the results put back in the batch's pair
+//! order and checked complete.
 
 use super::buffers::{CONTROLLER, PARAMS, RESULT, STATE};
 use super::pipelines::{build_pipeline, terms};
-use super::{Dispatch, GpuBackend, WORKGROUP};
+use super::{Dispatch, GpuBackend};
 use crate::backend::Batch;
 use crate::kernel::flight::Status;
 use anyhow::{anyhow, bail, Result};
@@ -75,6 +76,13 @@ impl GpuBackend {
 
     /// Flies slots [first, first + n) and reads back their final states
     /// (`full`) or only their results, as raw bytes.
+    ///
+    /// One dispatch of `chunk_steps` steps at a time: after each, the
+    /// results are read back and the slots still flying are compacted into
+    /// the `live` list the next dispatch's invocations fly, so a flight
+    /// that stopped early (pruned, diverged) gives its invocation back
+    /// instead of idling in its SIMD group until the group's last flight
+    /// ends — the host-side twin of the CPU's repacking (docs/pruning.md).
     pub(super) fn run_chunk(
         &mut self,
         batch: &Batch,
@@ -93,25 +101,17 @@ impl GpuBackend {
                 t,
                 self.kernel,
                 self.shader_path,
+                self.workgroup,
             )?;
             if let Some(e) = pollster::block_on(scope.pop()) {
                 bail!("the flight shader does not build with realism terms {t:#b}: {e}");
             }
             self.pipelines[t] = Some(p);
         }
-        let pipeline = self.pipelines[t].as_ref().expect("built above");
         let b = self
             .buffers
             .as_ref()
             .expect("buffers are allocated before a chunk");
-        let d = Dispatch {
-            first_slot: first as u32,
-            slots: n as u32,
-            particles: batch.gains.len() as u32,
-            steps: self.chunk_steps,
-        };
-        self.queue
-            .write_buffer(&b.uniform, 0, bytemuck::bytes_of(&d));
         if !batch.thresholds.is_empty() {
             // Slot s = scenario × particles + particle is pair
             // particle × scenarios + scenario.
@@ -122,20 +122,90 @@ impl GpuBackend {
             self.queue
                 .write_buffer(&b.thresholds, 0, bytemuck::cast_slice(&thr));
         }
-        let groups = (n as u32).div_ceil(WORKGROUP);
+        let dispatches = n_steps.div_ceil(self.chunk_steps).max(1);
+        // Zeroed states (step 0) are initialised by the shader itself, so no
+        // initial state crosses the bus.
+        let mut enc = self
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("clear"),
+            });
+        enc.clear_buffer(&b.states, 0, Some(n as u64 * STATE));
+        self.queue.submit([enc.finish()]);
+        let mut live: Vec<u32> = (0..n as u32).collect();
+        let mut written = 0; // how many of `live` the buffer holds as they are now
+        for d in 0..dispatches {
+            if d > 0 {
+                if let Some(f) = self.stop.as_deref() {
+                    if f.load(std::sync::atomic::Ordering::SeqCst) != 0 {
+                        return Err(crate::backend::stopped(f));
+                    }
+                }
+            }
+            if written != live.len() {
+                self.queue
+                    .write_buffer(&b.live, 0, bytemuck::cast_slice(&live));
+                written = live.len();
+            }
+            // After the last dispatch nothing is left to compact.
+            let read = (d + 1 < dispatches).then_some(n);
+            let results = self.dispatch_once(t, first, live.len(), batch.gains.len(), read)?;
+            if read.is_none() {
+                break;
+            }
+            // The slots still flying, in slot order (the read-back results
+            // are one `FlightResult` per slot of the chunk).
+            let res: &[crate::backend::FlightResult] = bytemuck::cast_slice(&results);
+            if !live.iter().any(|&l| res[l as usize].status == Status::Flying) {
+                break;
+            }
+            if self.compact {
+                live.retain(|&l| res[l as usize].status == Status::Flying);
+            }
+        }
+        let bytes = n as u64 * if full { STATE } else { RESULT };
+        let src = if full { &b.states } else { &b.results };
+        let mut enc = self
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("readback"),
+            });
+        enc.copy_buffer_to_buffer(src, 0, &b.readback, 0, bytes);
+        self.queue.submit([enc.finish()]);
+        read_back(&self.device, &b.readback, bytes)
+    }
+
+    /// One dispatch of `chunk_steps` steps over the first `count` entries
+    /// of the `live` list; with `read` = Some(n), returns the chunk's first
+    /// n results read back (one `FlightResult` per slot), else nothing.
+    fn dispatch_once(
+        &self,
+        t: usize,
+        first: usize,
+        count: usize,
+        particles: usize,
+        read: Option<usize>,
+    ) -> Result<Vec<u8>> {
+        let pipeline = self.pipelines[t].as_ref().expect("built by run_chunk");
+        let b = self.buffers.as_ref().expect("allocated");
+        let d = Dispatch {
+            first_slot: first as u32,
+            count: count as u32,
+            particles: particles as u32,
+            steps: self.chunk_steps,
+        };
+        self.queue
+            .write_buffer(&b.uniform, 0, bytemuck::bytes_of(&d));
+        let groups = (count as u32).div_ceil(self.workgroup);
         let gx = groups.min(self.max_groups);
         let gy = groups.div_ceil(gx);
-        let dispatches = n_steps.div_ceil(self.chunk_steps).max(1);
         let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
         let mut enc = self
             .device
             .create_command_encoder(&wgpu::CommandEncoderDescriptor {
                 label: Some("flight"),
             });
-        // Zeroed states (step 0) are initialised by the shader itself, so no
-        // initial state crosses the bus.
-        enc.clear_buffer(&b.states, 0, Some(n as u64 * STATE));
-        for _ in 0..dispatches {
+        {
             let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
                 label: Some("chunk"),
                 timestamp_writes: None,
@@ -144,12 +214,16 @@ impl GpuBackend {
             pass.set_bind_group(0, &b.bind_group, &[]);
             pass.dispatch_workgroups(gx, gy, 1);
         }
-        let bytes = n as u64 * if full { STATE } else { RESULT };
-        let src = if full { &b.states } else { &b.results };
-        enc.copy_buffer_to_buffer(src, 0, &b.readback, 0, bytes);
+        let bytes = read.unwrap_or(0) as u64 * RESULT;
+        if bytes > 0 {
+            enc.copy_buffer_to_buffer(&b.results, 0, &b.readback, 0, bytes);
+        }
         self.queue.submit([enc.finish()]);
         if let Some(e) = pollster::block_on(scope.pop()) {
             bail!("GPU dispatch failed: {e}");
+        }
+        if bytes == 0 {
+            return Ok(Vec::new());
         }
         read_back(&self.device, &b.readback, bytes)
     }

@@ -30,8 +30,15 @@ pub const FLIGHT_WGSL: &str = concat!(
     include_str!("../../../shaders/generated.wgsl"),
     include_str!("../../../shaders/flight.wgsl")
 );
-/// Invocations per workgroup (the shader's `WORKGROUP_SIZE`, generated from this).
+/// Invocations per workgroup by default (the shader's `WORKGROUP_SIZE`
+/// override, generated from this); the replay kernel's always.
 pub const WORKGROUP: u32 = 64;
+/// Invocations per workgroup on a software (CPU-type) adapter: one 8-wide
+/// SIMD batch of llvmpipe's 256-bit vectors. Its workgroups are shared out
+/// over CPU threads, so a small dispatch — a pruning round, the compacted
+/// tail of a chunk — of 64-invocation groups leaves threads idle
+/// (docs/measurements.md, "Pruning that pays").
+pub const SOFTWARE_WORKGROUP: u32 = 8;
 
 crate::kernel::wgsl::wgsl_struct! {
     /// Per-dispatch uniform, declared here for both sides (`wgsl_struct!`).
@@ -40,11 +47,13 @@ crate::kernel::wgsl::wgsl_struct! {
     /// particles + particle): neighbouring invocations, which share a SIMD
     /// group, fly one scenario, so its branches (payload, gust, realism) and its
     /// divergences are shared. The host puts the results back in the batch's
-    /// particle-major pair order.
+    /// particle-major pair order. `count` invocations fly: in the flight
+    /// kernel invocation i flies the chunk's slot `live[i]`, the slots still
+    /// flying in slot order; in the replay kernel the chunk's pairs.
     #[derive(Debug, Clone, Copy, Pod, Zeroable)]
     pub struct Dispatch {
         pub first_slot: u32,
-        pub slots: u32,
+        pub count: u32,
         pub particles: u32,
         pub steps: u32,
     }
@@ -129,6 +138,12 @@ pub struct GpuOptions {
     /// Caps the workgroups per grid dimension below the adapter's limit
     /// (tests use it to exercise the 2-D grid); `None` = the adapter's limit.
     pub max_workgroups_per_dimension: Option<u32>,
+    /// Invocations per workgroup; `None` = [`SOFTWARE_WORKGROUP`] on a
+    /// CPU-type adapter, [`WORKGROUP`] elsewhere. The bits do not depend on it.
+    pub workgroup: Option<u32>,
+    /// Compact the flights still flying between dispatches (default on;
+    /// off only to measure what compaction gives: `--no-compact`).
+    pub compact: bool,
 }
 
 impl Default for GpuOptions {
@@ -143,6 +158,8 @@ impl Default for GpuOptions {
             chunk_steps: 2000,
             max_pairs_per_dispatch: None,
             max_workgroups_per_dimension: None,
+            workgroup: None,
+            compact: true,
         }
     }
 }
@@ -164,6 +181,9 @@ pub struct GpuBackend {
     /// Most pairs one binding of the state buffer holds.
     max_pairs: usize,
     max_groups: u32,
+    /// Invocations per workgroup.
+    workgroup: u32,
+    compact: bool,
     /// Largest storage binding, bytes.
     max_binding: u64,
     stop: Option<std::sync::Arc<std::sync::atomic::AtomicUsize>>,
@@ -227,6 +247,21 @@ impl GpuBackend {
         } else {
             wgpu::Features::empty()
         };
+        let software = adapter.get_info().device_type == wgpu::DeviceType::Cpu;
+        let workgroup = opts.workgroup.unwrap_or(if software {
+            SOFTWARE_WORKGROUP
+        } else {
+            WORKGROUP
+        });
+        let most = limits
+            .max_compute_invocations_per_workgroup
+            .min(limits.max_compute_workgroup_size_x);
+        if workgroup == 0 || workgroup > most {
+            return Err(crate::error::bad(format!(
+                "--workgroup {workgroup}: {} runs 1 to {most} invocations per workgroup",
+                info.name
+            )));
+        }
         let (device, queue) = open_device(&adapter, &info, features)?;
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
@@ -242,6 +277,7 @@ impl GpuBackend {
                 storage_entry(4, false),
                 storage_entry(5, true),
                 storage_entry(6, true),
+                storage_entry(7, true),
                 uniform_entry(3),
             ],
         });
@@ -250,7 +286,15 @@ impl GpuBackend {
             bind_group_layouts: &[Some(&layout)],
             immediate_size: 0,
         });
-        let pipeline = build_pipeline(&device, &module, &pl, 0, opts.kernel, shader_path)?;
+        let pipeline = build_pipeline(
+            &device,
+            &module,
+            &pl,
+            0,
+            opts.kernel,
+            shader_path,
+            workgroup,
+        )?;
         if let Some(e) = pollster::block_on(scope.pop()) {
             bail!("the flight shader does not build on {}: {e}", info.name);
         }
@@ -270,6 +314,8 @@ impl GpuBackend {
             buffers: None,
             chunk_steps: opts.chunk_steps,
             max_pairs,
+            workgroup,
+            compact: opts.compact,
             max_binding: binding,
             stop: None,
             kernel: opts.kernel,
@@ -285,6 +331,11 @@ impl GpuBackend {
     /// How exactness is obtained here.
     pub fn shader_path(&self) -> ShaderPath {
         self.shader_path
+    }
+
+    /// Invocations per workgroup.
+    pub fn workgroup(&self) -> u32 {
+        self.workgroup
     }
 
     /// "SPIR-V passthrough, NoContraction, o()" and the like.
@@ -305,7 +356,7 @@ impl GpuBackend {
     /// Most pairs flown per dispatch (one state binding, one 2-D grid).
     pub fn pairs_per_dispatch(&self) -> usize {
         self.max_pairs
-            .min(self.max_groups as usize * self.max_groups as usize * WORKGROUP as usize)
+            .min(self.max_groups as usize * self.max_groups as usize * self.workgroup as usize)
     }
 }
 

@@ -2,7 +2,7 @@
 //! (realism terms, per-particle controllers, pruning), and the bind-group
 //! layout entries.
 
-use super::{Kernel, ShaderPath, FLIGHT_WGSL, WORKGROUP};
+use super::{Kernel, ShaderPath, FLIGHT_WGSL};
 use crate::backend::Batch;
 use anyhow::Result;
 use std::borrow::Cow;
@@ -56,9 +56,10 @@ pub(super) fn terms(batch: &Batch) -> usize {
     })
 }
 
-/// The flight pipeline with the shader's overrides set from `terms` and the
-/// kernel variant; on the SPIR-V path a module of its own (the passthrough
-/// has no specialisation), its float results declared NoContraction.
+/// The flight pipeline with the shader's overrides set from `terms`, the
+/// kernel variant and the workgroup size; on the SPIR-V path a module of
+/// its own (the passthrough has no specialisation), its float results
+/// declared NoContraction.
 pub(super) fn build_pipeline(
     device: &wgpu::Device,
     module: &wgpu::ShaderModule,
@@ -66,6 +67,7 @@ pub(super) fn build_pipeline(
     terms: usize,
     kernel: Kernel,
     path: ShaderPath,
+    workgroup: u32,
 ) -> Result<wgpu::ComputePipeline> {
     let on = |bit: usize| if terms & bit != 0 { 1.0 } else { 0.0 };
     let constants = [
@@ -78,6 +80,7 @@ pub(super) fn build_pipeline(
         ("CRAZYFLIE", on(CRAZYFLIE)),
         ("PX4", on(PX4)),
         ("OPAQUE", if kernel == Kernel::Exact { 1.0 } else { 0.0 }),
+        ("WORKGROUP_SIZE", workgroup as f64),
     ];
     let own;
     let (module, constants): (&wgpu::ShaderModule, &[(&str, f64)]) = match path {
@@ -90,7 +93,7 @@ pub(super) fn build_pipeline(
             )?;
             let entry = [wgpu::PassthroughShaderEntryPoint {
                 name: Cow::Borrowed("main"),
-                workgroup_size: (WORKGROUP, 1, 1),
+                workgroup_size: (workgroup, 1, 1),
             }];
             // SAFETY: the words are naga's own SPIR-V output for a module it
             // validated, plus NoContraction decorations (a valid SPIR-V

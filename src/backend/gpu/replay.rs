@@ -138,7 +138,7 @@ impl Replayer for GpuReplayer {
         let (_, _, windows, samples) = self.log.as_ref().expect("uploaded above");
         let dispatch = Dispatch {
             first_slot: 0,
-            slots: pairs as u32,
+            count: pairs as u32,
             particles: b.windows.len() as u32,
             steps: 1,
         };
