@@ -12,6 +12,10 @@
   ``quadtune.tune`` (the CLI's pipeline) whose every backend batch (each
   PSO iteration, each CMA-ES generation, the validation flights) is split
   by particle over actors: the CLI's results.json byte for byte.
+- Scheduling: both wait at most ``start_timeout`` seconds (default
+  ``START_TIMEOUT``, 120) for their actors, then raise ``ActorsUnavailable``
+  (a ``TimeoutError``) naming what each actor asks for and what the cluster
+  has free — an actor Ray cannot place would otherwise wait forever.
 - Faults: actors restart (``max_restarts``) and a share whose actor died is
   flown again (``max_task_retries``); flights are deterministic, so the
   call returns the identical result.
@@ -34,7 +38,7 @@ import ray
 
 from . import ConfigError, Problem, _quadtune
 
-__all__ = ["RayProblem", "tune", "gpu_adapter_index", "cuda_visible_bus_ids", "normalize_bus_id"]
+__all__ = ["RayProblem", "tune", "ActorsUnavailable", "START_TIMEOUT", "gpu_adapter_index", "cuda_visible_bus_ids", "normalize_bus_id"]
 
 RESTARTS = 4
 
@@ -167,13 +171,57 @@ class _BackendWorker:
         return self.b.fly(scenarios, gains, controllers, full)
 
 
-def _start(actor_cls, n_workers: int, worker_resources: Optional[dict], *args) -> tuple:
+#: How long, by default, RayProblem and tune wait for their actors to start.
+START_TIMEOUT = 120.0
+
+
+class ActorsUnavailable(TimeoutError):
+    """Ray could not start the actors asked for within ``start_timeout``: the
+    message names what each asks for and what the cluster has free."""
+
+
+def _resources(d: dict, keys=None) -> str:
+    """"CPU 2, GPU 1": Ray's resources without its per-node and memory
+    entries; with `keys`, those (Ray leaves out what is all taken: 0)."""
+    if keys is None:
+        keys = sorted(k for k in d if not k.startswith("node:") and k not in ("memory", "object_store_memory"))
+    return ", ".join(f"{k} {d.get(k, 0):g}" for k in keys) or "nothing"
+
+
+def _asked_dict(opts: dict) -> dict:
+    asked = {"CPU": opts.get("num_cpus", 1)}
+    if opts.get("num_gpus"):
+        asked["GPU"] = opts["num_gpus"]
+    asked.update(opts.get("resources") or {})
+    return asked
+
+
+def _asked(opts: dict) -> str:
+    return _resources(_asked_dict(opts))
+
+
+def _start(actor_cls, n_workers: int, worker_resources: Optional[dict], start_timeout: float, *args) -> tuple:
     if n_workers < 1:
         raise ValueError(f"n_workers must be at least 1, not {n_workers}")
+    if not (start_timeout > 0):
+        raise ValueError(f"start_timeout must be a positive number of seconds, not {start_timeout}")
     opts = dict(worker_resources or {})
     opts.setdefault("num_cpus", 1)
     workers = [actor_cls.options(**opts).remote(*args) for _ in range(n_workers)]
-    infos = ray.get([w.info.remote() for w in workers])
+    refs = [w.info.remote() for w in workers]
+    # An actor Ray cannot place waits forever: wait a bounded time, then
+    # say what was asked for and what is free.
+    ready, pending = ray.wait(refs, num_returns=len(refs), timeout=start_timeout)
+    if pending:
+        free, total = ray.available_resources(), ray.cluster_resources()
+        for w in workers:
+            ray.kill(w)
+        shown = sorted(set(_asked_dict(opts)) | {k for k in total if k in ("CPU", "GPU")})
+        raise ActorsUnavailable(
+            f"{len(pending)} of {n_workers} Ray actors did not start within {start_timeout:g} s: "
+            f"each asks for {_asked(opts)}; the cluster has {_resources(free, shown)} free "
+            f"of {_resources(total, shown)} (fewer n_workers, smaller worker_resources, or a larger cluster)")
+    infos = ray.get(refs)
     for info in infos:
         if info["error"] is not None:
             for w in workers:
@@ -203,16 +251,23 @@ class RayProblem:
     adapter, ensemble, holdout, scenarios, aggregate, fis_dir); ``device``
     and ``threads`` apply on the workers. ``worker_resources`` are the
     actors' Ray options (``{"num_gpus": 1}``, ``{"num_cpus": 4}``; default
-    one CPU each). Call ``ray.init(...)`` first.
+    one CPU each). Actors not started within ``start_timeout`` seconds raise
+    ``ActorsUnavailable`` naming what they ask for and what is free. Call
+    ``ray.init(...)`` first.
     """
 
-    def __init__(self, n_workers: int, *, worker_resources: Optional[dict] = None, **problem_kwargs: Any):
+    def __init__(self, n_workers: int, *, worker_resources: Optional[dict] = None,
+                 start_timeout: float = START_TIMEOUT, **problem_kwargs: Any):
         device = problem_kwargs.pop("device", "auto")
         threads = problem_kwargs.pop("threads", None)
         # Trained and checked once, here: a bad config raises on the driver.
         self._local = Problem(device="cpu", threads=1, **problem_kwargs)
-        self._workers, infos = _start(_ProblemWorker, n_workers, worker_resources,
-                                      self._local._spec(), device, threads)
+        try:
+            self._workers, infos = _start(_ProblemWorker, n_workers, worker_resources, start_timeout,
+                                          self._local._spec(), device, threads)
+        except BaseException:
+            self._local.close()
+            raise
         self.worker_devices = [i["device"] for i in infos]
         self.worker_pids = [i["pid"] for i in infos]
 
@@ -292,10 +347,13 @@ class _FanOut:
 
 
 def tune(config=None, out=None, *, n_workers: int, worker_resources: Optional[dict] = None,
-         device: str = "auto", threads: Optional[int] = None, **overrides: Any) -> dict:
+         device: str = "auto", threads: Optional[int] = None, start_timeout: float = START_TIMEOUT,
+         **overrides: Any) -> dict:
     """``quadtune.tune`` with every backend batch split by particle over
-    ``n_workers`` actors; returns (and with ``out`` writes) the CLI's results."""
-    workers, infos = _start(_BackendWorker, n_workers, worker_resources, device, threads)
+    ``n_workers`` actors; returns (and with ``out`` writes) the CLI's results.
+    Actors not started within ``start_timeout`` seconds raise
+    ``ActorsUnavailable``."""
+    workers, infos = _start(_BackendWorker, n_workers, worker_resources, start_timeout, device, threads)
     try:
         name = f"ray ({n_workers} workers: {', '.join(sorted({i['device'] for i in infos}))})"
         return _quadtune.tune(config, out, _fan_out=_FanOut(workers), _backend_name=name, **overrides)

@@ -5,6 +5,7 @@
 use crate::config;
 use crate::conversions::Wrap;
 use crate::errors::{guard, Failure};
+use crate::interrupt;
 use numpy::{IntoPyArray, PyArray1};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -13,6 +14,8 @@ use quadtune::engine::{
     self as engine, Cascade, Controller, OptimizerKind, SpaceKind, TuneOverrides,
 };
 use std::path::PathBuf;
+use std::sync::atomic::AtomicUsize;
+use std::sync::Arc;
 
 /// The embedded defaults, commented: every key with its unit and source.
 #[pyfunction]
@@ -65,7 +68,9 @@ pub fn simulate<'py>(
         }
         _ => None,
     };
-    let sim = py.detach(|| {
+    // Ctrl-C answers at once: one flight has nothing to stop or leave
+    // half-written, so its thread is let finish on its own.
+    let sim = interrupt::wait_detached(py, move || {
         guard(|| {
             let given = (tune_dir.is_none() || named)
                 .then(|| config::load(&source, &chosen))
@@ -185,7 +190,11 @@ pub fn tune<'py>(
         prune: None,
     };
     let device = DeviceSpec::of(device, threads, adapter, None);
-    let json = py.detach(|| {
+    // Ctrl-C sets the stop flag: the swarm stops mid-batch, its last
+    // checkpoint complete (as the CLI's tune on SIGINT), before Python
+    // sees KeyboardInterrupt.
+    let stop = Arc::new(AtomicUsize::new(0));
+    let json = interrupt::wait(py, Some(&stop), || {
         guard(|| {
             let chosen = Overrides {
                 airframe,
@@ -208,6 +217,7 @@ pub fn tune<'py>(
                 out: out.as_deref(),
                 resume,
                 max_time,
+                stop: Some(stop.clone()),
                 ..Default::default()
             };
             // A firmware cascade is tuned in its own space (the paper's

@@ -9,6 +9,7 @@ mod conversions;
 mod errors;
 mod functions;
 mod identify;
+mod interrupt;
 mod points;
 mod problem;
 

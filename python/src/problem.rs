@@ -9,6 +9,7 @@
 use crate::config;
 use crate::conversions::Wrap;
 use crate::errors::{guard, Failure};
+use crate::interrupt;
 use crate::points;
 use numpy::ndarray::{Array2, Array3};
 use numpy::{IntoPyArray, PyArray1};
@@ -18,7 +19,8 @@ use pyo3::types::{PyDict, PyTuple};
 use quadtune::engine::problem::{is_diverged, Flights};
 use quadtune::engine::spec::{DeviceSpec, Overrides, ProblemSpec, ScenarioSet};
 use quadtune::engine::{bad_input, Cascade, Families, SpaceKind};
-use std::sync::{Mutex, MutexGuard};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex, MutexGuard};
 
 /// What never changes after construction: read without the lock.
 struct Meta {
@@ -42,6 +44,9 @@ struct Meta {
 pub struct Problem {
     meta: Meta,
     inner: Mutex<Option<quadtune::engine::Problem>>,
+    /// The backend's stop flag, outside the lock: Ctrl-C sets it while a
+    /// call holds the lock; each call clears it once it holds the lock.
+    stop: Arc<AtomicUsize>,
 }
 
 fn build(spec: ProblemSpec) -> Result<(Meta, quadtune::engine::Problem), Failure> {
@@ -67,10 +72,13 @@ fn build(spec: ProblemSpec) -> Result<(Meta, quadtune::engine::Problem), Failure
 
 impl Problem {
     fn from_spec(py: Python<'_>, spec: ProblemSpec) -> PyResult<Problem> {
-        let (meta, p) = py.detach(|| guard(|| build(spec)))?;
+        let (meta, mut p) = py.detach(|| guard(|| build(spec)))?;
+        let stop = Arc::new(AtomicUsize::new(0));
+        p.set_stop(Some(stop.clone()));
         Ok(Problem {
             meta,
             inner: Mutex::new(Some(p)),
+            stop,
         })
     }
 
@@ -81,7 +89,8 @@ impl Problem {
     }
 
     /// Checks X and flies it on scenarios `range` (all when None), GIL
-    /// released: the checked points' flights.
+    /// released, Ctrl-C answered within [`interrupt::SLICE`]: the checked
+    /// points' flights.
     fn fly(
         &self,
         py: Python<'_>,
@@ -92,11 +101,14 @@ impl Problem {
     ) -> PyResult<(points::Rows, Flights)> {
         let rows = points::extract(x, self.meta.dim)?;
         let range = range.unwrap_or(0..self.meta.n_scenarios);
-        let flights = py.detach(|| {
+        let data = &rows.data;
+        let flights = interrupt::wait(py, Some(&self.stop), || {
             guard(|| {
                 let mut g = self.lock();
+                // A Ctrl-C that stopped the call before this one set it.
+                self.stop.store(0, Ordering::SeqCst);
                 let p = g.as_mut().ok_or_else(closed)?;
-                let pts = p.points(&rows.data, clip)?;
+                let pts = p.points(data, clip)?;
                 Ok(p.fly_scenarios(&pts, range, channels)?)
             })
         })?;

@@ -111,6 +111,26 @@ def CFG_TOML(tmp_path):
     return p
 
 
+def test_more_actors_than_the_instance_has_cpus_raise_within_the_timeout(local_ray):
+    """Three one-CPU actors on a two-CPU instance: the third cannot be placed.
+    The error comes within the timeout (plus the driver's own Problem, built
+    first), names what each actor asks for and what is free, and leaves the
+    instance usable."""
+    t0 = time.monotonic()
+    with pytest.raises(qray.ActorsUnavailable,
+                       match=r"^\d of 3 Ray actors did not start within 5 s: each asks for CPU 1; "
+                             r"the cluster has CPU 0 free of CPU 2 "):
+        qray.RayProblem(3, start_timeout=5, **KW)
+    assert time.monotonic() - t0 < 5 + 30
+    with pytest.raises(qray.ActorsUnavailable, match="did not start within 5 s"):
+        qray.tune(CFG, None, n_workers=3, start_timeout=5, particles=4, iterations=1, device="cpu", threads=1)
+    with pytest.raises(ValueError, match="start_timeout must be a positive number of seconds"):
+        qray.RayProblem(1, start_timeout=0, **KW)
+    # The killed actors' CPUs come back: two workers start again.
+    with qray.RayProblem(2, **KW) as rp:
+        assert len(rp.worker_pids) == 2
+
+
 def test_two_nodes():
     """A real two-node cluster (ray.cluster_utils.Cluster): one actor per node."""
     from ray.cluster_utils import Cluster
@@ -131,3 +151,4 @@ def test_two_nodes():
     finally:
         ray.shutdown()
         c.shutdown()
+

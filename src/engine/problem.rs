@@ -101,6 +101,13 @@ impl Problem {
         self.backend.describe()
     }
 
+    /// A flag that, set to a signal number, stops a batch in flight with
+    /// the library's `Interrupted` (the backend's [`Backend::set_stop`]);
+    /// the caller clears it before the next batch.
+    pub fn set_stop(&mut self, flag: Option<std::sync::Arc<std::sync::atomic::AtomicUsize>>) {
+        self.backend.set_stop(flag);
+    }
+
     /// Row-major `n × dim` points checked against the box (see [`points::check`]).
     pub fn points(&self, data: &[f64], clip: bool) -> Result<Vec<Vec<f64>>> {
         points::check(
