@@ -467,13 +467,16 @@ fn max_time_stops_with_status_3_and_resume_gives_the_identical_result() {
     let dir = tempfile::tempdir().unwrap();
     let cfg = slow(dir.path());
     let whole = dir.path().join("whole");
-    let t = Instant::now();
-    assert_ok(&tune(&cfg, &whole, &[]));
-    let needs = t.elapsed();
+    // The paper's swarm alone, so the budget falls inside it: the training
+    // and half its swarm phase, as the uninterrupted run timed them.
+    let one = ["--space", "scaling"];
+    assert_ok(&tune(&cfg, &whole, &one));
+    let run: serde_json::Value = serde_json::from_slice(&read(&whole.join("run.json"))).unwrap();
+    let needs = run["training_s"].as_f64().unwrap() + 0.5 * run["swarm_s"].as_f64().unwrap();
 
     let out = dir.path().join("out");
-    let budget = format!("{:.3}s", (needs.as_secs_f64() * 0.3).max(0.05));
-    let o = tune(&cfg, &out, &["--max-time", &budget]);
+    let budget = format!("{:.3}s", needs.max(0.05));
+    let o = tune(&cfg, &out, &[&one[..], &["--max-time", &budget]].concat());
     let err = stderr(&o);
     assert_eq!(o.status.code(), Some(3), "{err}");
     assert!(
@@ -487,7 +490,7 @@ fn max_time_stops_with_status_3_and_resume_gives_the_identical_result() {
     let done = ck["state"]["iteration"].as_u64().unwrap();
     assert!((1..300).contains(&done), "iteration {done}");
 
-    assert_ok(&tune(&cfg, &out, &["--resume"]));
+    assert_ok(&tune(&cfg, &out, &[&one[..], &["--resume"]].concat()));
     assert!(
         read(&out.join("results.json")) == read(&whole.join("results.json")),
         "resumed results.json differs from the uninterrupted run's"

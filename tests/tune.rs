@@ -28,6 +28,7 @@ fn no_checkpoint() -> RunOptions {
         resume: false,
         stop: None,
         deadline: None,
+        flown: None,
     }
 }
 
@@ -116,6 +117,7 @@ fn killed_during_iteration_3_then_resumed_gives_the_same_gains() {
         resume: false,
         stop: None,
         deadline: None,
+        flown: None,
     };
     let err = tune::run(&cfg, &mut dying, &first, &mut []).err().unwrap();
     assert!(format!("{err:#}").contains("killed during iteration 3"));
@@ -124,6 +126,7 @@ fn killed_during_iteration_3_then_resumed_gives_the_same_gains() {
         resume: true,
         stop: None,
         deadline: None,
+        flown: None,
     };
     let resumed = tune::run(&cfg, &mut CpuBackend::new(1).unwrap(), &again, &mut []).unwrap();
     assert_eq!(

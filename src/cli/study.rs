@@ -4,7 +4,7 @@ use super::options::ConfigOpt;
 use super::output::out;
 use crate::config::{OptimizerKind, SpaceKind};
 use crate::fsutil::{canonical_json, ensure_dir, lock_dir, write_atomic};
-use crate::swarm::observer::{LogObserver, Observer};
+use crate::swarm::observer::{Flown, LogObserver, Observer, RateObserver};
 use crate::swarm::state::SolverState;
 use crate::tune::{study, RunOptions};
 use anyhow::Result;
@@ -135,16 +135,24 @@ pub fn run(a: StudyArgs) -> Result<()> {
             String::new()
         }
     ));
+    // What it can cost, before it flies (a shard flies its share of it).
+    let budget = crate::tune::budget::Budget::of_study(&cfg);
+    out(&format!("plan: {}\n", budget.describe()));
+    let counter = std::sync::Arc::new(std::sync::atomic::AtomicU64::new(0));
+    let flown = Flown::new(budget.steps(), counter.clone());
     let mut log = LogObserver::new(std::io::stdout());
+    let mut rate = RateObserver::new(std::io::stdout(), flown);
     let mut observers: Vec<&mut dyn Observer<dyn SolverState>> = Vec::new();
     if a.verbose {
         observers.push(&mut log);
     }
+    observers.push(&mut rate);
     let opts = RunOptions {
         checkpoint: None,
         resume: a.resume,
         stop: Some(super::tune::stop_on_signals()?),
         deadline: a.max_time.map(|m| crate::tune::Deadline::after(m.0)),
+        flown: Some(counter),
     };
     let (runs, timing) = study::run(
         &cfg,

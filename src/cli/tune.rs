@@ -3,7 +3,7 @@
 use super::options::ConfigOpt;
 use super::output::out;
 use crate::engine;
-use crate::swarm::observer::{LogObserver, Observer, ProgressObserver};
+use crate::swarm::observer::{Flown, LogObserver, Observer, ProgressObserver, RateObserver};
 use crate::swarm::state::SolverState;
 use crate::tune::{self, results};
 use anyhow::Result;
@@ -109,11 +109,18 @@ pub fn run(a: TuneArgs) -> Result<()> {
             if e.stress { " and the stress set" } else { "" }
         ));
     }
+    // What it can cost, before it flies (docs/tune.md, "How long").
+    let budget = tune::budget::Budget::of(&cfg);
+    out(&format!("plan: {}\n", budget.describe()));
+    let counter = Arc::new(std::sync::atomic::AtomicU64::new(0));
+    let flown = Flown::new(budget.steps(), counter.clone());
     let mut log = LogObserver::new(std::io::stdout());
-    let mut progress = ProgressObserver::new(cfg.optimizer_shape().1, 0);
+    let mut rate = RateObserver::new(std::io::stdout(), flown.clone());
+    let mut progress = ProgressObserver::new(cfg.optimizer_shape().1, 0).with_budget(flown);
     let mut observers: Vec<&mut dyn Observer<dyn SolverState>> = Vec::new();
     if !a.quiet {
         observers.push(&mut log);
+        observers.push(&mut rate);
     }
     if std::io::stderr().is_terminal() {
         observers.push(&mut progress);
@@ -124,6 +131,7 @@ pub fn run(a: TuneArgs) -> Result<()> {
         resume: a.resume,
         stop: Some(stop_on_signals()?),
         max_time: a.max_time.map(|m| m.0),
+        flown: Some(counter),
     };
     if cfg.controller.cascade != crate::config::Cascade::Paper {
         let tuned = engine::tune::tune_firmware(&cfg, backend.as_mut(), &job, &mut observers)?;

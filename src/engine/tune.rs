@@ -37,6 +37,9 @@ pub struct Job<'a> {
     /// the run stops at the first iteration boundary past it, its
     /// checkpoints complete, with [`OutOfTime`] (exit status 3).
     pub max_time: Option<Duration>,
+    /// Particle-steps actually flown, counted as the swarms fly (for a
+    /// progress bar's ETA).
+    pub flown: Option<Arc<std::sync::atomic::AtomicU64>>,
 }
 
 /// A finished tune.
@@ -142,6 +145,7 @@ fn prepare(job: &Job) -> Result<(Option<crate::fsutil::DirLock>, RunOptions)> {
         resume: job.resume,
         stop: job.stop.clone(),
         deadline: job.max_time.map(tune::Deadline::after),
+        flown: job.flown.clone(),
     };
     Ok((_lock, opts))
 }

@@ -3,6 +3,9 @@
 
 use super::state::SolverState;
 use anyhow::Result;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
 
 pub trait Observer<S: ?Sized> {
     /// Called once before the run, with its name for people (e.g.
@@ -18,9 +21,62 @@ pub trait Observer<S: ?Sized> {
     }
 }
 
-/// A progress bar on stderr (hidden when stderr is not a terminal).
+/// A progress bar on stderr (hidden when stderr is not a terminal); with
+/// [`ProgressObserver::with_budget`] it also shows the time left at most:
+/// the plan's particle-steps not yet flown at the rate flown so far.
 pub struct ProgressObserver {
     bar: indicatif::ProgressBar,
+    budget: Option<Flown>,
+}
+
+/// A run's most particle-steps and the counter of those flown so far.
+#[derive(Debug, Clone)]
+pub struct Flown {
+    pub budget: u64,
+    pub counter: Arc<AtomicU64>,
+    /// When the first swarm started (the rate's origin).
+    started: Option<(Instant, u64)>,
+}
+
+impl Flown {
+    pub fn new(budget: u64, counter: Arc<AtomicU64>) -> Flown {
+        Flown {
+            budget,
+            counter,
+            started: None,
+        }
+    }
+
+    fn start(&mut self) {
+        if self.started.is_none() {
+            self.started = Some((Instant::now(), self.counter.load(Ordering::Relaxed)));
+        }
+    }
+
+    /// (particle-steps per second so far, the time left at most).
+    pub fn rate_and_eta(&self) -> Option<(f64, Duration)> {
+        let (t0, at0) = self.started?;
+        let flown = self.counter.load(Ordering::Relaxed);
+        let rate = flown.saturating_sub(at0) as f64 / t0.elapsed().as_secs_f64();
+        eta(self.budget, flown, rate).map(|e| (rate, e))
+    }
+}
+
+/// The time left at most: the `budget`'s steps not yet `flown`, at `rate`
+/// particle-steps per second (None before there is a rate).
+pub fn eta(budget: u64, flown: u64, rate: f64) -> Option<Duration> {
+    (rate > 0.0 && rate.is_finite())
+        .then(|| Duration::from_secs_f64(budget.saturating_sub(flown) as f64 / rate))
+}
+
+/// "1h 2m", "2m 30s", "45s".
+pub fn show_eta(d: Duration) -> String {
+    let s = d.as_secs();
+    match (s / 3600, s / 60 % 60, s % 60) {
+        (0, 0, sec) => format!("{sec}s"),
+        (0, m, sec) => format!("{m}m {sec}s"),
+        (h, m, _) => format!("{h}h {m}m"),
+    }
 }
 
 impl ProgressObserver {
@@ -33,18 +89,75 @@ impl ProgressObserver {
             )
             .expect("static template"),
         );
-        ProgressObserver { bar }
+        ProgressObserver { bar, budget: None }
+    }
+
+    /// Show the time left at most, from the particle-steps actually flown.
+    pub fn with_budget(mut self, flown: Flown) -> Self {
+        self.budget = Some(flown);
+        self
     }
 }
 
 impl<S: SolverState + ?Sized> Observer<S> for ProgressObserver {
+    fn start(&mut self, _run: &str) -> Result<()> {
+        if let Some(b) = self.budget.as_mut() {
+            b.start();
+        }
+        Ok(())
+    }
     fn observe(&mut self, s: &S) -> Result<()> {
         self.bar.set_position(s.iteration() as u64);
-        self.bar.set_message(format!("{:.6}", s.best_cost()));
+        let eta = match self.budget.as_ref().and_then(Flown::rate_and_eta) {
+            Some((_, e)) => format!("  ETA ≤ {}", show_eta(e)),
+            None => String::new(),
+        };
+        self.bar.set_message(format!("{:.6}{eta}", s.best_cost()));
         Ok(())
     }
     fn finish(&mut self, _: &S) -> Result<()> {
         self.bar.finish_and_clear();
+        Ok(())
+    }
+}
+
+/// Once, after the first iteration of the first swarm: the rate flown so
+/// far and the time the rest of the plan takes at most at it (one line to
+/// a writer: stdout for the CLI).
+pub struct RateObserver<W: std::io::Write> {
+    pub out: W,
+    flown: Flown,
+    said: bool,
+}
+
+impl<W: std::io::Write> RateObserver<W> {
+    pub fn new(out: W, flown: Flown) -> Self {
+        RateObserver {
+            out,
+            flown,
+            said: false,
+        }
+    }
+}
+
+impl<W: std::io::Write, S: SolverState + ?Sized> Observer<S> for RateObserver<W> {
+    fn start(&mut self, _run: &str) -> Result<()> {
+        self.flown.start();
+        Ok(())
+    }
+    fn observe(&mut self, _: &S) -> Result<()> {
+        if self.said {
+            return Ok(());
+        }
+        if let Some((rate, left)) = self.flown.rate_and_eta() {
+            self.said = true;
+            let _ = writeln!(
+                self.out,
+                "rate: {:.2} M particle-steps/s over the first iteration: the rest takes at most {} at it (pruning and divergence fly fewer steps)",
+                rate / 1e6,
+                show_eta(left)
+            );
+        }
         Ok(())
     }
 }
@@ -112,5 +225,20 @@ impl<St: SolverState + 'static> Observer<St> for AnySolver<'_, '_> {
             o.finish(s)?;
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_eta_is_the_steps_left_at_the_rate() {
+        assert_eq!(eta(100, 40, 20.0), Some(Duration::from_secs(3)));
+        assert_eq!(eta(100, 140, 20.0), Some(Duration::ZERO));
+        assert_eq!(eta(100, 0, 0.0), None);
+        assert_eq!(show_eta(Duration::from_secs(45)), "45s");
+        assert_eq!(show_eta(Duration::from_secs(150)), "2m 30s");
+        assert_eq!(show_eta(Duration::from_secs(3720)), "1h 2m");
     }
 }

@@ -25,6 +25,7 @@
 
 pub mod aggregate;
 pub mod bench;
+pub mod budget;
 pub mod figures;
 pub mod firmware;
 pub mod firmware_report;

@@ -31,6 +31,9 @@ pub struct TuneProblem<'a> {
     pub prune_round: Option<usize>,
     /// Points pruned so far.
     pub pruned: usize,
+    /// A counter the particle-steps flown are also added to (shared by a
+    /// run's swarms: [`super::RunOptions::flown`]).
+    pub flown: Option<std::sync::Arc<std::sync::atomic::AtomicU64>>,
     /// Hard-scenario mining (`[ensemble] mining`), for the robust swarms.
     pub mining: Option<Mining>,
     /// With pruning: per scenario, how costly its last flights were; the
@@ -184,6 +187,7 @@ impl<'a> TuneProblem<'a> {
             steps_flown: 0,
             prune_round: cfg.tune.prune.then_some(cfg.tune.prune_round),
             pruned: 0,
+            flown: None,
             mining: None,
             hardness: Vec::new(),
             record_steps: cfg.tune.prune,
@@ -255,7 +259,11 @@ impl TuneProblem<'_> {
 
     fn count(&mut self, results: &[FlightResult]) {
         self.evaluations += results.len();
-        self.steps_flown += results.iter().map(|r| r.steps_flown() as u64).sum::<u64>();
+        let steps = results.iter().map(|r| r.steps_flown() as u64).sum::<u64>();
+        self.steps_flown += steps;
+        if let Some(f) = &self.flown {
+            f.fetch_add(steps, std::sync::atomic::Ordering::Relaxed);
+        }
     }
 
     /// The points with a finite threshold flown in rounds of `round`

@@ -34,6 +34,9 @@ pub struct RunOptions {
     /// exit status 3). A swarm started past it flies one iteration first,
     /// so that every stop leaves a checkpoint to resume from.
     pub deadline: Option<Deadline>,
+    /// Particle-steps actually flown, added to by every swarm as it flies
+    /// (the progress bar's ETA reads it).
+    pub flown: Option<Arc<std::sync::atomic::AtomicU64>>,
 }
 
 /// When a run's time budget runs out.

@@ -98,6 +98,7 @@ pub fn fly(
     };
     let n = scenarios.len();
     let mut problem = TuneProblem::in_space(space.clone(), scenarios, &cfg_b, backend);
+    problem.flown = opts.flown.clone();
     if spec.is_robust() {
         problem = problem.with_mining(cfg, fam, space.controller)?;
     }

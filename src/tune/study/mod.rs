@@ -383,6 +383,7 @@ pub fn run(
                 resume: opts.resume,
                 stop: opts.stop.clone(),
                 deadline: opts.deadline,
+                flown: opts.flown.clone(),
             };
             let spec = SwarmSpec {
                 space: kind,
