@@ -121,13 +121,16 @@ impl<S: SolverState + ?Sized> Observer<S> for ProgressObserver {
     }
 }
 
-/// Once, after the first iteration of the first swarm: the rate flown so
-/// far and the time the rest of the plan takes at most at it (one line to
-/// a writer: stdout for the CLI).
+/// After the first iteration of every swarm: the rate that swarm flies
+/// at and the time the rest of the plan takes at most at that rate (one
+/// line to a writer: stdout for the CLI). Robust swarms fly a step more
+/// slowly than nominal ones, so each says its own.
 pub struct RateObserver<W: std::io::Write> {
     pub out: W,
     flown: Flown,
-    said: bool,
+    /// The swarm's start (time, particle-steps flown then); None once said.
+    swarm: Option<(Instant, u64)>,
+    run: String,
 }
 
 impl<W: std::io::Write> RateObserver<W> {
@@ -135,26 +138,32 @@ impl<W: std::io::Write> RateObserver<W> {
         RateObserver {
             out,
             flown,
-            said: false,
+            swarm: None,
+            run: String::new(),
         }
     }
 }
 
 impl<W: std::io::Write, S: SolverState + ?Sized> Observer<S> for RateObserver<W> {
-    fn start(&mut self, _run: &str) -> Result<()> {
-        self.flown.start();
+    fn start(&mut self, run: &str) -> Result<()> {
+        self.swarm = Some((Instant::now(), self.flown.counter.load(Ordering::Relaxed)));
+        self.run = format!("[{run}] ");
         Ok(())
     }
     fn observe(&mut self, _: &S) -> Result<()> {
-        if self.said {
+        let Some((t0, at0)) = self.swarm else {
             return Ok(());
-        }
-        if let Some((rate, left)) = self.flown.rate_and_eta() {
-            self.said = true;
+        };
+        let flown = self.flown.counter.load(Ordering::Relaxed);
+        let rate = flown.saturating_sub(at0) as f64 / t0.elapsed().as_secs_f64();
+        if let Some(left) = eta(self.flown.budget, flown, rate) {
+            self.swarm = None;
             let _ = writeln!(
                 self.out,
-                "rate: {:.2} M particle-steps/s over the first iteration: the rest takes at most {} at it (pruning and divergence fly fewer steps)",
+                "{}rate: {:.2} M particle-steps/s over the first iteration; the rest of the plan ({:.2e} particle-steps at most) takes at most {} at that rate",
+                self.run,
                 rate / 1e6,
+                self.flown.budget.saturating_sub(flown) as f64,
                 show_eta(left)
             );
         }
