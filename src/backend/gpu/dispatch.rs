@@ -156,7 +156,10 @@ impl GpuBackend {
             // The slots still flying, in slot order (the read-back results
             // are one `FlightResult` per slot of the chunk).
             let res: &[crate::backend::FlightResult] = bytemuck::cast_slice(&results);
-            if !live.iter().any(|&l| res[l as usize].status == Status::Flying) {
+            if !live
+                .iter()
+                .any(|&l| res[l as usize].status == Status::Flying)
+            {
                 break;
             }
             if self.compact {
