@@ -127,3 +127,35 @@ fn a_mining_swarm_rescores_its_bests_and_is_the_same_on_cpu_and_gpu() {
         assert!(gpu_states == cpu_states, "mining: GPU ≠ CPU");
     }
 }
+
+/// The mining memory: after a mining the personal bests fly only the new
+/// scenarios (their other flights are remembered), and the swarm is the one
+/// that flies them all again, state for state, in fewer particle-steps.
+#[test]
+fn remembered_flights_give_the_same_swarm_in_fewer_steps() {
+    let (mut cfg, fam) = small();
+    cfg.tune.prune = true;
+    let fly = |remembers: bool| {
+        let mut cpu = CpuBackend::new(2).unwrap();
+        let mut p = problem(&cfg, &fam, &mut cpu);
+        p.mining.as_mut().unwrap().remembers = remembers;
+        let solver = Pso::new(cfg.pso.clone()).unwrap();
+        let mut st = solver.init(&p).unwrap();
+        let mut states = Vec::new();
+        while !solver.done(&st) {
+            solver.step(&mut p, &mut st).unwrap();
+            states.push(
+                serde_json::to_string(&st.pbest_cost).unwrap()
+                    + &serde_json::to_string(&st.positions).unwrap(),
+            );
+        }
+        (states, p.steps_flown)
+    };
+    let (with, fewer) = fly(true);
+    let (without, all) = fly(false);
+    assert!(with == without, "remembering changed the swarm");
+    assert!(
+        fewer < all,
+        "{fewer} particle-steps remembered, {all} without"
+    );
+}

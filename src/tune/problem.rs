@@ -56,6 +56,44 @@ pub struct Mining {
     pub base: Vec<FlightParams>,
     /// Every pool index mined so far, in order.
     pub mined: Vec<usize>,
+    /// The flights of the points last flown to the end, by the points'
+    /// bits and scenario id ([`Mining::ids`]): when mining changes the
+    /// objective the swarm flies its personal bests again, and a best's
+    /// flights on the scenarios it already flew are these (a flight's bits
+    /// do not depend on its batch), so only the new scenarios are flown.
+    /// Empty after a resume: everything is flown, to the same costs.
+    pub flown: std::collections::HashMap<Vec<u64>, std::collections::HashMap<usize, FlightResult>>,
+    /// Whether [`Mining::flown`] is kept (on; off flies every flight again,
+    /// as before it existed: tests/mining.rs compares the two swarms).
+    pub remembers: bool,
+    /// The set changed since the last batch: the next one is the personal
+    /// bests' rescoring, after which only their flights are kept.
+    rescoring: bool,
+}
+
+impl Mining {
+    /// The training set's scenario ids, in its order: a drawn scenario's
+    /// index, or the drawn count + its pool index for a mined one.
+    pub fn ids(&self) -> Vec<usize> {
+        let kept = &self.mined[self.mined.len().saturating_sub(self.settings.cap)..];
+        (0..self.base.len())
+            .chain(kept.iter().map(|&i| self.base.len() + i))
+            .collect()
+    }
+
+    /// Keeps `results` (point × scenarios, in the training set's order)
+    /// as the flights of `points` flown to the end.
+    fn remember(&mut self, points: &[&[f64]], results: &[FlightResult]) {
+        let ids = self.ids();
+        if ids.is_empty() || !self.remembers {
+            return;
+        }
+        for (p, r) in points.iter().zip(results.chunks(ids.len())) {
+            let key = p.iter().map(|x| x.to_bits()).collect();
+            self.flown
+                .insert(key, ids.iter().copied().zip(r.iter().copied()).collect());
+        }
+    }
 }
 
 /// The flight constants of `controller` in each of `scenarios` (applied
@@ -211,6 +249,9 @@ impl<'a> TuneProblem<'a> {
                 pool: scenario_params(cfg, fam, controller, &refs)?,
                 base: self.scenarios.clone(),
                 mined: Vec::new(),
+                flown: Default::default(),
+                remembers: true,
+                rescoring: false,
             });
         }
         Ok(self)
@@ -218,6 +259,56 @@ impl<'a> TuneProblem<'a> {
 }
 
 impl TuneProblem<'_> {
+    /// Every point's flights on the whole training set (point × scenarios),
+    /// those the mining memory has ([`Mining::flown`]) taken from it and
+    /// only the rest flown — one batch per set of missing scenarios — then
+    /// remembered; after a rescoring only these points are kept (they are
+    /// the personal bests), so the memory holds at most the points flown
+    /// to the end since the last mining.
+    fn fly_remembered(&mut self, positions: &[Vec<f64>]) -> Result<Vec<FlightResult>> {
+        let m = self.mining.as_mut().expect("called with mining on");
+        let ids = m.ids();
+        let s = ids.len();
+        let mut out: Vec<Option<FlightResult>> = vec![None; positions.len() * s];
+        let mut missing: std::collections::BTreeMap<Vec<usize>, Vec<usize>> = Default::default();
+        for (i, p) in positions.iter().enumerate() {
+            let key: Vec<u64> = p.iter().map(|x| x.to_bits()).collect();
+            let known = m.flown.get(&key);
+            let mut gap = Vec::new();
+            for (k, id) in ids.iter().enumerate() {
+                match known.and_then(|f| f.get(id)) {
+                    Some(r) => out[i * s + k] = Some(*r),
+                    None => gap.push(k),
+                }
+            }
+            if !gap.is_empty() {
+                missing.entry(gap).or_default().push(i);
+            }
+        }
+        for (gap, who) in missing {
+            let sc: Vec<FlightParams> = gap.iter().map(|&k| self.scenarios[k]).collect();
+            let pts: Vec<Vec<f64>> = who.iter().map(|&i| positions[i].clone()).collect();
+            let r = fly_points(&mut *self.backend, &self.space, &sc, &pts)?;
+            self.count(&r);
+            for (j, &i) in who.iter().enumerate() {
+                for (g, &k) in gap.iter().enumerate() {
+                    out[i * s + k] = Some(r[j * gap.len() + g]);
+                }
+            }
+        }
+        let results: Vec<FlightResult> = out
+            .into_iter()
+            .map(|r| r.ok_or_else(|| anyhow::anyhow!("a flight was left unflown")))
+            .collect::<Result<_>>()?;
+        let m = self.mining.as_mut().expect("called with mining on");
+        if std::mem::take(&mut m.rescoring) {
+            m.flown.clear();
+        }
+        let pts: Vec<&[f64]> = positions.iter().map(|p| p.as_slice()).collect();
+        m.remember(&pts, &results);
+        Ok(results)
+    }
+
     /// Scenario indices, hardest first ([`Self::hardness`] descending, ties
     /// by index); index order without it.
     fn scenario_order(&self) -> Vec<usize> {
@@ -289,6 +380,10 @@ impl TuneProblem<'_> {
             let pts: Vec<Vec<f64>> = closed.iter().map(|&i| positions[i].clone()).collect();
             let r = fly_points(&mut *self.backend, &self.space, &self.scenarios, &pts)?;
             self.count(&r);
+            if let Some(m) = self.mining.as_mut() {
+                let p: Vec<&[f64]> = pts.iter().map(|p| p.as_slice()).collect();
+                m.remember(&p, &r);
+            }
             for (j, &i) in closed.iter().enumerate() {
                 out[i] = Some(Outcome::Cost(aggregate(
                     self.aggregate,
@@ -362,6 +457,9 @@ impl TuneProblem<'_> {
                     _ => Err(anyhow::anyhow!("point {i}: a flight was left unflown")),
                 })
                 .collect::<Result<_>>()?;
+            if let Some(m) = self.mining.as_mut() {
+                m.remember(&[positions[i].as_slice()], &done);
+            }
             out[i] = Some(Outcome::Cost(aggregate(self.aggregate, &done)));
         }
         self.pruned += out
@@ -381,8 +479,14 @@ impl BatchProblem for TuneProblem<'_> {
     }
 
     fn evaluate(&mut self, positions: &[Vec<f64>]) -> Result<Vec<f64>> {
-        let results = fly_points(&mut *self.backend, &self.space, &self.scenarios, positions)?;
-        self.count(&results);
+        let results = match self.mining.is_some() {
+            true => self.fly_remembered(positions)?,
+            false => {
+                let r = fly_points(&mut *self.backend, &self.space, &self.scenarios, positions)?;
+                self.count(&r);
+                r
+            }
+        };
         let n_scenarios = self.scenarios.len();
         if self.prune_round.is_some() {
             let flown: Vec<Vec<Known>> = results
@@ -479,6 +583,7 @@ impl BatchProblem for TuneProblem<'_> {
         set.extend(kept.iter().map(|&i| m.pool[i]));
         self.scenarios = set;
         m.mined = all;
+        m.rescoring = true;
         self.hardness.clear();
         Ok(())
     }
