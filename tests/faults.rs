@@ -15,6 +15,11 @@ fn slow(dir: &Path) -> PathBuf {
     small_config(dir, 1.0, 40, 300)
 }
 
+/// The paper swarm's checkpoint in `out`, as JSON.
+fn paper_checkpoint(out: &Path) -> serde_json::Value {
+    serde_json::from_slice(&read(&out.join("checkpoints/checkpoint.json"))).unwrap()
+}
+
 fn spawn_tune(cfg: &Path, out: &Path, extra: &[&str]) -> Child {
     Command::new(env!("CARGO_BIN_EXE_quadtune"))
         .args([
@@ -82,8 +87,7 @@ fn sigint_leaves_a_complete_checkpoint_and_resume_gives_the_identical_result() {
     assert_eq!(err.trim_end().lines().count(), 1, "{err}");
     assert!(!out.join("results.json").exists(), "stopped mid-swarm");
     // The checkpoint on disk is whole JSON of a completed iteration.
-    let ck: serde_json::Value =
-        serde_json::from_slice(&read(&out.join("checkpoints/checkpoint.json"))).unwrap();
+    let ck = paper_checkpoint(&out);
     let done = ck["state"]["iteration"].as_u64().unwrap();
     assert!(done >= 1 && done < 300, "iteration {done}");
 
@@ -223,8 +227,7 @@ fn a_signal_mid_iteration_stops_the_batch_and_resume_is_identical() {
     let o = child.wait_with_output().unwrap();
     let err = stderr(&o);
     assert_eq!(o.status.code(), Some(130), "{err}");
-    let ck: serde_json::Value =
-        serde_json::from_slice(&read(&out.join("checkpoints/checkpoint.json"))).unwrap();
+    let ck = paper_checkpoint(&out);
     assert_eq!(
         ck["state"]["iteration"], 1,
         "stopped inside iteration 2: {err}"
@@ -485,8 +488,7 @@ fn max_time_stops_with_status_3_and_resume_gives_the_identical_result() {
     );
     assert_eq!(err.trim_end().lines().count(), 1, "{err}");
     assert!(!out.join("results.json").exists(), "stopped before the end");
-    let ck: serde_json::Value =
-        serde_json::from_slice(&read(&out.join("checkpoints/checkpoint.json"))).unwrap();
+    let ck = paper_checkpoint(&out);
     let done = ck["state"]["iteration"].as_u64().unwrap();
     assert!((1..300).contains(&done), "iteration {done}");
 

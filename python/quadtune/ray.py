@@ -188,16 +188,13 @@ def _resources(d: dict, keys=None) -> str:
     return ", ".join(f"{k} {d.get(k, 0):g}" for k in keys) or "nothing"
 
 
-def _asked_dict(opts: dict) -> dict:
+def _asked(opts: dict) -> dict:
+    """What one actor with Ray options `opts` asks for."""
     asked = {"CPU": opts.get("num_cpus", 1)}
     if opts.get("num_gpus"):
         asked["GPU"] = opts["num_gpus"]
     asked.update(opts.get("resources") or {})
     return asked
-
-
-def _asked(opts: dict) -> str:
-    return _resources(_asked_dict(opts))
 
 
 def _start(actor_cls, n_workers: int, worker_resources: Optional[dict], start_timeout: float, *args) -> tuple:
@@ -216,10 +213,11 @@ def _start(actor_cls, n_workers: int, worker_resources: Optional[dict], start_ti
         free, total = ray.available_resources(), ray.cluster_resources()
         for w in workers:
             ray.kill(w)
-        shown = sorted(set(_asked_dict(opts)) | {k for k in total if k in ("CPU", "GPU")})
+        asked = _asked(opts)
+        shown = sorted(set(asked) | {k for k in total if k in ("CPU", "GPU")})
         raise ActorsUnavailable(
             f"{len(pending)} of {n_workers} Ray actors did not start within {start_timeout:g} s: "
-            f"each asks for {_asked(opts)}; the cluster has {_resources(free, shown)} free "
+            f"each asks for {_resources(asked)}; the cluster has {_resources(free, shown)} free "
             f"of {_resources(total, shown)} (fewer n_workers, smaller worker_resources, or a larger cluster)")
     infos = ray.get(refs)
     for info in infos:

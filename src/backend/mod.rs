@@ -144,7 +144,7 @@ pub trait Backend {
     /// A flag a signal handler sets to a signal number: a batch in flight
     /// then stops early with [`crate::error::Interrupted`] (whose message
     /// the caller fills in). The CPU checks it per group of eight flights,
-    /// the GPU between pair chunks. `None` (the default) never stops.
+    /// the GPU between dispatches. `None` (the default) never stops.
     fn set_stop(&mut self, _flag: Option<Arc<AtomicUsize>>) {}
 }
 

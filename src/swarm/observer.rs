@@ -49,16 +49,27 @@ impl Flown {
 
     fn start(&mut self) {
         if self.started.is_none() {
-            self.started = Some((Instant::now(), self.counter.load(Ordering::Relaxed)));
+            self.started = Some(self.mark());
         }
     }
 
-    /// (particle-steps per second so far, the time left at most).
-    pub fn rate_and_eta(&self) -> Option<(f64, Duration)> {
-        let (t0, at0) = self.started?;
+    /// Now: (time, particle-steps flown so far), a rate's origin.
+    fn mark(&self) -> (Instant, u64) {
+        (Instant::now(), self.counter.load(Ordering::Relaxed))
+    }
+
+    /// Since `from` (a [`Flown::mark`]): (particle-steps flown in all,
+    /// particle-steps per second, the time left at most).
+    fn since(&self, (t0, at0): (Instant, u64)) -> Option<(u64, f64, Duration)> {
         let flown = self.counter.load(Ordering::Relaxed);
         let rate = flown.saturating_sub(at0) as f64 / t0.elapsed().as_secs_f64();
-        eta(self.budget, flown, rate).map(|e| (rate, e))
+        eta(self.budget, flown, rate).map(|e| (flown, rate, e))
+    }
+
+    /// (particle-steps per second since the first swarm started, the time
+    /// left at most).
+    pub fn rate_and_eta(&self) -> Option<(f64, Duration)> {
+        self.since(self.started?).map(|(_, rate, e)| (rate, e))
     }
 }
 
@@ -69,14 +80,25 @@ pub fn eta(budget: u64, flown: u64, rate: f64) -> Option<Duration> {
         .then(|| Duration::from_secs_f64(budget.saturating_sub(flown) as f64 / rate))
 }
 
-/// "1h 2m", "2m 30s", "45s".
-pub fn show_eta(d: Duration) -> String {
-    let s = d.as_secs();
-    match (s / 3600, s / 60 % 60, s % 60) {
-        (0, 0, sec) => format!("{sec}s"),
-        (0, m, sec) => format!("{m}m {sec}s"),
-        (h, m, _) => format!("{h}h {m}m"),
+/// "1h 2m 3s", "1h 2m", "2m 30s", "2m", "45s", "1.5s": a duration as
+/// people say it (`--max-time`'s budget, the ETA).
+pub fn show_duration(d: Duration) -> String {
+    let s = d.as_secs_f64();
+    if s < 60.0 {
+        return format!("{}s", (s * 10.0).round() / 10.0);
     }
+    let whole = s.round() as u64;
+    match (whole / 3600, whole / 60 % 60, whole % 60) {
+        (0, m, 0) => format!("{m}m"),
+        (0, m, s) => format!("{m}m {s}s"),
+        (h, m, 0) => format!("{h}h {m}m"),
+        (h, m, s) => format!("{h}h {m}m {s}s"),
+    }
+}
+
+/// An estimate to the whole second.
+fn show_eta(d: Duration) -> String {
+    show_duration(Duration::from_secs(d.as_secs()))
 }
 
 impl ProgressObserver {
@@ -146,17 +168,15 @@ impl<W: std::io::Write> RateObserver<W> {
 
 impl<W: std::io::Write, S: SolverState + ?Sized> Observer<S> for RateObserver<W> {
     fn start(&mut self, run: &str) -> Result<()> {
-        self.swarm = Some((Instant::now(), self.flown.counter.load(Ordering::Relaxed)));
+        self.swarm = Some(self.flown.mark());
         self.run = format!("[{run}] ");
         Ok(())
     }
     fn observe(&mut self, _: &S) -> Result<()> {
-        let Some((t0, at0)) = self.swarm else {
+        let Some(from) = self.swarm else {
             return Ok(());
         };
-        let flown = self.flown.counter.load(Ordering::Relaxed);
-        let rate = flown.saturating_sub(at0) as f64 / t0.elapsed().as_secs_f64();
-        if let Some(left) = eta(self.flown.budget, flown, rate) {
+        if let Some((flown, rate, left)) = self.flown.since(from) {
             self.swarm = None;
             let _ = writeln!(
                 self.out,

@@ -21,6 +21,15 @@ pub struct SwarmBudget {
     pub steps: u64,
 }
 
+/// The most mined scenarios a robust PSO swarm's training set holds.
+fn mined_cap(cfg: &Config) -> u64 {
+    if cfg.ensemble.mining.pool > 0 {
+        cfg.ensemble.mining.cap as u64
+    } else {
+        0
+    }
+}
+
 /// Every swarm of a tune of a config.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Budget {
@@ -55,11 +64,7 @@ impl Budget {
     pub fn of_specs(cfg: &Config, specs: &[SwarmSpec]) -> Budget {
         let (per, iterations) = cfg.optimizer_shape();
         let points = (per * iterations) as u64;
-        let mined = if cfg.ensemble.mining.pool > 0 {
-            cfg.ensemble.mining.cap as u64
-        } else {
-            0
-        };
+        let mined = mined_cap(cfg);
         let swarms = specs
             .iter()
             .map(|s| {
@@ -92,12 +97,12 @@ impl Budget {
         let mut swarms = Vec::new();
         for space in &st.spaces {
             for opt in &st.optimizers {
-                let mined =
-                    if *opt == crate::config::OptimizerKind::Pso && cfg.ensemble.mining.pool > 0 {
-                        cfg.ensemble.mining.cap as u64
-                    } else {
-                        0
-                    };
+                // Mining is PSO's.
+                let mined = if *opt == crate::config::OptimizerKind::Pso {
+                    mined_cap(cfg)
+                } else {
+                    0
+                };
                 let scenarios = if training > 0 {
                     training + mined
                 } else {

@@ -45,7 +45,8 @@ pub mod swarms;
 pub mod validate;
 pub mod verify;
 
-pub use search::{fingerprint, show_duration, Deadline, RunOptions, Tuned};
+pub use crate::swarm::observer::show_duration;
+pub use search::{fingerprint, Deadline, RunOptions, Tuned};
 pub use summary::gains_by_family;
 pub use swarm_spec::{Scenarios, SwarmSpec};
 pub use swarms::SwarmRun;

@@ -72,28 +72,36 @@ pub struct Mining {
 }
 
 impl Mining {
+    /// The mined pool indices in the training set: the last `cap`.
+    fn kept(&self) -> &[usize] {
+        &self.mined[self.mined.len().saturating_sub(self.settings.cap)..]
+    }
+
     /// The training set's scenario ids, in its order: a drawn scenario's
     /// index, or the drawn count + its pool index for a mined one.
     pub fn ids(&self) -> Vec<usize> {
-        let kept = &self.mined[self.mined.len().saturating_sub(self.settings.cap)..];
         (0..self.base.len())
-            .chain(kept.iter().map(|&i| self.base.len() + i))
+            .chain(self.kept().iter().map(|&i| self.base.len() + i))
             .collect()
     }
 
     /// Keeps `results` (point × scenarios, in the training set's order)
     /// as the flights of `points` flown to the end.
-    fn remember(&mut self, points: &[&[f64]], results: &[FlightResult]) {
+    fn remember(&mut self, points: &[Vec<f64>], results: &[FlightResult]) {
         let ids = self.ids();
         if ids.is_empty() || !self.remembers {
             return;
         }
         for (p, r) in points.iter().zip(results.chunks(ids.len())) {
-            let key = p.iter().map(|x| x.to_bits()).collect();
             self.flown
-                .insert(key, ids.iter().copied().zip(r.iter().copied()).collect());
+                .insert(key(p), ids.iter().copied().zip(r.iter().copied()).collect());
         }
     }
+}
+
+/// A point's memory key: its coordinates' bits.
+fn key(p: &[f64]) -> Vec<u64> {
+    p.iter().map(|x| x.to_bits()).collect()
 }
 
 /// The flight constants of `controller` in each of `scenarios` (applied
@@ -272,8 +280,7 @@ impl TuneProblem<'_> {
         let mut out: Vec<Option<FlightResult>> = vec![None; positions.len() * s];
         let mut missing: std::collections::BTreeMap<Vec<usize>, Vec<usize>> = Default::default();
         for (i, p) in positions.iter().enumerate() {
-            let key: Vec<u64> = p.iter().map(|x| x.to_bits()).collect();
-            let known = m.flown.get(&key);
+            let known = m.flown.get(&key(p));
             let mut gap = Vec::new();
             for (k, id) in ids.iter().enumerate() {
                 match known.and_then(|f| f.get(id)) {
@@ -304,8 +311,7 @@ impl TuneProblem<'_> {
         if std::mem::take(&mut m.rescoring) {
             m.flown.clear();
         }
-        let pts: Vec<&[f64]> = positions.iter().map(|p| p.as_slice()).collect();
-        m.remember(&pts, &results);
+        m.remember(positions, &results);
         Ok(results)
     }
 
@@ -381,8 +387,7 @@ impl TuneProblem<'_> {
             let r = fly_points(&mut *self.backend, &self.space, &self.scenarios, &pts)?;
             self.count(&r);
             if let Some(m) = self.mining.as_mut() {
-                let p: Vec<&[f64]> = pts.iter().map(|p| p.as_slice()).collect();
-                m.remember(&p, &r);
+                m.remember(&pts, &r);
             }
             for (j, &i) in closed.iter().enumerate() {
                 out[i] = Some(Outcome::Cost(aggregate(
@@ -449,6 +454,7 @@ impl TuneProblem<'_> {
                 .filter(|(i, _)| thresholds[*i].is_finite())
                 .map(|(_, k)| k.as_slice()),
         );
+        let (mut finished, mut finished_flights) = (Vec::new(), Vec::new());
         for i in live {
             let done: Vec<FlightResult> = known[i]
                 .iter()
@@ -457,10 +463,12 @@ impl TuneProblem<'_> {
                     _ => Err(anyhow::anyhow!("point {i}: a flight was left unflown")),
                 })
                 .collect::<Result<_>>()?;
-            if let Some(m) = self.mining.as_mut() {
-                m.remember(&[positions[i].as_slice()], &done);
-            }
             out[i] = Some(Outcome::Cost(aggregate(self.aggregate, &done)));
+            finished.push(positions[i].clone());
+            finished_flights.extend(done);
+        }
+        if let Some(m) = self.mining.as_mut() {
+            m.remember(&finished, &finished_flights);
         }
         self.pruned += out
             .iter()
@@ -578,11 +586,10 @@ impl BatchProblem for TuneProblem<'_> {
                 m.pool.len()
             );
         }
-        let kept = &all[all.len().saturating_sub(m.settings.cap)..];
-        let mut set = m.base.clone();
-        set.extend(kept.iter().map(|&i| m.pool[i]));
-        self.scenarios = set;
         m.mined = all;
+        let mut set = m.base.clone();
+        set.extend(m.kept().iter().map(|&i| m.pool[i]));
+        self.scenarios = set;
         m.rescoring = true;
         self.hardness.clear();
         Ok(())

@@ -10,6 +10,7 @@ use crate::error::{bad, bad_input, Interrupted, OutOfTime};
 use crate::swarm::checkpoint::{self, CheckpointId, Checkpointer};
 use crate::swarm::cmaes::Cmaes;
 use crate::swarm::executor::Executor;
+use crate::swarm::observer::show_duration;
 use crate::swarm::observer::{AnySolver, Observer};
 use crate::swarm::pso::Pso;
 use crate::swarm::solver::{Solver, Stop};
@@ -53,21 +54,6 @@ impl Deadline {
             at: Instant::now() + budget,
             budget,
         }
-    }
-}
-
-/// "1h 2m 3s", "2m 30s", "45s", "1.5s".
-pub fn show_duration(d: Duration) -> String {
-    let s = d.as_secs_f64();
-    if s < 60.0 {
-        return format!("{}s", (s * 10.0).round() / 10.0);
-    }
-    let whole = s.round() as u64;
-    let (h, m, sec) = (whole / 3600, whole / 60 % 60, whole % 60);
-    match (h, m, sec) {
-        (0, m, 0) => format!("{m}m"),
-        (0, m, s) => format!("{m}m {s}s"),
-        (h, m, s) => format!("{h}h {m}m {s}s"),
     }
 }
 

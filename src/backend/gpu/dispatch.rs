@@ -62,11 +62,6 @@ impl GpuBackend {
         );
         let mut first = 0;
         while first < pairs {
-            if let Some(f) = self.stop.as_deref() {
-                if f.load(std::sync::atomic::Ordering::SeqCst) != 0 {
-                    return Err(crate::backend::stopped(f));
-                }
-            }
             let n = chunk.min(pairs - first);
             out.extend(self.run_chunk(batch, first, n, n_steps, full)?);
             first += n;
@@ -133,19 +128,14 @@ impl GpuBackend {
         enc.clear_buffer(&b.states, 0, Some(n as u64 * STATE));
         self.queue.submit([enc.finish()]);
         let mut live: Vec<u32> = (0..n as u32).collect();
-        let mut written = 0; // how many of `live` the buffer holds as they are now
+        self.queue
+            .write_buffer(&b.live, 0, bytemuck::cast_slice(&live));
         for d in 0..dispatches {
-            if d > 0 {
-                if let Some(f) = self.stop.as_deref() {
-                    if f.load(std::sync::atomic::Ordering::SeqCst) != 0 {
-                        return Err(crate::backend::stopped(f));
-                    }
+            // The stop flag is read between dispatches (a signal handler sets it).
+            if let Some(f) = self.stop.as_deref() {
+                if f.load(std::sync::atomic::Ordering::SeqCst) != 0 {
+                    return Err(crate::backend::stopped(f));
                 }
-            }
-            if written != live.len() {
-                self.queue
-                    .write_buffer(&b.live, 0, bytemuck::cast_slice(&live));
-                written = live.len();
             }
             // After the last dispatch nothing is left to compact.
             let read = (d + 1 < dispatches).then_some(n);
@@ -156,14 +146,18 @@ impl GpuBackend {
             // The slots still flying, in slot order (the read-back results
             // are one `FlightResult` per slot of the chunk).
             let res: &[crate::backend::FlightResult] = bytemuck::cast_slice(&results);
-            if !live
+            let flying: Vec<u32> = live
                 .iter()
-                .any(|&l| res[l as usize].status == Status::Flying)
-            {
+                .copied()
+                .filter(|&l| res[l as usize].status == Status::Flying)
+                .collect();
+            if flying.is_empty() {
                 break;
             }
-            if self.compact {
-                live.retain(|&l| res[l as usize].status == Status::Flying);
+            if self.compact && flying.len() < live.len() {
+                live = flying;
+                self.queue
+                    .write_buffer(&b.live, 0, bytemuck::cast_slice(&live));
             }
         }
         let bytes = n as u64 * if full { STATE } else { RESULT };
